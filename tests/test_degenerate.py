@@ -1,0 +1,131 @@
+"""Where Voronoi methods fail: each case gives a valid tiling or one clear error."""
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st, HealthCheck
+
+import usdfracture as uf
+from checks import assert_valid_tiling
+
+UNIT = uf.Box(center=(0.5, 0.5, 0.5))
+
+
+def grid(k, lo=0.0, hi=1.0):
+    t = np.linspace(lo, hi, k)
+    return np.stack(np.meshgrid(t, t, t, indexing="ij"), -1).reshape(-1, 3)
+
+
+def test_regular_grid_including_the_surface():
+    fr = uf.fracture(UNIT, sites=grid(5))  # 125 sites, many on faces, edges and corners
+    assert_valid_tiling(fr, 1.0)
+    interior = np.all((fr.sites > 0) & (fr.sites < 1), axis=1)
+    assert np.allclose(fr.volumes[interior], 0.25**3, rtol=1e-12)
+
+
+def test_regular_grid_interior_cells_are_cubes():
+    fr = uf.fracture(UNIT, sites=(grid(6, 0, 5) + 0.5) / 6)
+    assert_valid_tiling(fr, 1.0)
+    assert np.allclose(fr.volumes, 1 / 216, rtol=1e-12)
+    assert all(len(s.face_counts) == 6 and np.all(s.face_counts == 4) for s in fr.shards)
+
+
+def test_cospherical_sites():
+    rng = np.random.default_rng(0)
+    d = rng.normal(size=(60, 3))
+    sites = 0.5 + 0.4 * d / np.linalg.norm(d, axis=1)[:, None]
+    fr = uf.fracture(UNIT, sites=np.vstack([sites, [[0.5, 0.5, 0.5]]]))
+    assert_valid_tiling(fr, 1.0)
+
+
+def test_coplanar_sites():
+    rng = np.random.default_rng(1)
+    sites = np.c_[rng.random((40, 2)), np.full(40, 0.5)]
+    assert_valid_tiling(uf.fracture(UNIT, sites=sites), 1.0)
+
+
+def test_collinear_sites():
+    sites = np.c_[np.linspace(0.05, 0.95, 12), np.full(12, 0.5), np.full(12, 0.5)]
+    fr = uf.fracture(UNIT, sites=sites)
+    assert_valid_tiling(fr, 1.0)
+
+
+def test_sites_on_faces_edges_and_corners():
+    corners = grid(2)
+    edges = np.array([[0.5, 0, 0], [0, 0.5, 1], [1, 1, 0.5]])
+    faces = np.array([[0.5, 0.5, 0], [0.3, 1, 0.7], [1, 0.2, 0.2]])
+    fr = uf.fracture(UNIT, sites=np.vstack([corners, edges, faces, [[0.5, 0.5, 0.5]]]))
+    assert_valid_tiling(fr, 1.0)
+
+
+@pytest.mark.parametrize("n", [1, 2])
+def test_one_and_two_shards(n):
+    fr = uf.fracture(UNIT, n=n, seed=0)
+    assert len(fr) == n
+    assert_valid_tiling(fr, 1.0)
+    if n == 1:
+        assert len(fr.shards[0].face_counts) == 6
+
+
+def test_duplicate_sites_are_a_clear_error():
+    sites = np.array([[0.2, 0.2, 0.2], [0.6, 0.6, 0.6], [0.2, 0.2, 0.2]])
+    with pytest.raises(uf.InputError, match="duplicate"):
+        uf.fracture(UNIT, sites=sites)
+
+
+def test_near_duplicate_sites_are_a_clear_error():
+    sites = np.array([[0.2, 0.2, 0.2], [0.6, 0.6, 0.6], [0.2, 0.2, 0.2 + 1e-12], [0.8, 0.1, 0.3]])
+    with pytest.raises(uf.InputError, match="sites 0 and 2"):
+        uf.fracture(UNIT, sites=sites)
+
+
+def test_sites_outside_are_a_clear_error():
+    with pytest.raises(uf.InputError, match="outside the solid"):
+        uf.fracture(UNIT, sites=np.array([[0.5, 0.5, 0.5], [1.5, 0.5, 0.5]]))
+
+
+@pytest.mark.parametrize("bad", [0, -3, 2.5, "7", True])
+def test_bad_counts_are_a_clear_error(bad):
+    with pytest.raises(uf.InputError, match="number of pieces"):
+        uf.fracture(UNIT, n=bad)
+
+
+def test_thin_slab():
+    slab = uf.Box(size=(1000.0, 1000.0, 1.0))
+    assert_valid_tiling(uf.fracture(slab, n=200, seed=4), 1e6, rel=1e-11)
+
+
+@pytest.mark.parametrize("scale", [1e-3, 1e4])
+def test_scaled_coordinates(scale):
+    box = uf.Box(size=(scale, 2 * scale, scale), center=(3 * scale, 0, 0))
+    fr = uf.fracture(box, n=100, seed=6)
+    assert_valid_tiling(fr, 2 * scale**3)
+    ref = uf.fracture(uf.Box(size=(1, 2, 1), center=(3, 0, 0)), sites=fr.sites / scale)
+    assert np.allclose(fr.volumes / scale**3, ref.volumes, rtol=1e-9)
+
+
+points = st.lists(
+    st.tuples(*[st.floats(0.0, 1.0, allow_nan=False, width=64)] * 3), min_size=1, max_size=40
+)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(points)
+def test_random_sites_tile_or_refuse(pts):
+    sites = np.array(pts, dtype=float)
+    try:
+        fr = uf.fracture(UNIT, sites=sites)
+    except uf.InputError as e:  # only duplicates may be refused
+        assert "duplicate" in str(e)
+        return
+    assert_valid_tiling(fr, 1.0, rel=1e-11)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 4), st.integers(0, 2**31 - 1), st.floats(0.0, 1.0))
+def test_snapped_lattice_sites_tile(k, seed, keep):
+    """Sites drawn from a coarse lattice (ties everywhere: co-spherical, co-planar, on the surface)."""
+    rng = np.random.default_rng(seed)
+    g = grid(k + 1)
+    sites = g[rng.random(len(g)) < max(keep, 1.0 / len(g))]
+    if len(sites) == 0:
+        sites = g[:1]
+    assert_valid_tiling(uf.fracture(UNIT, sites=sites), 1.0, rel=1e-11)

@@ -1,0 +1,104 @@
+"""The fracture core: exact tiling, crack-free shared faces, true Voronoi cells, mass properties."""
+import numpy as np
+import pytest
+import trimesh
+
+import usdfracture as uf
+from checks import assert_valid_tiling, reference_cell_volume, shard_faces, shared_faces_identical
+
+
+def test_box_tiles_exactly():
+    fr = uf.fracture(uf.Box(), n=300, seed=3)
+    assert len(fr.shards) == 300
+    assert_valid_tiling(fr, 1.0)
+
+
+def test_same_seed_same_shards_other_seed_other_shards():
+    a = uf.fracture(uf.Box(), n=40, seed=7)
+    b = uf.fracture(uf.Box(), n=40, seed=7)
+    c = uf.fracture(uf.Box(), n=40, seed=8)
+    assert np.array_equal(a.sites, b.sites) and not np.array_equal(a.sites, c.sites)
+    assert all(np.array_equal(x.points, y.points) and np.array_equal(x.face_indices, y.face_indices)
+               for x, y in zip(a.shards, b.shards))
+
+
+def test_cells_match_an_independent_voronoi_reference():
+    box = uf.Box(size=(2.0, 1.0, 0.5), center=(0.3, -0.2, 1.0))
+    fr = uf.fracture(box, n=40, seed=11)
+    for i in range(len(fr)):
+        ref = reference_cell_volume(fr.sites, i, box.normals, box.offsets)
+        assert fr.shards[i].volume == pytest.approx(ref, rel=1e-9)
+
+
+def test_each_point_of_a_shard_is_nearest_its_own_site():
+    fr = uf.fracture(uf.Box(), n=60, seed=2)
+    for s in fr.shards:
+        d = np.linalg.norm(s.points[:, None, :] - fr.sites[None, :, :], axis=2)
+        own = d[:, s.index]
+        assert np.all(own <= d.min(axis=1) + 1e-12)
+
+
+def test_shards_are_convex_and_faces_know_their_neighbours():
+    fr = uf.fracture(uf.Box(), n=50, seed=5)
+    for s in fr.shards:
+        for f, nb in zip(shard_faces(s), s.face_neighbors):
+            p = s.points[f]
+            normal = np.cross(p[1] - p[0], p[2] - p[0])
+            normal /= np.linalg.norm(normal)
+            assert np.all((s.points - p[0]) @ normal <= 1e-12)
+            if nb >= 0:  # the face is the bisector plane of the two sites
+                mid = 0.5 * (fr.sites[s.index] + fr.sites[nb])
+                axis = fr.sites[nb] - fr.sites[s.index]
+                assert np.allclose((p - mid) @ axis, 0.0, atol=1e-12)
+                assert normal @ axis > 0  # outward: towards the neighbour
+            else:  # on the box surface
+                assert np.min(np.abs(fr.solid.normals @ normal - 1.0)) < 1e-12
+        assert set(s.neighbors.tolist()) == set(s.face_neighbors[s.face_neighbors >= 0].tolist())
+
+
+def test_mass_properties_match_trimesh():
+    fr = uf.fracture(uf.Box(size=(1, 2, 3)), n=30, seed=1, density=2500.0)
+    for s in fr.shards:
+        tris = [(f[0], f[i], f[i + 1]) for f in shard_faces(s) for i in range(1, len(f) - 1)]
+        mesh = trimesh.Trimesh(s.points, tris, process=False)
+        mesh.density = 2500.0
+        assert s.volume == pytest.approx(mesh.volume, rel=1e-12)
+        assert s.mass == pytest.approx(mesh.mass, rel=1e-12)
+        assert np.allclose(s.center_of_mass, mesh.center_mass, atol=1e-13)
+        assert np.allclose(s.inertia, mesh.moment_inertia, rtol=1e-9, atol=1e-12 * np.abs(s.inertia).max())
+        r, m = s.principal_axes, s.principal_moments
+        assert np.allclose(r @ np.diag(m) @ r.T, s.inertia, atol=1e-12 * m.max())
+        assert np.linalg.det(r) == pytest.approx(1.0)
+
+
+def test_oriented_box_and_convex_mesh():
+    rot = trimesh.transformations.rotation_matrix(0.7, [1, 2, 3])[:3, :3]
+    box = uf.Box(size=(1.0, 0.4, 2.0), center=(5, 0, -1), rotation=rot)
+    assert_valid_tiling(uf.fracture(box, n=80, seed=0), 0.8)
+    ico = trimesh.creation.icosphere(subdivisions=2, radius=0.5)
+    fr = uf.fracture(ico, n=60, seed=0)
+    assert_valid_tiling(fr, ico.volume, rel=1e-11)
+
+
+def test_planes_as_input():
+    normals = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1], [1, 1, 1]], float)
+    offsets = np.array([1, 1, 1, 1, 1, 1, 1.5])
+    fr = uf.fracture((normals, offsets), n=40, seed=0)
+    corner = 1.5**3 / 6  # x + y + z <= 1.5 cuts a corner tetrahedron with legs 1.5 off the cube
+    assert_valid_tiling(fr, 8.0 - corner, rel=1e-11)
+
+
+def test_given_sites_keep_their_order():
+    sites = np.array([[0.1, 0.1, 0.1], [0.9, 0.2, 0.5], [0.5, 0.8, 0.3]])
+    fr = uf.fracture(uf.Box(center=(0.5, 0.5, 0.5)), sites=sites)
+    assert np.array_equal(fr.sites, sites)
+    for i, s in enumerate(fr.shards):
+        assert np.array_equal(s.site, sites[i])
+
+
+def test_shared_face_vertices_are_the_same_numbers():
+    fr = uf.fracture(uf.Box(), n=100, seed=9)
+    assert shared_faces_identical(fr)
+    # and globally: a shard's vertex is one entry of the shared vertex array
+    ids = np.concatenate([s.global_vertex_ids for s in fr.shards])
+    assert np.array_equal(fr.complex.vertices[ids], np.concatenate([s.points for s in fr.shards]))

@@ -1,0 +1,25 @@
+"""usdfracture: pre-fractured physics assets from USD, without a DCC.
+
+    import usdfracture as uf
+    fr = uf.fracture(uf.Box(), n=50, seed=0)
+    fr.shards[0].points, fr.shards[0].volume, fr.shards[0].inertia
+"""
+from .errors import FractureError, InputError, UsdFractureError
+from .fracture import fracture
+from .shards import SOURCE_SURFACE, Fracture, Shard
+from .solids import Box, ConvexSolid, convex_from_planes, convex_from_trimesh
+
+__all__ = [
+    "Box",
+    "ConvexSolid",
+    "Fracture",
+    "FractureError",
+    "InputError",
+    "SOURCE_SURFACE",
+    "Shard",
+    "UsdFractureError",
+    "convex_from_planes",
+    "convex_from_trimesh",
+    "fracture",
+]
+__version__ = "0.1.0"

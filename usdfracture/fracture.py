@@ -1,0 +1,41 @@
+"""``fracture``: Voronoi shards of a convex solid."""
+from __future__ import annotations
+
+import numpy as np
+
+from . import sites as site_methods
+from .errors import InputError
+from .shards import Fracture
+from .solids import as_solid
+from .voronoi import voronoi_cells
+
+
+def fracture(solid, n=None, *, seed: int = 0, sites=None, method: str = "uniform", impact=None,
+             density: float = 1.0) -> Fracture:
+    """Cut a convex solid into Voronoi shards.
+
+    solid: ``usdfracture.Box(...)``, a convex ``trimesh.Trimesh``, a ``ConvexSolid`` or a
+        ``(normals, offsets)`` pair of half-spaces ``normals @ x <= offsets``.
+    n: number of shards (sites drawn by ``method`` with ``seed``); omit it when ``sites`` is given.
+    sites: (n, 3) points inside or on the solid, one shard each, in the given order.
+    method: ``uniform``, ``clustered`` or ``impact`` (``impact`` is the point where it hits).
+    density: mass per unit volume for the shards' ``mass`` and ``inertia``.
+    """
+    solid = as_solid(solid)
+    if not np.isfinite(density) or density <= 0:
+        raise InputError(f"density must be a positive number, got {density!r}")
+    if sites is not None:
+        pts = np.asarray(sites, dtype=np.float64)
+        if n is not None and n != len(pts):
+            raise InputError(f"n={n} but {len(pts)} sites were given; give one or the other")
+        method_name = "given"
+    else:
+        if n is None:
+            raise InputError("give the number of shards n, or the sites")
+        options = {"point": impact} if method == "impact" else {}
+        if impact is not None and method != "impact":
+            raise InputError("an impact point only applies to method='impact'")
+        pts = site_methods.generate(solid, n, method, seed, **options)
+        method_name = method
+    cells = voronoi_cells(pts, solid)
+    return Fracture(solid, pts, cells, density=density, seed=seed if sites is None else None, method=method_name)

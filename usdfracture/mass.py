@@ -1,0 +1,71 @@
+"""Exact mass properties of closed polyhedra: volume, centre of mass, inertia, principal axes.
+
+Closed-form integrals over the tetrahedra that join a reference point to each triangle of a fan
+triangulation of the faces (divergence theorem); no sampling. Polygons need not be triangles, and
+the result is exact for any closed, consistently wound surface.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def fan_triangles(offsets: np.ndarray, fverts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Fan triangulation of polygons given in CSR form.
+
+    offsets: (nf + 1,) int; fverts: (m,) int vertex indices.
+    Returns (tris (t, 3) int, face (t,) int): triangle (v0, vi, vi+1) of each polygon, in order.
+    """
+    sizes = np.diff(offsets)
+    n_tri = np.maximum(sizes - 2, 0)
+    face = np.repeat(np.arange(len(sizes)), n_tri)
+    first = offsets[:-1][face]
+    local = np.arange(len(face)) - np.repeat(np.cumsum(n_tri) - n_tri, n_tri) + 1
+    tris = np.stack([fverts[first], fverts[first + local], fverts[first + local + 1]], axis=1)
+    return tris, face
+
+
+def polyhedra_mass_properties(vertices, tris, tri_body, n_bodies, origin):
+    """Volume, centre of mass and inertia (unit density) of closed polyhedra given by triangles.
+
+    vertices: (nv, 3) float64; tris: (t, 3) int, wound counter-clockwise seen from outside;
+    tri_body: (t,) int body of each triangle; origin: (n_bodies, 3) a point near each body (for
+    precision; any point gives the same result in exact arithmetic).
+    Returns (volume (n,), center_of_mass (n, 3), inertia (n, 3, 3) about the centre of mass).
+    """
+    o = origin[tri_body]
+    a = vertices[tris[:, 0]] - o
+    b = vertices[tris[:, 1]] - o
+    c = vertices[tris[:, 2]] - o
+    det = np.einsum("ij,ij->i", a, np.cross(b, c))
+    volume = np.bincount(tri_body, det, minlength=n_bodies) / 6.0
+    s = a + b + c
+    first = np.stack([np.bincount(tri_body, det * s[:, k], minlength=n_bodies) for k in range(3)], axis=1) / 24.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        com_rel = first / volume[:, None]
+    second = np.empty((n_bodies, 3, 3))
+    for i in range(3):
+        for j in range(i, 3):
+            term = a[:, i] * a[:, j] + b[:, i] * b[:, j] + c[:, i] * c[:, j] + s[:, i] * s[:, j]
+            second[:, i, j] = second[:, j, i] = np.bincount(tri_body, det * term, minlength=n_bodies) / 120.0
+    second -= volume[:, None, None] * com_rel[:, :, None] * com_rel[:, None, :]
+    trace = np.trace(second, axis1=1, axis2=2)
+    inertia = trace[:, None, None] * np.eye(3) - second
+    return volume, com_rel + origin, inertia
+
+
+def principal_axes(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Principal moments (n, 3), ascending, and axes (n, 3, 3) as columns of proper rotations."""
+    moments, axes = np.linalg.eigh(inertia)
+    flip = np.linalg.det(axes) < 0
+    axes[flip, :, 2] *= -1.0
+    return moments, axes
+
+
+def rotation_to_quaternion(rot: np.ndarray) -> np.ndarray:
+    """(n, 4) unit quaternions (w, x, y, z), w >= 0, of rotation matrices (n, 3, 3)."""
+    from scipy.spatial.transform import Rotation
+
+    xyzw = Rotation.from_matrix(rot).as_quat()
+    wxyz = np.concatenate([xyzw[:, 3:], xyzw[:, :3]], axis=1)
+    wxyz[wxyz[:, 0] < 0] *= -1.0
+    return wxyz

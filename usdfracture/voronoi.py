@@ -1,0 +1,587 @@
+"""Voronoi cells of sites inside a convex solid, built as one shared polyhedral complex.
+
+Method: the Delaunay triangulation (Qhull, through SciPy) of the sites plus eight far "sentinel"
+points gives the Voronoi diagram as its dual: a Voronoi vertex per tetrahedron (its circumcentre)
+and a Voronoi face per Delaunay edge (the ring of tetrahedra around it). The sentinels are so far
+away that they change no cell inside the solid, but close every cell. The complex is then clipped
+by each plane of the solid in one vectorised pass per plane.
+
+Every vertex is stored once and referenced by index from every face that uses it, and every face
+is stored once for the two cells it separates, so neighbouring cells share bit-identical vertex
+coordinates: the crack width is exactly zero by construction.
+
+Degenerate input (co-spherical sites such as a regular grid, sites on the solid's faces) is handled
+by taking the circumcentre of flat tetrahedra from Qhull's merged facet hyperplane, merging
+circumcentres of adjacent tetrahedra that coincide within tolerance, dropping faces of zero area
+and splitting the edges of their neighbours where such a face leaves a T-junction.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import FractureError, InputError
+from .solids import ConvexSolid
+
+#: relative tolerances, scaled by the solid's size (bounding-box diagonal)
+MERGE_TOL = 1e-10  # circumcentres closer than this are one Voronoi vertex
+SNAP_TOL = 1e-12  # vertices closer than this to a clipping plane lie on it
+FLAT_TET = 1e-8  # tetrahedra with |det| below this times (edge length)^3 are flat
+MIN_SITE_SEPARATION = 1e-9  # sites closer than this are rejected as duplicates
+
+# the six edges of a tetrahedron as local vertex indices (i, j) and the opposite edge (k, l)
+_EDGE_I = np.array([0, 0, 0, 1, 1, 2])
+_EDGE_J = np.array([1, 2, 3, 2, 3, 3])
+_EDGE_K = np.array([2, 1, 1, 0, 0, 0])
+_EDGE_L = np.array([3, 3, 2, 3, 2, 1])
+
+
+@dataclass
+class CellComplex:
+    """Convex cells that share vertices and faces.
+
+    vertices: (nv, 3) float64 coordinates.
+    face_offsets: (nf + 1,) int64, face ``f`` uses ``face_vertices[face_offsets[f]:face_offsets[f+1]]``.
+    face_vertices: (m,) int64 vertex indices; each face is a convex polygon.
+    face_cells: (nf, 2) int64, the cell the face bounds and the cell across it. The polygon winds
+        counter-clockwise seen from outside the first cell (its normal points into the second).
+        A negative second cell ``-1 - k`` means the face lies on plane ``k`` of the solid.
+    """
+
+    vertices: np.ndarray
+    face_offsets: np.ndarray
+    face_vertices: np.ndarray
+    face_cells: np.ndarray
+
+    @property
+    def n_faces(self) -> int:
+        return len(self.face_cells)
+
+    def face_sizes(self) -> np.ndarray:
+        return np.diff(self.face_offsets)
+
+
+def check_sites(sites: np.ndarray, solid: ConvexSolid) -> np.ndarray:
+    """Validate sites (n, 3): finite, inside or on the solid (duplicates are caught on the triangulation)."""
+    sites = np.ascontiguousarray(sites, dtype=np.float64)
+    if sites.ndim != 2 or sites.shape[1] != 3:
+        raise InputError(f"sites must be an (n, 3) array, got shape {sites.shape}")
+    if len(sites) < 1:
+        raise InputError("at least one site is needed (n >= 1)")
+    if not np.all(np.isfinite(sites)):
+        raise InputError("sites contain NaN or infinite coordinates")
+    scale = solid.scale
+    outside = np.flatnonzero(solid.signed_distance_bound(sites) > SNAP_TOL * scale)
+    if len(outside):
+        i = int(outside[0])
+        raise InputError(
+            f"{len(outside)} site(s) lie outside the solid (first: site {i} at {sites[i].tolist()}); "
+            "give sites inside the solid or on its surface"
+        )
+    return sites
+
+
+def voronoi_cells(sites: np.ndarray, solid: ConvexSolid) -> CellComplex:
+    """The Voronoi cells of ``sites`` (n, 3) clipped to ``solid``; cell ``i`` belongs to site ``i``."""
+    sites = check_sites(sites, solid)
+    scale = solid.scale
+    cx = _delaunay_dual(sites, solid)
+    inner, boundary = _split_at_boundary(cx, solid, SNAP_TOL * scale)
+    for k, (normal, offset) in enumerate(zip(solid.normals, solid.offsets)):
+        boundary = clip_by_plane(boundary, normal, offset, k, SNAP_TOL * scale, len(sites))
+    cx = _compact(_concat(inner, boundary))
+    if np.any(cx.face_cells[:, 1] >= len(sites)):
+        raise FractureError("internal error: a sentinel cell reaches into the solid")
+    return cx
+
+
+# --------------------------------------------------------------------------- Delaunay dual
+
+
+def _sentinels(solid: ConvexSolid) -> np.ndarray:
+    """(8, 3) points farther from the solid than its diameter, enclosing it (slightly irregular)."""
+    lo, hi = solid.bounds
+    centre = (lo + hi) / 2.0
+    reach = 4.0 * max(solid.scale, np.finfo(float).tiny)
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+    jitter = 1.0 + 0.01 * np.array([0.13, 0.37, 0.71, 0.29, 0.53, 0.97, 0.11, 0.83])
+    return centre + reach * signs * jitter[:, None] * np.array([1.0, 1.031, 0.977])
+
+
+def _circumcentres(points, simplices, equations, paraboloid_scale) -> np.ndarray:
+    """(t, 3) circumcentres; flat tetrahedra take theirs from Qhull's (merged) facet hyperplane."""
+    a = points[simplices[:, 0]]
+    b = points[simplices[:, 1]] - a
+    c = points[simplices[:, 2]] - a
+    d = points[simplices[:, 3]] - a
+    cd, db, bc = np.cross(c, d), np.cross(d, b), np.cross(b, c)
+    det = np.einsum("ij,ij->i", b, cd)
+    num = (
+        np.einsum("ij,ij->i", b, b)[:, None] * cd
+        + np.einsum("ij,ij->i", c, c)[:, None] * db
+        + np.einsum("ij,ij->i", d, d)[:, None] * bc
+    )
+    edge = np.sqrt(np.maximum(np.maximum((b * b).sum(1), (c * c).sum(1)), (d * d).sum(1)))
+    flat = np.abs(det) <= FLAT_TET * edge**3
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cc = a + num / (2.0 * det)[:, None]
+    if flat.any():
+        eq = equations[flat]
+        cc[flat] = -eq[:, :3] / (2.0 * eq[:, 3:4] * paraboloid_scale)
+    return cc
+
+
+def _merge_labels(cc: np.ndarray, neighbors: np.ndarray, tol: float):
+    """(t,) label of each tetrahedron's Voronoi vertex: adjacent coincident circumcentres share one.
+
+    Returns None when no two circumcentres coincide (the usual case for random sites).
+    """
+    t = np.repeat(np.arange(len(cc)), 4)
+    nb = neighbors.reshape(-1)
+    ok = nb > t
+    t, nb = t[ok], nb[ok]
+    close = np.einsum("ij,ij->i", cc[t] - cc[nb], cc[t] - cc[nb]) <= tol * tol
+    if not close.any():
+        return None
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    graph = coo_matrix((np.ones(close.sum()), (t[close], nb[close])), shape=(len(cc), len(cc)))
+    _, labels = connected_components(graph, directed=False)
+    return labels
+
+
+def _delaunay_dual(sites: np.ndarray, solid: ConvexSolid) -> CellComplex:
+    """The unclipped Voronoi complex of the sites (cells of sentinels appear only as neighbours)."""
+    from scipy.spatial import Delaunay
+
+    n = len(sites)
+    points = np.vstack([sites, _sentinels(solid)])
+    tri = Delaunay(points)
+    if len(tri.coplanar):
+        i, j = int(tri.coplanar[0, 0]), int(tri.coplanar[0, 2])
+        raise InputError(
+            f"{len(tri.coplanar)} site(s) coincide with others (first: site {i} with site {j}); "
+            "remove duplicate sites"
+        )
+    simplices = tri.simplices.astype(np.int64)
+    cc = _circumcentres(points, simplices, tri.equations, tri.paraboloid_scale)
+    labels = _merge_labels(cc, tri.neighbors, MERGE_TOL * solid.scale)
+    merged = labels is not None
+    if merged:
+        counts = np.bincount(labels)
+        vertices = np.stack([np.bincount(labels, cc[:, k]) for k in range(3)], axis=1) / counts[:, None]
+    else:
+        vertices = cc
+
+    (offsets, fverts), cells, ccw = _edge_rings(points, simplices, tri.neighbors, n)
+    _reject_close_sites(points, cells, n, MIN_SITE_SEPARATION * solid.scale)
+    if merged:
+        fverts = labels[fverts]
+    cx = _orient_faces(CellComplex(vertices, offsets, fverts, cells), points, ccw)
+    if merged:
+        offsets, fverts = _drop_repeats(cx.face_offsets[:-1], cx.face_vertices)
+        cx = CellComplex(vertices, offsets, fverts, cells)
+    if merged:
+        cx = _select_faces(cx, np.diff(offsets) >= 3)
+        cx = _remove_flat_faces(cx, MERGE_TOL * solid.scale)
+    return cx
+
+
+def _edge_rings(points, simplices, neighbors, n_sites):
+    """The ring of tetrahedra around every Delaunay edge that touches a site.
+
+    Returns ((offsets (nf + 1,), tetrahedra (m,)), cells (nf, 2), ccw (nf,)): face ``f`` is the
+    cycle of tetrahedra around edge ``cells[f] = (lo, hi)`` in walking order; ``ccw`` is the sign of
+    that order about the axis lo -> hi (+1 counter-clockwise, -1 clockwise, 0 undecided: the start
+    tetrahedron is flat).
+    The walk steps from a tetrahedron to the neighbour across the face that contains the edge and
+    the link vertex it did not enter by, so it needs no geometry and is exact for flat tetrahedra.
+    """
+    va = simplices[:, _EDGE_I].reshape(-1)
+    vb = simplices[:, _EDGE_J].reshape(-1)
+    lo, hi = np.minimum(va, vb), np.maximum(va, vb)
+    n_pts = len(points)
+    key = lo * n_pts + hi
+    key[lo >= n_sites] = -1  # edges between sentinels bound no site's cell
+    order = np.argsort(key, kind="stable")
+    key = key[order]
+    first = np.flatnonzero(np.r_[True, key[1:] != key[:-1]] & (key >= 0))
+    inc = order[first]
+    start_tet = inc // 6
+    e = inc % 6
+    lo, hi = key[first] // n_pts, key[first] % n_pts
+    v_in = simplices[start_tet, _EDGE_K[e]]
+    v_first_out = simplices[start_tet, _EDGE_L[e]]
+    n_faces = len(first)
+    # the walk leaves the start through the face (lo, hi, v_first_out): counter-clockwise about
+    # lo -> hi when (lo, hi, v_in, v_first_out) is positively oriented
+    p0 = points[lo]
+    axis, r_in, r_out = points[hi] - p0, points[v_in] - p0, points[v_first_out] - p0
+    det = np.einsum("ij,ij->i", axis, np.cross(r_in, r_out))
+    size = np.maximum(np.abs(axis).max(1), np.maximum(np.abs(r_in).max(1), np.abs(r_out).max(1)))
+    ccw = np.sign(det).astype(np.int64)
+    ccw[np.abs(det) <= FLAT_TET * size**3] = 0
+
+    rows_g, rows_step, rows_tet = [np.arange(n_faces)], [np.zeros(n_faces, np.int64)], [start_tet]
+    g = np.arange(n_faces)
+    cur = start_tet
+    glo, ghi, t0 = lo, hi, start_tet
+    step = 0
+    while len(g):
+        step += 1
+        tet_v = simplices[cur]
+        slot = np.argmax(tet_v == v_in[:, None], axis=1)
+        v_out = tet_v.sum(axis=1) - glo - ghi - v_in
+        cur = neighbors[cur, slot]
+        if np.any(cur < 0):
+            raise FractureError("internal error: an open ring of tetrahedra around a site's edge")
+        going = cur != t0
+        g, cur, v_in, glo, ghi, t0 = g[going], cur[going], v_out[going], glo[going], ghi[going], t0[going]
+        rows_g.append(g)
+        rows_step.append(np.full(len(g), step, np.int64))
+        rows_tet.append(cur)
+        if step > 10_000:
+            raise FractureError("internal error: a ring of tetrahedra does not close")
+    g = np.concatenate(rows_g)
+    sizes = np.bincount(g, minlength=n_faces)
+    offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
+    ring = np.empty(len(g), np.int64)
+    ring[offsets[g] + np.concatenate(rows_step)] = np.concatenate(rows_tet)
+    return (offsets, ring), np.stack([lo, hi], axis=1), ccw
+
+
+def _reject_close_sites(points, cells, n_sites, tol):
+    """Raise if two sites are closer than ``tol``; the closest pair of sites is always a Delaunay edge."""
+    both = cells[:, 1] < n_sites
+    lo, hi = cells[both, 0], cells[both, 1]
+    d2 = np.einsum("ij,ij->i", points[hi] - points[lo], points[hi] - points[lo])
+    close = np.flatnonzero(d2 <= tol * tol)
+    if len(close):
+        i, j = int(lo[close[0]]), int(hi[close[0]])
+        raise InputError(
+            f"{len(close)} pair(s) of sites coincide within {MIN_SITE_SEPARATION:g} of the solid's size "
+            f"(first: sites {i} and {j}, {np.sqrt(d2[close[0]]):.3g} apart); remove duplicate sites"
+        )
+
+
+def _orient_faces(cx: CellComplex, points: np.ndarray, ccw: np.ndarray) -> CellComplex:
+    """Wind every face so its normal points from its first cell's site to the second's.
+
+    ccw: (nf,) walking direction of each ring (see ``_edge_rings``); where it is 0 the direction is
+    read from the polygon's vector area instead.
+    """
+    flip = ccw < 0
+    undecided = np.flatnonzero(ccw == 0)
+    if len(undecided):
+        sub = _select_faces(cx, ccw == 0)
+        area = face_vector_areas(sub.vertices, sub.face_offsets, sub.face_vertices)
+        c0, c1 = sub.face_cells[:, 0], sub.face_cells[:, 1]
+        flip[undecided] = np.einsum("ij,ij->i", area, points[c1] - points[c0]) < 0
+    if not flip.any():
+        return cx
+    sizes = cx.face_sizes()
+    face = np.repeat(np.arange(len(sizes)), sizes)
+    local = np.arange(len(cx.face_vertices)) - cx.face_offsets[face]
+    src = np.where(flip[face], cx.face_offsets[face] + sizes[face] - 1 - local, np.arange(len(face)))
+    return CellComplex(cx.vertices, cx.face_offsets, cx.face_vertices[src], cx.face_cells)
+
+
+def _drop_repeats(start: np.ndarray, vid: np.ndarray):
+    """Polygons given as groups of ``vid`` starting at ``start``, with cyclic repeats removed.
+
+    Returns (offsets (nf + 1,), vertices (m,)).
+    """
+    m = len(vid)
+    end = np.r_[start[1:], m]
+    group = np.repeat(np.arange(len(start)), end - start)
+    prev = np.arange(m) - 1
+    prev[start] = end - 1
+    keep = vid != vid[prev]
+    counts = np.bincount(group[keep], minlength=len(start))
+    offsets = np.r_[0, np.cumsum(counts)].astype(np.int64)
+    return offsets, vid[keep].astype(np.int64)
+
+
+def _select_faces(cx: CellComplex, mask: np.ndarray) -> CellComplex:
+    """A complex with only the faces where ``mask`` (nf,) is true."""
+    sizes = cx.face_sizes()
+    slot_mask = np.repeat(mask, sizes)
+    offsets = np.r_[0, np.cumsum(sizes[mask])].astype(np.int64)
+    return CellComplex(cx.vertices, offsets, cx.face_vertices[slot_mask], cx.face_cells[mask])
+
+
+def face_vector_areas(vertices, offsets, fverts) -> np.ndarray:
+    """(nf, 3) vector area of each polygon (normal times area), fanned from its first vertex."""
+    sizes = np.diff(offsets)
+    first = np.repeat(fverts[offsets[:-1]], sizes)
+    nxt = np.arange(len(fverts)) + 1
+    nxt[offsets[1:] - 1] = offsets[:-1]
+    p0 = vertices[first]
+    cross = np.cross(vertices[fverts] - p0, vertices[fverts[nxt]] - p0)
+    face = np.repeat(np.arange(len(sizes)), sizes)
+    return 0.5 * np.stack([np.bincount(face, cross[:, k], minlength=len(sizes)) for k in range(3)], axis=1)
+
+
+def face_perimeters(vertices, offsets, fverts) -> np.ndarray:
+    """(nf,) perimeter of each polygon."""
+    sizes = np.diff(offsets)
+    nxt = np.arange(len(fverts)) + 1
+    nxt[offsets[1:] - 1] = offsets[:-1]
+    length = np.linalg.norm(vertices[fverts[nxt]] - vertices[fverts], axis=1)
+    return np.bincount(np.repeat(np.arange(len(sizes)), sizes), length, minlength=len(sizes))
+
+
+def _remove_flat_faces(cx: CellComplex, tol: float) -> CellComplex:
+    """Drop faces of zero area (degenerate input) and split neighbouring edges they leave T-junctions on."""
+    area = np.linalg.norm(face_vector_areas(cx.vertices, cx.face_offsets, cx.face_vertices), axis=1)
+    flat = area <= tol * face_perimeters(cx.vertices, cx.face_offsets, cx.face_vertices)
+    if not flat.any():
+        return cx
+    sizes = cx.face_sizes()
+    flat_slots = np.repeat(flat, sizes)
+    loose = np.unique(cx.face_vertices[flat_slots])
+    cx = _select_faces(cx, ~flat)
+    return _split_edges_at(cx, loose, tol)
+
+
+def _split_edges_at(cx: CellComplex, candidates: np.ndarray, tol: float) -> CellComplex:
+    """Insert candidate vertices into every face edge they lie on (within ``tol``), in order."""
+    cand_pts = cx.vertices[candidates]
+    is_cand = np.zeros(len(cx.vertices), bool)
+    is_cand[candidates] = True
+    sizes = cx.face_sizes()
+    touched = np.flatnonzero(np.add.reduceat(is_cand[cx.face_vertices].astype(np.int64), cx.face_offsets[:-1]) > 0)
+    new_faces: dict[int, np.ndarray] = {}
+    for f in touched:
+        poly = cx.face_vertices[cx.face_offsets[f] : cx.face_offsets[f + 1]]
+        out: list[int] = []
+        changed = False
+        for i in range(len(poly)):
+            a, b = int(poly[i]), int(poly[(i + 1) % len(poly)])
+            out.append(a)
+            pa, pb = cx.vertices[a], cx.vertices[b]
+            seg = pb - pa
+            length2 = float(seg @ seg)
+            if length2 == 0.0:
+                continue
+            t = (cand_pts - pa) @ seg / length2
+            off = np.linalg.norm(cand_pts - (pa + t[:, None] * seg), axis=1)
+            hit = (t > 0) & (t < 1) & (off <= tol) & (candidates != a) & (candidates != b)
+            if hit.any():
+                changed = True
+                out.extend(int(v) for v in candidates[hit][np.argsort(t[hit], kind="stable")])
+        if changed:
+            new_faces[int(f)] = np.array(out, dtype=np.int64)
+    if not new_faces:
+        return cx
+    polys = [
+        new_faces.get(f, cx.face_vertices[cx.face_offsets[f] : cx.face_offsets[f + 1]]) for f in range(len(sizes))
+    ]
+    offsets = np.r_[0, np.cumsum([len(p) for p in polys])].astype(np.int64)
+    return CellComplex(cx.vertices, offsets, np.concatenate(polys), cx.face_cells)
+
+
+# --------------------------------------------------------------------------- clipping
+
+
+def _split_at_boundary(cx: CellComplex, solid: ConvexSolid, tol: float):
+    """(inner, boundary): faces with no vertex outside the solid, and the rest (which get clipped)."""
+    s_max = np.full(len(cx.vertices), -np.inf)
+    for lo in range(0, len(solid.normals), 64):
+        s_max = np.maximum(s_max, (cx.vertices @ solid.normals[lo : lo + 64].T - solid.offsets[lo : lo + 64]).max(1))
+    out = np.maximum.reduceat(s_max[cx.face_vertices], cx.face_offsets[:-1]) > tol
+    return _select_faces(cx, ~out), _select_faces(cx, out)
+
+
+def _concat(a: CellComplex, b: CellComplex) -> CellComplex:
+    """Faces of ``a`` then ``b``; ``b.vertices`` must extend ``a.vertices``."""
+    return CellComplex(
+        b.vertices,
+        np.r_[a.face_offsets, a.face_offsets[-1] + b.face_offsets[1:]],
+        np.r_[a.face_vertices, b.face_vertices],
+        np.vstack([a.face_cells, b.face_cells]),
+    )
+
+
+def clip_by_plane(cx: CellComplex, normal, offset, plane_id: int, tol: float, n_cells: int) -> CellComplex:
+    """Keep the part of every cell with ``normal . x <= offset``; cut cells ``< n_cells`` get a cap face.
+
+    Vertices within ``tol`` of the plane count as on it. A new vertex is made once per cut edge, so
+    the cells on both sides of a face, and all cells around an edge, share it. For a plane normal to
+    a coordinate axis, new vertices get that coordinate exactly.
+    """
+    normal = np.asarray(normal, dtype=np.float64)
+    s = cx.vertices @ normal - offset
+    s[np.abs(s) <= tol] = 0.0
+    out_v = s > 0
+    if not out_v.any():
+        return cx
+    sizes = cx.face_sizes()
+    starts = cx.face_offsets[:-1]
+    slot_s = s[cx.face_vertices]
+    any_out = np.maximum.reduceat(slot_s, starts) > 0
+    any_in = np.minimum.reduceat(slot_s, starts) < 0
+    if not any_out.any():
+        return cx
+    clipped = any_out & any_in
+    removed = any_out & ~any_in
+    cut_cells = np.unique(cx.face_cells[any_out].reshape(-1))
+    cut_cells = cut_cells[(cut_cells >= 0) & (cut_cells < n_cells)]
+
+    # clip the crossing faces slot by slot: keep inside/on vertices, add one vertex per crossing edge
+    face_of_slot = np.repeat(np.arange(len(sizes)), sizes)
+    slot_idx = np.flatnonzero(clipped[face_of_slot])
+    nxt_local = np.arange(len(cx.face_vertices)) + 1
+    nxt_local[cx.face_offsets[1:] - 1] = starts
+    a = cx.face_vertices[slot_idx]
+    b = cx.face_vertices[nxt_local[slot_idx]]
+    sa, sb = s[a], s[b]
+    emit_a = sa <= 0
+    cross = ((sa < 0) & (sb > 0)) | ((sa > 0) & (sb < 0))
+    lo, hi = np.minimum(a, b)[cross], np.maximum(a, b)[cross]
+    nv = len(cx.vertices)
+    ekey, inverse = np.unique(lo * nv + hi, return_inverse=True)
+    elo, ehi = ekey // nv, ekey % nv
+    t = s[elo] / (s[elo] - s[ehi])
+    new_pts = cx.vertices[elo] + (cx.vertices[ehi] - cx.vertices[elo]) * t[:, None]
+    axis = np.flatnonzero(np.abs(normal) == 1.0)
+    if len(axis) == 1:
+        new_pts[:, axis[0]] = offset * normal[axis[0]]
+    new_ids = nv + np.arange(len(ekey))
+    vertices = np.vstack([cx.vertices, new_pts])
+    s_all = np.r_[s, np.zeros(len(ekey))]
+
+    x_id = np.full(len(slot_idx), -1, dtype=np.int64)
+    x_id[cross] = new_ids[inverse]
+    emit = emit_a.astype(np.int64) + cross
+    out_pos = np.cumsum(emit) - emit
+    clip_verts = np.empty(int(emit.sum()), dtype=np.int64)
+    clip_verts[out_pos[emit_a]] = a[emit_a]
+    clip_verts[out_pos[cross] + emit_a[cross]] = x_id[cross]
+    clip_face = face_of_slot[slot_idx]
+    clip_sizes = np.bincount(clip_face, weights=emit, minlength=len(sizes)).astype(np.int64)
+
+    # assemble: untouched faces keep their slots, clipped faces take the new ones, removed go
+    keep_face = ~removed
+    new_sizes = np.where(clipped, clip_sizes, sizes)[keep_face]
+    untouched_slots = ~(clipped | removed)[face_of_slot]
+    faces_order = np.flatnonzero(keep_face)
+    # build the vertex list face by face in original order
+    src_sizes = np.where(clipped, clip_sizes, sizes)
+    total = np.r_[0, np.cumsum(src_sizes)]
+    fverts = np.empty(int(total[-1]), dtype=np.int64)
+    # untouched
+    u_faces = face_of_slot[untouched_slots]
+    u_pos = total[u_faces] + (np.flatnonzero(untouched_slots) - starts[u_faces])
+    fverts[u_pos] = cx.face_vertices[untouched_slots]
+    # clipped
+    c_first = np.r_[0, np.cumsum(clip_sizes[clipped])]
+    c_faces = np.repeat(np.flatnonzero(clipped), clip_sizes[clipped])
+    c_pos = total[c_faces] + (np.arange(len(clip_verts)) - np.repeat(c_first[:-1], clip_sizes[clipped]))
+    fverts[c_pos] = clip_verts
+    keep_slots = np.repeat(keep_face, src_sizes)
+    fverts = fverts[keep_slots]
+    offsets = np.r_[0, np.cumsum(new_sizes)].astype(np.int64)
+    cells = cx.face_cells[faces_order]
+    kept = CellComplex(vertices, offsets, fverts, cells)
+
+    caps = _caps(kept, s_all, cut_cells, normal, plane_id)
+    return _append_faces(kept, *caps)
+
+
+def _caps(cx: CellComplex, s: np.ndarray, cut_cells: np.ndarray, normal: np.ndarray, plane_id: int):
+    """Cap polygons on the plane for the cut cells: (offsets, vertices, face_cells) of the new faces."""
+    sizes = cx.face_sizes()
+    is_cut = np.zeros(int(max(cx.face_cells.max(), cut_cells.max(initial=0))) + 1, bool)
+    is_cut[cut_cells] = True
+    slot_face = np.repeat(np.arange(len(sizes)), sizes)
+    on = s[cx.face_vertices] == 0.0
+    cells_of_slot = []
+    verts_of_slot = []
+    for side in (0, 1):
+        c = cx.face_cells[slot_face, side]
+        sel = on & (c >= 0)
+        sel[sel] = is_cut[c[sel]]
+        cells_of_slot.append(c[sel])
+        verts_of_slot.append(cx.face_vertices[sel])
+    cell = np.concatenate(cells_of_slot)
+    vert = np.concatenate(verts_of_slot)
+    pair = np.unique(np.stack([cell, vert], axis=1), axis=0)
+    cell, vert = pair[:, 0], pair[:, 1]
+    start = np.flatnonzero(np.r_[True, cell[1:] != cell[:-1]])
+    counts = np.diff(np.r_[start, len(cell)])
+    pts = cx.vertices[vert]
+    centre = np.stack([np.add.reduceat(pts[:, k], start) for k in range(3)], axis=1) / counts[:, None]
+    helper = np.eye(3)[np.argmin(np.abs(normal))]
+    u = np.cross(normal, helper)
+    u /= np.linalg.norm(u)
+    w = np.cross(normal, u)
+    r = pts - np.repeat(centre, counts, axis=0)
+    angle = np.arctan2(r @ w, r @ u)
+    order = np.lexsort((angle, cell))
+    vert = vert[order]
+    good = counts >= 3
+    if not good.all():
+        raise FractureError(
+            f"a cell touches plane {plane_id} of the solid in fewer than 3 points; the sites are too degenerate"
+        )
+    offsets = np.r_[0, np.cumsum(counts)].astype(np.int64)
+    face_cells = np.stack([cell[start], np.full(len(start), -1 - plane_id)], axis=1)
+    return offsets, vert, face_cells
+
+
+def _append_faces(cx: CellComplex, offsets, fverts, face_cells) -> CellComplex:
+    return _concat(cx, CellComplex(cx.vertices, offsets, fverts, face_cells))
+
+
+def _compact(cx: CellComplex) -> CellComplex:
+    """Drop unreferenced vertices and renumber the rest in order of first use."""
+    used, first = np.unique(cx.face_vertices, return_index=True)
+    order = used[np.argsort(first, kind="stable")]
+    remap = np.empty(len(cx.vertices), dtype=np.int64)
+    remap[order] = np.arange(len(order))
+    return CellComplex(cx.vertices[order], cx.face_offsets, remap[cx.face_vertices], cx.face_cells)
+
+
+def cell_edges_closed(cx: CellComplex, n_cells: int) -> np.ndarray:
+    """(n_cells,) bool: every directed edge of a cell's faces is matched by its reverse exactly once."""
+    sizes = cx.face_sizes()
+    face = np.repeat(np.arange(len(sizes)), sizes)
+    nxt = np.arange(len(cx.face_vertices)) + 1
+    nxt[cx.face_offsets[1:] - 1] = cx.face_offsets[:-1]
+    a, b = cx.face_vertices, cx.face_vertices[nxt]
+    nv = len(cx.vertices)
+    c0, c1 = cx.face_cells[face, 0], cx.face_cells[face, 1]
+    inner = c1 >= 0
+    # directed edges as seen by each cell (reversed for the second cell of a face)
+    cell = np.r_[c0, c1[inner]]
+    u = np.r_[a, b[inner]]
+    v = np.r_[b, a[inner]]
+    fwd = (cell * nv + u) * nv + v
+    rev = (cell * nv + v) * nv + u
+    fwd_sorted = np.sort(fwd)
+    dup = fwd_sorted[1:] == fwd_sorted[:-1]
+    pos = np.searchsorted(fwd_sorted, rev)
+    matched = (pos < len(fwd_sorted)) & (fwd_sorted[np.minimum(pos, len(fwd_sorted) - 1)] == rev)
+    ok = np.ones(n_cells, bool)
+    ok[cell[~matched]] = False
+    if dup.any():
+        ok[(fwd_sorted[1:][dup] // nv) // nv] = False
+    return ok
+
+
+def _check_closed_cells(cx: CellComplex, n_cells: int) -> None:
+    """Raise if some cell is not a closed, consistently wound polyhedron, or has no faces."""
+    ok = cell_edges_closed(cx, n_cells)
+    present = np.zeros(n_cells, bool)
+    present[cx.face_cells[:, 0]] = True
+    inner = cx.face_cells[:, 1] >= 0
+    present[cx.face_cells[inner, 1]] = True
+    bad = np.flatnonzero(~(ok & present))
+    if len(bad):
+        raise FractureError(
+            f"{len(bad)} cell(s) are not closed polyhedra (first: cell {int(bad[0])}); "
+            "the sites are too degenerate for this solid"
+        )

@@ -4,6 +4,7 @@
     fr = uf.fracture(uf.Box(), n=50, seed=0)
     fr.shards[0].points, fr.shards[0].volume, fr.shards[0].inertia
 """
+from .build import build
 from .errors import FractureError, InputError, UsdFractureError
 from .fracture import fracture
 from .shards import SOURCE_SURFACE, Fracture, Shard
@@ -18,8 +19,21 @@ __all__ = [
     "SOURCE_SURFACE",
     "Shard",
     "UsdFractureError",
+    "build",
     "convex_from_planes",
     "convex_from_trimesh",
     "fracture",
 ]
 __version__ = "0.1.0"
+
+
+def _register_schema() -> None:
+    """Register the codeless FractureAPI schema with OpenUSD (must happen before stages open)."""
+    from importlib.resources import files
+
+    from pxr import Plug
+
+    Plug.Registry().RegisterPlugins(str(files("usdfracture.schemas")))
+
+
+_register_schema()

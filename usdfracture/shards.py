@@ -77,12 +77,14 @@ class Fracture:
 
     @cached_property
     def _mass(self):
+        return self.mass_properties(self.complex.vertices)
+
+    def mass_properties(self, vertices: np.ndarray):
+        """(volume (n,), centre of mass (n, 3), inertia (n, 3, 3) for unit density) of every shard,
+        computed with ``vertices`` (nv, 3) in place of the shared vertices (e.g. rounded to float32)."""
         inc = self._incidence
         tris, tri_inc = fan_triangles(inc["offsets"], inc["verts"])
-        vol, com, inertia = polyhedra_mass_properties(
-            self.complex.vertices, tris, inc["cell"][tri_inc], len(self), self.sites
-        )
-        return vol, com, inertia
+        return polyhedra_mass_properties(vertices, tris, inc["cell"][tri_inc], len(self), self.sites)
 
     # ---- whole-fracture arrays
     @property

@@ -487,12 +487,18 @@ def clip_by_plane(cx: CellComplex, normal, offset, plane_id: int, tol: float, n_
     cells = cx.face_cells[faces_order]
     kept = CellComplex(vertices, offsets, fverts, cells)
 
-    caps = _caps(kept, s_all, cut_cells, normal, plane_id)
+    # on-plane vertices of faces that are dropped whole still bound the caps of their cells
+    dropped_on = removed[face_of_slot] & (s[cx.face_vertices] == 0.0)
+    dropped = (cx.face_cells[face_of_slot[dropped_on]], cx.face_vertices[dropped_on])
+    caps = _caps(kept, s_all, cut_cells, normal, plane_id, dropped)
     return _append_faces(kept, *caps)
 
 
-def _caps(cx: CellComplex, s: np.ndarray, cut_cells: np.ndarray, normal: np.ndarray, plane_id: int):
-    """Cap polygons on the plane for the cut cells: (offsets, vertices, face_cells) of the new faces."""
+def _caps(cx: CellComplex, s: np.ndarray, cut_cells: np.ndarray, normal: np.ndarray, plane_id: int, dropped):
+    """Cap polygons on the plane for the cut cells: (offsets, vertices, face_cells) of the new faces.
+
+    dropped: ((k, 2) cells, (k,) vertices) on-plane vertices of faces removed whole by the cut.
+    """
     sizes = cx.face_sizes()
     is_cut = np.zeros(int(max(cx.face_cells.max(), cut_cells.max(initial=0))) + 1, bool)
     is_cut[cut_cells] = True
@@ -500,12 +506,16 @@ def _caps(cx: CellComplex, s: np.ndarray, cut_cells: np.ndarray, normal: np.ndar
     on = s[cx.face_vertices] == 0.0
     cells_of_slot = []
     verts_of_slot = []
+    drop_cells, drop_verts = dropped
     for side in (0, 1):
-        c = cx.face_cells[slot_face, side]
-        sel = on & (c >= 0)
-        sel[sel] = is_cut[c[sel]]
-        cells_of_slot.append(c[sel])
-        verts_of_slot.append(cx.face_vertices[sel])
+        for cell_ids, vert_ids, mask in (
+            (cx.face_cells[slot_face, side], cx.face_vertices, on),
+            (drop_cells[:, side], drop_verts, np.ones(len(drop_verts), bool)),
+        ):
+            sel = mask & (cell_ids >= 0) & (cell_ids < len(is_cut))
+            sel[sel] = is_cut[cell_ids[sel]]
+            cells_of_slot.append(cell_ids[sel])
+            verts_of_slot.append(vert_ids[sel])
     cell = np.concatenate(cells_of_slot)
     vert = np.concatenate(verts_of_slot)
     pair = np.unique(np.stack([cell, vert], axis=1), axis=0)

@@ -1,0 +1,339 @@
+"""The shard stage: one Mesh prim per shard with UsdPhysics rigid-body, collision and mass data.
+
+Written through ``Sdf`` prim and attribute specs inside one ``Sdf.ChangeBlock`` (2-3x faster than
+``UsdGeom`` calls), into an anonymous layer that is exported to a temporary file and moved into
+place, so a failed build leaves no partial output.
+
+Layout (``Name`` is the source prim's name, ``Parent`` its parent):
+
+    over Parent (variants = {fracture = "fractured"})   # switch intact / fractured in one selection
+        variantSet "fracture": "fractured" hides the source from rendering and physics,
+                               "intact" deactivates the fracture root
+        def Xform "Name_fractured" (FractureAPI)      # seed, count, method, source prim and volume
+            def Scope "Looks" { def Material "Interior" }   # only when no material is given
+            def Mesh "Shard_0000" (PhysicsRigidBodyAPI, PhysicsCollisionAPI,
+                                    PhysicsMeshCollisionAPI, PhysicsMassAPI)
+                GeomSubset "surface", "interior"       # source faces / cut faces, materialBind
+
+Shard points are stored in the fracture root's frame (the source prim's parent), not re-centred on
+each shard: a vertex shared by two shards is then the same float32 number in both, so the stored
+crack width is exactly 0. Mass properties are computed from the float32 points actually stored.
+"""
+from __future__ import annotations
+
+import os
+import tempfile
+
+import numpy as np
+
+from .errors import InputError
+from .mass import principal_axes, rotation_to_quaternion
+from .shards import Fracture
+from .source import DEFAULT_DENSITY_SI, Source
+
+OUTPUT_EXTENSIONS = (".usda", ".usdc", ".usd", ".usdz")
+INTERIOR_COLOR = (0.55, 0.5, 0.45)
+
+
+def stage_density(source: Source, density_si: float | None) -> float:
+    """Density in the stage's units (mass units per cubed distance unit)."""
+    if density_si is not None:
+        if not np.isfinite(density_si) or density_si <= 0:
+            raise InputError(f"--density must be a positive number of kg/m^3, got {density_si}")
+        return density_si * source.meters_per_unit**3 / source.kilograms_per_unit
+    if source.density is not None:
+        return source.density
+    return DEFAULT_DENSITY_SI * source.meters_per_unit**3 / source.kilograms_per_unit
+
+
+def check_output_path(source_path: str, out: str) -> str:
+    """Validate the output path: a USD extension, not the source, in a writable directory."""
+    ext = os.path.splitext(out)[1].lower()
+    if ext not in OUTPUT_EXTENSIONS:
+        raise InputError(f"-o {out}: the output must end in one of {', '.join(OUTPUT_EXTENSIONS)}")
+    if os.path.abspath(out) == os.path.abspath(source_path) or (
+        os.path.exists(out) and os.path.samefile(out, source_path)
+    ):
+        raise InputError(f"-o {out}: the output would overwrite the source; choose another path")
+    folder = os.path.dirname(os.path.abspath(out))
+    if not os.path.isdir(folder):
+        raise InputError(f"-o {out}: the directory {folder} does not exist")
+    if not os.access(folder, os.W_OK):
+        raise InputError(f"-o {out}: the directory {folder} is not writable")
+    return out
+
+
+def default_output_path(source_path: str, ext: str = ".usda") -> str:
+    """``cube.usda`` -> ``cube.fractured.usda`` next to the source."""
+    stem = os.path.splitext(source_path)[0]
+    return f"{stem}.fractured{ext}"
+
+
+def shard_arrays(fr: Fracture, source: Source):
+    """Per-shard mesh data for all shards at once, as flat arrays sliced by shard.
+
+    Returns a dict with float32 ``points`` (nv, 3) shared, per incidence (a face as seen by one
+    shard) ``normal`` (m, 3) and ``is_cut`` (m,), per face-vertex slot ``normal`` and ``st``, and the
+    mass properties computed from the float32 points.
+    """
+    inc = fr._incidence
+    v64 = fr.complex.vertices
+    v32 = v64.astype(np.float32)
+    stored = v32.astype(np.float64)
+    sizes = np.diff(inc["offsets"])
+    slot_inc = np.repeat(np.arange(len(sizes)), sizes)
+    # Newell normal of each incidence (outward for its shard)
+    nxt = np.arange(len(inc["verts"])) + 1
+    nxt[inc["offsets"][1:] - 1] = inc["offsets"][:-1]
+    p, q = v64[inc["verts"]], v64[inc["verts"][nxt]]
+    cross = np.cross(p, q)
+    area_vec = np.stack([np.bincount(slot_inc, cross[:, k], minlength=len(sizes)) for k in range(3)], 1)
+    face_normal = area_vec / np.linalg.norm(area_vec, axis=1)[:, None]
+    is_cut = inc["neighbor"] >= 0
+    slot_normal = face_normal[slot_inc]
+    surface_slot = ~is_cut[slot_inc]
+    if source.smooth and surface_slot.any():
+        slot_normal[surface_slot] = source.surface_normals(v64[inc["verts"][surface_slot]], slot_normal[surface_slot])
+    # box-projected texture coordinates: drop the normal's dominant axis, scale by the solid's size
+    lo, hi = fr.solid.bounds
+    size = float(np.max(hi - lo))
+    axis = np.argmax(np.abs(face_normal), axis=1)[slot_inc]
+    uv_axes = np.array([[1, 2], [0, 2], [0, 1]])[axis]
+    local = (v64[inc["verts"]] - lo) / size
+    st = np.take_along_axis(local, uv_axes, axis=1)
+    vol, com, inertia = fr.mass_properties(stored)
+    return dict(points32=v32, slot_normal=slot_normal.astype(np.float32), st=st.astype(np.float32),
+                is_cut=is_cut, volume=vol, com=com, inertia_unit=inertia)
+
+
+def write_stage(source: Source, fr: Fracture, out: str, *, density_si: float | None = None,
+                flatten: bool = False, interior_material: str | None = None, root_name: str | None = None,
+                progress=None) -> dict:
+    """Write the fractured stage to ``out`` (.usda/.usdc/.usdz) and return a summary dict."""
+    from pxr import Sdf, Usd
+
+    check_output_path(source.path, out)
+    density = stage_density(source, density_si)
+    if interior_material is not None:
+        mat = source.stage.GetPrimAtPath(interior_material) if Sdf.Path.IsValidPathString(interior_material) else None
+        if not mat or mat.GetTypeName() != "Material":
+            raise InputError(f"--interior-material {interior_material}: no Material prim at that path in the source")
+    arrays = shard_arrays(fr, source)
+    layer = Sdf.Layer.CreateAnonymous(".usda")
+    ext = os.path.splitext(out)[1].lower()
+    self_contained = flatten or ext == ".usdz" or source.is_mesh_file
+    if source.is_mesh_file:
+        Sdf.CopySpec(source.stage.GetRootLayer(), "/World", layer, "/World")
+    elif self_contained:  # resolved now and flattened away on save
+        layer.subLayerPaths.append(os.path.abspath(source.path))
+    else:
+        rel = os.path.relpath(os.path.abspath(source.path), os.path.dirname(os.path.abspath(out)))
+        layer.subLayerPaths.append(rel.replace(os.sep, "/"))
+    _author_metadata(layer, source)
+    parent = Sdf.Path(source.parent_path)
+    name = root_name or f"{Sdf.Path(source.prim_path).name}_fractured"
+    root = parent.AppendChild(name)
+    if source.stage.GetPrimAtPath(root):
+        raise InputError(f"{source.path}: {root} already exists; the source seems fractured already")
+    with Sdf.ChangeBlock():
+        _author_variants(layer, source, parent, root)
+        interior = Sdf.Path(interior_material) if interior_material else root.AppendPath("Looks/Interior")
+        _author_root(layer, source, fr, root, density, arrays)
+        if not interior_material:
+            _author_interior_material(layer, interior)
+        _author_shards(layer, source, fr, root, density, arrays, interior, progress)
+    _save(layer, out, self_contained)
+    return dict(out=out, shards=len(fr), volume=float(arrays["volume"].sum()), density=density,
+                mass=float(arrays["volume"].sum() * density), root=str(root))
+
+
+def _author_metadata(layer, source: Source) -> None:
+    """defaultPrim, upAxis, metersPerUnit and kilogramsPerUnit, authored explicitly."""
+    from pxr import Sdf
+
+    default = source.stage.GetDefaultPrim()
+    layer.defaultPrim = default.GetName() if default else Sdf.Path(source.prim_path).GetPrefixes()[0].name
+    root = layer.pseudoRoot
+    root.SetInfo("upAxis", source.up_axis)
+    root.SetInfo("metersPerUnit", source.meters_per_unit)
+    root.SetInfo("kilogramsPerUnit", source.kilograms_per_unit)
+    layer.documentation = "Fractured by usdfracture"
+
+
+def _attr(spec, name, type_name, value, *, uniform=False, custom=False, interpolation=None):
+    from pxr import Sdf
+
+    variability = Sdf.VariabilityUniform if uniform else Sdf.VariabilityVarying
+    a = Sdf.AttributeSpec(spec, name, type_name, variability, custom)
+    a.default = value
+    if interpolation:
+        a.SetInfo("interpolation", interpolation)
+    return a
+
+
+def _rel(spec, name, target):
+    from pxr import Sdf
+
+    r = Sdf.RelationshipSpec(spec, name, False)
+    r.targetPathList.explicitItems = [Sdf.Path(target)]
+    return r
+
+
+def _api_schemas(spec, names):
+    from pxr import Sdf
+
+    spec.SetInfo("apiSchemas", Sdf.TokenListOp.Create(prependedItems=list(names)))
+
+
+def _author_variants(layer, source: Source, parent, root) -> None:
+    """A ``fracture`` variant set on the parent: "fractured" (default) or "intact"."""
+    from pxr import Sdf
+
+    parent_spec = Sdf.CreatePrimInLayer(layer, parent)
+    if parent_spec.specifier != Sdf.SpecifierDef:
+        parent_spec.specifier = Sdf.SpecifierOver
+    vset = Sdf.VariantSetSpec(parent_spec, "fracture")
+    parent_spec.variantSetNameList.prependedItems = ["fracture"]
+    parent_spec.variantSelections["fracture"] = "fractured"
+    fractured = Sdf.VariantSpec(vset, "fractured")
+    intact = Sdf.VariantSpec(vset, "intact")
+    src_name = Sdf.Path(source.prim_path).name
+    hidden = Sdf.PrimSpec(fractured.primSpec, src_name, Sdf.SpecifierOver)
+    _attr(hidden, "visibility", Sdf.ValueTypeNames.Token, "invisible", uniform=False)
+    if source.has_collision:
+        _attr(hidden, "physics:collisionEnabled", Sdf.ValueTypeNames.Bool, False)
+    if source.has_rigid_body:
+        _attr(hidden, "physics:rigidBodyEnabled", Sdf.ValueTypeNames.Bool, False)
+    off = Sdf.PrimSpec(intact.primSpec, root.name, Sdf.SpecifierOver)
+    off.active = False
+
+
+def _author_root(layer, source: Source, fr: Fracture, root, density: float, arrays) -> None:
+    from pxr import Sdf
+
+    spec = Sdf.PrimSpec(layer.GetPrimAtPath(root.GetParentPath()), root.name, Sdf.SpecifierDef, "Xform")
+    _api_schemas(spec, ["FractureAPI"])
+    T = Sdf.ValueTypeNames
+    _attr(spec, "fracture:seed", T.Int, int(fr.seed) if fr.seed is not None else 0)
+    _attr(spec, "fracture:count", T.Int, len(fr))
+    _attr(spec, "fracture:method", T.Token, fr.method)
+    _rel(spec, "fracture:sourcePrim", source.prim_path)
+    _attr(spec, "fracture:sourceVolume", T.Double, float(fr.solid.volume))
+    _attr(spec, "fracture:chordError", T.Double, float(source.chord_error))
+    _attr(spec, "fracture:density", T.Double, float(density))
+    if source.world_frame:
+        _attr(spec, "xformOpOrder", T.TokenArray, ["!resetXformStack!"], uniform=True)
+
+
+def _author_interior_material(layer, path) -> None:
+    """One UsdPreviewSurface material for all cut faces (shared, never copied per shard)."""
+    from pxr import Sdf
+
+    T = Sdf.ValueTypeNames
+    looks = Sdf.CreatePrimInLayer(layer, path.GetParentPath())
+    looks.specifier, looks.typeName = Sdf.SpecifierDef, "Scope"
+    mat = Sdf.PrimSpec(looks, path.name, Sdf.SpecifierDef, "Material")
+    shader = Sdf.PrimSpec(mat, "PreviewSurface", Sdf.SpecifierDef, "Shader")
+    _attr(shader, "info:id", T.Token, "UsdPreviewSurface", uniform=True)
+    _attr(shader, "inputs:diffuseColor", T.Color3f, INTERIOR_COLOR)
+    _attr(shader, "inputs:roughness", T.Float, 0.9)
+    out = _attr(shader, "outputs:surface", T.Token, None)
+    out.ClearDefaultValue()
+    surf = _attr(mat, "outputs:surface", T.Token, None)
+    surf.ClearDefaultValue()
+    surf.connectionPathList.explicitItems = [shader.path.AppendProperty("outputs:surface")]
+
+
+def _author_shards(layer, source: Source, fr: Fracture, root, density: float, arrays, interior, progress) -> None:
+    from pxr import Gf, Sdf, Vt
+
+    T = Sdf.ValueTypeNames
+    inc = fr._incidence
+    loc = fr._local
+    root_spec = layer.GetPrimAtPath(root)
+    pts32 = arrays["points32"]
+    inertia = arrays["inertia_unit"] * density
+    moments, axes = principal_axes(inertia)
+    quats = rotation_to_quaternion(axes)
+    mass = arrays["volume"] * density
+    com = arrays["com"]
+    offsets = inc["offsets"]
+    shard_start = inc["shard_start"]
+    point_start = loc["point_start"]
+    is_cut = arrays["is_cut"]
+    apis = ["PhysicsRigidBodyAPI", "PhysicsCollisionAPI", "PhysicsMeshCollisionAPI", "PhysicsMassAPI"]
+    if source.physics_material:
+        apis.append("MaterialBindingAPI")
+    surface_material = source.render_material
+    n = len(fr)
+    width = max(4, len(str(n - 1)))
+    for i in range(n):
+        f0, f1 = shard_start[i], shard_start[i + 1]
+        s0, s1 = offsets[f0], offsets[f1]
+        pts = pts32[loc["global_vertex"][point_start[i] : point_start[i + 1]]]
+        spec = Sdf.PrimSpec(root_spec, f"Shard_{i:0{width}d}", Sdf.SpecifierDef, "Mesh")
+        _api_schemas(spec, apis)
+        _attr(spec, "points", T.Point3fArray, Vt.Vec3fArray.FromNumpy(pts))
+        _attr(spec, "faceVertexCounts", T.IntArray, Vt.IntArray.FromNumpy(np.diff(offsets[f0 : f1 + 1]).astype(np.int32)))
+        _attr(spec, "faceVertexIndices", T.IntArray, Vt.IntArray.FromNumpy(loc["face_indices"][s0:s1].astype(np.int32)))
+        _attr(spec, "extent", T.Float3Array, Vt.Vec3fArray.FromNumpy(np.stack([pts.min(0), pts.max(0)])))
+        _attr(spec, "subdivisionScheme", T.Token, "none", uniform=True)
+        _attr(spec, "orientation", T.Token, "rightHanded", uniform=True)
+        _attr(spec, "primvars:normals", T.Normal3fArray, Vt.Vec3fArray.FromNumpy(arrays["slot_normal"][s0:s1]),
+              interpolation="faceVarying")
+        _attr(spec, "primvars:st", T.TexCoord2fArray, Vt.Vec2fArray.FromNumpy(arrays["st"][s0:s1]),
+              interpolation="faceVarying")
+        _attr(spec, "physics:approximation", T.Token, "convexHull", uniform=True)
+        _attr(spec, "physics:mass", T.Float, float(mass[i]))
+        _attr(spec, "physics:centerOfMass", T.Point3f, Gf.Vec3f(*map(float, com[i])))
+        _attr(spec, "physics:diagonalInertia", T.Float3, Gf.Vec3f(*map(float, moments[i])))
+        w, x, y, z = map(float, quats[i])
+        _attr(spec, "physics:principalAxes", T.Quatf, Gf.Quatf(w, x, y, z))
+        if source.physics_material:
+            _rel(spec, "material:binding:physics", source.physics_material)
+        cut = is_cut[f0:f1]
+        _author_subsets(spec, cut, interior, surface_material)
+        if progress is not None:
+            progress(i + 1, n)
+
+
+def _author_subsets(spec, cut: np.ndarray, interior, surface_material) -> None:
+    """GeomSubsets "surface" (source faces) and "interior" (cut faces), a materialBind partition."""
+    from pxr import Sdf, Vt
+
+    T = Sdf.ValueTypeNames
+    _attr(spec, "subsetFamily:materialBind:familyType", T.Token, "partition", uniform=True)
+    for name, mask, material in (("surface", ~cut, surface_material), ("interior", cut, interior)):
+        idx = np.flatnonzero(mask).astype(np.int32)
+        if len(idx) == 0:
+            continue
+        sub = Sdf.PrimSpec(spec, name, Sdf.SpecifierDef, "GeomSubset")
+        _attr(sub, "elementType", T.Token, "face", uniform=True)
+        _attr(sub, "familyName", T.Token, "materialBind", uniform=True)
+        _attr(sub, "indices", T.IntArray, Vt.IntArray.FromNumpy(idx))
+        if material is not None:
+            _api_schemas(sub, ["MaterialBindingAPI"])
+            _rel(sub, "material:binding", material)
+
+
+def _save(layer, out: str, self_contained: bool) -> None:
+    """Export atomically: into a temporary folder beside ``out``, then rename over it."""
+    import shutil
+
+    from pxr import Usd, UsdUtils
+
+    folder = os.path.dirname(os.path.abspath(out))
+    base, ext = os.path.splitext(os.path.basename(out))
+    if self_contained and layer.subLayerPaths:
+        layer = UsdUtils.FlattenLayerStack(Usd.Stage.Open(layer))
+    tmp_dir = tempfile.mkdtemp(prefix=".usdfracture-", dir=folder)
+    try:
+        if ext.lower() == ".usdz":
+            inner = os.path.join(tmp_dir, f"{base}.usdc")
+            if not layer.Export(inner) or not UsdUtils.CreateNewUsdzPackage(inner, os.path.join(tmp_dir, base + ext)):
+                raise InputError(f"-o {out}: could not write the usdz package")
+        elif not layer.Export(os.path.join(tmp_dir, base + ext)):
+            raise InputError(f"-o {out}: could not write the layer")
+        os.replace(os.path.join(tmp_dir, base + ext), out)
+    finally:
+        shutil.rmtree(tmp_dir, ignore_errors=True)

@@ -1,0 +1,136 @@
+"""Fracture speed against voro++ (through its Python wrapper pyvoro) in the same run.
+
+Times ``fracture`` (cells with vertices and faces, plus their volumes) for N random sites in a unit
+cube and the same sites through ``pyvoro.compute_voronoi`` when it is installed, and reports medians,
+ratios and the volume error. Peak memory of the largest size is measured in a fresh process.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+#: measured on this kind of machine with voro++'s C++ library (../shared/DESIGN.md), seconds
+VOROPP_CPP_REFERENCE = {1000: 0.023, 10000: 0.28, 100000: 2.3}
+#: the source report's Bullet-demo reimplementation, another machine, seconds
+REPORT_REFERENCE = {10: 0.007, 100: 0.528, 1000: 10.614, 2000: 26.429}
+
+
+def unit_cube_sites(n: int, seed: int = 0) -> np.ndarray:
+    return np.random.default_rng(seed).random((n, 3))
+
+
+def time_ours(sites: np.ndarray) -> tuple[float, float]:
+    """(seconds, relative volume error) of one fracture of the unit cube with these sites."""
+    from ..fracture import fracture
+    from ..solids import Box
+
+    box = Box(center=(0.5, 0.5, 0.5))
+    t0 = time.perf_counter()
+    fr = fracture(box, sites=sites)
+    volume = fr.volumes.sum()
+    return time.perf_counter() - t0, abs(volume - 1.0)
+
+
+def time_pyvoro(sites: np.ndarray):
+    """(seconds, relative volume error) through pyvoro, or None when it is not installed."""
+    try:
+        import pyvoro
+    except ImportError:
+        return None
+    pts = sites.tolist()
+    spacing = 2.0 * len(sites) ** (-1.0 / 3.0)
+    t0 = time.perf_counter()
+    cells = pyvoro.compute_voronoi(pts, [[0.0, 1.0]] * 3, spacing)
+    dt = time.perf_counter() - t0
+    return dt, abs(sum(c["volume"] for c in cells) - 1.0)
+
+
+def peak_memory_mb(n: int) -> float:
+    """Peak resident memory (MB) of a fresh Python process that fractures n sites."""
+    code = (
+        "import resource, numpy as np, usdfracture as uf;"
+        f"fr = uf.fracture(uf.Box(center=(.5,.5,.5)), sites=np.random.default_rng(0).random(({n}, 3)));"
+        "fr.volumes;"
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return int(out.stdout.strip().splitlines()[-1]) / 1024.0
+
+
+def run_fracture_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo=print) -> list[dict]:
+    """Time both methods for each size, write ``fracture_speed.csv`` and a chart, return the rows."""
+    os.makedirs(out_dir, exist_ok=True)
+    sizes = [10, 100, 1000, 10000] if quick else [10, 100, 1000, 10000, 100000]
+    rows = []
+    time_ours(unit_cube_sites(100))  # warm imports
+    for n in sizes:
+        sites = unit_cube_sites(n)
+        ours = [time_ours(sites) for _ in range(repeat)]
+        reps_voro = 1 if n >= 100000 else repeat
+        voro = [time_pyvoro(sites) for _ in range(reps_voro)]
+        row = dict(n=n, ours_s=statistics.median(t for t, _ in ours), ours_volume_error=ours[0][1])
+        if voro[0] is not None:
+            row["pyvoro_s"] = statistics.median(t for t, _ in voro)
+            row["pyvoro_volume_error"] = voro[0][1]
+            row["pyvoro_over_ours"] = row["pyvoro_s"] / row["ours_s"]
+        if n in VOROPP_CPP_REFERENCE:
+            row["voropp_cpp_reference_s"] = VOROPP_CPP_REFERENCE[n]
+            row["ours_over_voropp_cpp"] = row["ours_s"] / VOROPP_CPP_REFERENCE[n]
+        rows.append(row)
+        echo(_format_row(row))
+    if not quick:
+        rows[-1]["peak_memory_mb"] = peak_memory_mb(sizes[-1])
+        echo(f"peak memory for {sizes[-1]} cells: {rows[-1]['peak_memory_mb']:.0f} MB")
+    _write_csv(os.path.join(out_dir, "fracture_speed.csv"), rows)
+    with open(os.path.join(out_dir, "fracture_speed.json"), "w") as f:
+        json.dump(rows, f, indent=1)
+    _chart(os.path.join(out_dir, "fracture_speed.png"), rows)
+    return rows
+
+
+def _format_row(row: dict) -> str:
+    s = f"N={row['n']:>6}  usdfracture {row['ours_s']:8.4f} s (vol err {row['ours_volume_error']:.1e})"
+    if "pyvoro_s" in row:
+        s += f"  pyvoro {row['pyvoro_s']:8.4f} s  pyvoro/ours {row['pyvoro_over_ours']:6.2f}x"
+    if "voropp_cpp_reference_s" in row:
+        s += f"  ours/voro++C++(ref) {row['ours_over_voropp_cpp']:5.2f}x"
+    return s
+
+
+def _write_csv(path: str, rows: list[dict]) -> None:
+    keys = sorted({k for r in rows for k in r}, key=lambda k: (k != "n", k))
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+
+
+def _chart(path: str, rows: list[dict]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4.2), dpi=120)
+    n = [r["n"] for r in rows]
+    ax.loglog(n, [r["ours_s"] for r in rows], "o-", label="usdfracture (this run)")
+    if all("pyvoro_s" in r for r in rows):
+        ax.loglog(n, [r["pyvoro_s"] for r in rows], "s-", label="voro++ via pyvoro (this run)")
+    ref = sorted(VOROPP_CPP_REFERENCE.items())
+    ax.loglog(*zip(*ref), "k^--", label="voro++ C++ (reference, same machine kind)")
+    rep = sorted(REPORT_REFERENCE.items())
+    ax.loglog(*zip(*rep), "x:", color="gray", label="source report (other machine)")
+    ax.set_xlabel("cells N (random sites, unit cube)")
+    ax.set_ylabel("time to cells + volumes [s]")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, metadata={"Software": None})
+    plt.close(fig)

@@ -1,0 +1,138 @@
+"""``usdfracture`` command line: thin subcommands over the library; the only place that prints and exits.
+
+Exit codes: 0 ok, 1 the work failed, 2 bad input or usage. Errors are one line on stderr; ``--debug``
+shows the traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from .errors import InputError, UsdFractureError
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that reports usage errors as one line and exit code 2."""
+
+    def error(self, message):
+        raise InputError(f"{self.prog}: {message} (see {self.prog} --help)")
+
+
+def _triple(text: str):
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y,Z numbers, got {text!r}") from None
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"expected three comma-separated numbers X,Y,Z, got {text!r}")
+    return values
+
+
+def _progress(enabled: bool):
+    """A one-line progress bar on stderr when it is a terminal, else None."""
+    if not enabled or not sys.stderr.isatty():
+        return None
+    state = {"last": -1}
+
+    def update(done: int, total: int) -> None:
+        pct = int(100 * done / total)
+        if pct != state["last"]:
+            state["last"] = pct
+            bar = "#" * (pct // 4)
+            sys.stderr.write(f"\rwriting shards [{bar:<25}] {pct:3d}% ({done}/{total})")
+            if done == total:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+    return update
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="usdfracture", description="Pre-fractured physics assets from USD, without a DCC.")
+    p.add_argument("--debug", action="store_true", help="show tracebacks")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    b = sub.add_parser("build", help="fracture a solid into a USD stage of rigid-body shards")
+    b.add_argument("src", help="USD layer (.usda/.usdc/.usdz) or mesh file (.obj/.stl/.ply/.glb/.off)")
+    b.add_argument("-n", type=int, default=50, help="number of shards (default 50)")
+    b.add_argument("--seed", type=int, default=0, help="seed of the site distribution (default 0)")
+    b.add_argument("--prim", help="the solid prim to fracture (default: the only one under the default prim)")
+    b.add_argument("-o", "--out", help="output layer (.usda/.usdc/.usdz; default SRC.fractured.usda)")
+    b.add_argument("--sites", choices=["uniform", "clustered", "impact"], default="uniform",
+                   help="site distribution (default uniform)")
+    b.add_argument("--impact", type=_triple, metavar="X,Y,Z", help="impact point for --sites impact")
+    b.add_argument("--density", type=float, metavar="KG_M3",
+                   help="density in kg/m^3 (default: the source's, else 1000)")
+    b.add_argument("--flatten", action="store_true", help="write one self-contained layer")
+    b.add_argument("--resolution", type=int, default=48,
+                   help="segments around curved primitives (default 48); see the chord error in info")
+    b.add_argument("--interior-material", metavar="PATH", help="Material prim in the source for cut faces")
+    b.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+
+    i = sub.add_parser("info", help="summarise a fractured stage")
+    i.add_argument("stage")
+    i.add_argument("--json", action="store_true", help="machine-readable output")
+
+    for extra in _extra_commands():
+        extra(sub)
+    return p
+
+
+def _extra_commands():
+    """Subcommands that live in their own modules (benchmarks)."""
+    from .bench.cli import add_bench_command
+
+    return [add_bench_command]
+
+
+def _cmd_build(args) -> int:
+    from .build import build
+
+    impact = args.impact
+    if impact is not None and args.sites != "impact":
+        raise InputError("--impact needs --sites impact")
+    summary = build(
+        args.src, args.n, out=args.out, seed=args.seed, prim=args.prim, method=args.sites, impact=impact,
+        density=args.density, flatten=args.flatten, resolution=args.resolution,
+        interior_material=args.interior_material, progress=_progress(not args.quiet),
+    )
+    if not args.quiet:
+        print(
+            f"wrote {summary['out']}: {summary['shards']} shards under {summary['root']}, "
+            f"volume {summary['volume']:.6g} (source {summary['source_volume']:.6g}), mass {summary['mass']:.6g}"
+        )
+    return 0
+
+
+def _cmd_info(args) -> int:
+    from .info import stage_info
+
+    report = stage_info(args.stage)
+    if args.json:
+        print(json.dumps(report, indent=1))
+    else:
+        for key, value in report.items():
+            print(f"{key}: {value}")
+    return 0
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    debug = "--debug" in argv
+    try:
+        args = _parser().parse_args(argv)
+        handler = {"build": _cmd_build, "info": _cmd_info}.get(args.command) or args.handler
+        return handler(args)
+    except UsdFractureError as e:
+        if debug:
+            raise
+        print(f"usdfracture: error: {e}", file=sys.stderr)
+        return e.exit_code
+    except KeyboardInterrupt:
+        print("usdfracture: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,95 @@
+"""``usdfracture info``: what is in a fractured stage, read back from the file (not from memory)."""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from .errors import InputError
+
+
+def read_stage(path: str):
+    """Open a USD stage or raise ``InputError`` naming the file."""
+    from pxr import Tf, Usd
+
+    if not os.path.isfile(path):
+        raise InputError(f"{path}: no such file")
+    try:
+        stage = Usd.Stage.Open(path)
+    except Tf.ErrorException as e:
+        raise InputError(f"{path}: cannot be read as USD ({str(e).strip().splitlines()[-1]})") from None
+    if stage is None:
+        raise InputError(f"{path}: cannot be read as USD")
+    return stage
+
+
+def fracture_roots(stage) -> list:
+    """Prims carrying the FractureAPI schema (read from apiSchemas, so it works without the plugin)."""
+    from pxr import Usd
+
+    roots = []
+    for prim in stage.Traverse(Usd.TraverseInstanceProxies(Usd.PrimAllPrimsPredicate)):
+        schemas = prim.GetMetadata("apiSchemas")
+        if schemas is not None and "FractureAPI" in schemas.GetAddedOrExplicitItems():
+            roots.append(prim)
+    return roots
+
+
+def polyhedron_volume(points: np.ndarray, counts, indices) -> float:
+    """Signed volume of a closed polygon mesh (fan triangulation, divergence theorem)."""
+    from .mass import fan_triangles
+
+    tris, _ = fan_triangles(np.r_[0, np.cumsum(counts)], np.asarray(indices))
+    p = points - points.mean(axis=0)
+    a, b, c = p[tris[:, 0]], p[tris[:, 1]], p[tris[:, 2]]
+    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+
+
+def stage_info(path: str) -> dict:
+    """Summary of a fractured stage: metadata, fracture roots, shard count, volume, mass, bounds."""
+    from pxr import Usd, UsdGeom, UsdPhysics
+
+    stage = read_stage(path)
+    roots = fracture_roots(stage)
+    if not roots:
+        raise InputError(f"{path}: no fractured prim (nothing carries FractureAPI)")
+    report = {
+        "stage": path,
+        "upAxis": str(UsdGeom.GetStageUpAxis(stage)),
+        "metersPerUnit": UsdGeom.GetStageMetersPerUnit(stage),
+        "kilogramsPerUnit": UsdPhysics.GetStageKilogramsPerUnit(stage),
+    }
+    cache = UsdGeom.XformCache(Usd.TimeCode.Default())
+    for root in roots:
+        shards = [c for c in root.GetChildren() if c.IsA(UsdGeom.Mesh) and c.HasAPI(UsdPhysics.RigidBodyAPI)]
+        volume, mass, lo, hi = 0.0, 0.0, np.full(3, np.inf), np.full(3, -np.inf)
+        for s in shards:
+            m = UsdGeom.Mesh(s)
+            pts = np.asarray(m.GetPointsAttr().Get(), dtype=np.float64)
+            volume += polyhedron_volume(pts, m.GetFaceVertexCountsAttr().Get(), m.GetFaceVertexIndicesAttr().Get())
+            mass += float(UsdPhysics.MassAPI(s).GetMassAttr().Get() or 0.0)
+            xf = np.array(cache.GetLocalToWorldTransform(s))
+            world = pts @ xf[:3, :3] + xf[3, :3]
+            lo, hi = np.minimum(lo, world.min(0)), np.maximum(hi, world.max(0))
+
+        def get(name):
+            a = root.GetAttribute(name)
+            return a.Get() if a else None
+
+        src_vol = get("fracture:sourceVolume")
+        source = root.GetRelationship("fracture:sourcePrim")
+        targets = source.GetTargets() if source else []
+        report[str(root.GetPath())] = {
+            "source": str(targets[0]) if targets else None,
+            "method": get("fracture:method"),
+            "seed": get("fracture:seed"),
+            "shards": len(shards),
+            "volume": volume,
+            "source_volume": src_vol,
+            "volume_error": abs(volume - src_vol) / src_vol if src_vol else None,
+            "mass": mass,
+            "density": get("fracture:density"),
+            "chord_error": get("fracture:chordError"),
+            "bounds": [lo.tolist(), hi.tolist()] if shards else None,
+        }
+    return report

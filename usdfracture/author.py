@@ -326,7 +326,10 @@ def _save(layer, out: str, self_contained: bool) -> None:
     base, ext = os.path.splitext(os.path.basename(out))
     if self_contained and layer.subLayerPaths:
         layer = UsdUtils.FlattenLayerStack(Usd.Stage.Open(layer))
-    tmp_dir = tempfile.mkdtemp(prefix=".usdfracture-", dir=folder)
+    try:
+        tmp_dir = tempfile.mkdtemp(prefix=".usdfracture-", dir=folder)
+    except OSError as e:
+        raise InputError(f"-o {out}: cannot write in {folder} ({e.strerror})") from None
     try:
         if ext.lower() == ".usdz":
             inner = os.path.join(tmp_dir, f"{base}.usdc")

@@ -1,0 +1,253 @@
+"""usdfracture build: stages that OpenUSD's validators, its physics parser and stagecheck accept."""
+import hashlib
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import trimesh
+
+import usdfracture as uf
+from sources import cube_stage, mesh_stage, new_stage, prim_stage
+from usdcheck import assert_stage_ok, parsed_physics
+
+EXAMPLE = os.path.join(os.path.dirname(__file__), "..", "examples", "cube.usda")
+
+
+def digest(path):
+    return hashlib.sha256(open(path, "rb").read()).hexdigest()
+
+
+def shard_prims(path):
+    from pxr import Usd, UsdGeom, UsdPhysics
+
+    stage = Usd.Stage.Open(str(path))
+    return stage, [p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh) and p.HasAPI(UsdPhysics.RigidBodyAPI)]
+
+
+def world_volume(stage, prims):
+    from pxr import Usd, UsdGeom
+
+    from usdfracture.info import polyhedron_volume
+
+    total = 0.0
+    for p in prims:
+        m = UsdGeom.Mesh(p)
+        xf = np.array(UsdGeom.Xformable(p).ComputeLocalToWorldTransform(Usd.TimeCode.Default()))
+        pts = np.asarray(m.GetPointsAttr().Get(), float) @ xf[:3, :3] + xf[3, :3]
+        total += polyhedron_volume(pts, m.GetFaceVertexCountsAttr().Get(), m.GetFaceVertexIndicesAttr().Get())
+    return total
+
+
+def test_example_cube(tmp_path):
+    before = digest(EXAMPLE)
+    out = tmp_path / "cube.fractured.usda"
+    summary = uf.build(EXAMPLE, 50, out=str(out))
+    assert digest(EXAMPLE) == before  # the source is never modified
+    assert summary["shards"] == 50
+    assert_stage_ok(str(out), 50)
+    stage, prims = shard_prims(out)
+    assert [p.GetName() for p in prims] == [f"Shard_{i:04d}" for i in range(50)]
+    # density 2400 from the source's MassAPI, friction from its physics material binding
+    from pxr import UsdPhysics, UsdShade
+
+    mass = sum(UsdPhysics.MassAPI(p).GetMassAttr().Get() for p in prims)
+    assert mass == pytest.approx(2400.0, rel=1e-6)
+    mat, _ = UsdShade.MaterialBindingAPI(prims[0]).ComputeBoundMaterial("physics")
+    assert UsdPhysics.MaterialAPI(mat.GetPrim()).GetStaticFrictionAttr().Get() == pytest.approx(0.7)
+    # the source is hidden from rendering and physics in the fractured variant
+    src = stage.GetPrimAtPath("/World/Cube")
+    from pxr import UsdGeom
+
+    assert UsdGeom.Imageable(src).ComputeVisibility() == UsdGeom.Tokens.invisible
+    assert UsdPhysics.RigidBodyAPI(src).GetRigidBodyEnabledAttr().Get() is False
+    assert UsdPhysics.CollisionAPI(src).GetCollisionEnabledAttr().Get() is False
+    for key, value in (("defaultPrim", "World"), ("upAxis", "Z"), ("metersPerUnit", 1.0), ("kilogramsPerUnit", 1.0)):
+        assert stage.GetRootLayer().pseudoRoot.GetInfo(key) == value
+
+
+def test_same_inputs_same_bytes(tmp_path):
+    for ext in (".usda", ".usdc"):
+        a, b = tmp_path / f"a{ext}", tmp_path / f"b{ext}"
+        uf.build(EXAMPLE, 30, out=str(a), seed=4)
+        uf.build(EXAMPLE, 30, out=str(b), seed=4)
+        assert a.read_bytes() == b.read_bytes()
+        assert b"/tmp" not in a.read_bytes() and str(tmp_path).encode() not in a.read_bytes()
+
+
+def test_variant_switches_intact_and_fractured(tmp_path):
+    from pxr import Usd, UsdGeom
+
+    out = tmp_path / "v.usda"
+    uf.build(EXAMPLE, 10, out=str(out))
+    stage = Usd.Stage.Open(str(out))
+    vset = stage.GetPrimAtPath("/World").GetVariantSets().GetVariantSet("fracture")
+    assert vset.GetVariantNames() == ["fractured", "intact"] and vset.GetVariantSelection() == "fractured"
+    vset.SetVariantSelection("intact")
+    assert not stage.GetPrimAtPath("/World/Cube_fractured").IsActive()
+    assert UsdGeom.Imageable(stage.GetPrimAtPath("/World/Cube")).ComputeVisibility() == UsdGeom.Tokens.inherited
+    bodies, _ = parsed_physics_of_stage(stage)
+    assert bodies == ["/World/Cube"]
+
+
+def parsed_physics_of_stage(stage):
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        path = os.path.join(d, "flat.usda")
+        stage.Export(path)
+        return parsed_physics(path)
+
+
+@pytest.mark.parametrize(
+    "name, kw",
+    [
+        ("rotated_scaled", dict(size=2.0, translate=(1, 2, 3), rotate_xyz=(30, 45, 10), scale=(1, 0.5, 3))),
+        ("centimetres", dict(size=50.0, mpu=0.01)),
+        ("y_up", dict(size=1.0, up="Y", rotate_xyz=(0, 20, 0))),
+        ("z_up_kg_grams", dict(size=1.0, kpu=0.001)),
+    ],
+)
+def test_cube_sources(tmp_path, name, kw):
+    src = cube_stage(tmp_path / f"{name}.usda", **kw)
+    out = tmp_path / f"{name}.fractured.usdc"
+    uf.build(str(src), 40, out=str(out), seed=1)
+    assert_stage_ok(str(out), 40)
+    stage, prims = shard_prims(out)
+    size = kw["size"]
+    volume = size**3 * np.prod(kw.get("scale", (1, 1, 1)))
+    assert world_volume(stage, prims) == pytest.approx(volume, rel=1e-6)
+    # no rigid body inherits a non-uniform scale: shards carry no transform of their own
+    from pxr import Usd, UsdGeom
+
+    for p in prims[:5]:
+        xf = np.array(UsdGeom.Xformable(p).ComputeLocalToWorldTransform(Usd.TimeCode.Default()))[:3, :3]
+        assert np.allclose(xf @ xf.T, np.eye(3) * (xf @ xf.T)[0, 0])
+    # mass in stage units: 1000 kg/m^3 by default
+    from pxr import UsdPhysics
+
+    mpu, kpu = kw.get("mpu", 1.0), kw.get("kpu", 1.0)
+    mass_kg = sum(UsdPhysics.MassAPI(p).GetMassAttr().Get() for p in prims) * kpu
+    assert mass_kg == pytest.approx(1000.0 * volume * mpu**3, rel=1e-5)
+    assert stage.GetRootLayer().pseudoRoot.GetInfo("upAxis") == kw.get("up", "Z")
+    assert stage.GetRootLayer().pseudoRoot.GetInfo("metersPerUnit") == mpu
+
+
+@pytest.mark.parametrize(
+    "kind, attrs, volume",
+    [
+        ("Sphere", {"radius": 0.5}, 4 / 3 * np.pi * 0.125),
+        ("Cylinder", {"radius": 0.3, "height": 1.2, "axis": "X"}, np.pi * 0.09 * 1.2),
+        ("Cone", {"radius": 0.4, "height": 1.0, "axis": "Y"}, np.pi * 0.16 / 3),
+        ("Capsule", {"radius": 0.25, "height": 0.5}, np.pi * 0.0625 * 0.5 + 4 / 3 * np.pi * 0.25**3),
+    ],
+)
+def test_curved_primitives(tmp_path, kind, attrs, volume):
+    src = prim_stage(tmp_path / f"{kind}.usda", kind, **attrs)
+    coarse, fine = tmp_path / "coarse.usda", tmp_path / "fine.usda"
+    uf.build(str(src), 30, out=str(coarse), resolution=16)
+    summary = uf.build(str(src), 30, out=str(fine), resolution=64)
+    assert_stage_ok(str(fine), 30)
+    stage, prims = shard_prims(fine)
+    got = world_volume(stage, prims)
+    # the tessellation is inscribed: a little smaller, by less than area x chord error
+    assert got < volume and (volume - got) / volume < 0.01
+    assert summary["chord_error"] > 0
+    stage_c, prims_c = shard_prims(coarse)
+    assert world_volume(stage_c, prims_c) < got  # coarser is less accurate
+    # cut faces flat, source surface smooth: surface normals are not all equal within a face
+    from pxr import UsdGeom
+
+    mesh = UsdGeom.Mesh(prims[0])
+    assert mesh.GetPrim().GetAttribute("primvars:normals").GetMetadata("interpolation") == "faceVarying"
+
+
+def test_mesh_prim_and_mesh_files(tmp_path):
+    ico = trimesh.creation.icosphere(subdivisions=1, radius=0.5)
+    src = mesh_stage(tmp_path / "ico.usda", ico)
+    out = tmp_path / "ico.fractured.usda"
+    uf.build(str(src), 25, out=str(out))
+    assert_stage_ok(str(out), 25)
+    for ext in (".stl", ".obj", ".ply", ".off", ".glb"):
+        f = tmp_path / f"rock{ext}"
+        ico.export(str(f))
+        o = tmp_path / f"rock{ext}.usda"
+        uf.build(str(f), 12, out=str(o))
+        assert_stage_ok(str(o), 12)
+        stage, prims = shard_prims(o)
+        assert world_volume(stage, prims) == pytest.approx(ico.volume, rel=1e-5)
+
+
+def test_flatten_and_usdz_are_self_contained(tmp_path):
+    for name in ("flat.usda", "pack.usdz"):
+        out = tmp_path / name
+        uf.build(EXAMPLE, 20, out=str(out), flatten=name.endswith("usda"))
+        moved = tmp_path / "elsewhere"
+        moved.mkdir(exist_ok=True)
+        target = moved / name
+        os.replace(out, target)
+        assert_stage_ok(str(target), 20)
+        from pxr import Usd
+
+        assert not Usd.Stage.Open(str(target)).GetRootLayer().subLayerPaths
+
+
+def test_schema_registers_and_stage_opens_without_it(tmp_path):
+    from pxr import Usd
+
+    assert Usd.SchemaRegistry.GetSchemaKind("FractureAPI") == Usd.SchemaKind.SingleApplyAPI
+    out = tmp_path / "s.usda"
+    uf.build(EXAMPLE, 8, out=str(out), seed=3)
+    stage = Usd.Stage.Open(str(out))
+    root = stage.GetPrimAtPath("/World/Cube_fractured")
+    assert "FractureAPI" in root.GetAppliedSchemas()
+    code = (
+        "from pxr import Usd, Usd as U; s = Usd.Stage.Open(%r); p = s.GetPrimAtPath('/World/Cube_fractured');"
+        "print(p.GetAttribute('fracture:count').Get(), p.GetAttribute('fracture:seed').Get(),"
+        "Usd.SchemaRegistry.GetSchemaKind('FractureAPI'))" % str(out)
+    )
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert res.stdout.split()[:2] == ["8", "3"]
+    assert "Invalid" in res.stdout  # that process has no plugin, and still reads the values
+
+
+def test_density_option_and_interior_material(tmp_path):
+    from pxr import Usd, UsdPhysics, UsdShade
+
+    out = tmp_path / "d.usda"
+    uf.build(EXAMPLE, 10, out=str(out), density=500.0)
+    stage, prims = shard_prims(out)
+    assert sum(UsdPhysics.MassAPI(p).GetMassAttr().Get() for p in prims) == pytest.approx(500.0, rel=1e-6)
+    interior = stage.GetPrimAtPath(prims[0].GetPath().AppendChild("interior"))
+    mat, _ = UsdShade.MaterialBindingAPI(interior).ComputeBoundMaterial()
+    assert mat.GetPath() == "/World/Cube_fractured/Looks/Interior"
+
+
+def test_several_solids_need_a_prim(tmp_path):
+    from pxr import UsdGeom
+
+    stage = new_stage(tmp_path / "two.usda")
+    UsdGeom.Cube.Define(stage, "/World/A")
+    UsdGeom.Sphere.Define(stage, "/World/B")
+    stage.Save()
+    with pytest.raises(uf.InputError, match="/World/A, /World/B"):
+        uf.build(str(tmp_path / "two.usda"), 5, out=str(tmp_path / "o.usda"))
+    uf.build(str(tmp_path / "two.usda"), 5, out=str(tmp_path / "o.usda"), prim="/World/B")
+    assert_stage_ok(str(tmp_path / "o.usda"), 5)
+
+
+def test_non_convex_and_open_meshes_are_refused(tmp_path):
+    a = trimesh.creation.box(extents=[2, 1, 1])
+    b = trimesh.creation.box(extents=[1, 1, 1])
+    b.apply_translation([-0.5, 1, 0])
+    ell = trimesh.util.concatenate([a, b])  # two boxes touching: closed but not convex
+    src = mesh_stage(tmp_path / "ell.usda", ell)
+    with pytest.raises(uf.InputError, match="not convex|not closed"):
+        uf.build(str(src), 5, out=str(tmp_path / "o.usda"))
+    open_box = trimesh.creation.box()
+    open_box.faces = open_box.faces[:-2]
+    src = mesh_stage(tmp_path / "open.usda", open_box)
+    with pytest.raises(uf.InputError, match="not closed"):
+        uf.build(str(src), 5, out=str(tmp_path / "o.usda"))
+    assert not (tmp_path / "o.usda").exists()

@@ -1,0 +1,89 @@
+"""The command line: exit codes, one-line errors, no partial output, info."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+EXAMPLE = os.path.join(os.path.dirname(__file__), "..", "examples", "cube.usda")
+
+
+def run(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "usdfracture", *args], capture_output=True, text=True, cwd=cwd)
+
+
+def test_build_and_info(tmp_path):
+    out = tmp_path / "c.usdc"
+    res = run("build", EXAMPLE, "-n", "20", "--seed", "2", "-o", str(out))
+    assert res.returncode == 0, res.stderr
+    assert "20 shards" in res.stdout
+    info = run("info", str(out), "--json")
+    assert info.returncode == 0, info.stderr
+    report = json.loads(info.stdout)
+    root = report["/World/Cube_fractured"]
+    assert root["shards"] == 20 and root["seed"] == 2 and root["volume_error"] < 1e-6
+    assert root["mass"] == pytest.approx(2400.0, rel=1e-5)
+
+
+def test_default_output_next_to_the_source(tmp_path):
+    src = tmp_path / "cube.usda"
+    src.write_text(open(EXAMPLE).read())
+    res = run("build", str(src), "-n", "5", "-q")
+    assert res.returncode == 0 and res.stdout == ""
+    assert (tmp_path / "cube.fractured.usda").exists()
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["build", "missing.usda"], "missing.usda: no such file"),
+        (["build", EXAMPLE, "-n", "0"], "at least 1"),
+        (["build", EXAMPLE, "--prim", "/World/Looks"], "/World/Looks is a Scope, not a solid"),
+        (["build", EXAMPLE, "--prim", "/World/Nope"], "no prim at /World/Nope"),
+        (["build", EXAMPLE, "--bogus"], "unrecognized arguments: --bogus"),
+        (["build", EXAMPLE, "-o", EXAMPLE], "overwrite the source"),
+        (["build", EXAMPLE, "-o", "/nonexistent-dir/x.usda"], "does not exist"),
+        (["build", EXAMPLE, "-o", "out.txt"], "must end in one of"),
+        (["build", EXAMPLE, "--sites", "impact", "--impact", "9,9,9"], "not inside or on the solid"),
+        (["build", EXAMPLE, "--impact", "0,0,0"], "--impact needs --sites impact"),
+        (["info", "missing.usda"], "no such file"),
+        (["info", EXAMPLE], "no fractured prim"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2(tmp_path, args, words):
+    res = run(*args, cwd=tmp_path)
+    assert res.returncode == 2, res.stdout + res.stderr
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0], res.stderr
+    assert "Traceback" not in res.stderr
+    assert list(tmp_path.iterdir()) == []  # nothing half-written
+
+
+def test_unwritable_directory(tmp_path):
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    # as root every directory passes the permission check; /proc still refuses new files
+    target = locked if not os.access(locked, os.W_OK) else "/proc"
+    try:
+        res = run("build", EXAMPLE, "-o", os.path.join(str(target), "x.usda"))
+        assert res.returncode == 2, res.stderr
+        assert len(res.stderr.strip().splitlines()) == 1
+        assert "not writable" in res.stderr or "cannot write in" in res.stderr
+    finally:
+        locked.chmod(0o700)
+
+
+def test_not_a_usd_file(tmp_path):
+    bad = tmp_path / "bad.usda"
+    bad.write_text("this is not usd")
+    res = run("build", str(bad), "-o", str(tmp_path / "o.usda"))
+    assert res.returncode == 2 and "cannot be read as USD" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "o.usda").exists()
+
+
+def test_debug_shows_the_traceback(tmp_path):
+    res = run("--debug", "build", "missing.usda", cwd=tmp_path)
+    assert res.returncode != 0 and "Traceback" in res.stderr

@@ -1,0 +1,60 @@
+"""Checks of written stages by OpenUSD's own code and by the shared contract checker."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import warnings
+
+import pytest
+
+STAGECHECK = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "tools", "stagecheck.py")
+
+
+def validator_errors(path):
+    from pxr import Usd, UsdValidation
+
+    stage = Usd.Stage.Open(path)
+    reg = UsdValidation.ValidationRegistry()
+    ctx = UsdValidation.ValidationContext(reg.GetOrLoadAllValidators())
+    return [f"{e.GetIdentifier()}: {e.GetMessage()}" for e in ctx.Validate(stage)
+            if e.GetType() == UsdValidation.ValidationErrorType.Error]
+
+
+def parsed_physics(path):
+    """(rigid body paths, {approximation: count}) as OpenUSD's physics parser reads them."""
+    from pxr import Sdf, Usd, UsdPhysics
+
+    stage = Usd.Stage.Open(path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ret = UsdPhysics.LoadUsdPhysicsFromRange(stage, ["/"])
+    bodies, approx = [], {}
+    for kind, (paths, descs) in ret.items():
+        name = str(kind).split(".")[-1]
+        if name == "RigidBody":
+            bodies = [str(p) for p, d in zip(paths, descs) if d.rigidBodyEnabled]
+        elif name == "MeshShape":
+            for d in descs:
+                if d.collisionEnabled:
+                    approx[d.approximation] = approx.get(d.approximation, 0) + 1
+    return bodies, approx
+
+
+def assert_stage_ok(path, n_shards):
+    """Zero validator errors, N enabled rigid bodies with N convex-hull colliders, stagecheck passes."""
+    assert validator_errors(path) == []
+    bodies, approx = parsed_physics(path)
+    assert len(bodies) == n_shards
+    assert approx == {"convexHull": n_shards}
+    if os.path.exists(STAGECHECK):
+        res = subprocess.run([sys.executable, STAGECHECK, path, "--shards", str(n_shards)],
+                             capture_output=True, text=True)
+        assert res.returncode == 0, res.stdout + res.stderr
+
+
+def stagecheck_available():
+    return os.path.exists(STAGECHECK)
+
+
+needs_stagecheck = pytest.mark.skipif(not os.path.exists(STAGECHECK), reason="../shared/tools is not beside the clone")

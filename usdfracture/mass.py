@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .voronoi import cross
+
 
 def fan_triangles(offsets: np.ndarray, fverts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Fan triangulation of polygons given in CSR form.
@@ -36,7 +38,7 @@ def polyhedra_mass_properties(vertices, tris, tri_body, n_bodies, origin):
     a = vertices[tris[:, 0]] - o
     b = vertices[tris[:, 1]] - o
     c = vertices[tris[:, 2]] - o
-    det = np.einsum("ij,ij->i", a, np.cross(b, c))
+    det = np.einsum("ij,ij->i", a, cross(b, c))
     volume = np.bincount(tri_body, det, minlength=n_bodies) / 6.0
     s = a + b + c
     first = np.stack([np.bincount(tri_body, det * s[:, k], minlength=n_bodies) for k in range(3)], axis=1) / 24.0

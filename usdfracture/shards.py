@@ -11,7 +11,7 @@ import numpy as np
 
 from .mass import fan_triangles, polyhedra_mass_properties, principal_axes
 from .solids import ConvexSolid
-from .voronoi import CellComplex
+from .voronoi import CellComplex, cell_volumes
 
 SOURCE_SURFACE = -1  #: ``face_neighbors`` value of a face on the solid's own surface
 
@@ -87,10 +87,10 @@ class Fracture:
         return polyhedra_mass_properties(vertices, tris, inc["cell"][tri_inc], len(self), self.sites)
 
     # ---- whole-fracture arrays
-    @property
+    @cached_property
     def volumes(self) -> np.ndarray:
         """(n,) shard volumes."""
-        return self._mass[0]
+        return cell_volumes(self.complex, self.sites)
 
     @property
     def centers_of_mass(self) -> np.ndarray:

@@ -86,17 +86,39 @@ def voronoi_cells(sites: np.ndarray, solid: ConvexSolid) -> CellComplex:
     """The Voronoi cells of ``sites`` (n, 3) clipped to ``solid``; cell ``i`` belongs to site ``i``."""
     sites = check_sites(sites, solid)
     scale = solid.scale
-    cx = _delaunay_dual(sites, solid)
+    # work in a space-filling-curve order: Qhull and every gather after it get cache-friendly
+    order = spatial_order(sites)
+    cx = _delaunay_dual(sites[order], solid, order)
     inner, boundary = _split_at_boundary(cx, solid, SNAP_TOL * scale)
     for k, (normal, offset) in enumerate(zip(solid.normals, solid.offsets)):
         boundary = clip_by_plane(boundary, normal, offset, k, SNAP_TOL * scale, len(sites))
     cx = _compact(_concat(inner, boundary))
     if np.any(cx.face_cells[:, 1] >= len(sites)):
         raise FractureError("internal error: a sentinel cell reaches into the solid")
+    cells = cx.face_cells
+    cx.face_cells = np.where(cells >= 0, order[np.maximum(cells, 0)], cells)
     return cx
 
 
 # --------------------------------------------------------------------------- Delaunay dual
+
+
+def _spread_bits(v: np.ndarray) -> np.ndarray:
+    """Interleave two zero bits after each of the low 21 bits of v (uint64)."""
+    v = v & np.uint64(0x1FFFFF)
+    for shift, mask in ((32, 0x1F00000000FFFF), (16, 0x1F0000FF0000FF), (8, 0x100F00F00F00F00F),
+                        (4, 0x10C30C30C30C30C3), (2, 0x1249249249249249)):
+        v = (v | (v << np.uint64(shift))) & np.uint64(mask)
+    return v
+
+
+def spatial_order(points: np.ndarray) -> np.ndarray:
+    """(n,) permutation sorting points (n, 3) along a Morton (Z-order) curve; stable for ties."""
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    span = np.where(hi > lo, hi - lo, 1.0)
+    q = ((points - lo) / span * (2**21 - 1)).astype(np.uint64)
+    code = _spread_bits(q[:, 0]) | (_spread_bits(q[:, 1]) << np.uint64(1)) | (_spread_bits(q[:, 2]) << np.uint64(2))
+    return np.argsort(code, kind="stable")
 
 
 def _sentinels(solid: ConvexSolid) -> np.ndarray:
@@ -115,7 +137,7 @@ def _circumcentres(points, simplices, equations, paraboloid_scale) -> np.ndarray
     b = points[simplices[:, 1]] - a
     c = points[simplices[:, 2]] - a
     d = points[simplices[:, 3]] - a
-    cd, db, bc = np.cross(c, d), np.cross(d, b), np.cross(b, c)
+    cd, db, bc = cross(c, d), cross(d, b), cross(b, c)
     det = np.einsum("ij,ij->i", b, cd)
     num = (
         np.einsum("ij,ij->i", b, b)[:, None] * cd
@@ -152,15 +174,18 @@ def _merge_labels(cc: np.ndarray, neighbors: np.ndarray, tol: float):
     return labels
 
 
-def _delaunay_dual(sites: np.ndarray, solid: ConvexSolid) -> CellComplex:
-    """The unclipped Voronoi complex of the sites (cells of sentinels appear only as neighbours)."""
+def _delaunay_dual(sites: np.ndarray, solid: ConvexSolid, site_ids: np.ndarray) -> CellComplex:
+    """The unclipped Voronoi complex of the sites (cells of sentinels appear only as neighbours).
+
+    site_ids: (n,) the caller's index of each site, for error messages.
+    """
     from scipy.spatial import Delaunay
 
     n = len(sites)
     points = np.vstack([sites, _sentinels(solid)])
     tri = Delaunay(points)
     if len(tri.coplanar):
-        i, j = int(tri.coplanar[0, 0]), int(tri.coplanar[0, 2])
+        i, j = sorted(int(site_ids[k]) for k in tri.coplanar[0, [0, 2]])
         raise InputError(
             f"{len(tri.coplanar)} site(s) coincide with others (first: site {i} with site {j}); "
             "remove duplicate sites"
@@ -176,7 +201,7 @@ def _delaunay_dual(sites: np.ndarray, solid: ConvexSolid) -> CellComplex:
         vertices = cc
 
     (offsets, fverts), cells, ccw = _edge_rings(points, simplices, tri.neighbors, n)
-    _reject_close_sites(points, cells, n, MIN_SITE_SEPARATION * solid.scale)
+    _reject_close_sites(points, cells, n, MIN_SITE_SEPARATION * solid.scale, site_ids)
     if merged:
         fverts = labels[fverts]
     cx = _orient_faces(CellComplex(vertices, offsets, fverts, cells), points, ccw)
@@ -205,7 +230,7 @@ def _edge_rings(points, simplices, neighbors, n_sites):
     n_pts = len(points)
     key = lo * n_pts + hi
     key[lo >= n_sites] = -1  # edges between sentinels bound no site's cell
-    order = np.argsort(key, kind="stable")
+    order = np.argsort(key)
     key = key[order]
     first = np.flatnonzero(np.r_[True, key[1:] != key[:-1]] & (key >= 0))
     inc = order[first]
@@ -219,47 +244,62 @@ def _edge_rings(points, simplices, neighbors, n_sites):
     # lo -> hi when (lo, hi, v_in, v_first_out) is positively oriented
     p0 = points[lo]
     axis, r_in, r_out = points[hi] - p0, points[v_in] - p0, points[v_first_out] - p0
-    det = np.einsum("ij,ij->i", axis, np.cross(r_in, r_out))
+    det = np.einsum("ij,ij->i", axis, cross(r_in, r_out))
     size = np.maximum(np.abs(axis).max(1), np.maximum(np.abs(r_in).max(1), np.abs(r_out).max(1)))
     ccw = np.sign(det).astype(np.int64)
     ccw[np.abs(det) <= FLAT_TET * size**3] = 0
 
-    rows_g, rows_step, rows_tet = [np.arange(n_faces)], [np.zeros(n_faces, np.int64)], [start_tet]
-    g = np.arange(n_faces)
-    cur = start_tet
-    glo, ghi, t0 = lo, hi, start_tet
-    step = 0
-    while len(g):
-        step += 1
-        tet_v = simplices[cur]
-        slot = np.argmax(tet_v == v_in[:, None], axis=1)
-        v_out = tet_v.sum(axis=1) - glo - ghi - v_in
-        cur = neighbors[cur, slot]
-        if np.any(cur < 0):
-            raise FractureError("internal error: an open ring of tetrahedra around a site's edge")
-        going = cur != t0
-        g, cur, v_in, glo, ghi, t0 = g[going], cur[going], v_out[going], glo[going], ghi[going], t0[going]
-        rows_g.append(g)
-        rows_step.append(np.full(len(g), step, np.int64))
-        rows_tet.append(cur)
-        if step > 10_000:
-            raise FractureError("internal error: a ring of tetrahedra does not close")
-    g = np.concatenate(rows_g)
-    sizes = np.bincount(g, minlength=n_faces)
-    offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
-    ring = np.empty(len(g), np.int64)
-    ring[offsets[g] + np.concatenate(rows_step)] = np.concatenate(rows_tet)
+    ring = _walk_rings(simplices, neighbors, start_tet, lo + hi, v_in)
+    offsets, ring = ring
     return (offsets, ring), np.stack([lo, hi], axis=1), ccw
 
 
-def _reject_close_sites(points, cells, n_sites, tol):
+def _walk_rings(simplices, neighbors, start_tet, edge_sum, v_in):
+    """Walk every ring at once: (offsets (nf + 1,), tetrahedra (m,)) in walking order.
+
+    start_tet: (nf,) a tetrahedron of each ring; edge_sum: (nf,) lo + hi of its edge; v_in: (nf,)
+    the link vertex the walk pretends to have entered by. Every ring has at least 3 tetrahedra, so
+    the first two steps never close a ring and skip the bookkeeping.
+    """
+    s32 = simplices.astype(np.int32)
+    nbr = neighbors.astype(np.int64).reshape(-1)
+    n_faces = len(start_tet)
+    g = np.arange(n_faces)
+    cur, t0, base, v_in = start_tet.astype(np.int64), start_tet.astype(np.int64), edge_sum, v_in.astype(np.int64)
+    steps = [(g, cur)]
+    step = 0
+    while len(g):
+        step += 1
+        tet_v = s32[cur]
+        slot = np.argmax(tet_v == v_in[:, None].astype(np.int32), axis=1)
+        v_out = tet_v.sum(axis=1, dtype=np.int64) - base - v_in
+        cur = nbr[cur * 4 + slot]
+        if step >= 3:
+            going = cur != t0
+            if not going.all():
+                g, cur, v_out, base, t0 = g[going], cur[going], v_out[going], base[going], t0[going]
+        v_in = v_out
+        steps.append((g, cur))
+        if step > 10_000 or (len(cur) and cur.min() < 0):
+            raise FractureError("internal error: a ring of tetrahedra around a site's edge does not close")
+    sizes = np.zeros(n_faces, np.int64)
+    for k, (gk, _) in enumerate(steps):
+        sizes[gk] = k + 1
+    offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
+    ring = np.empty(int(offsets[-1]), np.int64)
+    for k, (gk, ck) in enumerate(steps):
+        ring[offsets[gk] + k] = ck
+    return offsets, ring
+
+
+def _reject_close_sites(points, cells, n_sites, tol, site_ids):
     """Raise if two sites are closer than ``tol``; the closest pair of sites is always a Delaunay edge."""
     both = cells[:, 1] < n_sites
     lo, hi = cells[both, 0], cells[both, 1]
     d2 = np.einsum("ij,ij->i", points[hi] - points[lo], points[hi] - points[lo])
     close = np.flatnonzero(d2 <= tol * tol)
     if len(close):
-        i, j = int(lo[close[0]]), int(hi[close[0]])
+        i, j = sorted((int(site_ids[lo[close[0]]]), int(site_ids[hi[close[0]]])))
         raise InputError(
             f"{len(close)} pair(s) of sites coincide within {MIN_SITE_SEPARATION:g} of the solid's size "
             f"(first: sites {i} and {j}, {np.sqrt(d2[close[0]]):.3g} apart); remove duplicate sites"
@@ -312,16 +352,41 @@ def _select_faces(cx: CellComplex, mask: np.ndarray) -> CellComplex:
     return CellComplex(cx.vertices, offsets, cx.face_vertices[slot_mask], cx.face_cells[mask])
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (n, 3) arrays (faster than ``np.cross`` for this shape)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
+
+
 def face_vector_areas(vertices, offsets, fverts) -> np.ndarray:
     """(nf, 3) vector area of each polygon (normal times area), fanned from its first vertex."""
     sizes = np.diff(offsets)
     first = np.repeat(fverts[offsets[:-1]], sizes)
-    nxt = np.arange(len(fverts)) + 1
+    nxt = np.arange(1, len(fverts) + 1)
     nxt[offsets[1:] - 1] = offsets[:-1]
     p0 = vertices[first]
-    cross = np.cross(vertices[fverts] - p0, vertices[fverts[nxt]] - p0)
-    face = np.repeat(np.arange(len(sizes)), sizes)
-    return 0.5 * np.stack([np.bincount(face, cross[:, k], minlength=len(sizes)) for k in range(3)], axis=1)
+    c = cross(vertices[fverts] - p0, vertices[fverts[nxt]] - p0)
+    starts = offsets[:-1]
+    return 0.5 * np.add.reduceat(c, starts, axis=0) if len(starts) else np.zeros((0, 3))
+
+
+def cell_volumes(cx: CellComplex, sites: np.ndarray) -> np.ndarray:
+    """(n,) cell volumes: each face's vector area (fanned from its first vertex v0) contributes
+    ``(v0 - site) . area / 3`` to the cell it bounds and minus that to the cell across it.
+
+    This equals the sum over the fan's tetrahedra from each site, so it is exact for the stored
+    (possibly not exactly planar) polygons and the cells tile to rounding."""
+    area = face_vector_areas(cx.vertices, cx.face_offsets, cx.face_vertices)
+    v0 = cx.vertices[cx.face_vertices[cx.face_offsets[:-1]]]
+    c0, c1 = cx.face_cells[:, 0], cx.face_cells[:, 1]
+    inner = c1 >= 0
+    vol = np.bincount(c0, np.einsum("ij,ij->i", v0 - sites[c0], area), minlength=len(sites))
+    vol -= np.bincount(c1[inner], np.einsum("ij,ij->i", v0[inner] - sites[c1[inner]], area[inner]),
+                       minlength=len(sites))
+    return vol / 3.0
 
 
 def face_perimeters(vertices, offsets, fverts) -> np.ndarray:
@@ -516,10 +581,9 @@ def _caps(cx: CellComplex, s: np.ndarray, cut_cells: np.ndarray, normal: np.ndar
             sel[sel] = is_cut[cell_ids[sel]]
             cells_of_slot.append(cell_ids[sel])
             verts_of_slot.append(vert_ids[sel])
-    cell = np.concatenate(cells_of_slot)
-    vert = np.concatenate(verts_of_slot)
-    pair = np.unique(np.stack([cell, vert], axis=1), axis=0)
-    cell, vert = pair[:, 0], pair[:, 1]
+    nv = len(cx.vertices)
+    key = np.unique(np.concatenate(cells_of_slot) * nv + np.concatenate(verts_of_slot))
+    cell, vert = key // nv, key % nv
     start = np.flatnonzero(np.r_[True, cell[1:] != cell[:-1]])
     counts = np.diff(np.r_[start, len(cell)])
     pts = cx.vertices[vert]
@@ -547,12 +611,11 @@ def _append_faces(cx: CellComplex, offsets, fverts, face_cells) -> CellComplex:
 
 
 def _compact(cx: CellComplex) -> CellComplex:
-    """Drop unreferenced vertices and renumber the rest in order of first use."""
-    used, first = np.unique(cx.face_vertices, return_index=True)
-    order = used[np.argsort(first, kind="stable")]
-    remap = np.empty(len(cx.vertices), dtype=np.int64)
-    remap[order] = np.arange(len(order))
-    return CellComplex(cx.vertices[order], cx.face_offsets, remap[cx.face_vertices], cx.face_cells)
+    """Drop unreferenced vertices, keeping the others in their order."""
+    used = np.zeros(len(cx.vertices), bool)
+    used[cx.face_vertices] = True
+    remap = np.cumsum(used) - 1
+    return CellComplex(cx.vertices[used], cx.face_offsets, remap[cx.face_vertices], cx.face_cells)
 
 
 def cell_edges_closed(cx: CellComplex, n_cells: int) -> np.ndarray:

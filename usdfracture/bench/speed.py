@@ -54,11 +54,12 @@ def time_pyvoro(sites: np.ndarray):
 
 def peak_memory_mb(n: int) -> float:
     """Peak resident memory (MB) of a fresh Python process that fractures n sites."""
+    # VmHWM belongs to the new process image (ru_maxrss would carry the parent's peak over exec)
     code = (
-        "import resource, numpy as np, usdfracture as uf;"
+        "import numpy as np, usdfracture as uf;"
         f"fr = uf.fracture(uf.Box(center=(.5,.5,.5)), sites=np.random.default_rng(0).random(({n}, 3)));"
         "fr.volumes;"
-        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)"
+        "print([l.split()[1] for l in open('/proc/self/status') if l.startswith('VmHWM')][0])"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     return int(out.stdout.strip().splitlines()[-1]) / 1024.0

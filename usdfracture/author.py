@@ -142,7 +142,7 @@ def write_stage(source: Source, fr: Fracture, out: str, *, density_si: float | N
         if not interior_material:
             _author_interior_material(layer, interior)
         _author_shards(layer, source, fr, root, density, arrays, interior, progress)
-    _save(layer, out, self_contained)
+    save_layer(layer, out, self_contained)
     return dict(out=out, shards=len(fr), volume=float(arrays["volume"].sum()), density=density,
                 mass=float(arrays["volume"].sum() * density), root=str(root))
 
@@ -316,7 +316,7 @@ def _author_subsets(spec, cut: np.ndarray, interior, surface_material) -> None:
             _rel(sub, "material:binding", material)
 
 
-def _save(layer, out: str, self_contained: bool) -> None:
+def save_layer(layer, out: str, self_contained: bool = False) -> None:
     """Export atomically: into a temporary folder beside ``out``, then rename over it."""
     import shutil
 

@@ -29,7 +29,7 @@ def _triple(text: str):
     return values
 
 
-def _progress(enabled: bool):
+def _progress(enabled: bool, label: str = "writing shards"):
     """A one-line progress bar on stderr when it is a terminal, else None."""
     if not enabled or not sys.stderr.isatty():
         return None
@@ -40,7 +40,7 @@ def _progress(enabled: bool):
         if pct != state["last"]:
             state["last"] = pct
             bar = "#" * (pct // 4)
-            sys.stderr.write(f"\rwriting shards [{bar:<25}] {pct:3d}% ({done}/{total})")
+            sys.stderr.write(f"\r{label} [{bar:<25}] {pct:3d}% ({done}/{total})")
             if done == total:
                 sys.stderr.write("\n")
             sys.stderr.flush()
@@ -69,6 +69,31 @@ def _parser() -> argparse.ArgumentParser:
                    help="segments around curved primitives (default 48); see the chord error in info")
     b.add_argument("--interior-material", metavar="PATH", help="Material prim in the source for cut faces")
     b.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+
+    s = sub.add_parser("simulate", help="simulate a UsdPhysics stage in PyBullet and bake the motion to USD")
+    s.add_argument("stage")
+    s.add_argument("-o", "--out", required=True, help="baked layer (.usda/.usdc); it sublayers STAGE")
+    s.add_argument("--seconds", type=float, default=3.0)
+    s.add_argument("--hz", type=float, default=240.0, help="physics steps per second")
+    s.add_argument("--fps", type=float, default=60.0, help="time samples per second")
+    s.add_argument("--substeps", type=int, default=1)
+    s.add_argument("--iterations", type=int, default=100, help="solver iterations per step")
+    s.add_argument("--ground", choices=["auto", "none"], default="auto",
+                   help="auto: a plane under the asset when the stage has no static collider")
+    s.add_argument("--impact", type=_triple, metavar="X,Y,Z", help="impact point (stage units)")
+    s.add_argument("--impact-kind", choices=["projectile", "radial"], default="projectile")
+    s.add_argument("--impact-velocity", type=_triple, metavar="VX,VY,VZ", default=None,
+                   help="projectile velocity in m/s (default 10 m/s horizontally along -X)")
+    s.add_argument("--impact-mass", type=float, default=5.0, help="projectile mass in kg")
+    s.add_argument("--impact-radius", type=float, default=0.1, help="projectile radius in m")
+    s.add_argument("--impulse", type=float, default=50.0, help="radial impulse at the centre, N s")
+    s.add_argument("-q", "--quiet", action="store_true")
+
+    v = sub.add_parser("verify", help="round-trip physics and geometry report; exit 1 on failure")
+    v.add_argument("stage")
+    v.add_argument("--json", action="store_true")
+    v.add_argument("--seconds", type=float, default=2.0)
+    v.add_argument("--hz", type=float, default=240.0)
 
     i = sub.add_parser("info", help="summarise a fractured stage")
     i.add_argument("stage")
@@ -105,6 +130,36 @@ def _cmd_build(args) -> int:
     return 0
 
 
+def _cmd_simulate(args) -> int:
+    from .bullet.simulate import Settings, bake
+    from .bullet.loader import open_stage
+    from pxr import UsdGeom
+
+    projectile = radial = None
+    if args.impact is not None:
+        mpu = float(UsdGeom.GetStageMetersPerUnit(open_stage(args.stage)))
+        point = [c * mpu for c in args.impact]
+        if args.impact_kind == "projectile":
+            velocity = args.impact_velocity or [-10.0, 0.0, 0.0]
+            projectile = dict(target=point, velocity=velocity, mass=args.impact_mass, radius=args.impact_radius)
+        else:
+            radial = dict(centre=point, impulse=args.impulse, radius=1.0)
+    settings = Settings(hz=args.hz, substeps=args.substeps, iterations=args.iterations, ground=args.ground)
+    summary = bake(args.stage, args.out, seconds=args.seconds, fps=args.fps, settings=settings,
+                   projectile=projectile, radial=radial, progress=_progress(not args.quiet, "simulating"))
+    if not args.quiet:
+        print(f"wrote {summary['out']}: {summary['bodies']} bodies, {summary['frames']} frames over {args.seconds:g} s")
+    return 0
+
+
+def _cmd_verify(args) -> int:
+    from .bullet.verify import format_report, verify
+
+    report = verify(args.stage, seconds=args.seconds, hz=args.hz)
+    print(json.dumps(report, indent=1) if args.json else format_report(report))
+    return 0 if report["ok"] else 1
+
+
 def _cmd_info(args) -> int:
     from .info import stage_info
 
@@ -122,7 +177,8 @@ def main(argv=None) -> int:
     debug = "--debug" in argv
     try:
         args = _parser().parse_args(argv)
-        handler = {"build": _cmd_build, "info": _cmd_info}.get(args.command) or args.handler
+        handler = {"build": _cmd_build, "info": _cmd_info, "simulate": _cmd_simulate,
+                   "verify": _cmd_verify}.get(args.command) or args.handler
         return handler(args)
     except UsdFractureError as e:
         if debug:

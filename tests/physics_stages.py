@@ -1,0 +1,60 @@
+"""Hand-authored UsdPhysics stages with known answers (plain pxr calls, not our builder)."""
+from __future__ import annotations
+
+from pxr import Gf, Sdf, Usd, UsdGeom, UsdPhysics, UsdShade
+
+
+def stage(path, *, up="Z", mpu=1.0, kpu=1.0, scene=True):
+    s = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(s, up)
+    UsdGeom.SetStageMetersPerUnit(s, mpu)
+    UsdPhysics.SetStageKilogramsPerUnit(s, kpu)
+    world = UsdGeom.Xform.Define(s, "/World")
+    s.SetDefaultPrim(world.GetPrim())
+    if scene:
+        UsdPhysics.Scene.Define(s, "/World/PhysicsScene")
+    return s
+
+
+def material(s, path, *, friction=0.5, restitution=0.0):
+    mat = UsdShade.Material.Define(s, path)
+    api = UsdPhysics.MaterialAPI.Apply(mat.GetPrim())
+    api.CreateStaticFrictionAttr(friction)
+    api.CreateDynamicFrictionAttr(friction)
+    api.CreateRestitutionAttr(restitution)
+    return mat
+
+
+def bind(prim, mat):
+    UsdShade.MaterialBindingAPI.Apply(prim).Bind(mat, UsdShade.Tokens.weakerThanDescendants, "physics")
+
+
+def body(s, path, kind="Cube", *, translate=(0, 0, 0), rotate=None, size=1.0, radius=0.5, mass=None,
+         velocity=None, angular=None):
+    geom = getattr(UsdGeom, kind).Define(s, path)
+    if kind == "Cube":
+        geom.CreateSizeAttr(size)
+    else:
+        geom.CreateRadiusAttr(radius)
+    geom.AddTranslateOp().Set(Gf.Vec3d(*translate))
+    if rotate is not None:
+        geom.AddRotateXYZOp().Set(Gf.Vec3f(*rotate))
+    prim = geom.GetPrim()
+    rb = UsdPhysics.RigidBodyAPI.Apply(prim)
+    UsdPhysics.CollisionAPI.Apply(prim)
+    if mass is not None:
+        UsdPhysics.MassAPI.Apply(prim).CreateMassAttr(mass)
+    if velocity is not None:
+        rb.CreateVelocityAttr(Gf.Vec3f(*velocity))
+    if angular is not None:
+        rb.CreateAngularVelocityAttr(Gf.Vec3f(*angular))
+    return prim
+
+
+def ground(s, path="/World/Ground", *, axis="Z", rotate=None):
+    plane = UsdGeom.Plane.Define(s, path)
+    plane.CreateAxisAttr(axis)
+    if rotate is not None:
+        plane.AddRotateXYZOp().Set(Gf.Vec3f(*rotate))
+    UsdPhysics.CollisionAPI.Apply(plane.GetPrim())
+    return plane.GetPrim()

@@ -1,0 +1,176 @@
+"""The PyBullet loader against answers nobody here computed: analytic motion of hand-authored stages."""
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+pb = pytest.importorskip("pybullet")
+
+from physics_stages import bind, body, ground, material, stage  # noqa: E402
+from usdfracture.bullet import LoaderWarning, load  # noqa: E402
+from usdfracture.bullet.simulate import Settings, configure, run  # noqa: E402
+
+G = 9.81
+
+
+def simulate(path, seconds, **settings):
+    scene = load(str(path))
+    st = Settings(**settings)
+    configure(scene, st)
+    run(scene, seconds, st)
+    return scene
+
+
+@pytest.mark.parametrize("up, mpu", [("Z", 1.0), ("Y", 1.0), ("Z", 0.01)])
+def test_free_fall(tmp_path, up, mpu):
+    s = stage(tmp_path / "fall.usda", up=up, mpu=mpu)
+    start = [0.0, 0.0, 0.0]
+    axis = {"Y": 1, "Z": 2}[up]
+    start[axis] = 10.0 / mpu
+    body(s, "/World/Box", translate=start, size=0.2 / mpu)
+    s.Save()
+    scene = simulate(tmp_path / "fall.usda", 1.0)
+    pos, _ = scene.prim_pose("/World/Box")
+    fallen = (start[axis] - pos[axis]) * mpu
+    # semi-implicit Euler at 240 Hz falls g t dt / 2 further than the exact g t^2 / 2
+    assert fallen == pytest.approx(0.5 * G + 0.5 * G / 240, abs=1e-3)
+    others = [i for i in range(3) if i != axis]
+    assert np.allclose(pos[others], 0.0, atol=1e-9)
+    assert scene.bodies["/World/Box"].mass == pytest.approx(1000 * 0.2**3, rel=1e-6)
+
+
+def test_incline_with_friction(tmp_path):
+    theta, mu = 30.0, 0.3
+    s = stage(tmp_path / "incline.usda")
+    slope = ground(s, rotate=(theta, 0, 0))
+    bind(slope, material(s, "/World/Looks/Slope", friction=1.0))  # Bullet multiplies frictions
+    c, sn = math.cos(math.radians(theta)), math.sin(math.radians(theta))
+    half = 0.1
+    normal = np.array([0, -sn, c])  # the box sits on the slope: its centre half a side along the normal
+    box = body(s, "/World/Box", translate=tuple(normal * half), rotate=(theta, 0, 0), size=2 * half)
+    bind(box, material(s, "/World/Looks/Box", friction=mu))
+    s.Save()
+    seconds = 1.0
+    scene = simulate(tmp_path / "incline.usda", seconds, iterations=100)
+    pos, _ = scene.prim_pose("/World/Box")
+    down_slope = np.array([0, -c, -sn])
+    travelled = float(np.dot(pos - normal * half, down_slope))
+    expected = 0.5 * G * (sn - mu * c) * seconds**2
+    assert travelled == pytest.approx(expected, rel=0.03)
+
+
+def test_box_at_rest_when_friction_holds(tmp_path):
+    s = stage(tmp_path / "stick.usda")
+    slope = ground(s, rotate=(20.0, 0, 0))
+    bind(slope, material(s, "/World/Looks/Slope", friction=1.0))
+    sn, c = math.sin(math.radians(20)), math.cos(math.radians(20))
+    normal = np.array([0, -sn, c])
+    box = body(s, "/World/Box", translate=tuple(normal * 0.1), rotate=(20.0, 0, 0), size=0.2)
+    bind(box, material(s, "/World/Looks/Box", friction=0.8))  # tan 20 deg = 0.36 < 0.8
+    s.Save()
+    scene = simulate(tmp_path / "stick.usda", 1.0, iterations=100)
+    pos, _ = scene.prim_pose("/World/Box")
+    assert np.linalg.norm(pos - normal * 0.1) < 1e-3
+
+
+def _bounce_apex(heights, hz):
+    heights = np.asarray(heights)
+    impact = int(np.argmin(heights[: int(0.6 * hz)]))  # first contact near t = sqrt(2h/g) = 0.45 s
+    return heights[impact:].max()
+
+
+def test_restitution_bounce_height(tmp_path):
+    e, h, r, hz = 0.6, 1.0, 0.05, 240
+    s = stage(tmp_path / "bounce.usda")
+    plane = ground(s)
+    bind(plane, material(s, "/World/Looks/Floor", restitution=1.0))  # Bullet multiplies restitutions
+    ball = body(s, "/World/Ball", "Sphere", translate=(0, 0, h + r), radius=r)
+    bind(ball, material(s, "/World/Looks/Ball", restitution=e))
+    s.Save()
+    scene = load(str(tmp_path / "bounce.usda"))
+    st = Settings(hz=hz)
+    configure(scene, st)
+    heights = []
+    run(scene, 1.5, st, record=lambda _: heights.append(scene.prim_pose("/World/Ball")[0][2] - r))
+    apex = _bounce_apex(heights, hz)
+    # Bullet applies restitution when the contact is found, a step early: about 6% off e^2 h at 240 Hz
+    assert apex == pytest.approx(e**2 * h, rel=0.07)
+    # and what PyBullet does with the same ball built by hand (float32 USD values: 1e-5)
+    c = pb.connect(pb.DIRECT)
+    pb.setGravity(0, 0, -G, physicsClientId=c)
+    pb.setPhysicsEngineParameter(fixedTimeStep=1 / hz, numSolverIterations=50, physicsClientId=c)
+    floor = pb.createMultiBody(0, pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c), physicsClientId=c)
+    pb.changeDynamics(floor, -1, restitution=1.0, physicsClientId=c)
+    shape = pb.createCollisionShape(pb.GEOM_SPHERE, radius=r, physicsClientId=c)
+    mass = 1000 * 4 / 3 * math.pi * r**3
+    ref = pb.createMultiBody(mass, shape, basePosition=[0, 0, h + r], useMaximalCoordinates=True, physicsClientId=c)
+    pb.changeDynamics(ref, -1, restitution=e, linearDamping=0, angularDamping=0, physicsClientId=c)
+    ref_heights = [h]
+    for _ in range(int(1.5 * hz)):
+        pb.stepSimulation(physicsClientId=c)
+        ref_heights.append(pb.getBasePositionAndOrientation(ref, physicsClientId=c)[0][2] - r)
+    pb.disconnect(c)
+    assert apex == pytest.approx(_bounce_apex(ref_heights, hz), rel=1e-5)
+
+
+def test_free_spin_conserves_angular_momentum_about_the_centre_of_mass(tmp_path):
+    from pxr import Gf, UsdPhysics
+
+    s = stage(tmp_path / "spin.usda")
+    prim = body(s, "/World/Top", translate=(1, 2, 3), size=0.5, angular=(200.0, 50.0, 100.0))
+    mass = UsdPhysics.MassAPI.Apply(prim)
+    mass.CreateMassAttr(3.0)
+    mass.CreateCenterOfMassAttr(Gf.Vec3f(0.1, -0.05, 0.02))
+    mass.CreateDiagonalInertiaAttr(Gf.Vec3f(0.02, 0.05, 0.08))
+    q = Gf.Rotation(Gf.Vec3d(1, 1, 0), 35).GetQuat()
+    mass.CreatePrincipalAxesAttr(Gf.Quatf(q))
+    s.Save()
+    scene = load(str(tmp_path / "spin.usda"), gravity=(0, 0, 0))
+    st = Settings(hz=1000)
+    configure(scene, st)
+    b = scene.bodies["/World/Top"]
+    assert np.allclose(b.inertia, [0.02, 0.05, 0.08], rtol=1e-6)
+    assert b.mass == pytest.approx(3.0)
+
+    def momentum():
+        pos, orn = pb.getBasePositionAndOrientation(b.body_id, physicsClientId=scene.client)
+        _, w = pb.getBaseVelocity(b.body_id, physicsClientId=scene.client)
+        r = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        return np.asarray(pos), r @ (b.inertia * (r.T @ np.asarray(w)))
+
+    com0, l0 = momentum()
+    expected_com = np.array([1, 2, 3]) + np.array([0.1, -0.05, 0.02])
+    assert np.allclose(com0, expected_com, atol=1e-6)
+    run(scene, 2.0, st)
+    com1, l1 = momentum()
+    assert np.allclose(com1, com0, atol=1e-6)  # it spins about its centre of mass
+    assert np.linalg.norm(l1 - l0) / np.linalg.norm(l0) < 1e-2
+
+
+def test_warnings_name_what_cannot_be_modelled(tmp_path):
+    from pxr import UsdPhysics
+
+    s = stage(tmp_path / "joint.usda")
+    a = body(s, "/World/A", translate=(0, 0, 1))
+    b = body(s, "/World/B", translate=(0, 0, 2))
+    joint = UsdPhysics.FixedJoint.Define(s, "/World/Glue")
+    joint.CreateBody0Rel().SetTargets([a.GetPath()])
+    joint.CreateBody1Rel().SetTargets([b.GetPath()])
+    s.Save()
+    with pytest.warns(LoaderWarning, match="/World/Glue"):
+        load(str(tmp_path / "joint.usda"))
+
+
+def test_disabled_bodies_and_colliders_are_skipped(tmp_path):
+    from pxr import UsdPhysics
+
+    s = stage(tmp_path / "off.usda")
+    a = body(s, "/World/A", translate=(0, 0, 1))
+    UsdPhysics.RigidBodyAPI(a).CreateRigidBodyEnabledAttr(False)
+    body(s, "/World/B", translate=(0, 0, 3))
+    s.Save()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        scene = load(str(tmp_path / "off.usda"))
+    assert list(scene.bodies) == ["/World/B"]

@@ -1,0 +1,81 @@
+"""Built assets read back from the file and simulated: verify passes, a drop scatters and settles."""
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pybullet")
+
+import usdfracture as uf  # noqa: E402
+from usdfracture.bullet.verify import verify  # noqa: E402
+
+EXAMPLE = os.path.join(os.path.dirname(__file__), "..", "examples", "cube.usda")
+
+
+@pytest.mark.parametrize("n", [50, 200])
+def test_built_cubes_pass_verify(tmp_path, n):
+    out = tmp_path / f"c{n}.usdc"
+    uf.build(EXAMPLE, n, out=str(out), seed=1)
+    report = verify(str(out))
+    assert report["ok"], report
+    checks = {c["name"]: c for c in report["checks"]}
+    assert checks["bodies"]["value"] == n
+    assert checks["initial interpenetration m"]["value"] < 1e-4
+
+
+def test_verify_cli_json_and_exit_code(tmp_path):
+    out = tmp_path / "c.usda"
+    uf.build(EXAMPLE, 20, out=str(out), seed=2)
+    res = subprocess.run([sys.executable, "-m", "usdfracture", "verify", str(out), "--json"],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert json.loads(res.stdout)["ok"] is True
+
+
+def test_verify_fails_on_overlapping_bodies(tmp_path):
+    from physics_stages import body, ground, stage
+
+    s = stage(tmp_path / "overlap.usda")
+    ground(s)
+    body(s, "/World/A", translate=(0, 0, 0.5))
+    body(s, "/World/B", translate=(0.5, 0, 0.5))  # half inside A
+    s.Save()
+    res = subprocess.run([sys.executable, "-m", "usdfracture", "verify", str(tmp_path / "overlap.usda")],
+                         capture_output=True, text=True)
+    assert res.returncode == 1
+    assert "FAIL initial interpenetration" in res.stdout
+
+
+def test_simulate_bakes_a_shatter_that_settles(tmp_path):
+    from pxr import Usd, UsdGeom
+
+    src = tmp_path / "c.usda"
+    uf.build(EXAMPLE, 30, out=str(src), seed=3)
+    baked = tmp_path / "baked.usda"
+    args = [sys.executable, "-m", "usdfracture", "simulate", str(src), "-o", str(baked), "--seconds", "4",
+            "--impact", "0,0,0.6", "--impact-velocity=-15,0,-2", "-q"]
+    res = subprocess.run(args, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    stage = Usd.Stage.Open(str(baked))
+    assert stage.GetTimeCodesPerSecond() == 60 and stage.GetEndTimeCode() == 240
+    assert stage.GetRootLayer().subLayerPaths == ["c.usda"]
+    shards = [p for p in stage.Traverse() if p.GetName().startswith("Shard_")]
+    assert len(shards) == 30
+
+    def centres(t):
+        cache = UsdGeom.BBoxCache(Usd.TimeCode(t), ["default"], useExtentsHint=False)
+        return np.array([cache.ComputeWorldBound(p).ComputeCentroid() for p in shards])
+
+    start, late, end = centres(0), centres(210), centres(240)
+    moved = np.linalg.norm(end - start, axis=1)
+    assert np.sum(moved > 0.05) >= 5  # the hit scattered pieces
+    assert np.all(end[:, 2] > -0.05)  # nothing fell through the ground
+    assert np.abs(end - late).max() < 0.02  # and they settled
+    # same inputs, same bytes
+    baked2 = tmp_path / "baked2.usda"
+    args[args.index(str(baked))] = str(baked2)
+    subprocess.run(args, check=True, capture_output=True)
+    assert baked.read_bytes() == baked2.read_bytes()

@@ -1,0 +1,472 @@
+"""A general UsdPhysics -> PyBullet loader, driven by what OpenUSD's physics parser reads.
+
+Everything is converted to SI inside PyBullet (metres, kilograms, seconds) and back to stage units
+outside. Each rigid body becomes one PyBullet body whose base frame is its centre of mass with the
+principal axes, so the inertia is exactly the stage's (``changeDynamics(localInertiaDiagonal=...)``)
+and not PyBullet's bounding-box guess for hulls. Convex hulls are shrunk inward by the collision
+margin, which PyBullet adds outside every hull: touching shards then start exactly touching instead
+of 2 margins interpenetrated.
+"""
+from __future__ import annotations
+
+import math
+import os
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+from .parse import JOINT_KINDS, parse_stage
+
+DEFAULT_MARGIN_M = 0.001  # PyBullet's default collision margin
+DEFAULT_FRICTION = 0.5  # PyBullet's default lateral friction, used where no material is bound
+
+
+class LoaderWarning(UserWarning):
+    """Something in the stage the loader cannot model faithfully (it says which prims)."""
+
+
+@dataclass
+class Body:
+    """One rigid body as loaded: prim path, PyBullet id and the frame bookkeeping (SI units).
+
+    com_local: (3,) centre of mass in the prim's frame (m); principal: (4,) xyzw rotation of the
+    principal axes in the prim's frame; mass (kg); inertia: (3,) principal moments (kg m^2).
+    """
+
+    path: str
+    body_id: int
+    mass: float
+    inertia: np.ndarray
+    com_local: np.ndarray
+    principal: np.ndarray
+    dynamic: bool
+    half_size: float = 0.0
+    bounds: np.ndarray | None = None  # (2, 3) world bounds of the colliders at load time (m)
+
+
+@dataclass
+class Scene:
+    """The loaded stage: bodies by prim path and by PyBullet id, and the unit conversion."""
+
+    client: int
+    bodies: dict
+    static_ids: list
+    meters_per_unit: float
+    kilograms_per_unit: float
+    up_axis: str
+    gravity: np.ndarray  # (3,) m/s^2
+    warnings: list
+    path_of: dict = field(default_factory=dict)
+    owns_client: bool = False
+
+    def __post_init__(self):
+        self.path_of = {b.body_id: p for p, b in self.bodies.items()}
+
+    @property
+    def dynamic(self) -> list:
+        return [b for b in self.bodies.values() if b.dynamic]
+
+    def prim_pose(self, path: str):
+        """World pose of the prim's frame: (position (3,) in stage units, quaternion (4,) wxyz)."""
+        import pybullet as pb
+
+        b = self.bodies[path]
+        pos, orn = pb.getBasePositionAndOrientation(b.body_id, physicsClientId=self.client)
+        return self._prim_from_base(b, np.asarray(pos), np.asarray(orn))
+
+    def _prim_from_base(self, b: Body, pos, orn):
+        from scipy.spatial.transform import Rotation
+
+        r_base = Rotation.from_quat(orn)
+        r_prim = r_base * Rotation.from_quat(b.principal).inv()
+        p_prim = pos - r_prim.apply(b.com_local)
+        q = r_prim.as_quat()
+        return p_prim / self.meters_per_unit, np.array([q[3], q[0], q[1], q[2]])
+
+    def com_positions(self) -> np.ndarray:
+        """(n, 3) centres of mass of the dynamic bodies, metres, in ``dynamic`` order."""
+        import pybullet as pb
+
+        return np.array([pb.getBasePositionAndOrientation(b.body_id, physicsClientId=self.client)[0]
+                         for b in self.dynamic]).reshape(-1, 3)
+
+    def velocities(self):
+        """((n, 3) linear m/s, (n, 3) angular rad/s) of the dynamic bodies."""
+        import pybullet as pb
+
+        v = [pb.getBaseVelocity(b.body_id, physicsClientId=self.client) for b in self.dynamic]
+        return np.array([x[0] for x in v]).reshape(-1, 3), np.array([x[1] for x in v]).reshape(-1, 3)
+
+    def disconnect(self) -> None:
+        import pybullet as pb
+
+        if self.owns_client:
+            pb.disconnect(self.client)
+
+
+def open_stage(stage_or_path):
+    from pxr import Usd
+
+    if isinstance(stage_or_path, (str, os.PathLike)):
+        path = os.fspath(stage_or_path)
+        if not os.path.isfile(path):
+            raise InputError(f"{path}: no such file")
+        stage = Usd.Stage.Open(path)
+        if stage is None:
+            raise InputError(f"{path}: cannot be read as USD")
+        return stage
+    return stage_or_path
+
+
+def load(stage_or_path, client=None, *, margin: float = DEFAULT_MARGIN_M, maximal_coordinates: bool = True,
+         gravity=None) -> Scene:
+    """Load every UsdPhysics rigid body and collider of a stage into PyBullet.
+
+    client: a PyBullet client id (default: a new DIRECT client owned by the scene).
+    margin: collision margin in metres; hulls are shrunk by it so the surfaces stay where the stage
+        put them. gravity: (3,) m/s^2 to override the stage's PhysicsScene.
+    Warnings (``LoaderWarning``) name the prims the loader cannot model.
+    """
+    import pybullet as pb
+    from pxr import UsdGeom, UsdPhysics
+
+    stage = open_stage(stage_or_path)
+    owns = client is None
+    if owns:
+        client = pb.connect(pb.DIRECT)
+    mpu = float(UsdGeom.GetStageMetersPerUnit(stage))
+    kpu = float(UsdPhysics.GetStageKilogramsPerUnit(stage))
+    up = str(UsdGeom.GetStageUpAxis(stage))
+    parsed = parse_stage(stage)
+    notes: list[str] = []
+
+    def warn(msg):
+        notes.append(msg)
+        warnings.warn(msg, LoaderWarning, stacklevel=3)
+
+    g = _gravity(parsed, up, mpu) if gravity is None else np.asarray(gravity, float)
+    pb.setGravity(*g, physicsClientId=client)
+    materials = {p: d for p, d in parsed.get("RigidBodyMaterial", [])}
+    for kind in JOINT_KINDS:
+        if parsed.get(kind):
+            paths = ", ".join(p for p, _ in parsed[kind][:5])
+            warn(f"{len(parsed[kind])} {kind}(s) not simulated (joints are not supported yet): {paths}")
+    shapes_of: dict[str, list] = {}
+    static_shapes = []
+    for kind, items in parsed.items():
+        if not kind.endswith("Shape"):
+            continue
+        for path, desc in items:
+            if not desc.collisionEnabled:
+                continue
+            if not desc.isValid:
+                warn(f"{path}: invalid collider description, skipped")
+                continue
+            body = str(desc.rigidBody)
+            (shapes_of.setdefault(body, []) if body else static_shapes).append((kind, path, desc))
+
+    bodies: dict[str, Body] = {}
+    body_descs = {p: d for p, d in parsed.get("RigidBody", [])}
+    for body_path in shapes_of:
+        if body_path not in body_descs:
+            warn(f"{body_path}: colliders point at a rigid body the parser did not find; skipped")
+    for path, desc in parsed.get("RigidBody", []):
+        if not desc.rigidBodyEnabled:
+            continue
+        shapes = shapes_of.get(path, [])
+        if not shapes:
+            warn(f"{path}: rigid body without an enabled collider, not simulated")
+            continue
+        bodies[path] = _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin,
+                                  maximal_coordinates, warn)
+    static_ids = [_load_static(stage, kind, path, desc, materials, client, mpu, margin, warn)
+                  for kind, path, desc in static_shapes]
+    return Scene(client, bodies, [i for i in static_ids if i is not None], mpu, kpu, up, g, notes,
+                 owns_client=owns)
+
+
+def _gravity(parsed, up: str, mpu: float) -> np.ndarray:
+    axis = {"X": 0, "Y": 1, "Z": 2}[up]
+    default = np.zeros(3)
+    default[axis] = -9.81
+    scenes = parsed.get("Scene", [])
+    if not scenes:
+        return default
+    d = scenes[0][1]
+    direction = np.array(d.gravityDirection, float)
+    magnitude = float(d.gravityMagnitude)
+    if not np.any(direction):
+        direction = default / 9.81
+    if not math.isfinite(magnitude) or magnitude < 0:
+        magnitude = 9.81 / mpu
+    return direction / np.linalg.norm(direction) * magnitude * mpu
+
+
+def _material(desc, materials):
+    """(friction, restitution, density or None) of a collider's bound physics material."""
+    for m in desc.materials:
+        mat = materials.get(str(m))
+        if mat is not None:
+            return float(mat.dynamicFriction), float(mat.restitution), float(mat.density)
+    return DEFAULT_FRICTION, 0.0, None
+
+
+def _quat_wxyz(q) -> np.ndarray:
+    return np.array([q.GetReal(), *q.GetImaginary()], float)
+
+
+def _rot(q_wxyz):
+    from scipy.spatial.transform import Rotation
+
+    w, x, y, z = q_wxyz
+    return Rotation.from_quat([x, y, z, w])
+
+
+def _hull_points(stage, kind, path, desc):
+    """Collider vertices (k, 3) in the body frame (stage units), or None for round primitives."""
+    from pxr import UsdGeom
+
+    r = _rot(_quat_wxyz(desc.localRot))
+    t = np.array(desc.localPos, float)
+    if kind == "MeshShape":
+        pts = np.asarray(UsdGeom.Mesh(stage.GetPrimAtPath(path)).GetPointsAttr().Get(), float)
+        return r.apply(pts * np.array(desc.meshScale, float)) + t
+    if kind == "CubeShape":
+        h = np.array(desc.halfExtents, float)
+        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float) * h
+        return r.apply(corners) + t
+    return None
+
+
+def _convex_mass(points):
+    """(volume, com (3,), inertia (3, 3) unit density) of the convex hull of points."""
+    from scipy.spatial import ConvexHull
+
+    from ..mass import polyhedra_mass_properties
+
+    hull = ConvexHull(points)
+    tris = hull.simplices.copy()
+    centre = points[hull.vertices].mean(axis=0)
+    normals = np.cross(points[tris[:, 1]] - points[tris[:, 0]], points[tris[:, 2]] - points[tris[:, 0]])
+    flip = np.einsum("ij,ij->i", normals, points[tris[:, 0]] - centre) < 0
+    tris[flip] = tris[flip][:, ::-1]
+    vol, com, inertia = polyhedra_mass_properties(points, tris, np.zeros(len(tris), int), 1, centre[None])
+    return float(vol[0]), com[0], inertia[0]
+
+
+def _round_mass(kind, desc):
+    """(volume, com, inertia unit density, radius, half height, axis index) of round primitives."""
+    t = np.array(desc.localPos, float)
+    rad = float(desc.radius)
+    if kind == "SphereShape":
+        v = 4.0 / 3.0 * math.pi * rad**3
+        return v, t, np.eye(3) * 0.4 * rad**2 * v, rad, 0.0, 2
+    half = float(desc.halfHeight)
+    axis = {"X": 0, "Y": 1, "Z": 2}[str(desc.axis).split(".")[-1]]
+    if kind == "CylinderShape":
+        v = math.pi * rad**2 * 2 * half
+        along = 0.5 * rad**2 * v
+        across = v * (3 * rad**2 + (2 * half) ** 2) / 12.0
+        inertia = np.eye(3) * across
+    else:  # capsule: cylinder plus two half spheres
+        vc = math.pi * rad**2 * 2 * half
+        vs = 4.0 / 3.0 * math.pi * rad**3
+        v = vc + vs
+        along = 0.5 * rad**2 * vc + 0.4 * rad**2 * vs
+        across = vc * (3 * rad**2 + (2 * half) ** 2) / 12.0 + vs * (0.4 * rad**2 + half**2 + 0.75 * half * rad)
+        inertia = np.eye(3) * across
+    inertia[axis, axis] = along
+    r = _rot(_quat_wxyz(desc.localRot)).as_matrix()
+    return v, t, r @ inertia @ r.T, rad, half, axis
+
+
+def _shrink(points: np.ndarray, margin: float):
+    """Vertices of the hull of points eroded by ``margin`` (and the margin used, smaller for slivers)."""
+    from scipy.spatial import ConvexHull, HalfspaceIntersection
+
+    hull = ConvexHull(points)
+    centre = points[hull.vertices].mean(axis=0)
+    eq = hull.equations.copy()
+    depth = -(eq[:, :3] @ centre + eq[:, 3])  # distance of the centre inside each face
+    m = min(margin, 0.25 * float(depth.min()))
+    if m <= 0:
+        return points[hull.vertices], 0.0
+    eq[:, 3] += m
+    try:
+        return HalfspaceIntersection(eq, centre).intersections, m
+    except Exception:  # a degenerate hull: keep it as it is, with no margin shrink
+        return points[hull.vertices], 0.0
+
+
+def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, maximal, warn) -> Body:
+    import pybullet as pb
+    from pxr import Gf, UsdPhysics
+
+    parts = []  # (kind, data) in body frame, stage units
+    infos = {}
+    friction, restitution = DEFAULT_FRICTION, 0.0
+    for kind, spath, sdesc in shapes:
+        pts = _hull_points(stage, kind, spath, sdesc)
+        if kind == "MeshShape" and sdesc.approximation not in ("convexHull", "convexDecomposition",
+                                                                "boundingCube", "boundingSphere"):
+            warn(f"{spath}: approximation {sdesc.approximation!r} simulated as its convex hull")
+        elif kind == "MeshShape" and sdesc.approximation == "convexDecomposition":
+            warn(f"{spath}: convexDecomposition simulated as one convex hull")
+        if pts is not None:
+            vol, com, inertia = _convex_mass(pts)
+            parts.append(("hull", pts))
+        elif kind in ("SphereShape", "CapsuleShape", "CylinderShape"):
+            vol, com, inertia, rad, half, axis = _round_mass(kind, sdesc)
+            parts.append((kind, (np.array(sdesc.localPos, float), _quat_wxyz(sdesc.localRot), rad, half, axis)))
+        else:
+            warn(f"{spath}: {kind} colliders are not supported; ignored")
+            continue
+        infos[spath] = (vol, com, inertia)
+        friction, restitution, _ = _material(sdesc, materials)
+
+    def mass_info(prim):
+        mi = UsdPhysics.RigidBodyAPI.MassInformation()
+        vol, com, inertia = infos.get(str(prim.GetPath()), (0.0, np.zeros(3), np.zeros((3, 3))))
+        mi.volume = vol
+        mi.centerOfMass = Gf.Vec3f(*map(float, com))
+        mi.inertia = Gf.Matrix3f(*map(float, inertia.reshape(-1)))
+        mi.localPos = Gf.Vec3f(0, 0, 0)
+        mi.localRot = Gf.Quatf(1, 0, 0, 0)
+        return mi
+
+    prim = stage.GetPrimAtPath(path)
+    mass, diag, com, axes = UsdPhysics.RigidBodyAPI(prim).ComputeMassProperties(mass_info)
+    dynamic = not desc.kinematicBody and mass > 0
+    if desc.kinematicBody:
+        warn(f"{path}: kinematic body simulated as static")
+    com = np.array(com, float)
+    principal = _rot(_quat_wxyz(axes))
+    r_body = _rot(_quat_wxyz(desc.rotation))
+    p_body = np.array(desc.position, float)
+    # express every collider in the principal frame (origin at the centre of mass), in metres
+    types, kw = [], dict(radii=[], halfExtents=[], lengths=[], fileNames=[], meshScales=[], planeNormals=[],
+                         vertices=[], collisionFramePositions=[], collisionFrameOrientations=[])
+    used_margin = margin
+    extent = 0.0
+    lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
+    for kind, data in parts:
+        if kind == "hull":
+            world = (r_body.apply(data) + p_body) * mpu
+            lo, hi = np.minimum(lo, world.min(0)), np.maximum(hi, world.max(0))
+            local = principal.inv().apply(data - com) * mpu
+            shrunk, m = _shrink(local, margin)
+            used_margin = min(used_margin, m) if m > 0 else used_margin
+            extent = max(extent, float(np.abs(local).max()))
+            types.append(pb.GEOM_MESH)
+            kw["vertices"].append(shrunk.tolist())
+            frame_p, frame_q = [0, 0, 0], [0, 0, 0, 1]
+            rad = half = 0.0
+        else:
+            pos, q, rad, half, axis = data
+            types.append({"SphereShape": pb.GEOM_SPHERE, "CapsuleShape": pb.GEOM_CAPSULE,
+                          "CylinderShape": pb.GEOM_CYLINDER}[kind])
+            # PyBullet's capsules and cylinders run along their local Z axis
+            to_axis = {0: [0, 0.7071067811865476, 0, 0.7071067811865476],
+                       1: [-0.7071067811865476, 0, 0, 0.7071067811865476], 2: [0, 0, 0, 1]}[axis]
+            r_shape = principal.inv() * _rot(q) * _rot_xyzw(to_axis)
+            frame_p = (principal.inv().apply(pos - com) * mpu).tolist()
+            frame_q = r_shape.as_quat().tolist()
+            kw["vertices"].append([])
+            extent = max(extent, float(np.linalg.norm(frame_p)) + (rad + half) * mpu)
+            centre = (r_body.apply(pos) + p_body) * mpu
+            lo, hi = np.minimum(lo, centre - (rad + half) * mpu), np.maximum(hi, centre + (rad + half) * mpu)
+        kw["radii"].append(rad * mpu)
+        kw["lengths"].append(2 * half * mpu)
+        kw["halfExtents"].append([0, 0, 0])
+        kw["fileNames"].append("")
+        kw["meshScales"].append([1, 1, 1])
+        kw["planeNormals"].append([0, 0, 1])
+        kw["collisionFramePositions"].append(frame_p)
+        kw["collisionFrameOrientations"].append(frame_q)
+    shape = _shape(pb, types, kw, client)
+    r_base = r_body * principal
+    base_pos = (p_body + r_body.apply(com)) * mpu
+    body_id = pb.createMultiBody(
+        baseMass=float(mass * kpu) if dynamic else 0.0, baseCollisionShapeIndex=shape,
+        basePosition=base_pos.tolist(), baseOrientation=r_base.as_quat().tolist(),
+        useMaximalCoordinates=maximal, physicsClientId=client,
+    )
+    inertia_si = np.array(diag, float) * kpu * mpu**2
+    # the mass goes with the inertia: with maximal coordinates PyBullet zeroes a mass left out here
+    pb.changeDynamics(body_id, -1, mass=float(mass * kpu) if dynamic else 0.0,
+                      localInertiaDiagonal=inertia_si.tolist() if dynamic else [0, 0, 0],
+                      lateralFriction=friction, restitution=restitution, linearDamping=0.0, angularDamping=0.0,
+                      collisionMargin=used_margin, physicsClientId=client)
+    if dynamic:
+        v = np.array(desc.linearVelocity, float) * mpu
+        w = np.radians(np.array(desc.angularVelocity, float))
+        pb.resetBaseVelocity(body_id, v.tolist(), w.tolist(), physicsClientId=client)
+        if desc.startsAsleep:
+            pb.changeDynamics(body_id, -1, activationState=pb.ACTIVATION_STATE_SLEEP, physicsClientId=client)
+    q = principal.as_quat()
+    return Body(path, body_id, float(mass * kpu) if dynamic else 0.0, inertia_si, com * mpu, q, dynamic,
+                half_size=extent, bounds=np.array([lo, hi]))
+
+
+def _rot_xyzw(q):
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_quat(q)
+
+
+def _shape(pb, types, kw, client):
+    if len(types) == 1 and types[0] == pb.GEOM_MESH:
+        return pb.createCollisionShape(pb.GEOM_MESH, vertices=kw["vertices"][0], physicsClientId=client)
+    if len(types) == 1 and not any(kw["collisionFramePositions"][0]) and kw["collisionFrameOrientations"][0] == [0, 0, 0, 1]:
+        t = types[0]
+        if t == pb.GEOM_SPHERE:
+            return pb.createCollisionShape(t, radius=kw["radii"][0], physicsClientId=client)
+    return pb.createCollisionShapeArray(shapeTypes=types, physicsClientId=client, **kw)
+
+
+def _load_static(stage, kind, path, desc, materials, client, mpu, margin, warn):
+    """A collider without a rigid body: a static PyBullet body at its world pose."""
+    import pybullet as pb
+    from pxr import Usd, UsdGeom
+
+    friction, restitution, _ = _material(desc, materials)
+    prim = stage.GetPrimAtPath(path)
+    xf = np.array(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(Usd.TimeCode.Default()))
+    if kind == "PlaneShape":
+        axis = {"X": 0, "Y": 1, "Z": 2}[str(desc.axis).split(".")[-1]]
+        normal = xf[axis, :3] / np.linalg.norm(xf[axis, :3])
+        origin = xf[3, :3] * mpu
+        shape = pb.createCollisionShape(pb.GEOM_PLANE, planeNormal=[0, 0, 1], physicsClientId=client)
+        from scipy.spatial.transform import Rotation
+
+        rot, _ = Rotation.align_vectors([normal], [[0, 0, 1]])
+        body = pb.createMultiBody(0, shape, basePosition=origin.tolist(), baseOrientation=rot.as_quat().tolist(),
+                                  physicsClientId=client)
+    elif kind in ("MeshShape", "CubeShape"):
+        if kind == "MeshShape":
+            m = UsdGeom.Mesh(prim)
+            pts = np.asarray(m.GetPointsAttr().Get(), float)
+            world = (pts @ xf[:3, :3] + xf[3, :3]) * mpu
+            counts = np.asarray(m.GetFaceVertexCountsAttr().Get())
+            idx = np.asarray(m.GetFaceVertexIndicesAttr().Get())
+            from ..mass import fan_triangles
+
+            tris, _ = fan_triangles(np.r_[0, np.cumsum(counts)], idx)
+            if desc.approximation == "none":
+                shape = pb.createCollisionShape(pb.GEOM_MESH, vertices=world.tolist(),
+                                                indices=tris.reshape(-1).tolist(), physicsClientId=client)
+            else:
+                shrunk, _ = _shrink(world, margin)
+                shape = pb.createCollisionShape(pb.GEOM_MESH, vertices=shrunk.tolist(), physicsClientId=client)
+        else:
+            corners = _hull_points(stage, kind, path, desc)  # parser frame: world for static colliders
+            shrunk, _ = _shrink(corners * mpu, margin)
+            shape = pb.createCollisionShape(pb.GEOM_MESH, vertices=shrunk.tolist(), physicsClientId=client)
+        body = pb.createMultiBody(0, shape, physicsClientId=client)
+    else:
+        warn(f"{path}: static {kind} colliders are not supported; ignored")
+        return None
+    pb.changeDynamics(body, -1, lateralFriction=friction, restitution=restitution, physicsClientId=client)
+    return body

@@ -1,0 +1,208 @@
+"""``usdfracture verify``: round-trip physics checks of a stage as written (loaded from the file).
+
+Checks, each with its value, limit and verdict:
+- bodies: rigid bodies loaded and their total mass against the masses authored in the stage;
+- interpenetration: deepest initial overlap between two bodies (closest-point distance);
+- zero-g drift: the intact asset floating for ``seconds`` must not move (numerical artefacts only);
+- standing: on a ground plane under gravity with friction 1 the asset must stand; solver iterations
+  are raised (50, 100, 200, 400) until it does, and the count needed is reported;
+- sliding: the same at friction 0.5, reported, never failed (unbonded shards really slide apart);
+- drop: dropped from a height, the total energy must not grow;
+- finite: every body stays finite.
+Limits scale with the asset's size (the largest side of its bounding box, in metres).
+"""
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+
+from .loader import LoaderWarning, Scene, load, open_stage
+from .simulate import UP_INDEX, Settings, add_ground, configure, run, set_friction
+
+ZERO_G_DRIFT_PER_M = 1e-3
+STANDING_DRIFT_PER_M = 5e-3
+PENETRATION_PER_M = 1e-4
+ENERGY_GAIN = 0.01  # of the potential energy released by the drop
+ITERATION_LADDER = (50, 100, 200, 400)
+
+
+def _check(name, value, limit, ok, note=""):
+    return dict(name=name, value=value, limit=limit, ok=bool(ok), note=note)
+
+
+def _asset_size(scene: Scene) -> float:
+    lo = np.min([b.bounds[0] for b in scene.dynamic], axis=0)
+    hi = np.max([b.bounds[1] for b in scene.dynamic], axis=0)
+    return float(np.max(hi - lo))
+
+
+def _authored_mass(stage) -> float | None:
+    from pxr import UsdPhysics
+
+    total, any_mass = 0.0, False
+    for prim in stage.Traverse():
+        if prim.HasAPI(UsdPhysics.RigidBodyAPI) and prim.HasAPI(UsdPhysics.MassAPI):
+            enabled = UsdPhysics.RigidBodyAPI(prim).GetRigidBodyEnabledAttr().Get()
+            m = UsdPhysics.MassAPI(prim).GetMassAttr().Get()
+            if enabled is not False and m:
+                total += float(m)
+                any_mass = True
+    return total * UsdPhysics.GetStageKilogramsPerUnit(stage) if any_mass else None
+
+
+def _fresh(stage, margin) -> Scene:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", LoaderWarning)
+        return load(stage, margin=margin)
+
+
+def _drift(scene: Scene, seconds: float, settings: Settings) -> tuple[float, bool]:
+    """(largest centre-of-mass displacement in m, all finite) after ``seconds``."""
+    p0 = scene.com_positions()
+    finite = True
+
+    def watch(_):
+        nonlocal finite
+        finite &= bool(np.all(np.isfinite(scene.com_positions())))
+
+    run(scene, seconds, settings, every=max(1, int(settings.hz // 10)), record=watch)
+    p1 = scene.com_positions()
+    return float(np.linalg.norm(p1 - p0, axis=1).max()), finite and bool(np.all(np.isfinite(p1)))
+
+
+def _max_penetration(scene: Scene, size: float) -> float:
+    """Deepest overlap (m, >= 0) between any two dynamic bodies whose bounds touch."""
+    import pybullet as pb
+
+    bodies = scene.dynamic
+    lo = np.array([b.bounds[0] for b in bodies])
+    hi = np.array([b.bounds[1] for b in bodies])
+    pad = 1e-3 * size
+    deepest = 0.0
+    for i in range(len(bodies)):
+        near = np.flatnonzero(np.all((lo[i + 1:] <= hi[i] + pad) & (hi[i + 1:] >= lo[i] - pad), axis=1)) + i + 1
+        for j in near:
+            pts = pb.getClosestPoints(bodies[i].body_id, bodies[j].body_id, pad, physicsClientId=scene.client)
+            if pts:
+                deepest = max(deepest, -min(p[8] for p in pts))
+    return deepest
+
+
+def _energy(scene: Scene) -> float:
+    """Kinetic plus potential energy (J) of the dynamic bodies, potential measured along -gravity."""
+    import pybullet as pb
+
+    g = scene.gravity
+    e = 0.0
+    for b in scene.dynamic:
+        pos, orn = pb.getBasePositionAndOrientation(b.body_id, physicsClientId=scene.client)
+        v, w = pb.getBaseVelocity(b.body_id, physicsClientId=scene.client)
+        rot = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        w_body = rot.T @ np.asarray(w)
+        e += 0.5 * b.mass * float(np.dot(v, v)) + 0.5 * float(np.dot(b.inertia * w_body, w_body))
+        e -= b.mass * float(np.dot(g, pos))
+    return e
+
+
+def verify(stage_or_path, *, seconds: float = 2.0, hz: float = 240.0, margin: float = 0.001,
+           drop_height: float | None = None) -> dict:
+    """Run the checks; ``report["ok"]`` is False when any failing check fails."""
+    import pybullet as pb
+
+    stage = open_stage(stage_or_path)
+    checks = []
+    scene = load(stage, margin=margin)
+    notes = list(scene.warnings)
+    try:
+        if not scene.dynamic:
+            return dict(ok=False, checks=[_check("bodies", 0, ">= 1", False, "no dynamic rigid body")], notes=notes)
+        size = _asset_size(scene)
+        mass = sum(b.mass for b in scene.dynamic)
+        authored = _authored_mass(stage)
+        mass_ok = authored is None or abs(mass - authored) <= 1e-6 * authored
+        checks.append(_check("bodies", len(scene.dynamic), None, True, f"{len(scene.dynamic)} dynamic bodies"))
+        checks.append(_check("total mass kg", mass, authored, mass_ok,
+                             "no masses authored" if authored is None else "against the authored masses"))
+        pen = _max_penetration(scene, size)
+        checks.append(_check("initial interpenetration m", pen, PENETRATION_PER_M * size,
+                             pen <= PENETRATION_PER_M * size))
+    finally:
+        scene.disconnect()
+
+    base = Settings(hz=hz)
+    # zero gravity: nothing may move
+    scene = _fresh(stage, margin)
+    configure(scene, base)
+    pb.setGravity(0, 0, 0, physicsClientId=scene.client)
+    drift, finite = _drift(scene, seconds, base)
+    scene.disconnect()
+    checks.append(_check("zero-g drift m", drift, ZERO_G_DRIFT_PER_M * size, finite and drift <= ZERO_G_DRIFT_PER_M * size,
+                         f"{seconds:g} s floating"))
+
+    # standing on the ground with friction 1, with as many solver iterations as it takes
+    standing = None
+    for iterations in ITERATION_LADDER:
+        settings = Settings(hz=hz, iterations=iterations)
+        scene = _fresh(stage, margin)
+        configure(scene, settings)
+        add_ground(scene, friction=1.0, restitution=0.0)
+        set_friction(scene, 1.0)
+        drift, ok_finite = _drift(scene, seconds, settings)
+        scene.disconnect()
+        standing = (iterations, drift, ok_finite)
+        if ok_finite and drift <= STANDING_DRIFT_PER_M * size:
+            break
+    iterations, drift, ok_finite = standing
+    checks.append(_check("standing drift m", drift, STANDING_DRIFT_PER_M * size,
+                         ok_finite and drift <= STANDING_DRIFT_PER_M * size,
+                         f"friction 1, {iterations} solver iterations"))
+
+    # sliding at friction 0.5: reported only
+    settings = Settings(hz=hz, iterations=iterations)
+    scene = _fresh(stage, margin)
+    configure(scene, settings)
+    add_ground(scene, friction=1.0, restitution=0.0)
+    set_friction(scene, 0.5)
+    slide, _ = _drift(scene, seconds, settings)
+    scene.disconnect()
+    checks.append(_check("sliding drift m (friction 0.5)", slide, None, True,
+                         "reported, not failed: unbonded shards slide apart"))
+
+    # drop: energy must not grow
+    h = drop_height if drop_height is not None else 0.2 * size
+    scene = _fresh(stage, margin)
+    configure(scene, settings)
+    from .simulate import lowest_point
+
+    add_ground(scene, lowest_point(scene) - h, friction=1.0, restitution=0.0)
+    e0 = _energy(scene)
+    released = sum(b.mass for b in scene.dynamic) * float(np.linalg.norm(scene.gravity)) * h
+    peak = -np.inf
+    finite = True
+
+    def watch(_):
+        nonlocal peak, finite
+        e = _energy(scene)
+        finite &= bool(np.isfinite(e))
+        peak = max(peak, e)
+
+    run(scene, seconds, settings, every=2, record=watch)
+    scene.disconnect()
+    gain = peak - e0
+    checks.append(_check("drop energy gain J", gain, ENERGY_GAIN * released, finite and gain <= ENERGY_GAIN * released,
+                         f"dropped {h:.3g} m, released {released:.4g} J"))
+    checks.append(_check("finite", finite, True, finite))
+    return dict(ok=all(c["ok"] for c in checks), size_m=size, checks=checks, notes=notes)
+
+
+def format_report(report: dict) -> str:
+    lines = []
+    for c in report["checks"]:
+        limit = "" if c["limit"] is None else f" (limit {c['limit']:.4g})" if isinstance(c["limit"], float) else ""
+        value = f"{c['value']:.4g}" if isinstance(c["value"], float) else str(c["value"])
+        lines.append(f"{'ok  ' if c['ok'] else 'FAIL'} {c['name']}: {value}{limit}  {c['note']}".rstrip())
+    for n in report.get("notes", []):
+        lines.append(f"note {n}")
+    lines.append("PASS" if report["ok"] else "FAIL")
+    return "\n".join(lines)

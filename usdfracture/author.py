@@ -245,54 +245,84 @@ def _author_interior_material(layer, path) -> None:
 
 
 def _author_shards(layer, source: Source, fr: Fracture, root, density: float, arrays, interior, progress) -> None:
+    """One Mesh spec per shard. The hot loop: every per-shard array is cut from flat arrays made
+    once, and each attribute is one ``Sdf.AttributeSpec`` with its default."""
     from pxr import Gf, Sdf, Vt
 
     T = Sdf.ValueTypeNames
     inc = fr._incidence
     loc = fr._local
     root_spec = layer.GetPrimAtPath(root)
-    pts32 = arrays["points32"]
     inertia = arrays["inertia_unit"] * density
     moments, axes = principal_axes(inertia)
-    quats = rotation_to_quaternion(axes)
-    mass = arrays["volume"] * density
-    com = arrays["com"]
+    quats = rotation_to_quaternion(axes).tolist()
+    mass = (arrays["volume"] * density).tolist()
+    com = arrays["com"].tolist()
+    moments = moments.tolist()
     offsets = inc["offsets"]
     shard_start = inc["shard_start"]
     point_start = loc["point_start"]
     is_cut = arrays["is_cut"]
-    apis = ["PhysicsRigidBodyAPI", "PhysicsCollisionAPI", "PhysicsMeshCollisionAPI", "PhysicsMassAPI"]
-    if source.physics_material:
-        apis.append("MaterialBindingAPI")
+    points = arrays["points32"][loc["global_vertex"]]
+    counts = np.diff(offsets).astype(np.int32)
+    indices = loc["face_indices"].astype(np.int32)
+    normals, st = arrays["slot_normal"], arrays["st"]
+    extents = np.stack([np.minimum.reduceat(points, point_start[:-1]), np.maximum.reduceat(points, point_start[:-1])], 1)
+    apis = ["PhysicsRigidBodyAPI", "PhysicsCollisionAPI", "PhysicsMeshCollisionAPI", "PhysicsMassAPI",
+            "MaterialBindingAPI"]
+    api_list = Sdf.TokenListOp.Create(prependedItems=apis)
+    interior_targets = [Sdf.Path(interior)]
+    physics_targets = [Sdf.Path(source.physics_material)] if source.physics_material else None
     surface_material = source.render_material
+    # a shard whose faces are all of one kind binds its material on the mesh; a mixed shard gets
+    # the surface / interior GeomSubsets (a materialBind partition)
+    cut_count = np.add.reduceat(is_cut.astype(np.int64), shard_start[:-1]) if len(shard_start) > 1 else []
+    face_total = np.diff(shard_start)
+    AttributeSpec, RelationshipSpec, PrimSpec = Sdf.AttributeSpec, Sdf.RelationshipSpec, Sdf.PrimSpec
+    uniform = Sdf.VariabilityUniform
+    vec3 = Vt.Vec3fArray.FromNumpy
+    ints = Vt.IntArray.FromNumpy
     n = len(fr)
     width = max(4, len(str(n - 1)))
+
+    def attr(spec, name, type_name, value, variability=Sdf.VariabilityVarying):
+        AttributeSpec(spec, name, type_name, variability).default = value
+
+    def rel(spec, name, targets):
+        RelationshipSpec(spec, name, False).targetPathList.explicitItems = targets
+
     for i in range(n):
         f0, f1 = shard_start[i], shard_start[i + 1]
         s0, s1 = offsets[f0], offsets[f1]
-        pts = pts32[loc["global_vertex"][point_start[i] : point_start[i + 1]]]
-        spec = Sdf.PrimSpec(root_spec, f"Shard_{i:0{width}d}", Sdf.SpecifierDef, "Mesh")
-        _api_schemas(spec, apis)
-        _attr(spec, "points", T.Point3fArray, Vt.Vec3fArray.FromNumpy(pts))
-        _attr(spec, "faceVertexCounts", T.IntArray, Vt.IntArray.FromNumpy(np.diff(offsets[f0 : f1 + 1]).astype(np.int32)))
-        _attr(spec, "faceVertexIndices", T.IntArray, Vt.IntArray.FromNumpy(loc["face_indices"][s0:s1].astype(np.int32)))
-        _attr(spec, "extent", T.Float3Array, Vt.Vec3fArray.FromNumpy(np.stack([pts.min(0), pts.max(0)])))
-        _attr(spec, "subdivisionScheme", T.Token, "none", uniform=True)
-        _attr(spec, "orientation", T.Token, "rightHanded", uniform=True)
-        _attr(spec, "primvars:normals", T.Normal3fArray, Vt.Vec3fArray.FromNumpy(arrays["slot_normal"][s0:s1]),
-              interpolation="faceVarying")
-        _attr(spec, "primvars:st", T.TexCoord2fArray, Vt.Vec2fArray.FromNumpy(arrays["st"][s0:s1]),
-              interpolation="faceVarying")
-        _attr(spec, "physics:approximation", T.Token, "convexHull", uniform=True)
-        _attr(spec, "physics:mass", T.Float, float(mass[i]))
-        _attr(spec, "physics:centerOfMass", T.Point3f, Gf.Vec3f(*map(float, com[i])))
-        _attr(spec, "physics:diagonalInertia", T.Float3, Gf.Vec3f(*map(float, moments[i])))
-        w, x, y, z = map(float, quats[i])
-        _attr(spec, "physics:principalAxes", T.Quatf, Gf.Quatf(w, x, y, z))
-        if source.physics_material:
-            _rel(spec, "material:binding:physics", source.physics_material)
-        cut = is_cut[f0:f1]
-        _author_subsets(spec, cut, interior, surface_material)
+        pts = points[point_start[i] : point_start[i + 1]]
+        spec = PrimSpec(root_spec, f"Shard_{i:0{width}d}", Sdf.SpecifierDef, "Mesh")
+        spec.SetInfo("apiSchemas", api_list)
+        attr(spec, "points", T.Point3fArray, vec3(pts))
+        attr(spec, "faceVertexCounts", T.IntArray, ints(counts[f0:f1]))
+        attr(spec, "faceVertexIndices", T.IntArray, ints(indices[s0:s1]))
+        attr(spec, "extent", T.Float3Array, vec3(extents[i]))
+        attr(spec, "subdivisionScheme", T.Token, "none", uniform)
+        normal_attr = AttributeSpec(spec, "primvars:normals", T.Normal3fArray)
+        normal_attr.default = vec3(normals[s0:s1])
+        normal_attr.SetInfo("interpolation", "faceVarying")
+        st_attr = AttributeSpec(spec, "primvars:st", T.TexCoord2fArray)
+        st_attr.default = Vt.Vec2fArray.FromNumpy(st[s0:s1])
+        st_attr.SetInfo("interpolation", "faceVarying")
+        attr(spec, "physics:approximation", T.Token, "convexHull", uniform)
+        attr(spec, "physics:mass", T.Float, mass[i])
+        attr(spec, "physics:centerOfMass", T.Point3f, Gf.Vec3f(*com[i]))
+        attr(spec, "physics:diagonalInertia", T.Float3, Gf.Vec3f(*moments[i]))
+        attr(spec, "physics:principalAxes", T.Quatf, Gf.Quatf(*quats[i]))
+        if physics_targets:
+            rel(spec, "material:binding:physics", physics_targets)
+        n_cut = int(cut_count[i])
+        if n_cut == face_total[i]:
+            rel(spec, "material:binding", interior_targets)
+        elif n_cut == 0:
+            if surface_material is not None:
+                rel(spec, "material:binding", [Sdf.Path(surface_material)])
+        else:
+            _author_subsets(spec, is_cut[f0:f1], interior, surface_material)
         if progress is not None:
             progress(i + 1, n)
 
@@ -308,7 +338,6 @@ def _author_subsets(spec, cut: np.ndarray, interior, surface_material) -> None:
         if len(idx) == 0:
             continue
         sub = Sdf.PrimSpec(spec, name, Sdf.SpecifierDef, "GeomSubset")
-        _attr(sub, "elementType", T.Token, "face", uniform=True)
         _attr(sub, "familyName", T.Token, "materialBind", uniform=True)
         _attr(sub, "indices", T.IntArray, Vt.IntArray.FromNumpy(idx))
         if material is not None:

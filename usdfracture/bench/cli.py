@@ -7,11 +7,28 @@ def add_bench_command(sub) -> None:
     b.add_argument("--quick", action="store_true", help="small sizes only (under a minute)")
     b.add_argument("-o", "--out", default="bench-out", help="output directory (default bench-out)")
     b.add_argument("--repeat", type=int, default=3, help="timed repetitions per size (median reported)")
+    b.add_argument("--only", choices=SECTIONS, action="append", help="run only these sections (repeatable)")
     b.set_defaults(handler=_run)
 
 
-def _run(args) -> int:
-    from .speed import run_fracture_bench
+SECTIONS = ("fracture", "authoring", "loader")
 
-    run_fracture_bench(args.out, quick=args.quick, repeat=args.repeat, echo=print)
+
+def _run(args) -> int:
+    import os
+
+    from ..errors import InputError
+
+    if args.repeat < 1:
+        raise InputError("--repeat must be at least 1")
+    os.makedirs(args.out, exist_ok=True)
+    for section in args.only or SECTIONS:
+        print(f"== {section}")
+        if section == "fracture":
+            from .speed import run_fracture_bench as run
+        elif section == "authoring":
+            from .authoring import run_authoring_bench as run
+        else:
+            from .loader import run_loader_bench as run
+        run(args.out, quick=args.quick, repeat=args.repeat, echo=print)
     return 0

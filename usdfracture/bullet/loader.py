@@ -214,7 +214,35 @@ def _material(desc, materials):
 
 
 def _quat_wxyz(q) -> np.ndarray:
-    return np.array([q.GetReal(), *q.GetImaginary()], float)
+    """(w, x, y, z) of a Gf quaternion."""
+    i = q.imaginary
+    return np.array((q.real, i[0], i[1], i[2]))
+
+
+def _matrix(q_wxyz) -> np.ndarray:
+    """(3, 3) column-vector rotation matrix of a unit quaternion (w, x, y, z)."""
+    w, x, y, z = q_wxyz / np.linalg.norm(q_wxyz)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+
+
+def _quat_xyzw(m: np.ndarray) -> np.ndarray:
+    """Unit quaternion (x, y, z, w) of a rotation matrix (3, 3) (Shepperd's method)."""
+    t = np.trace(m)
+    if t > 0:
+        s = 2.0 * np.sqrt(t + 1.0)
+        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
+    else:
+        i = int(np.argmax(np.diag(m)))
+        j, k = (i + 1) % 3, (i + 2) % 3
+        s = 2.0 * np.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
+        q = [0.0, 0.0, 0.0, (m[k, j] - m[j, k]) / s]
+        q[i] = 0.25 * s
+        q[j] = (m[j, i] + m[i, j]) / s
+        q[k] = (m[k, i] + m[i, k]) / s
+    q = np.asarray(q)
+    return q / np.linalg.norm(q)
 
 
 def _rot(q_wxyz):
@@ -228,15 +256,15 @@ def _hull_points(stage, kind, path, desc):
     """Collider vertices (k, 3) in the body frame (stage units), or None for round primitives."""
     from pxr import UsdGeom
 
-    r = _rot(_quat_wxyz(desc.localRot))
+    r = _matrix(_quat_wxyz(desc.localRot))
     t = np.array(desc.localPos, float)
     if kind == "MeshShape":
         pts = np.asarray(UsdGeom.Mesh(stage.GetPrimAtPath(path)).GetPointsAttr().Get(), float)
-        return r.apply(pts * np.array(desc.meshScale, float)) + t
+        return (pts * np.array(desc.meshScale, float)) @ r.T + t
     if kind == "CubeShape":
         h = np.array(desc.halfExtents, float)
         corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float) * h
-        return r.apply(corners) + t
+        return corners @ r.T + t
     return None
 
 
@@ -315,20 +343,22 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
         elif kind == "MeshShape" and sdesc.approximation == "convexDecomposition":
             warn(f"{spath}: convexDecomposition simulated as one convex hull")
         if pts is not None:
-            vol, com, inertia = _convex_mass(pts)
             parts.append(("hull", pts))
+            infos[spath] = lambda pts=pts: _convex_mass(pts)
         elif kind in ("SphereShape", "CapsuleShape", "CylinderShape"):
             vol, com, inertia, rad, half, axis = _round_mass(kind, sdesc)
             parts.append((kind, (np.array(sdesc.localPos, float), _quat_wxyz(sdesc.localRot), rad, half, axis)))
+            infos[spath] = lambda v=(vol, com, inertia): v
         else:
             warn(f"{spath}: {kind} colliders are not supported; ignored")
             continue
-        infos[spath] = (vol, com, inertia)
         friction, restitution, _ = _material(sdesc, materials)
 
     def mass_info(prim):
+        # called by OpenUSD only for what the stage does not author (mass, inertia, centre of mass)
         mi = UsdPhysics.RigidBodyAPI.MassInformation()
-        vol, com, inertia = infos.get(str(prim.GetPath()), (0.0, np.zeros(3), np.zeros((3, 3))))
+        compute = infos.get(str(prim.GetPath()))
+        vol, com, inertia = compute() if compute else (0.0, np.zeros(3), np.zeros((3, 3)))
         mi.volume = vol
         mi.centerOfMass = Gf.Vec3f(*map(float, com))
         mi.inertia = Gf.Matrix3f(*map(float, inertia.reshape(-1)))
@@ -342,8 +372,7 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
     if desc.kinematicBody:
         warn(f"{path}: kinematic body simulated as static")
     com = np.array(com, float)
-    principal = _rot(_quat_wxyz(axes))
-    r_body = _rot(_quat_wxyz(desc.rotation))
+    m_principal, m_body = _matrix(_quat_wxyz(axes)), _matrix(_quat_wxyz(desc.rotation))
     p_body = np.array(desc.position, float)
     # express every collider in the principal frame (origin at the centre of mass), in metres
     types, kw = [], dict(radii=[], halfExtents=[], lengths=[], fileNames=[], meshScales=[], planeNormals=[],
@@ -353,9 +382,9 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
     for kind, data in parts:
         if kind == "hull":
-            world = (r_body.apply(data) + p_body) * mpu
+            world = (data @ m_body.T + p_body) * mpu
             lo, hi = np.minimum(lo, world.min(0)), np.maximum(hi, world.max(0))
-            local = principal.inv().apply(data - com) * mpu
+            local = (data - com) @ m_principal * mpu
             shrunk, m = _shrink(local, margin)
             used_margin = min(used_margin, m) if m > 0 else used_margin
             extent = max(extent, float(np.abs(local).max()))
@@ -370,12 +399,11 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
             # PyBullet's capsules and cylinders run along their local Z axis
             to_axis = {0: [0, 0.7071067811865476, 0, 0.7071067811865476],
                        1: [-0.7071067811865476, 0, 0, 0.7071067811865476], 2: [0, 0, 0, 1]}[axis]
-            r_shape = principal.inv() * _rot(q) * _rot_xyzw(to_axis)
-            frame_p = (principal.inv().apply(pos - com) * mpu).tolist()
-            frame_q = r_shape.as_quat().tolist()
+            frame_p = ((pos - com) @ m_principal * mpu).tolist()
+            frame_q = _quat_xyzw(m_principal.T @ _matrix(q) @ _matrix(np.roll(to_axis, 1))).tolist()
             kw["vertices"].append([])
             extent = max(extent, float(np.linalg.norm(frame_p)) + (rad + half) * mpu)
-            centre = (r_body.apply(pos) + p_body) * mpu
+            centre = (m_body @ pos + p_body) * mpu
             lo, hi = np.minimum(lo, centre - (rad + half) * mpu), np.maximum(hi, centre + (rad + half) * mpu)
         kw["radii"].append(rad * mpu)
         kw["lengths"].append(2 * half * mpu)
@@ -386,11 +414,10 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
         kw["collisionFramePositions"].append(frame_p)
         kw["collisionFrameOrientations"].append(frame_q)
     shape = _shape(pb, types, kw, client)
-    r_base = r_body * principal
-    base_pos = (p_body + r_body.apply(com)) * mpu
+    base_pos = (p_body + m_body @ com) * mpu
     body_id = pb.createMultiBody(
         baseMass=float(mass * kpu) if dynamic else 0.0, baseCollisionShapeIndex=shape,
-        basePosition=base_pos.tolist(), baseOrientation=r_base.as_quat().tolist(),
+        basePosition=base_pos.tolist(), baseOrientation=_quat_xyzw(m_body @ m_principal).tolist(),
         useMaximalCoordinates=maximal, physicsClientId=client,
     )
     inertia_si = np.array(diag, float) * kpu * mpu**2
@@ -405,15 +432,9 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
         pb.resetBaseVelocity(body_id, v.tolist(), w.tolist(), physicsClientId=client)
         if desc.startsAsleep:
             pb.changeDynamics(body_id, -1, activationState=pb.ACTIVATION_STATE_SLEEP, physicsClientId=client)
-    q = principal.as_quat()
+    q = _quat_xyzw(m_principal)
     return Body(path, body_id, float(mass * kpu) if dynamic else 0.0, inertia_si, com * mpu, q, dynamic,
                 half_size=extent, bounds=np.array([lo, hi]))
-
-
-def _rot_xyzw(q):
-    from scipy.spatial.transform import Rotation
-
-    return Rotation.from_quat(q)
 
 
 def _shape(pb, types, kw, client):

@@ -1,16 +1,14 @@
 """Hand-authored UsdPhysics stages with known answers (plain pxr calls, not our builder)."""
 from __future__ import annotations
 
-from pxr import Gf, Sdf, Usd, UsdGeom, UsdPhysics, UsdShade
+from pxr import Gf, UsdGeom, UsdPhysics, UsdShade
+
+from sources import new_stage
 
 
 def stage(path, *, up="Z", mpu=1.0, kpu=1.0, scene=True):
-    s = Usd.Stage.CreateNew(str(path))
-    UsdGeom.SetStageUpAxis(s, up)
-    UsdGeom.SetStageMetersPerUnit(s, mpu)
-    UsdPhysics.SetStageKilogramsPerUnit(s, kpu)
-    world = UsdGeom.Xform.Define(s, "/World")
-    s.SetDefaultPrim(world.GetPrim())
+    """A new stage with /World as default prim and, unless told otherwise, a PhysicsScene."""
+    s = new_stage(path, up=up, mpu=mpu, kpu=kpu)
     if scene:
         UsdPhysics.Scene.Define(s, "/World/PhysicsScene")
     return s

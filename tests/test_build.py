@@ -213,7 +213,7 @@ def test_schema_registers_and_stage_opens_without_it(tmp_path):
 
 
 def test_density_option_and_interior_material(tmp_path):
-    from pxr import Usd, UsdPhysics, UsdShade
+    from pxr import UsdPhysics, UsdShade
 
     out = tmp_path / "d.usda"
     uf.build(EXAMPLE, 10, out=str(out), density=500.0)

@@ -23,7 +23,7 @@ def validator_errors(path):
 
 def parsed_physics(path):
     """(rigid body paths, {approximation: count}) as OpenUSD's physics parser reads them."""
-    from pxr import Sdf, Usd, UsdPhysics
+    from pxr import Usd, UsdPhysics
 
     stage = Usd.Stage.Open(path)
     with warnings.catch_warnings():

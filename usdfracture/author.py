@@ -110,7 +110,7 @@ def write_stage(source: Source, fr: Fracture, out: str, *, density_si: float | N
                 flatten: bool = False, interior_material: str | None = None, root_name: str | None = None,
                 progress=None) -> dict:
     """Write the fractured stage to ``out`` (.usda/.usdc/.usdz) and return a summary dict."""
-    from pxr import Sdf, Usd
+    from pxr import Sdf
 
     check_output_path(source.path, out)
     density = stage_density(source, density_si)

@@ -1,26 +1,10 @@
 """``usdfracture info``: what is in a fractured stage, read back from the file (not from memory)."""
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
 from .errors import InputError
-
-
-def read_stage(path: str):
-    """Open a USD stage or raise ``InputError`` naming the file."""
-    from pxr import Tf, Usd
-
-    if not os.path.isfile(path):
-        raise InputError(f"{path}: no such file")
-    try:
-        stage = Usd.Stage.Open(path)
-    except Tf.ErrorException as e:
-        raise InputError(f"{path}: cannot be read as USD ({str(e).strip().splitlines()[-1]})") from None
-    if stage is None:
-        raise InputError(f"{path}: cannot be read as USD")
-    return stage
+from .source import open_usd
 
 
 def fracture_roots(stage) -> list:
@@ -49,7 +33,7 @@ def stage_info(path: str) -> dict:
     """Summary of a fractured stage: metadata, fracture roots, shard count, volume, mass, bounds."""
     from pxr import Usd, UsdGeom, UsdPhysics
 
-    stage = read_stage(path)
+    stage = open_usd(path)
     roots = fracture_roots(stage)
     if not roots:
         raise InputError(f"{path}: no fractured prim (nothing carries FractureAPI)")

@@ -80,20 +80,27 @@ def load_source(path: str, prim: str | None = None, *, resolution: int = 48) -> 
             f"{path}: unknown file type {ext!r}; give a USD layer ({', '.join(USD_EXTENSIONS)}) "
             f"or a mesh file ({', '.join(MESH_EXTENSIONS)})"
         )
+    return _source_from_stage(open_usd(path), path, prim, resolution)
+
+
+def open_usd(path: str):
+    """Open a USD stage, or raise ``InputError`` naming the file and what is wrong with it."""
     from pxr import Tf, Usd
 
+    if not os.path.isfile(path):
+        raise InputError(f"{path}: no such file")
     try:
         stage = Usd.Stage.Open(path)
     except Tf.ErrorException as e:
         raise InputError(f"{path}: cannot be read as USD ({str(e).strip().splitlines()[-1]})") from None
     if stage is None:
         raise InputError(f"{path}: cannot be read as USD")
-    return _source_from_stage(stage, path, prim, resolution)
+    return stage
 
 
 def _load_mesh_file(path: str, prim: str | None, resolution: int) -> Source:
     import trimesh
-    from pxr import Sdf, Usd, UsdGeom, UsdPhysics, Vt
+    from pxr import Usd, UsdGeom, UsdPhysics, Vt
 
     try:
         mesh = trimesh.load(path, force="mesh", process=True)
@@ -229,7 +236,6 @@ def _axis_rotation(axis: str) -> np.ndarray:
 def _tessellate(prim, resolution: int):
     """(trimesh in prim-local coordinates, chord error, normal function, smooth?) of a solid prim."""
     import trimesh
-    from pxr import UsdGeom
 
     kind = prim.GetTypeName()
     path = prim.GetPath()
@@ -338,17 +344,17 @@ def _mesh_prim(prim):
         mesh.invert()
     scheme = m.GetSubdivisionSchemeAttr().Get()
     smooth = scheme != UsdGeom.Tokens.none
-    normal_fn = None
-    if smooth:
-        vertex_normals = np.asarray(mesh.vertex_normals)
+    if not smooth:
+        return mesh, 0.0, None, False
+    vertex_normals = np.asarray(mesh.vertex_normals)
 
-        def normal_fn(p):
-            _, _, tri = trimesh.proximity.closest_point(mesh, p)
-            bary = trimesh.triangles.points_to_barycentric(mesh.triangles[tri], p)
-            n = np.einsum("ij,ijk->ik", bary, vertex_normals[mesh.faces[tri]])
-            return n / np.linalg.norm(n, axis=1)[:, None]
+    def normal_fn(p):
+        _, _, tri = trimesh.proximity.closest_point(mesh, p)
+        bary = trimesh.triangles.points_to_barycentric(mesh.triangles[tri], p)
+        n = np.einsum("ij,ijk->ik", bary, vertex_normals[mesh.faces[tri]])
+        return n / np.linalg.norm(n, axis=1)[:, None]
 
-    return mesh, 0.0, normal_fn, smooth
+    return mesh, 0.0, normal_fn, True
 
 
 def _bound_materials(prim):

@@ -239,7 +239,6 @@ def _edge_rings(points, simplices, neighbors, n_sites):
     lo, hi = key[first] // n_pts, key[first] % n_pts
     v_in = simplices[start_tet, _EDGE_K[e]]
     v_first_out = simplices[start_tet, _EDGE_L[e]]
-    n_faces = len(first)
     # the walk leaves the start through the face (lo, hi, v_first_out): counter-clockwise about
     # lo -> hi when (lo, hi, v_in, v_first_out) is positively oriented
     p0 = points[lo]

@@ -16,7 +16,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InputError
 from .parse import JOINT_KINDS, parse_stage
 
 DEFAULT_MARGIN_M = 0.001  # PyBullet's default collision margin
@@ -107,16 +106,11 @@ class Scene:
 
 
 def open_stage(stage_or_path):
-    from pxr import Usd
+    """A ``Usd.Stage`` from a stage or a path (``InputError`` for a missing or unreadable file)."""
+    from ..source import open_usd
 
     if isinstance(stage_or_path, (str, os.PathLike)):
-        path = os.fspath(stage_or_path)
-        if not os.path.isfile(path):
-            raise InputError(f"{path}: no such file")
-        stage = Usd.Stage.Open(path)
-        if stage is None:
-            raise InputError(f"{path}: cannot be read as USD")
-        return stage
+        return open_usd(os.fspath(stage_or_path))
     return stage_or_path
 
 

@@ -133,7 +133,6 @@ def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float = 60.0, 
     own scale, kept constant) so any USD viewer plays the result; the projectile is baked as a Sphere.
     """
     import pybullet as pb
-    from pxr import Sdf, Usd
 
     settings = (settings or Settings()).check()
     if seconds <= 0 or fps <= 0:
@@ -208,7 +207,6 @@ def _baked_layer(stage, stage_path, out, frames, fps, projectile, mpu):
             s.default = Gf.Vec3f(*map(float, scale))
             order = Sdf.AttributeSpec(spec, "xformOpOrder", T.TokenArray, Sdf.VariabilityUniform)
             order.default = ["xformOp:translate:sim", "xformOp:orient:sim", "xformOp:scale:sim"]
-            r_parent = to_parent[:3, :3] / np.linalg.norm(to_parent[:3, :3], axis=1)[:, None]
             for frame, poses, _ in frames:
                 pos, q = poses[path]
                 world = np.eye(4)

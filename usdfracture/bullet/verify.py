@@ -18,7 +18,7 @@ import warnings
 import numpy as np
 
 from .loader import LoaderWarning, Scene, load, open_stage
-from .simulate import UP_INDEX, Settings, add_ground, configure, run, set_friction
+from .simulate import Settings, add_ground, configure, run, set_friction
 
 ZERO_G_DRIFT_PER_M = 1e-3
 STANDING_DRIFT_PER_M = 5e-3
@@ -69,6 +69,18 @@ def _drift(scene: Scene, seconds: float, settings: Settings) -> tuple[float, boo
     run(scene, seconds, settings, every=max(1, int(settings.hz // 10)), record=watch)
     p1 = scene.com_positions()
     return float(np.linalg.norm(p1 - p0, axis=1).max()), finite and bool(np.all(np.isfinite(p1)))
+
+
+def _drift_on_ground(stage, margin, settings: Settings, friction: float, seconds: float):
+    """(drift m, finite) of the asset standing on a ground plane with the given friction."""
+    scene = _fresh(stage, margin)
+    configure(scene, settings)
+    add_ground(scene, friction=1.0, restitution=0.0)  # Bullet multiplies frictions: the body's counts
+    set_friction(scene, friction)
+    try:
+        return _drift(scene, seconds, settings)
+    finally:
+        scene.disconnect()
 
 
 def _max_penetration(scene: Scene, size: float) -> float:
@@ -141,31 +153,17 @@ def verify(stage_or_path, *, seconds: float = 2.0, hz: float = 240.0, margin: fl
                          f"{seconds:g} s floating"))
 
     # standing on the ground with friction 1, with as many solver iterations as it takes
-    standing = None
     for iterations in ITERATION_LADDER:
-        settings = Settings(hz=hz, iterations=iterations)
-        scene = _fresh(stage, margin)
-        configure(scene, settings)
-        add_ground(scene, friction=1.0, restitution=0.0)
-        set_friction(scene, 1.0)
-        drift, ok_finite = _drift(scene, seconds, settings)
-        scene.disconnect()
-        standing = (iterations, drift, ok_finite)
+        drift, ok_finite = _drift_on_ground(stage, margin, Settings(hz=hz, iterations=iterations), 1.0, seconds)
         if ok_finite and drift <= STANDING_DRIFT_PER_M * size:
             break
-    iterations, drift, ok_finite = standing
     checks.append(_check("standing drift m", drift, STANDING_DRIFT_PER_M * size,
                          ok_finite and drift <= STANDING_DRIFT_PER_M * size,
                          f"friction 1, {iterations} solver iterations"))
 
     # sliding at friction 0.5: reported only
     settings = Settings(hz=hz, iterations=iterations)
-    scene = _fresh(stage, margin)
-    configure(scene, settings)
-    add_ground(scene, friction=1.0, restitution=0.0)
-    set_friction(scene, 0.5)
-    slide, _ = _drift(scene, seconds, settings)
-    scene.disconnect()
+    slide, _ = _drift_on_ground(stage, margin, settings, 0.5, seconds)
     checks.append(_check("sliding drift m (friction 0.5)", slide, None, True,
                          "reported, not failed: unbonded shards slide apart"))
 

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .voronoi import cross
+from .voronoi import cross, rows
 
 
 def fan_triangles(offsets: np.ndarray, fverts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -34,10 +34,10 @@ def polyhedra_mass_properties(vertices, tris, tri_body, n_bodies, origin):
     precision; any point gives the same result in exact arithmetic).
     Returns (volume (n,), center_of_mass (n, 3), inertia (n, 3, 3) about the centre of mass).
     """
-    o = origin[tri_body]
-    a = vertices[tris[:, 0]] - o
-    b = vertices[tris[:, 1]] - o
-    c = vertices[tris[:, 2]] - o
+    o = rows(origin, tri_body)
+    a = rows(vertices, tris[:, 0]) - o
+    b = rows(vertices, tris[:, 1]) - o
+    c = rows(vertices, tris[:, 2]) - o
     det = np.einsum("ij,ij->i", a, cross(b, c))
     volume = np.bincount(tri_body, det, minlength=n_bodies) / 6.0
     s = a + b + c

@@ -133,10 +133,10 @@ def _sentinels(solid: ConvexSolid) -> np.ndarray:
 
 def _circumcentres(points, simplices, equations, paraboloid_scale) -> np.ndarray:
     """(t, 3) circumcentres; flat tetrahedra take theirs from Qhull's (merged) facet hyperplane."""
-    a = points[simplices[:, 0]]
-    b = points[simplices[:, 1]] - a
-    c = points[simplices[:, 2]] - a
-    d = points[simplices[:, 3]] - a
+    a = rows(points, simplices[:, 0])
+    b = rows(points, simplices[:, 1]) - a
+    c = rows(points, simplices[:, 2]) - a
+    d = rows(points, simplices[:, 3]) - a
     cd, db, bc = cross(c, d), cross(d, b), cross(b, c)
     det = np.einsum("ij,ij->i", b, cd)
     num = (
@@ -163,7 +163,8 @@ def _merge_labels(cc: np.ndarray, neighbors: np.ndarray, tol: float):
     nb = neighbors.reshape(-1)
     ok = nb > t
     t, nb = t[ok], nb[ok]
-    close = np.einsum("ij,ij->i", cc[t] - cc[nb], cc[t] - cc[nb]) <= tol * tol
+    diff = rows(cc, t) - rows(cc, nb)
+    close = np.einsum("ij,ij->i", diff, diff) <= tol * tol
     if not close.any():
         return None
     from scipy.sparse import coo_matrix
@@ -232,7 +233,8 @@ def _edge_rings(points, simplices, neighbors, n_sites):
     key[lo >= n_sites] = -1  # edges between sentinels bound no site's cell
     order = np.argsort(key)
     key = key[order]
-    first = np.flatnonzero(np.r_[True, key[1:] != key[:-1]] & (key >= 0))
+    first = group_starts(key)
+    first = first[key[first] >= 0]
     inc = order[first]
     start_tet = inc // 6
     e = inc % 6
@@ -241,8 +243,8 @@ def _edge_rings(points, simplices, neighbors, n_sites):
     v_first_out = simplices[start_tet, _EDGE_L[e]]
     # the walk leaves the start through the face (lo, hi, v_first_out): counter-clockwise about
     # lo -> hi when (lo, hi, v_in, v_first_out) is positively oriented
-    p0 = points[lo]
-    axis, r_in, r_out = points[hi] - p0, points[v_in] - p0, points[v_first_out] - p0
+    p0 = rows(points, lo)
+    axis, r_in, r_out = rows(points, hi) - p0, rows(points, v_in) - p0, rows(points, v_first_out) - p0
     det = np.einsum("ij,ij->i", axis, cross(r_in, r_out))
     size = np.maximum(np.abs(axis).max(1), np.maximum(np.abs(r_in).max(1), np.abs(r_out).max(1)))
     ccw = np.sign(det).astype(np.int64)
@@ -269,7 +271,7 @@ def _walk_rings(simplices, neighbors, start_tet, edge_sum, v_in):
     step = 0
     while len(g):
         step += 1
-        tet_v = s32[cur]
+        tet_v = rows(s32, cur)
         slot = np.argmax(tet_v == v_in[:, None].astype(np.int32), axis=1)
         v_out = tet_v.sum(axis=1, dtype=np.int64) - base - v_in
         cur = nbr[cur * 4 + slot]
@@ -284,7 +286,7 @@ def _walk_rings(simplices, neighbors, start_tet, edge_sum, v_in):
     sizes = np.zeros(n_faces, np.int64)
     for k, (gk, _) in enumerate(steps):
         sizes[gk] = k + 1
-    offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
+    offsets = offsets_of(sizes)
     ring = np.empty(int(offsets[-1]), np.int64)
     for k, (gk, ck) in enumerate(steps):
         ring[offsets[gk] + k] = ck
@@ -295,7 +297,8 @@ def _reject_close_sites(points, cells, n_sites, tol, site_ids):
     """Raise if two sites are closer than ``tol``; the closest pair of sites is always a Delaunay edge."""
     both = cells[:, 1] < n_sites
     lo, hi = cells[both, 0], cells[both, 1]
-    d2 = np.einsum("ij,ij->i", points[hi] - points[lo], points[hi] - points[lo])
+    gap = rows(points, hi) - rows(points, lo)
+    d2 = np.einsum("ij,ij->i", gap, gap)
     close = np.flatnonzero(d2 <= tol * tol)
     if len(close):
         i, j = sorted((int(site_ids[lo[close[0]]]), int(site_ids[hi[close[0]]])))
@@ -333,13 +336,13 @@ def _drop_repeats(start: np.ndarray, vid: np.ndarray):
     Returns (offsets (nf + 1,), vertices (m,)).
     """
     m = len(vid)
-    end = np.r_[start[1:], m]
+    end = np.append(start[1:], m)
     group = np.repeat(np.arange(len(start)), end - start)
     prev = np.arange(m) - 1
     prev[start] = end - 1
     keep = vid != vid[prev]
     counts = np.bincount(group[keep], minlength=len(start))
-    offsets = np.r_[0, np.cumsum(counts)].astype(np.int64)
+    offsets = offsets_of(counts)
     return offsets, vid[keep].astype(np.int64)
 
 
@@ -347,8 +350,28 @@ def _select_faces(cx: CellComplex, mask: np.ndarray) -> CellComplex:
     """A complex with only the faces where ``mask`` (nf,) is true."""
     sizes = cx.face_sizes()
     slot_mask = np.repeat(mask, sizes)
-    offsets = np.r_[0, np.cumsum(sizes[mask])].astype(np.int64)
+    offsets = offsets_of(sizes[mask])
     return CellComplex(cx.vertices, offsets, cx.face_vertices[slot_mask], cx.face_cells[mask])
+
+
+def offsets_of(sizes) -> np.ndarray:
+    """(k + 1,) int64 CSR offsets of groups with the given sizes (k,)."""
+    out = np.zeros(len(sizes) + 1, dtype=np.int64)
+    np.cumsum(sizes, out=out[1:])
+    return out
+
+
+def group_starts(sorted_keys: np.ndarray) -> np.ndarray:
+    """Indices where a new run of equal values begins in a sorted array."""
+    change = np.empty(len(sorted_keys), bool)
+    change[:1] = True
+    np.not_equal(sorted_keys[1:], sorted_keys[:-1], out=change[1:])
+    return np.flatnonzero(change)
+
+
+def rows(a: np.ndarray, idx) -> np.ndarray:
+    """``a[idx]`` for an (n, k) array: ``np.take`` along axis 0, several times faster than fancy indexing."""
+    return np.take(a, idx, axis=0)
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -361,15 +384,24 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def face_vector_areas(vertices, offsets, fverts) -> np.ndarray:
-    """(nf, 3) vector area of each polygon (normal times area), fanned from its first vertex."""
+    """(nf, 3) vector area of each polygon (normal times area), fanned from its first vertex.
+
+    Works on contiguous coordinate rows (3, m): the cross products are then six contiguous products.
+    """
     sizes = np.diff(offsets)
-    first = np.repeat(fverts[offsets[:-1]], sizes)
+    if len(sizes) == 0:
+        return np.zeros((0, 3))
     nxt = np.arange(1, len(fverts) + 1)
     nxt[offsets[1:] - 1] = offsets[:-1]
-    p0 = vertices[first]
-    c = cross(vertices[fverts] - p0, vertices[fverts[nxt]] - p0)
-    starts = offsets[:-1]
-    return 0.5 * np.add.reduceat(c, starts, axis=0) if len(starts) else np.zeros((0, 3))
+    pts = np.take(np.ascontiguousarray(vertices.T), fverts, axis=1)
+    p0 = np.repeat(np.take(pts, offsets[:-1], axis=1), sizes, axis=1)
+    a = pts - p0
+    b = np.take(pts, nxt, axis=1) - p0
+    c = np.empty_like(a)
+    np.subtract(a[1] * b[2], a[2] * b[1], out=c[0])
+    np.subtract(a[2] * b[0], a[0] * b[2], out=c[1])
+    np.subtract(a[0] * b[1], a[1] * b[0], out=c[2])
+    return 0.5 * np.add.reduceat(c, offsets[:-1], axis=1).T
 
 
 def cell_volumes(cx: CellComplex, sites: np.ndarray) -> np.ndarray:
@@ -379,11 +411,11 @@ def cell_volumes(cx: CellComplex, sites: np.ndarray) -> np.ndarray:
     This equals the sum over the fan's tetrahedra from each site, so it is exact for the stored
     (possibly not exactly planar) polygons and the cells tile to rounding."""
     area = face_vector_areas(cx.vertices, cx.face_offsets, cx.face_vertices)
-    v0 = cx.vertices[cx.face_vertices[cx.face_offsets[:-1]]]
+    v0 = rows(cx.vertices, cx.face_vertices[cx.face_offsets[:-1]])
     c0, c1 = cx.face_cells[:, 0], cx.face_cells[:, 1]
     inner = c1 >= 0
-    vol = np.bincount(c0, np.einsum("ij,ij->i", v0 - sites[c0], area), minlength=len(sites))
-    vol -= np.bincount(c1[inner], np.einsum("ij,ij->i", v0[inner] - sites[c1[inner]], area[inner]),
+    vol = np.bincount(c0, np.einsum("ij,ij->i", v0 - rows(sites, c0), area), minlength=len(sites))
+    vol -= np.bincount(c1[inner], np.einsum("ij,ij->i", v0[inner] - rows(sites, c1[inner]), area[inner]),
                        minlength=len(sites))
     return vol / 3.0
 
@@ -443,7 +475,7 @@ def _split_edges_at(cx: CellComplex, candidates: np.ndarray, tol: float) -> Cell
     polys = [
         new_faces.get(f, cx.face_vertices[cx.face_offsets[f] : cx.face_offsets[f + 1]]) for f in range(len(sizes))
     ]
-    offsets = np.r_[0, np.cumsum([len(p) for p in polys])].astype(np.int64)
+    offsets = offsets_of([len(p) for p in polys])
     return CellComplex(cx.vertices, offsets, np.concatenate(polys), cx.face_cells)
 
 
@@ -463,8 +495,8 @@ def _concat(a: CellComplex, b: CellComplex) -> CellComplex:
     """Faces of ``a`` then ``b``; ``b.vertices`` must extend ``a.vertices``."""
     return CellComplex(
         b.vertices,
-        np.r_[a.face_offsets, a.face_offsets[-1] + b.face_offsets[1:]],
-        np.r_[a.face_vertices, b.face_vertices],
+        np.concatenate([a.face_offsets, a.face_offsets[-1] + b.face_offsets[1:]]),
+        np.concatenate([a.face_vertices, b.face_vertices]),
         np.vstack([a.face_cells, b.face_cells]),
     )
 
@@ -509,13 +541,14 @@ def clip_by_plane(cx: CellComplex, normal, offset, plane_id: int, tol: float, n_
     ekey, inverse = np.unique(lo * nv + hi, return_inverse=True)
     elo, ehi = ekey // nv, ekey % nv
     t = s[elo] / (s[elo] - s[ehi])
-    new_pts = cx.vertices[elo] + (cx.vertices[ehi] - cx.vertices[elo]) * t[:, None]
+    p_lo = rows(cx.vertices, elo)
+    new_pts = p_lo + (rows(cx.vertices, ehi) - p_lo) * t[:, None]
     axis = np.flatnonzero(np.abs(normal) == 1.0)
     if len(axis) == 1:
         new_pts[:, axis[0]] = offset * normal[axis[0]]
     new_ids = nv + np.arange(len(ekey))
     vertices = np.vstack([cx.vertices, new_pts])
-    s_all = np.r_[s, np.zeros(len(ekey))]
+    s_all = np.concatenate([s, np.zeros(len(ekey))])
 
     x_id = np.full(len(slot_idx), -1, dtype=np.int64)
     x_id[cross] = new_ids[inverse]
@@ -534,20 +567,20 @@ def clip_by_plane(cx: CellComplex, normal, offset, plane_id: int, tol: float, n_
     faces_order = np.flatnonzero(keep_face)
     # build the vertex list face by face in original order
     src_sizes = np.where(clipped, clip_sizes, sizes)
-    total = np.r_[0, np.cumsum(src_sizes)]
+    total = offsets_of(src_sizes)
     fverts = np.empty(int(total[-1]), dtype=np.int64)
     # untouched
     u_faces = face_of_slot[untouched_slots]
     u_pos = total[u_faces] + (np.flatnonzero(untouched_slots) - starts[u_faces])
     fverts[u_pos] = cx.face_vertices[untouched_slots]
     # clipped
-    c_first = np.r_[0, np.cumsum(clip_sizes[clipped])]
+    c_first = offsets_of(clip_sizes[clipped])
     c_faces = np.repeat(np.flatnonzero(clipped), clip_sizes[clipped])
     c_pos = total[c_faces] + (np.arange(len(clip_verts)) - np.repeat(c_first[:-1], clip_sizes[clipped]))
     fverts[c_pos] = clip_verts
     keep_slots = np.repeat(keep_face, src_sizes)
     fverts = fverts[keep_slots]
-    offsets = np.r_[0, np.cumsum(new_sizes)].astype(np.int64)
+    offsets = offsets_of(new_sizes)
     cells = cx.face_cells[faces_order]
     kept = CellComplex(vertices, offsets, fverts, cells)
 
@@ -583,9 +616,9 @@ def _caps(cx: CellComplex, s: np.ndarray, cut_cells: np.ndarray, normal: np.ndar
     nv = len(cx.vertices)
     key = np.unique(np.concatenate(cells_of_slot) * nv + np.concatenate(verts_of_slot))
     cell, vert = key // nv, key % nv
-    start = np.flatnonzero(np.r_[True, cell[1:] != cell[:-1]])
-    counts = np.diff(np.r_[start, len(cell)])
-    pts = cx.vertices[vert]
+    start = group_starts(cell)
+    counts = np.diff(np.append(start, len(cell)))
+    pts = rows(cx.vertices, vert)
     centre = np.stack([np.add.reduceat(pts[:, k], start) for k in range(3)], axis=1) / counts[:, None]
     helper = np.eye(3)[np.argmin(np.abs(normal))]
     u = np.cross(normal, helper)
@@ -600,7 +633,7 @@ def _caps(cx: CellComplex, s: np.ndarray, cut_cells: np.ndarray, normal: np.ndar
         raise FractureError(
             f"a cell touches plane {plane_id} of the solid in fewer than 3 points; the sites are too degenerate"
         )
-    offsets = np.r_[0, np.cumsum(counts)].astype(np.int64)
+    offsets = offsets_of(counts)
     face_cells = np.stack([cell[start], np.full(len(start), -1 - plane_id)], axis=1)
     return offsets, vert, face_cells
 

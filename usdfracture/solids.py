@@ -135,17 +135,17 @@ def convex_from_trimesh(mesh, *, tol: float = 1e-9) -> ConvexSolid:
 
 
 def _merge_coplanar(equations: np.ndarray, tol: float):
-    """Distinct planes of Qhull facet ``equations`` (t, 4): (k, 3) unit normals and (k,) offsets."""
+    """Distinct planes of Qhull facet ``equations`` (t, 4): (k, 3) unit normals and (k,) offsets.
+
+    Facets of one face plane carry the same equation to rounding, so they are grouped by the
+    equation quantised to 1e-9 (normals) and ``tol`` (offsets); the first facet of a group stands
+    for it.
+    """
     normals = equations[:, :3]
     offsets = -equations[:, 3]
-    keep: list[int] = []
-    for i in np.lexsort((offsets, normals[:, 2], normals[:, 1], normals[:, 0])):
-        if keep:
-            same = (np.abs(normals[keep] - normals[i]).max(axis=1) < 1e-9) & (np.abs(offsets[keep] - offsets[i]) < tol)
-            if same.any():
-                continue
-        keep.append(int(i))
-    keep.sort()
+    key = np.hstack([np.round(normals / 1e-9), np.round(offsets / max(tol, 1e-300))[:, None]])
+    _, first = np.unique(key, axis=0, return_index=True)
+    keep = np.sort(first)
     return normals[keep].copy(), offsets[keep].copy()
 
 

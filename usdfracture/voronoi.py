@@ -90,11 +90,24 @@ def voronoi_cells(sites: np.ndarray, solid: ConvexSolid) -> CellComplex:
     order = spatial_order(sites)
     cx = _delaunay_dual(sites[order], solid, order)
     inner, boundary = _split_at_boundary(cx, solid, SNAP_TOL * scale)
-    for k, (normal, offset) in enumerate(zip(solid.normals, solid.offsets)):
-        boundary = clip_by_plane(boundary, normal, offset, k, SNAP_TOL * scale, len(sites))
+    normals, offsets = solid.normals, solid.offsets
+    stages = [np.arange(len(normals))]
+    if len(normals) > 32:
+        # A vertex far outside a finely tessellated solid lies outside every plane facing it, so
+        # the hull cells would meet hundreds of planes each. Cut them first by coarser polytopes a
+        # little larger than the solid (support planes in 26, then 200 directions): each finer
+        # stage then only meets the cells near it, and a pass takes many planes at once.
+        for k in (26, 200) if len(normals) > 400 else (26,):
+            extra_n = fibonacci_directions(k)
+            extra_d = (solid.vertices @ extra_n.T).max(axis=0) + 1e-3 * scale
+            stages.insert(-1, np.arange(len(normals), len(normals) + k))
+            normals, offsets = np.vstack([normals, extra_n]), np.concatenate([offsets, extra_d])
+    for candidates in stages:
+        for plane_of_cell in plane_passes(boundary, normals, offsets, SNAP_TOL * scale, len(sites), candidates):
+            boundary = clip_by_planes(boundary, plane_of_cell, normals, offsets, SNAP_TOL * scale, len(sites))
     cx = _compact(_concat(inner, boundary))
-    if np.any(cx.face_cells[:, 1] >= len(sites)):
-        raise FractureError("internal error: a sentinel cell reaches into the solid")
+    if np.any(cx.face_cells[:, 1] >= len(sites)) or np.any(cx.face_cells[:, 1] < -len(solid.normals)):
+        raise FractureError("internal error: a sentinel cell or the bounding box reaches into the solid")
     cells = cx.face_cells
     cx.face_cells = np.where(cells >= 0, order[np.maximum(cells, 0)], cells)
     return cx
@@ -482,6 +495,15 @@ def _split_edges_at(cx: CellComplex, candidates: np.ndarray, tol: float) -> Cell
 # --------------------------------------------------------------------------- clipping
 
 
+def fibonacci_directions(k: int) -> np.ndarray:
+    """(k, 3) unit vectors spread evenly over the sphere (a Fibonacci lattice)."""
+    i = np.arange(k) + 0.5
+    z = 1.0 - 2.0 * i / k
+    r = np.sqrt(1.0 - z * z)
+    phi = np.pi * (3.0 - np.sqrt(5.0)) * i
+    return np.stack([r * np.cos(phi), r * np.sin(phi), z], axis=1)
+
+
 def _split_at_boundary(cx: CellComplex, solid: ConvexSolid, tol: float):
     """(inner, boundary): faces with no vertex outside the solid, and the rest (which get clipped)."""
     s_max = np.full(len(cx.vertices), -np.inf)
@@ -501,141 +523,218 @@ def _concat(a: CellComplex, b: CellComplex) -> CellComplex:
     )
 
 
-def clip_by_plane(cx: CellComplex, normal, offset, plane_id: int, tol: float, n_cells: int) -> CellComplex:
-    """Keep the part of every cell with ``normal . x <= offset``; cut cells ``< n_cells`` get a cap face.
+def plane_passes(cx: CellComplex, normals: np.ndarray, offsets: np.ndarray, tol: float, n_cells: int,
+                 candidates: np.ndarray):
+    """Yield ``plane_of_cell`` (n_cells,) arrays: each pass clips every cell by at most one plane.
 
-    Vertices within ``tol`` of the plane count as on it. A new vertex is made once per cut edge, so
-    the cells on both sides of a face, and all cells around an edge, share it. For a plane normal to
-    a coordinate axis, new vertices get that coordinate exactly.
+    A cell is listed under every plane that one of its vertices lies outside of (cuts only shrink
+    cells, so no pair appears later). A pass is a set of planes no two of which share a cell, so no
+    two of them cut the same face or edge: built greedily in rounds, taking every plane that is the
+    lowest-numbered undecided plane of all its cells, then ruling out the planes that share a cell
+    with one taken. A box needs 3 passes (opposite faces together); a tessellated sphere about as
+    many as the most planes one cell crosses, not one pass per plane.
     """
-    normal = np.asarray(normal, dtype=np.float64)
-    s = cx.vertices @ normal - offset
+    n_planes = len(normals)
+    cand_n, cand_d = normals[candidates], offsets[candidates]
+    slot_cell0 = np.repeat(cx.face_cells[:, 0], cx.face_sizes())
+    slot_cell1 = np.repeat(cx.face_cells[:, 1], cx.face_sizes())
+    pairs = []
+    step = max(1, 2_000_000 // max(1, len(candidates)))
+    for lo in range(0, len(cx.face_vertices), step):
+        v = cx.face_vertices[lo : lo + step]
+        slot, which = np.nonzero(rows(cx.vertices, v) @ cand_n.T - cand_d > tol)
+        plane = candidates[which]
+        for cells in (slot_cell0[lo : lo + step][slot], slot_cell1[lo : lo + step][slot]):
+            ok = (cells >= 0) & (cells < n_cells)
+            pairs.append(cells[ok] * n_planes + plane[ok])
+    if not pairs:
+        return
+    key = np.unique(np.concatenate(pairs))
+    cell, plane = key // n_planes, key % n_planes  # sorted by cell, then plane
+    while len(cell):
+        undecided = np.zeros(n_planes, bool)
+        undecided[plane] = True
+        chosen = np.zeros(n_planes, bool)
+        while undecided.any():
+            live = undecided[plane]
+            lc, lp = cell[live], plane[live]
+            first = group_starts(lc)
+            lowest = np.full(n_cells, -1, np.int64)
+            lowest[lc[first]] = lp[first]
+            blocked = np.zeros(n_planes, bool)
+            blocked[lp[lowest[lc] != lp]] = True
+            take = undecided & ~blocked
+            chosen |= take
+            taken_cell = np.zeros(n_cells, bool)
+            taken_cell[cell[chosen[plane]]] = True
+            ruled_out = np.zeros(n_planes, bool)
+            ruled_out[plane[taken_cell[cell] & ~chosen[plane]]] = True
+            undecided &= ~take & ~ruled_out
+        plane_of_cell = np.full(n_cells, -1, np.int64)
+        sel = chosen[plane]
+        plane_of_cell[cell[sel]] = plane[sel]
+        yield plane_of_cell
+        cell, plane = cell[~sel], plane[~sel]
+
+
+def _slot_distances(cx: CellComplex, planes: np.ndarray, normals, offsets, tol) -> np.ndarray:
+    """(m,) signed distance of each face slot's vertex to ``planes`` (m,) (-1: none, gives -1.0)."""
+    has = planes >= 0
+    s = np.full(len(planes), -1.0)
+    if has.any():
+        p = planes[has]
+        s[has] = np.einsum("ij,ij->i", rows(cx.vertices, cx.face_vertices[has]), rows(normals, p)) - offsets[p]
     s[np.abs(s) <= tol] = 0.0
-    out_v = s > 0
-    if not out_v.any():
-        return cx
+    return s
+
+
+def clip_by_planes(cx: CellComplex, plane_of_cell: np.ndarray, normals: np.ndarray, offsets: np.ndarray,
+                   tol: float, n_cells: int) -> CellComplex:
+    """Keep the part of every cell ``c`` with ``normal . x <= offset`` of its plane ``plane_of_cell[c]``
+    (-1: untouched); each cut cell gets a cap face on its plane.
+
+    No two cells that share a vertex outside a plane may have different planes (``plane_passes``
+    guarantees it), so every face and edge is cut by one plane. Vertices within ``tol`` of a plane
+    count as on it. A new vertex is made once per cut edge, so all faces around the edge share it;
+    for a plane normal to a coordinate axis it gets that coordinate exactly.
+    """
     sizes = cx.face_sizes()
     starts = cx.face_offsets[:-1]
-    slot_s = s[cx.face_vertices]
-    any_out = np.maximum.reduceat(slot_s, starts) > 0
-    any_in = np.minimum.reduceat(slot_s, starts) < 0
+    face_of_slot = np.repeat(np.arange(len(sizes)), sizes)
+    c0, c1 = cx.face_cells[:, 0], cx.face_cells[:, 1]
+    inner1 = (c1 >= 0) & (c1 < n_cells)
+    p0 = plane_of_cell[c0]
+    p1 = np.where(inner1, plane_of_cell[np.where(inner1, c1, 0)], -1)
+    s0 = _slot_distances(cx, p0[face_of_slot], normals, offsets, tol)
+    out0 = np.maximum.reduceat(s0, starts) > 0
+    face_plane = np.where(out0, p0, -1)
+    need1 = ~out0 & (p1 >= 0)
+    if need1.any():
+        s1 = _slot_distances(cx, np.where(need1, p1, -1)[face_of_slot], normals, offsets, tol)
+        out1 = np.maximum.reduceat(s1, starts) > 0
+        face_plane = np.where(out1 & need1, p1, face_plane)
+        s = np.where((out1 & need1)[face_of_slot], s1, s0)
+    else:
+        s = s0
+    any_out = face_plane >= 0
     if not any_out.any():
         return cx
+    any_in = np.minimum.reduceat(np.where(any_out[face_of_slot], s, -1.0), starts) < 0
     clipped = any_out & any_in
     removed = any_out & ~any_in
-    cut_cells = np.unique(cx.face_cells[any_out].reshape(-1))
-    cut_cells = cut_cells[(cut_cells >= 0) & (cut_cells < n_cells)]
+    cut = np.zeros(n_cells, bool)
+    cut[c0[any_out]] = True
+    cut[c1[any_out & inner1]] = True
 
     # clip the crossing faces slot by slot: keep inside/on vertices, add one vertex per crossing edge
-    face_of_slot = np.repeat(np.arange(len(sizes)), sizes)
     slot_idx = np.flatnonzero(clipped[face_of_slot])
-    nxt_local = np.arange(len(cx.face_vertices)) + 1
+    nxt_local = np.arange(1, len(cx.face_vertices) + 1)
     nxt_local[cx.face_offsets[1:] - 1] = starts
     a = cx.face_vertices[slot_idx]
     b = cx.face_vertices[nxt_local[slot_idx]]
-    sa, sb = s[a], s[b]
+    sa, sb = s[slot_idx], s[nxt_local[slot_idx]]
     emit_a = sa <= 0
-    cross = ((sa < 0) & (sb > 0)) | ((sa > 0) & (sb < 0))
-    lo, hi = np.minimum(a, b)[cross], np.maximum(a, b)[cross]
+    crossing = ((sa < 0) & (sb > 0)) | ((sa > 0) & (sb < 0))
+    swap = a > b
+    lo, hi = np.where(swap, b, a)[crossing], np.where(swap, a, b)[crossing]
+    s_lo, s_hi = np.where(swap, sb, sa)[crossing], np.where(swap, sa, sb)[crossing]
     nv = len(cx.vertices)
-    ekey, inverse = np.unique(lo * nv + hi, return_inverse=True)
-    elo, ehi = ekey // nv, ekey % nv
-    t = s[elo] / (s[elo] - s[ehi])
+    ekey, first, inverse = np.unique(lo * nv + hi, return_index=True, return_inverse=True)
+    elo, ehi = lo[first], hi[first]
+    t = s_lo[first] / (s_lo[first] - s_hi[first])
     p_lo = rows(cx.vertices, elo)
     new_pts = p_lo + (rows(cx.vertices, ehi) - p_lo) * t[:, None]
-    axis = np.flatnonzero(np.abs(normal) == 1.0)
-    if len(axis) == 1:
-        new_pts[:, axis[0]] = offset * normal[axis[0]]
+    edge_plane = face_plane[face_of_slot[slot_idx[crossing]]][first]
+    unit = np.abs(normals[edge_plane]) == 1.0
+    snap = unit.sum(axis=1) == 1
+    if snap.any():
+        axis = np.argmax(unit[snap], axis=1)
+        rows_snap = np.flatnonzero(snap)
+        new_pts[rows_snap, axis] = offsets[edge_plane[snap]] * normals[edge_plane[snap], axis]
     new_ids = nv + np.arange(len(ekey))
     vertices = np.vstack([cx.vertices, new_pts])
-    s_all = np.concatenate([s, np.zeros(len(ekey))])
 
     x_id = np.full(len(slot_idx), -1, dtype=np.int64)
-    x_id[cross] = new_ids[inverse]
-    emit = emit_a.astype(np.int64) + cross
+    x_id[crossing] = new_ids[inverse]
+    emit = emit_a.astype(np.int64) + crossing
     out_pos = np.cumsum(emit) - emit
     clip_verts = np.empty(int(emit.sum()), dtype=np.int64)
     clip_verts[out_pos[emit_a]] = a[emit_a]
-    clip_verts[out_pos[cross] + emit_a[cross]] = x_id[cross]
-    clip_face = face_of_slot[slot_idx]
-    clip_sizes = np.bincount(clip_face, weights=emit, minlength=len(sizes)).astype(np.int64)
+    clip_verts[out_pos[crossing] + emit_a[crossing]] = x_id[crossing]
+    clip_sizes = np.bincount(face_of_slot[slot_idx], weights=emit, minlength=len(sizes)).astype(np.int64)
 
     # assemble: untouched faces keep their slots, clipped faces take the new ones, removed go
     keep_face = ~removed
-    new_sizes = np.where(clipped, clip_sizes, sizes)[keep_face]
-    untouched_slots = ~(clipped | removed)[face_of_slot]
-    faces_order = np.flatnonzero(keep_face)
-    # build the vertex list face by face in original order
     src_sizes = np.where(clipped, clip_sizes, sizes)
     total = offsets_of(src_sizes)
     fverts = np.empty(int(total[-1]), dtype=np.int64)
-    # untouched
+    untouched_slots = ~(clipped | removed)[face_of_slot]
     u_faces = face_of_slot[untouched_slots]
-    u_pos = total[u_faces] + (np.flatnonzero(untouched_slots) - starts[u_faces])
-    fverts[u_pos] = cx.face_vertices[untouched_slots]
-    # clipped
+    fverts[total[u_faces] + (np.flatnonzero(untouched_slots) - starts[u_faces])] = cx.face_vertices[untouched_slots]
     c_first = offsets_of(clip_sizes[clipped])
     c_faces = np.repeat(np.flatnonzero(clipped), clip_sizes[clipped])
-    c_pos = total[c_faces] + (np.arange(len(clip_verts)) - np.repeat(c_first[:-1], clip_sizes[clipped]))
-    fverts[c_pos] = clip_verts
-    keep_slots = np.repeat(keep_face, src_sizes)
-    fverts = fverts[keep_slots]
-    offsets = offsets_of(new_sizes)
-    cells = cx.face_cells[faces_order]
-    kept = CellComplex(vertices, offsets, fverts, cells)
+    fverts[total[c_faces] + (np.arange(len(clip_verts)) - np.repeat(c_first[:-1], clip_sizes[clipped]))] = clip_verts
+    fverts = fverts[np.repeat(keep_face, src_sizes)]
+    kept = CellComplex(vertices, offsets_of(src_sizes[keep_face]), fverts, cx.face_cells[keep_face])
 
     # on-plane vertices of faces that are dropped whole still bound the caps of their cells
-    dropped_on = removed[face_of_slot] & (s[cx.face_vertices] == 0.0)
+    dropped_on = removed[face_of_slot] & (s == 0.0)
     dropped = (cx.face_cells[face_of_slot[dropped_on]], cx.face_vertices[dropped_on])
-    caps = _caps(kept, s_all, cut_cells, normal, plane_id, dropped)
+    caps = _caps(kept, nv, cut, plane_of_cell, normals, offsets, tol, dropped)
     return _append_faces(kept, *caps)
 
 
-def _caps(cx: CellComplex, s: np.ndarray, cut_cells: np.ndarray, normal: np.ndarray, plane_id: int, dropped):
-    """Cap polygons on the plane for the cut cells: (offsets, vertices, face_cells) of the new faces.
+def _caps(cx: CellComplex, n_old: int, cut: np.ndarray, plane_of_cell: np.ndarray, normals: np.ndarray,
+          offsets: np.ndarray, tol: float, dropped):
+    """Cap polygons for the cut cells, each on its cell's plane: (offsets, vertices, face_cells).
 
+    n_old: vertices with an index from here on were made by the cut (on their plane by definition).
     dropped: ((k, 2) cells, (k,) vertices) on-plane vertices of faces removed whole by the cut.
     """
-    sizes = cx.face_sizes()
-    is_cut = np.zeros(int(max(cx.face_cells.max(), cut_cells.max(initial=0))) + 1, bool)
-    is_cut[cut_cells] = True
-    slot_face = np.repeat(np.arange(len(sizes)), sizes)
-    on = s[cx.face_vertices] == 0.0
-    cells_of_slot = []
-    verts_of_slot = []
+    n_cells = len(cut)
+    slot_face = np.repeat(np.arange(cx.n_faces), cx.face_sizes())
+    cells_of_slot, verts_of_slot = [], []
     drop_cells, drop_verts = dropped
     for side in (0, 1):
-        for cell_ids, vert_ids, mask in (
-            (cx.face_cells[slot_face, side], cx.face_vertices, on),
-            (drop_cells[:, side], drop_verts, np.ones(len(drop_verts), bool)),
-        ):
-            sel = mask & (cell_ids >= 0) & (cell_ids < len(is_cut))
-            sel[sel] = is_cut[cell_ids[sel]]
-            cells_of_slot.append(cell_ids[sel])
-            verts_of_slot.append(vert_ids[sel])
+        cell = cx.face_cells[slot_face, side]
+        sel = (cell >= 0) & (cell < n_cells)
+        sel[sel] = cut[cell[sel]]
+        idx = np.flatnonzero(sel)
+        verts = cx.face_vertices[idx]
+        planes = plane_of_cell[cell[idx]]
+        d = np.einsum("ij,ij->i", rows(cx.vertices, verts), rows(normals, planes)) - offsets[planes]
+        on = (np.abs(d) <= tol) | (verts >= n_old)
+        cells_of_slot.append(cell[idx][on])
+        verts_of_slot.append(verts[on])
+        dc = drop_cells[:, side]
+        ok = (dc >= 0) & (dc < n_cells)
+        ok[ok] = cut[dc[ok]]
+        cells_of_slot.append(dc[ok])
+        verts_of_slot.append(drop_verts[ok])
     nv = len(cx.vertices)
     key = np.unique(np.concatenate(cells_of_slot) * nv + np.concatenate(verts_of_slot))
     cell, vert = key // nv, key % nv
     start = group_starts(cell)
     counts = np.diff(np.append(start, len(cell)))
-    pts = rows(cx.vertices, vert)
-    centre = np.stack([np.add.reduceat(pts[:, k], start) for k in range(3)], axis=1) / counts[:, None]
-    helper = np.eye(3)[np.argmin(np.abs(normal))]
-    u = np.cross(normal, helper)
-    u /= np.linalg.norm(u)
-    w = np.cross(normal, u)
-    r = pts - np.repeat(centre, counts, axis=0)
-    angle = np.arctan2(r @ w, r @ u)
-    order = np.lexsort((angle, cell))
-    vert = vert[order]
-    good = counts >= 3
-    if not good.all():
+    if np.any(counts < 3):
+        bad = int(cell[start[np.argmax(counts < 3)]])
         raise FractureError(
-            f"a cell touches plane {plane_id} of the solid in fewer than 3 points; the sites are too degenerate"
+            f"cell {bad} touches plane {int(plane_of_cell[bad])} of the solid in fewer than 3 points; "
+            "the sites are too degenerate"
         )
-    offsets = offsets_of(counts)
-    face_cells = np.stack([cell[start], np.full(len(start), -1 - plane_id)], axis=1)
-    return offsets, vert, face_cells
+    pts = rows(cx.vertices, vert)
+    centre = np.add.reduceat(pts, start, axis=0) / counts[:, None]
+    normal = rows(normals, plane_of_cell[cell[start]])
+    helper = np.eye(3)[np.argmin(np.abs(normal), axis=1)]
+    u = cross(normal, helper)
+    u /= np.linalg.norm(u, axis=1)[:, None]
+    w = cross(normal, u)
+    r = pts - np.repeat(centre, counts, axis=0)
+    angle = np.arctan2(np.einsum("ij,ij->i", r, np.repeat(w, counts, axis=0)),
+                       np.einsum("ij,ij->i", r, np.repeat(u, counts, axis=0)))
+    vert = vert[np.lexsort((angle, cell))]
+    face_cells = np.stack([cell[start], -1 - plane_of_cell[cell[start]]], axis=1)
+    return offsets_of(counts), vert, face_cells
 
 
 def _append_faces(cx: CellComplex, offsets, fverts, face_cells) -> CellComplex:

@@ -11,7 +11,7 @@ def add_bench_command(sub) -> None:
     b.set_defaults(handler=_run)
 
 
-SECTIONS = ("fracture", "authoring", "loader")
+SECTIONS = ("fracture", "accuracy", "authoring", "loader", "stability")
 
 
 def _run(args) -> int:
@@ -26,9 +26,13 @@ def _run(args) -> int:
         print(f"== {section}")
         if section == "fracture":
             from .speed import run_fracture_bench as run
+        elif section == "accuracy":
+            from .accuracy import run_accuracy_bench as run
         elif section == "authoring":
             from .authoring import run_authoring_bench as run
-        else:
+        elif section == "loader":
             from .loader import run_loader_bench as run
+        else:
+            from .stability import run_stability_bench as run
         run(args.out, quick=args.quick, repeat=args.repeat, echo=print)
     return 0

@@ -43,11 +43,11 @@ def uniform(solid: ConvexSolid, n: int, seed: int = 0) -> np.ndarray:
     return _rejection(solid, n, rng, lambda r, k: r.uniform(lo, hi, size=(k, 3)))
 
 
-def clustered(solid: ConvexSolid, n: int, seed: int = 0, *, clusters: int | None = None, spread: float = 0.08):
+def clustered(solid: ConvexSolid, n: int, seed: int = 0, *, clusters: int | None = None, spread: float = 0.15):
     """n points in Gaussian clusters around random centres: pieces of very different sizes.
 
     clusters: number of clusters (default about sqrt(n) / 2); spread: standard deviation as a
-    fraction of the solid's size.
+    fraction of the typical distance between cluster centres, (volume / clusters)^(1/3).
     """
     n = _check_count(n)
     k = clusters if clusters is not None else max(1, int(round(np.sqrt(n) / 2)))
@@ -55,7 +55,7 @@ def clustered(solid: ConvexSolid, n: int, seed: int = 0, *, clusters: int | None
     rng = np.random.default_rng(seed)
     lo, hi = solid.bounds
     centres = _rejection(solid, k, rng, lambda r, m: r.uniform(lo, hi, size=(m, 3)))
-    sigma = spread * solid.scale
+    sigma = spread * (solid.volume / k) ** (1.0 / 3.0)
 
     def draw(r, m):
         return centres[r.integers(0, k, size=m)] + r.normal(0.0, sigma, size=(m, 3))

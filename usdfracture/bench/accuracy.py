@@ -10,30 +10,36 @@ import time
 import numpy as np
 
 
-def stored_crack_width(path: str, match: float = 1e-6) -> float:
-    """Largest gap between a shard's vertex and its twin in a touching shard, from the stored float32
-    points: twins are vertices closer than ``match`` times the asset's size (the contract's crack
-    limit); the result is 0 when shared faces store the same numbers."""
+def stored_crack_width(path: str) -> float:
+    """Largest distance between a cut-face vertex of a shard and the plane of the matching face of
+    its neighbour (the face on the same plane, facing the other way), from the stored float32
+    points of the stage: 0 up to float32 rounding when neighbours share their face exactly."""
     from pxr import Usd, UsdGeom, UsdPhysics
     from scipy.spatial import cKDTree
 
     stage = Usd.Stage.Open(path)
-    shards = [p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh) and p.HasAPI(UsdPhysics.RigidBodyAPI)]
-    pts = [np.asarray(UsdGeom.Mesh(p).GetPointsAttr().Get(), float) for p in shards]
-    trees = [cKDTree(p) for p in pts]
-    lo = np.array([p.min(0) for p in pts])
-    hi = np.array([p.max(0) for p in pts])
-    size = float(np.linalg.norm(hi.max(0) - lo.min(0)))
+    faces, planes = [], []
+    for prim in stage.Traverse():
+        if not (prim.IsA(UsdGeom.Mesh) and prim.HasAPI(UsdPhysics.RigidBodyAPI)):
+            continue
+        mesh = UsdGeom.Mesh(prim)
+        pts = np.asarray(mesh.GetPointsAttr().Get(), float)
+        counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get())
+        idx = np.asarray(mesh.GetFaceVertexIndicesAttr().Get())
+        for f in np.split(idx, np.cumsum(counts)[:-1]):
+            p = pts[f]
+            n = np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0)
+            n /= np.linalg.norm(n)
+            faces.append(p)
+            planes.append(np.r_[n, n @ p.mean(axis=0)])
+    planes = np.array(planes)
+    size = float(np.ptp(np.vstack(faces), axis=0).max())
+    scaled = planes * np.r_[1.0, 1.0, 1.0, 1.0 / size]
+    dist, match = cKDTree(scaled).query(-scaled, k=1)
     worst = 0.0
-    for i, p in enumerate(pts):
-        touching = np.flatnonzero(np.all((lo <= hi[i] + 1e-6 * size) & (hi >= lo[i] - 1e-6 * size), axis=1))
-        for j in touching:
-            if j == i:
-                continue
-            d, _ = trees[j].query(p, distance_upper_bound=match * size)
-            near = d[np.isfinite(d)]
-            if len(near):
-                worst = max(worst, float(near.max()))
+    for i in np.flatnonzero(dist < 1e-4):  # faces that have a twin facing the other way
+        n, d = planes[match[i], :3], planes[match[i], 3]
+        worst = max(worst, float(np.abs(faces[i] @ n - d).max()))
     return worst
 
 

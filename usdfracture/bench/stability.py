@@ -34,25 +34,24 @@ def run_stability_bench(out_dir: str, *, quick: bool = False, repeat: int = 1, e
     from .. import build
 
     example = os.path.join(os.path.dirname(__file__), "..", "..", "examples", "cube.usda")
-    shards = [50] if quick else [50, 200]
-    grid = dict(hz=[120, 240] if quick else [120, 240, 480], iterations=[25, 50, 100] if quick else [25, 50, 100, 200],
-                substeps=[1] if quick else [1, 2])
+    if quick:
+        configs = [(50, hz, it, 1) for hz in (120, 240) for it in (25, 50, 100)]
+    else:
+        configs = [(50, hz, it, sub) for hz in (120, 240, 480) for it in (25, 50, 100, 200) for sub in (1, 2)]
+        configs += [(200, 240, it, 1) for it in (50, 100, 200, 400)]
     seconds = 1.0 if quick else 2.0
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for n in shards:
+        for n in sorted({c[0] for c in configs}):
             path = os.path.join(tmp, f"c{n}.usdc")
             build(example, n, out=path, seed=0)
-            for hz in grid["hz"]:
-                for it in grid["iterations"]:
-                    for sub in grid["substeps"]:
-                        drift, cost = _standing(path, hz, sub, it, seconds)
-                        rows.append(dict(shards=n, hz=hz, iterations=it, substeps=sub, seconds=seconds,
-                                         drift_mm_per_m=drift * 1000.0, compute_s_per_sim_s=cost,
-                                         passes=drift <= 5e-3))
-                        echo(f"shards={n:4d} hz={hz:4d} iterations={it:4d} substeps={sub}: drift "
-                             f"{drift * 1000:8.2f} mm/m in {seconds:g} s, {cost:6.2f} s per simulated s"
-                             f"{'' if drift <= 5e-3 else '  (falls apart)'}")
+            for _, hz, it, sub in [c for c in configs if c[0] == n]:
+                drift, cost = _standing(path, hz, sub, it, seconds)
+                rows.append(dict(shards=n, hz=hz, iterations=it, substeps=sub, seconds=seconds,
+                                 drift_mm_per_m=drift * 1000.0, compute_s_per_sim_s=cost, passes=drift <= 5e-3))
+                echo(f"shards={n:4d} hz={hz:4d} iterations={it:4d} substeps={sub}: drift "
+                     f"{drift * 1000:8.2f} mm/m in {seconds:g} s, {cost:6.2f} s per simulated s"
+                     f"{'' if drift <= 5e-3 else '  (falls apart)'}")
     from .speed import _write_csv
 
     _write_csv(os.path.join(out_dir, "stability.csv"), rows)

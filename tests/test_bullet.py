@@ -174,3 +174,89 @@ def test_disabled_bodies_and_colliders_are_skipped(tmp_path):
         warnings.simplefilter("ignore")
         scene = load(str(tmp_path / "off.usda"))
     assert list(scene.bodies) == ["/World/B"]
+
+
+def _capsule_and_cylinder_stage(path):
+    from pxr import UsdGeom, UsdPhysics
+
+    s = stage(path)
+    for kind, z in (("Capsule", 1.0), ("Cylinder", 3.0)):
+        geom = getattr(UsdGeom, kind).Define(s, f"/World/{kind}")
+        geom.CreateRadiusAttr(0.2)
+        geom.CreateHeightAttr(0.6)
+        geom.CreateAxisAttr("X")
+        geom.AddTranslateOp().Set((0, 0, z))
+        UsdPhysics.RigidBodyAPI.Apply(geom.GetPrim())
+        UsdPhysics.CollisionAPI.Apply(geom.GetPrim())
+    s.Save()
+
+
+def test_capsule_and_cylinder_mass_inertia_and_fall(tmp_path):
+    _capsule_and_cylinder_stage(tmp_path / "round.usda")
+    scene = load(str(tmp_path / "round.usda"))
+    r, h, rho = 0.2, 0.6, 1000.0
+    cyl = scene.bodies["/World/Cylinder"]
+    v = math.pi * r**2 * h
+    assert cyl.mass == pytest.approx(rho * v, rel=1e-5)
+    across = rho * v * (3 * r**2 + h**2) / 12
+    assert sorted(cyl.inertia) == pytest.approx(sorted([0.5 * rho * v * r**2, across, across]), rel=1e-5)
+    cap = scene.bodies["/World/Capsule"]
+    assert cap.mass == pytest.approx(rho * (v + 4 / 3 * math.pi * r**3), rel=1e-5)
+    st = Settings()
+    configure(scene, st)
+    run(scene, 0.5, st)
+    for path, z in (("/World/Capsule", 1.0), ("/World/Cylinder", 3.0)):
+        pos, _ = scene.prim_pose(path)
+        assert z - pos[2] == pytest.approx(0.5 * G * 0.25 + 0.5 * G * 0.5 / 240, abs=1e-3)
+
+
+@pytest.mark.parametrize("where, expected", [("default", 1000.0), ("material", 500.0), ("body", 2000.0)])
+def test_mass_precedence(tmp_path, where, expected):
+    from pxr import UsdPhysics
+
+    s = stage(tmp_path / "m.usda")
+    box = body(s, "/World/Box", translate=(0, 0, 1), size=0.5)
+    if where in ("material", "body"):
+        mat = material(s, "/World/Looks/Light")
+        UsdPhysics.MaterialAPI(mat.GetPrim()).CreateDensityAttr(500.0)
+        bind(box, mat)
+    if where == "body":
+        UsdPhysics.MassAPI.Apply(box).CreateDensityAttr(2000.0)  # the body's density beats the material's
+    s.Save()
+    scene = load(str(tmp_path / "m.usda"))
+    assert scene.bodies["/World/Box"].mass == pytest.approx(expected * 0.125, rel=1e-6)
+
+
+def test_initial_velocity_and_centimetre_units(tmp_path):
+    s = stage(tmp_path / "v.usda", mpu=0.01)
+    body(s, "/World/Box", translate=(0, 0, 1000), size=10, velocity=(300.0, 0, 0))  # 3 m/s
+    s.Save()
+    scene = load(str(tmp_path / "v.usda"), gravity=(0, 0, 0))
+    st = Settings()
+    configure(scene, st)
+    run(scene, 1.0, st)
+    pos, _ = scene.prim_pose("/World/Box")
+    assert pos[0] == pytest.approx(300.0, rel=1e-6)  # stage units: 3 m in a second
+    assert scene.bodies["/World/Box"].mass == pytest.approx(1000 * 0.1**3, rel=1e-5)
+
+
+def test_fast_projectile_does_not_tunnel_through_a_thin_plate(tmp_path):
+    from pxr import UsdGeom, UsdPhysics
+
+    from usdfracture.bullet.simulate import fire_projectile
+
+    s = stage(tmp_path / "plate.usda")
+    plate = UsdGeom.Cube.Define(s, "/World/Plate")  # static: a collider without a body
+    plate.CreateSizeAttr(1.0)
+    plate.AddTranslateOp().Set((0, 0, 1))
+    plate.AddScaleOp().Set((1, 1, 0.01))  # 1 cm thick
+    UsdPhysics.CollisionAPI.Apply(plate.GetPrim())
+    body(s, "/World/Marker", translate=(5, 5, 5), size=0.1)  # something dynamic to size the scene by
+    s.Save()
+    scene = load(str(tmp_path / "plate.usda"), gravity=(0, 0, 0))
+    st = Settings()
+    configure(scene, st)
+    ball = fire_projectile(scene, (0, 0, 1.0), (0, 0, -200.0), mass=1.0, radius=0.02)  # 0.83 m per step
+    run(scene, 0.5, st)
+    z = pb.getBasePositionAndOrientation(ball, physicsClientId=scene.client)[0][2]
+    assert z > 1.0  # stopped on (and bounced off) the plate instead of passing through it

@@ -63,12 +63,15 @@ def clustered(solid: ConvexSolid, n: int, seed: int = 0, *, clusters: int | None
     return _rejection(solid, n, rng, draw)
 
 
-def impact(solid: ConvexSolid, n: int, seed: int = 0, *, point=None, falloff: float = 2.0, uniform_share=0.15):
+def impact(solid: ConvexSolid, n: int, seed: int = 0, *, point=None, falloff: float = 2.0, uniform_share=0.15,
+           core: float = 0.03):
     """n points dense near an impact ``point`` and sparse far from it: small pieces where it hits.
 
-    The distance from the point is ``R * u**falloff`` (u uniform in [0, 1), R the solid's size), so
-    the site density falls off as r^(1 / falloff - 3); ``uniform_share`` of the sites are
-    uniform so the far side still breaks into (large) pieces. ``point`` defaults to a corner.
+    The distance from the point is ``R * (core + (1 - core) * u**falloff)`` (u uniform in [0, 1),
+    R the solid's size), so the site density falls off about as r^(1 / falloff - 3) outside a core
+    of radius ``core * R`` that keeps the smallest pieces from turning into dust (without it 200
+    sites gave a 1e10 mass ratio); ``uniform_share`` of the sites are uniform so the far side still
+    breaks into (large) pieces. ``point`` defaults to a corner of the bounding box.
     """
     n = _check_count(n)
     rng = np.random.default_rng(seed)
@@ -82,7 +85,7 @@ def impact(solid: ConvexSolid, n: int, seed: int = 0, *, point=None, falloff: fl
     def draw(r, m):
         d = r.normal(size=(m, 3))
         d /= np.linalg.norm(d, axis=1)[:, None]
-        return p + d * (radius * r.random(m) ** falloff)[:, None]
+        return p + d * (radius * (core + (1.0 - core) * r.random(m) ** falloff))[:, None]
 
     near = _rejection(solid, n - n_uniform, rng, draw) if n - n_uniform else np.empty((0, 3))
     far = _rejection(solid, n_uniform, rng, lambda r, m: r.uniform(lo, hi, size=(m, 3))) if n_uniform else near[:0]

@@ -407,6 +407,14 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
         kw["planeNormals"].append([0, 0, 1])
         kw["collisionFramePositions"].append(frame_p)
         kw["collisionFrameOrientations"].append(frame_q)
+    if len(types) > 1 and pb.GEOM_MESH in types:
+        # PyBullet cannot put hull vertices into a compound shape: one hull around all parts
+        warn(f"{path}: {len(types)} colliders with a mesh among them simulated as one convex hull")
+        merged = np.vstack([(d - com) @ m_principal * mpu if k == "hull" else
+                            ((d[0] - com) @ m_principal * mpu)[None] for k, d in parts])
+        shrunk, m = _shrink(merged, margin)
+        types, kw = [pb.GEOM_MESH], dict(kw, vertices=[shrunk.tolist()], collisionFramePositions=[[0, 0, 0]],
+                                         collisionFrameOrientations=[[0, 0, 0, 1]])
     shape = _shape(pb, types, kw, client)
     base_pos = (p_body + m_body @ com) * mpu
     body_id = pb.createMultiBody(
@@ -432,13 +440,18 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
 
 
 def _shape(pb, types, kw, client):
-    if len(types) == 1 and types[0] == pb.GEOM_MESH:
-        return pb.createCollisionShape(pb.GEOM_MESH, vertices=kw["vertices"][0], physicsClientId=client)
-    if len(types) == 1 and not any(kw["collisionFramePositions"][0]) and kw["collisionFrameOrientations"][0] == [0, 0, 0, 1]:
+    """One PyBullet collision shape for a body's colliders (already in its principal frame)."""
+    if len(types) == 1:
         t = types[0]
+        frame = dict(collisionFramePosition=kw["collisionFramePositions"][0],
+                     collisionFrameOrientation=kw["collisionFrameOrientations"][0], physicsClientId=client)
+        if t == pb.GEOM_MESH:
+            return pb.createCollisionShape(t, vertices=kw["vertices"][0], **frame)
         if t == pb.GEOM_SPHERE:
-            return pb.createCollisionShape(t, radius=kw["radii"][0], physicsClientId=client)
-    return pb.createCollisionShapeArray(shapeTypes=types, physicsClientId=client, **kw)
+            return pb.createCollisionShape(t, radius=kw["radii"][0], **frame)
+        return pb.createCollisionShape(t, radius=kw["radii"][0], height=kw["lengths"][0], **frame)
+    args = {k: v for k, v in kw.items() if k != "vertices"}  # the array call takes no hull vertices
+    return pb.createCollisionShapeArray(shapeTypes=types, physicsClientId=client, **args)
 
 
 def _load_static(stage, kind, path, desc, materials, client, mpu, margin, warn):

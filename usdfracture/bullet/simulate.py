@@ -87,7 +87,10 @@ def fire_projectile(scene: Scene, target, velocity, *, mass: float = 5.0, radius
     shape = pb.createCollisionShape(pb.GEOM_SPHERE, radius=radius, physicsClientId=scene.client)
     body = pb.createMultiBody(mass, shape, basePosition=start.tolist(), useMaximalCoordinates=True,
                               physicsClientId=scene.client)
-    pb.changeDynamics(body, -1, linearDamping=0.0, angularDamping=0.0, physicsClientId=scene.client)
+    # continuous collision detection: at 10 m/s and 240 Hz the ball moves 4 cm a step, more than a
+    # thin shard; the swept sphere stops it tunnelling through
+    pb.changeDynamics(body, -1, linearDamping=0.0, angularDamping=0.0, ccdSweptSphereRadius=0.9 * radius,
+                      physicsClientId=scene.client)
     pb.resetBaseVelocity(body, velocity.tolist(), [0, 0, 0], physicsClientId=scene.client)
     return body
 

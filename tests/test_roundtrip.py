@@ -33,6 +33,7 @@ def test_verify_cli_json_and_exit_code(tmp_path):
                          capture_output=True, text=True)
     assert res.returncode == 0, res.stdout + res.stderr
     assert json.loads(res.stdout)["ok"] is True
+    assert res.stderr == ""  # not even PyBullet's build banner
 
 
 def test_verify_fails_on_overlapping_bodies(tmp_path):

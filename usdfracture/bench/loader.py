@@ -9,10 +9,12 @@ import time
 
 import numpy as np
 
+from ..bullet.quiet import pybullet
+
 
 def direct_bodies(fr, client, *, margin: float = 0.001, density: float = 1000.0) -> list[int]:
     """The same bodies as the loader makes, straight from the fracture's arrays (no USD)."""
-    import pybullet as pb
+    pb = pybullet()
     from scipy.spatial.transform import Rotation
 
     from ..bullet.loader import _shrink
@@ -36,7 +38,7 @@ def direct_bodies(fr, client, *, margin: float = 0.001, density: float = 1000.0)
 
 
 def run_loader_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo=print) -> list[dict]:
-    import pybullet as pb
+    pb = pybullet()
 
     from .. import build
     from ..bullet.loader import load

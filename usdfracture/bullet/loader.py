@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .quiet import pybullet
+
 from .parse import JOINT_KINDS, parse_stage
 
 DEFAULT_MARGIN_M = 0.001  # PyBullet's default collision margin
@@ -69,7 +71,7 @@ class Scene:
 
     def prim_pose(self, path: str):
         """World pose of the prim's frame: (position (3,) in stage units, quaternion (4,) wxyz)."""
-        import pybullet as pb
+        pb = pybullet()
 
         b = self.bodies[path]
         pos, orn = pb.getBasePositionAndOrientation(b.body_id, physicsClientId=self.client)
@@ -86,20 +88,20 @@ class Scene:
 
     def com_positions(self) -> np.ndarray:
         """(n, 3) centres of mass of the dynamic bodies, metres, in ``dynamic`` order."""
-        import pybullet as pb
+        pb = pybullet()
 
         return np.array([pb.getBasePositionAndOrientation(b.body_id, physicsClientId=self.client)[0]
                          for b in self.dynamic]).reshape(-1, 3)
 
     def velocities(self):
         """((n, 3) linear m/s, (n, 3) angular rad/s) of the dynamic bodies."""
-        import pybullet as pb
+        pb = pybullet()
 
         v = [pb.getBaseVelocity(b.body_id, physicsClientId=self.client) for b in self.dynamic]
         return np.array([x[0] for x in v]).reshape(-1, 3), np.array([x[1] for x in v]).reshape(-1, 3)
 
     def disconnect(self) -> None:
-        import pybullet as pb
+        pb = pybullet()
 
         if self.owns_client:
             pb.disconnect(self.client)
@@ -123,7 +125,7 @@ def load(stage_or_path, client=None, *, margin: float = DEFAULT_MARGIN_M, maxima
         put them. gravity: (3,) m/s^2 to override the stage's PhysicsScene.
     Warnings (``LoaderWarning``) name the prims the loader cannot model.
     """
-    import pybullet as pb
+    pb = pybullet()
     from pxr import UsdGeom, UsdPhysics
 
     stage = open_stage(stage_or_path)
@@ -323,7 +325,7 @@ def _shrink(points: np.ndarray, margin: float):
 
 
 def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, maximal, warn) -> Body:
-    import pybullet as pb
+    pb = pybullet()
     from pxr import Gf, UsdPhysics
 
     parts = []  # (kind, data) in body frame, stage units
@@ -456,7 +458,7 @@ def _shape(pb, types, kw, client):
 
 def _load_static(stage, kind, path, desc, materials, client, mpu, margin, warn):
     """A collider without a rigid body: a static PyBullet body at its world pose."""
-    import pybullet as pb
+    pb = pybullet()
     from pxr import Usd, UsdGeom
 
     friction, restitution, _ = _material(desc, materials)

@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .quiet import pybullet
+
 from ..errors import InputError
 from .loader import Scene, load, open_stage
 
@@ -34,7 +36,7 @@ class Settings:
 
 
 def configure(scene: Scene, settings: Settings) -> None:
-    import pybullet as pb
+    pb = pybullet()
 
     pb.setPhysicsEngineParameter(fixedTimeStep=1.0 / settings.hz, numSubSteps=settings.substeps,
                                  numSolverIterations=settings.iterations, deterministicOverlappingPairs=1,
@@ -50,7 +52,7 @@ def lowest_point(scene: Scene) -> float:
 
 def add_ground(scene: Scene, height: float | None = None, *, friction: float = 1.0, restitution: float = 1.0) -> int:
     """A static plane normal to the up axis at ``height`` metres (default: under the lowest body)."""
-    import pybullet as pb
+    pb = pybullet()
 
     axis = UP_INDEX[scene.up_axis]
     if height is None:
@@ -67,7 +69,7 @@ def add_ground(scene: Scene, height: float | None = None, *, friction: float = 1
 
 
 def set_friction(scene: Scene, friction: float) -> None:
-    import pybullet as pb
+    pb = pybullet()
 
     for b in list(scene.bodies.values()):
         pb.changeDynamics(b.body_id, -1, lateralFriction=friction, physicsClientId=scene.client)
@@ -75,7 +77,7 @@ def set_friction(scene: Scene, friction: float) -> None:
 
 def fire_projectile(scene: Scene, target, velocity, *, mass: float = 5.0, radius: float = 0.1) -> int:
     """A sphere (kg, m) that starts just outside the asset and flies at ``target`` (m) with ``velocity`` (m/s)."""
-    import pybullet as pb
+    pb = pybullet()
 
     target = np.asarray(target, float)
     velocity = np.asarray(velocity, float)
@@ -98,7 +100,7 @@ def fire_projectile(scene: Scene, target, velocity, *, mass: float = 5.0, radius
 def radial_impulse(scene: Scene, centre, impulse: float, radius: float) -> None:
     """Push every dynamic body away from ``centre`` (m) with ``impulse`` N s at the centre, falling off
     linearly to 0 at ``radius`` m (applied as a velocity change, so no step has to carry it)."""
-    import pybullet as pb
+    pb = pybullet()
 
     centre = np.asarray(centre, float)
     for b in scene.dynamic:
@@ -115,7 +117,7 @@ def radial_impulse(scene: Scene, centre, impulse: float, radius: float) -> None:
 
 def run(scene: Scene, seconds: float, settings: Settings, *, every: int = 1, record=None) -> None:
     """Step ``seconds`` at ``settings.hz``; call ``record(step)`` every ``every`` steps (and at step 0)."""
-    import pybullet as pb
+    pb = pybullet()
 
     steps = int(round(seconds * settings.hz))
     if record is not None:
@@ -135,7 +137,7 @@ def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float = 60.0, 
     Each rigid body gets ``xformOp:translate:sim`` and ``xformOp:orient:sim`` time samples (and its
     own scale, kept constant) so any USD viewer plays the result; the projectile is baked as a Sphere.
     """
-    import pybullet as pb
+    pb = pybullet()
 
     settings = (settings or Settings()).check()
     if seconds <= 0 or fps <= 0:

@@ -17,6 +17,8 @@ import warnings
 
 import numpy as np
 
+from .quiet import pybullet
+
 from .loader import LoaderWarning, Scene, load, open_stage
 from .simulate import Settings, add_ground, configure, run, set_friction
 
@@ -85,7 +87,7 @@ def _drift_on_ground(stage, margin, settings: Settings, friction: float, seconds
 
 def _max_penetration(scene: Scene, size: float) -> float:
     """Deepest overlap (m, >= 0) between any two dynamic bodies whose bounds touch."""
-    import pybullet as pb
+    pb = pybullet()
 
     bodies = scene.dynamic
     lo = np.array([b.bounds[0] for b in bodies])
@@ -103,7 +105,7 @@ def _max_penetration(scene: Scene, size: float) -> float:
 
 def _energy(scene: Scene) -> float:
     """Kinetic plus potential energy (J) of the dynamic bodies, potential measured along -gravity."""
-    import pybullet as pb
+    pb = pybullet()
 
     g = scene.gravity
     e = 0.0
@@ -120,7 +122,7 @@ def _energy(scene: Scene) -> float:
 def verify(stage_or_path, *, seconds: float = 2.0, hz: float = 240.0, margin: float = 0.001,
            drop_height: float | None = None) -> dict:
     """Run the checks; ``report["ok"]`` is False when any failing check fails."""
-    import pybullet as pb
+    pb = pybullet()
 
     stage = open_stage(stage_or_path)
     checks = []

@@ -61,8 +61,9 @@ def run_loader_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo
                 direct_bodies(fr, client, density=2400.0)
                 directs.append(time.perf_counter() - t0)
                 pb.disconnect(client)
+                client = pb.connect(pb.DIRECT)  # connecting is outside both timers
                 t0 = time.perf_counter()
-                scene = load(path)
+                scene = load(path, client)
                 loads.append(time.perf_counter() - t0)
                 settings = Settings(iterations=100)
                 configure(scene, settings)
@@ -70,7 +71,7 @@ def run_loader_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo
                 t0 = time.perf_counter()
                 run(scene, 0.25, settings)
                 steps.append((time.perf_counter() - t0) / int(0.25 * settings.hz))
-                scene.disconnect()
+                pb.disconnect(client)
             row = dict(shards=n, load_s=statistics.median(loads), direct_s=statistics.median(directs),
                        load_over_direct=statistics.median(loads) / statistics.median(directs),
                        step_ms=1000 * statistics.median(steps), stage_bytes=os.path.getsize(path))

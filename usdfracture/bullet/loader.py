@@ -215,9 +215,17 @@ def _quat_wxyz(q) -> np.ndarray:
     return np.array((q.real, i[0], i[1], i[2]))
 
 
+_IDENTITY = np.eye(3)
+_IDENTITY.setflags(write=False)
+
+
 def _matrix(q_wxyz) -> np.ndarray:
     """(3, 3) column-vector rotation matrix of a unit quaternion (w, x, y, z)."""
-    w, x, y, z = q_wxyz / np.linalg.norm(q_wxyz)
+    w, x, y, z = q_wxyz
+    if x == 0.0 and y == 0.0 and z == 0.0:
+        return _IDENTITY
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / n, x / n, y / n, z / n
     return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
                      [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
@@ -255,8 +263,13 @@ def _hull_points(stage, kind, path, desc):
     r = _matrix(_quat_wxyz(desc.localRot))
     t = np.array(desc.localPos, float)
     if kind == "MeshShape":
-        pts = np.asarray(UsdGeom.Mesh(stage.GetPrimAtPath(path)).GetPointsAttr().Get(), float)
-        return (pts * np.array(desc.meshScale, float)) @ r.T + t
+        pts = np.array(UsdGeom.Mesh(stage.GetPrimAtPath(path)).GetPointsAttr().Get(), float)
+        scale = np.array(desc.meshScale, float)
+        if np.any(scale != 1.0):
+            pts *= scale
+        if r is not _IDENTITY:
+            pts = pts @ r.T
+        return pts + t if t.any() else pts
     if kind == "CubeShape":
         h = np.array(desc.halfExtents, float)
         corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float) * h
@@ -378,8 +391,8 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
     lo, hi = np.full(3, np.inf), np.full(3, -np.inf)
     for kind, data in parts:
         if kind == "hull":
-            world = (data @ m_body.T + p_body) * mpu
-            lo, hi = np.minimum(lo, world.min(0)), np.maximum(hi, world.max(0))
+            world = (data if m_body is _IDENTITY else data @ m_body.T) + p_body
+            lo, hi = np.minimum(lo, world.min(0) * mpu), np.maximum(hi, world.max(0) * mpu)
             local = (data - com) @ m_principal * mpu
             shrunk, m = _shrink(local, margin)
             used_margin = min(used_margin, m) if m > 0 else used_margin
@@ -419,9 +432,11 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
                                          collisionFrameOrientations=[[0, 0, 0, 1]])
     shape = _shape(pb, types, kw, client)
     base_pos = (p_body + m_body @ com) * mpu
+    q_principal = _quat_xyzw(m_principal)
+    q_base = q_principal if m_body is _IDENTITY else _quat_xyzw(m_body @ m_principal)
     body_id = pb.createMultiBody(
         baseMass=float(mass * kpu) if dynamic else 0.0, baseCollisionShapeIndex=shape,
-        basePosition=base_pos.tolist(), baseOrientation=_quat_xyzw(m_body @ m_principal).tolist(),
+        basePosition=base_pos.tolist(), baseOrientation=q_base.tolist(),
         useMaximalCoordinates=maximal, physicsClientId=client,
     )
     inertia_si = np.array(diag, float) * kpu * mpu**2
@@ -433,10 +448,11 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
     if dynamic:
         v = np.array(desc.linearVelocity, float) * mpu
         w = np.radians(np.array(desc.angularVelocity, float))
-        pb.resetBaseVelocity(body_id, v.tolist(), w.tolist(), physicsClientId=client)
+        if v.any() or w.any():
+            pb.resetBaseVelocity(body_id, v.tolist(), w.tolist(), physicsClientId=client)
         if desc.startsAsleep:
             pb.changeDynamics(body_id, -1, activationState=pb.ACTIVATION_STATE_SLEEP, physicsClientId=client)
-    q = _quat_xyzw(m_principal)
+    q = q_principal
     return Body(path, body_id, float(mass * kpu) if dynamic else 0.0, inertia_si, com * mpu, q, dynamic,
                 half_size=extent, bounds=np.array([lo, hi]))
 

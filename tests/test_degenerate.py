@@ -129,3 +129,18 @@ def test_snapped_lattice_sites_tile(k, seed, keep):
     if len(sites) == 0:
         sites = g[:1]
     assert_valid_tiling(uf.fracture(UNIT, sites=sites), 1.0, rel=1e-11)
+
+
+def test_degenerate_repairs_leave_closed_cells():
+    from usdfracture import voronoi
+
+    sites = grid(5)
+    fr = uf.fracture(UNIT, sites=sites)
+    assert voronoi.cell_edges_closed(fr.complex, np.arange(len(sites))).all()
+    # and the check does see a hole: drop one face of cell 0
+    cx = fr.complex
+    keep = np.ones(cx.n_faces, bool)
+    keep[np.flatnonzero(cx.face_cells[:, 0] == 0)[0]] = False
+    holed = voronoi._select_faces(cx, keep)
+    ok = voronoi.cell_edges_closed(holed, np.array([0, 1]))
+    assert not ok[0]

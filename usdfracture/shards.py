@@ -111,16 +111,6 @@ class Fracture:
         """Total volume of all shards (equals the solid's volume up to rounding)."""
         return float(self.volumes.sum())
 
-    def face_count_total(self) -> int:
-        return int(self.complex.n_faces)
-
-    @cached_property
-    def neighbor_pairs(self) -> np.ndarray:
-        """(b, 2) int pairs (i < j) of shards that share a face, one row per shared face."""
-        fc = self.complex.face_cells
-        inner = fc[fc[:, 1] >= 0]
-        return np.sort(inner, axis=1)
-
 
 class ShardList:
     """Sequence of ``Shard`` views of a ``Fracture``."""

@@ -224,7 +224,7 @@ def _delaunay_dual(sites: np.ndarray, solid: ConvexSolid, site_ids: np.ndarray) 
         cx = CellComplex(vertices, offsets, fverts, cells)
     if merged:
         cx = _select_faces(cx, np.diff(offsets) >= 3)
-        cx = _remove_flat_faces(cx, MERGE_TOL * solid.scale)
+        cx = _remove_flat_faces(cx, MERGE_TOL * solid.scale, n)
     return cx
 
 
@@ -442,7 +442,7 @@ def face_perimeters(vertices, offsets, fverts) -> np.ndarray:
     return np.bincount(np.repeat(np.arange(len(sizes)), sizes), length, minlength=len(sizes))
 
 
-def _remove_flat_faces(cx: CellComplex, tol: float) -> CellComplex:
+def _remove_flat_faces(cx: CellComplex, tol: float, n_sites: int) -> CellComplex:
     """Drop faces of zero area (degenerate input) and split neighbouring edges they leave T-junctions on."""
     area = np.linalg.norm(face_vector_areas(cx.vertices, cx.face_offsets, cx.face_vertices), axis=1)
     flat = area <= tol * face_perimeters(cx.vertices, cx.face_offsets, cx.face_vertices)
@@ -451,8 +451,11 @@ def _remove_flat_faces(cx: CellComplex, tol: float) -> CellComplex:
     sizes = cx.face_sizes()
     flat_slots = np.repeat(flat, sizes)
     loose = np.unique(cx.face_vertices[flat_slots])
+    touched = np.unique(cx.face_cells[flat].reshape(-1))
     cx = _select_faces(cx, ~flat)
-    return _split_edges_at(cx, loose, tol)
+    cx = _split_edges_at(cx, loose, tol)
+    _check_closed_cells(cx, touched[(touched >= 0) & (touched < n_sites)])
+    return cx
 
 
 def _split_edges_at(cx: CellComplex, candidates: np.ndarray, tol: float) -> CellComplex:
@@ -749,43 +752,36 @@ def _compact(cx: CellComplex) -> CellComplex:
     return CellComplex(cx.vertices[used], cx.face_offsets, remap[cx.face_vertices], cx.face_cells)
 
 
-def cell_edges_closed(cx: CellComplex, n_cells: int) -> np.ndarray:
-    """(n_cells,) bool: every directed edge of a cell's faces is matched by its reverse exactly once."""
+def cell_edges_closed(cx: CellComplex, cells: np.ndarray) -> np.ndarray:
+    """(len(cells),) bool: each cell has faces, and every directed edge of its faces is matched by
+    its reverse exactly once (a closed, consistently wound polyhedron)."""
+    cells = np.asarray(cells, dtype=np.int64)
     sizes = cx.face_sizes()
     face = np.repeat(np.arange(len(sizes)), sizes)
-    nxt = np.arange(len(cx.face_vertices)) + 1
+    nxt = np.arange(1, len(cx.face_vertices) + 1)
     nxt[cx.face_offsets[1:] - 1] = cx.face_offsets[:-1]
     a, b = cx.face_vertices, cx.face_vertices[nxt]
-    nv = len(cx.vertices)
     c0, c1 = cx.face_cells[face, 0], cx.face_cells[face, 1]
-    inner = c1 >= 0
-    # directed edges as seen by each cell (reversed for the second cell of a face)
-    cell = np.r_[c0, c1[inner]]
-    u = np.r_[a, b[inner]]
-    v = np.r_[b, a[inner]]
-    fwd = (cell * nv + u) * nv + v
+    in0, in1 = np.isin(c0, cells), np.isin(c1, cells)
+    # directed edges as each cell sees them (reversed for the second cell of a face)
+    cell = np.concatenate([c0[in0], c1[in1]])
+    u = np.concatenate([a[in0], b[in1]])
+    v = np.concatenate([b[in0], a[in1]])
+    nv = len(cx.vertices)
+    fwd = np.sort((cell * nv + u) * nv + v)
     rev = (cell * nv + v) * nv + u
-    fwd_sorted = np.sort(fwd)
-    dup = fwd_sorted[1:] == fwd_sorted[:-1]
-    pos = np.searchsorted(fwd_sorted, rev)
-    matched = (pos < len(fwd_sorted)) & (fwd_sorted[np.minimum(pos, len(fwd_sorted) - 1)] == rev)
-    ok = np.ones(n_cells, bool)
-    ok[cell[~matched]] = False
-    if dup.any():
-        ok[(fwd_sorted[1:][dup] // nv) // nv] = False
-    return ok
+    pos = np.minimum(np.searchsorted(fwd, rev), max(len(fwd) - 1, 0))
+    bad_cells = cell[fwd[pos] != rev] if len(fwd) else cell
+    dup = fwd[1:] == fwd[:-1]
+    bad = np.isin(cells, bad_cells) | np.isin(cells, (fwd[1:][dup] // nv) // nv) | ~np.isin(cells, cell)
+    return ~bad
 
 
-def _check_closed_cells(cx: CellComplex, n_cells: int) -> None:
-    """Raise if some cell is not a closed, consistently wound polyhedron, or has no faces."""
-    ok = cell_edges_closed(cx, n_cells)
-    present = np.zeros(n_cells, bool)
-    present[cx.face_cells[:, 0]] = True
-    inner = cx.face_cells[:, 1] >= 0
-    present[cx.face_cells[inner, 1]] = True
-    bad = np.flatnonzero(~(ok & present))
-    if len(bad):
+def _check_closed_cells(cx: CellComplex, cells: np.ndarray) -> None:
+    """Raise if one of ``cells`` is not a closed, consistently wound polyhedron."""
+    ok = cell_edges_closed(cx, cells)
+    if not ok.all():
         raise FractureError(
-            f"{len(bad)} cell(s) are not closed polyhedra (first: cell {int(bad[0])}); "
-            "the sites are too degenerate for this solid"
+            f"{int((~ok).sum())} cell(s) are not closed polyhedra after removing degenerate faces "
+            f"(first: cell {int(cells[~ok][0])}); the sites are too degenerate for this solid"
         )

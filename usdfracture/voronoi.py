@@ -3,8 +3,9 @@
 Method: the Delaunay triangulation (Qhull, through SciPy) of the sites plus eight far "sentinel"
 points gives the Voronoi diagram as its dual: a Voronoi vertex per tetrahedron (its circumcentre)
 and a Voronoi face per Delaunay edge (the ring of tetrahedra around it). The sentinels are so far
-away that they change no cell inside the solid, but close every cell. The complex is then clipped
-by each plane of the solid in one vectorised pass per plane.
+away that they change no cell inside the solid, but close every cell. The cells that leave the
+solid are then clipped by its planes in vectorised passes, each pass cutting every cell by at most
+one plane (see ``plane_passes``).
 
 Every vertex is stored once and referenced by index from every face that uses it, and every face
 is stored once for the two cells it separates, so neighbouring cells share bit-identical vertex

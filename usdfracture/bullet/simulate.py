@@ -115,17 +115,19 @@ def radial_impulse(scene: Scene, centre, impulse: float, radius: float) -> None:
                              physicsClientId=scene.client)
 
 
-def run(scene: Scene, seconds: float, settings: Settings, *, every: int = 1, record=None) -> None:
-    """Step ``seconds`` at ``settings.hz``; call ``record(step)`` every ``every`` steps (and at step 0)."""
+def run(scene: Scene, seconds: float, settings: Settings, *, every: int = 1, record=None) -> int:
+    """Step ``seconds`` at ``settings.hz``; call ``record(step)`` every ``every`` steps (and at step
+    0), stopping early when it returns True. Returns the number of steps taken."""
     pb = pybullet()
 
     steps = int(round(seconds * settings.hz))
-    if record is not None:
-        record(0)
+    if record is not None and record(0):
+        return 0
     for i in range(1, steps + 1):
         pb.stepSimulation(physicsClientId=scene.client)
-        if record is not None and i % every == 0:
-            record(i)
+        if record is not None and i % every == 0 and record(i):
+            return i
+    return steps
 
 
 def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float = 60.0, settings: Settings | None = None,

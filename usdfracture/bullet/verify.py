@@ -59,28 +59,31 @@ def _fresh(stage, margin) -> Scene:
         return load(stage, margin=margin)
 
 
-def _drift(scene: Scene, seconds: float, settings: Settings) -> tuple[float, bool]:
-    """(largest centre-of-mass displacement in m, all finite) after ``seconds``."""
+def _drift(scene: Scene, seconds: float, settings: Settings, give_up: float = np.inf) -> tuple[float, bool]:
+    """(largest centre-of-mass displacement in m, all finite) after ``seconds``, or as soon as a
+    body has moved more than ``give_up`` m (the verdict is then certain and the rest is wasted)."""
     p0 = scene.com_positions()
     finite = True
 
     def watch(_):
         nonlocal finite
-        finite &= bool(np.all(np.isfinite(scene.com_positions())))
+        p = scene.com_positions()
+        finite &= bool(np.all(np.isfinite(p)))
+        return not finite or float(np.linalg.norm(p - p0, axis=1).max()) > give_up
 
     run(scene, seconds, settings, every=max(1, int(settings.hz // 10)), record=watch)
     p1 = scene.com_positions()
     return float(np.linalg.norm(p1 - p0, axis=1).max()), finite and bool(np.all(np.isfinite(p1)))
 
 
-def _drift_on_ground(stage, margin, settings: Settings, friction: float, seconds: float):
+def _drift_on_ground(stage, margin, settings: Settings, friction: float, seconds: float, give_up=np.inf):
     """(drift m, finite) of the asset standing on a ground plane with the given friction."""
     scene = _fresh(stage, margin)
     configure(scene, settings)
     add_ground(scene, friction=1.0, restitution=0.0)  # Bullet multiplies frictions: the body's counts
     set_friction(scene, friction)
     try:
-        return _drift(scene, seconds, settings)
+        return _drift(scene, seconds, settings, give_up)
     finally:
         scene.disconnect()
 
@@ -156,7 +159,8 @@ def verify(stage_or_path, *, seconds: float = 2.0, hz: float = 240.0, margin: fl
 
     # standing on the ground with friction 1, with as many solver iterations as it takes
     for iterations in ITERATION_LADDER:
-        drift, ok_finite = _drift_on_ground(stage, margin, Settings(hz=hz, iterations=iterations), 1.0, seconds)
+        drift, ok_finite = _drift_on_ground(stage, margin, Settings(hz=hz, iterations=iterations), 1.0, seconds,
+                                            give_up=4 * STANDING_DRIFT_PER_M * size)
         if ok_finite and drift <= STANDING_DRIFT_PER_M * size:
             break
     checks.append(_check("standing drift m", drift, STANDING_DRIFT_PER_M * size,

@@ -6,7 +6,7 @@ together with its corner ``vertices`` (m, 3). All lengths are in the solid's own
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -28,7 +28,6 @@ class ConvexSolid:
     vertices: np.ndarray
     volume: float
     name: str = "convex"
-    meta: dict = field(default_factory=dict)
 
     @property
     def bounds(self) -> np.ndarray:
@@ -49,12 +48,6 @@ class ConvexSolid:
     def contains(self, points: np.ndarray, tol: float = 0.0) -> np.ndarray:
         """(n,) bool: points inside or within ``tol`` of the solid."""
         return self.signed_distance_bound(points) <= tol
-
-    def to_trimesh(self):
-        """The solid as a closed, outward-wound ``trimesh.Trimesh`` (convex hull of its corners)."""
-        import trimesh
-
-        return trimesh.convex.convex_hull(self.vertices)
 
 
 def Box(size=(1.0, 1.0, 1.0), center=(0.0, 0.0, 0.0), rotation=None) -> ConvexSolid:

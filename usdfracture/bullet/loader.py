@@ -93,13 +93,6 @@ class Scene:
         return np.array([pb.getBasePositionAndOrientation(b.body_id, physicsClientId=self.client)[0]
                          for b in self.dynamic]).reshape(-1, 3)
 
-    def velocities(self):
-        """((n, 3) linear m/s, (n, 3) angular rad/s) of the dynamic bodies."""
-        pb = pybullet()
-
-        v = [pb.getBaseVelocity(b.body_id, physicsClientId=self.client) for b in self.dynamic]
-        return np.array([x[0] for x in v]).reshape(-1, 3), np.array([x[1] for x in v]).reshape(-1, 3)
-
     def disconnect(self) -> None:
         pb = pybullet()
 

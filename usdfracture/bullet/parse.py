@@ -26,7 +26,5 @@ def parse_stage(stage) -> dict[str, list]:
     return out
 
 
-SHAPE_KINDS = ("MeshShape", "CubeShape", "SphereShape", "CapsuleShape", "CylinderShape", "PlaneShape",
-               "ConeShape", "Capsule1Shape", "Cylinder1Shape", "SpherePointsShape", "CustomShape")
 JOINT_KINDS = ("FixedJoint", "RevoluteJoint", "PrismaticJoint", "SphericalJoint", "DistanceJoint", "D6Joint",
                "CustomJoint")

@@ -9,6 +9,8 @@ import time
 
 import numpy as np
 
+from .report import figure, save, write_csv
+
 
 def stored_crack_width(path: str) -> float:
     """Largest distance between a cut-face vertex of a shard and the plane of the matching face of
@@ -74,20 +76,13 @@ def run_accuracy_bench(out_dir: str, *, quick: bool = False, repeat: int = 1, ec
             echo(f"sphere resolution {res:4d}: build {seconds:.3f} s, chord error {row['chord_error']:.2e} m, "
                  f"volume error vs analytic {row['volume_error_vs_analytic']:.2e}, vs its tessellation "
                  f"{row['volume_error_vs_tessellation']:.1e}, stored crack width {row['crack_width']:.1e} m")
-    from .speed import _write_csv
-
-    _write_csv(os.path.join(out_dir, "accuracy.csv"), rows)
+    write_csv(os.path.join(out_dir, "accuracy.csv"), rows)
     _chart(os.path.join(out_dir, "accuracy.png"), rows)
     return rows
 
 
 def _chart(path: str, rows: list[dict]) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 4.2), dpi=120)
+    fig, ax = figure()
     t = [r["build_s"] for r in rows]
     ax.loglog(t, [r["volume_error_vs_analytic"] for r in rows], "o-", label="volume error vs the analytic sphere")
     ax.loglog(t, [r["chord_error"] / 0.5 for r in rows], "s--", label="chord error / radius")
@@ -98,8 +93,4 @@ def _chart(path: str, rows: list[dict]) -> None:
                     xytext=(3, 3), textcoords="offset points")
     ax.set_xlabel("build time, 50 shards [s] (labels: --resolution)")
     ax.set_ylabel("relative error")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, metadata={"Software": None})
-    plt.close(fig)
+    save(fig, ax, path, legend_size=7)

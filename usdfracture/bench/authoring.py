@@ -40,7 +40,7 @@ def run_authoring_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, e
                              author_over_fracture=t_author / t_fracture, bytes_per_shard=os.path.getsize(out) / n))
             echo(f"N={n:>6}: fracture {t_fracture:.3f} s, author {t_author:.3f} s "
                  f"({t_author / t_fracture:.1f}x), {os.path.getsize(out) / n:.0f} bytes/shard")
-    from .speed import _write_csv
+    from .report import write_csv
 
-    _write_csv(os.path.join(out_dir, "authoring.csv"), rows)
+    write_csv(os.path.join(out_dir, "authoring.csv"), rows)
     return rows

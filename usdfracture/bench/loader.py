@@ -79,7 +79,7 @@ def run_loader_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo
             echo(f"shards={n:5d}  load {row['load_s']:.3f} s  direct {row['direct_s']:.3f} s  "
                  f"ratio {row['load_over_direct']:.2f}x  step {row['step_ms']:.2f} ms (100 iterations)  "
                  f"stage {row['stage_bytes'] / n:.0f} B/shard")
-    from .speed import _write_csv
+    from .report import write_csv
 
-    _write_csv(os.path.join(out_dir, "loader.csv"), rows)
+    write_csv(os.path.join(out_dir, "loader.csv"), rows)
     return rows

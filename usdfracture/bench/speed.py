@@ -6,8 +6,6 @@ ratios and the volume error. Peak memory of the largest size is measured in a fr
 """
 from __future__ import annotations
 
-import csv
-import json
 import os
 import statistics
 import subprocess
@@ -15,6 +13,8 @@ import sys
 import time
 
 import numpy as np
+
+from .report import figure, save, write_csv
 
 #: measured on this kind of machine with voro++'s C++ library (../shared/DESIGN.md), seconds
 VOROPP_CPP_REFERENCE = {1000: 0.023, 10000: 0.28, 100000: 2.3}
@@ -89,9 +89,7 @@ def run_fracture_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, ec
     if not quick:
         rows[-1]["peak_memory_mb"] = peak_memory_mb(sizes[-1])
         echo(f"peak memory for {sizes[-1]} cells: {rows[-1]['peak_memory_mb']:.0f} MB")
-    _write_csv(os.path.join(out_dir, "fracture_speed.csv"), rows)
-    with open(os.path.join(out_dir, "fracture_speed.json"), "w") as f:
-        json.dump(rows, f, indent=1)
+    write_csv(os.path.join(out_dir, "fracture_speed.csv"), rows)
     _chart(os.path.join(out_dir, "fracture_speed.png"), rows)
     return rows
 
@@ -105,21 +103,8 @@ def _format_row(row: dict) -> str:
     return s
 
 
-def _write_csv(path: str, rows: list[dict]) -> None:
-    keys = sorted({k for r in rows for k in r}, key=lambda k: (k != "n", k))
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=keys)
-        w.writeheader()
-        w.writerows(rows)
-
-
 def _chart(path: str, rows: list[dict]) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6, 4.2), dpi=120)
+    fig, ax = figure()
     n = [r["n"] for r in rows]
     ax.loglog(n, [r["ours_s"] for r in rows], "o-", label="usdfracture (this run)")
     if all("pyvoro_s" in r for r in rows):
@@ -130,8 +115,4 @@ def _chart(path: str, rows: list[dict]) -> None:
     ax.loglog(*zip(*rep), "x:", color="gray", label="source report (other machine)")
     ax.set_xlabel("cells N (random sites, unit cube)")
     ax.set_ylabel("time to cells + volumes [s]")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, metadata={"Software": None})
-    plt.close(fig)
+    save(fig, ax, path, legend_size=8)

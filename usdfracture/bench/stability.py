@@ -8,6 +8,8 @@ import time
 
 import numpy as np
 
+from .report import figure, save, write_csv
+
 
 def _standing(path: str, hz: float, substeps: int, iterations: int, seconds: float):
     """(drift m, seconds of compute per simulated second) of the asset on a friction-1 ground."""
@@ -52,20 +54,13 @@ def run_stability_bench(out_dir: str, *, quick: bool = False, repeat: int = 1, e
                 echo(f"shards={n:4d} hz={hz:4d} iterations={it:4d} substeps={sub}: drift "
                      f"{drift * 1000:8.2f} mm/m in {seconds:g} s, {cost:6.2f} s per simulated s"
                      f"{'' if drift <= 5e-3 else '  (falls apart)'}")
-    from .speed import _write_csv
-
-    _write_csv(os.path.join(out_dir, "stability.csv"), rows)
+    write_csv(os.path.join(out_dir, "stability.csv"), rows)
     _chart(os.path.join(out_dir, "stability.png"), rows)
     return rows
 
 
 def _chart(path: str, rows: list[dict]) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=120)
+    fig, ax = figure(6.4)
     keys = sorted({(r["shards"], r["hz"], r["substeps"]) for r in rows})
     for n, hz, sub in keys:
         sel = [r for r in rows if (r["shards"], r["hz"], r["substeps"]) == (n, hz, sub)]
@@ -78,8 +73,4 @@ def _chart(path: str, rows: list[dict]) -> None:
     ax.axhline(5.0, color="k", ls="--", lw=0.8, label="verify limit: 5 mm per m")
     ax.set_xlabel("compute time per simulated second [s] (labels: solver iterations)")
     ax.set_ylabel("rest drift on the ground, friction 1 [mm per m]")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=6)
-    fig.tight_layout()
-    fig.savefig(path, metadata={"Software": None})
-    plt.close(fig)
+    save(fig, ax, path, legend_size=6)

@@ -251,3 +251,39 @@ def test_non_convex_and_open_meshes_are_refused(tmp_path):
     with pytest.raises(uf.InputError, match="not closed"):
         uf.build(str(src), 5, out=str(tmp_path / "o.usda"))
     assert not (tmp_path / "o.usda").exists()
+
+
+def test_smooth_mesh_keeps_its_shading_and_cut_faces_are_flat(tmp_path):
+    from pxr import Usd, UsdGeom
+
+    ball = trimesh.creation.icosphere(subdivisions=3, radius=0.5)
+    src = mesh_stage(tmp_path / "smooth.usda", ball, subdivision="catmullClark")  # USD's fallback
+    out = tmp_path / "smooth.fractured.usda"
+    uf.build(str(src), 40, out=str(out))
+    assert_stage_ok(str(out), 40)
+    stage = Usd.Stage.Open(str(out))
+    worst_surface, worst_cut = 0.0, 0.0
+    for prim in stage.Traverse():
+        if not prim.GetName().startswith("Shard_"):
+            continue
+        mesh = UsdGeom.Mesh(prim)
+        pts = np.asarray(mesh.GetPointsAttr().Get(), float)
+        idx = np.asarray(mesh.GetFaceVertexIndicesAttr().Get())
+        counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get())
+        normals = np.asarray(prim.GetAttribute("primvars:normals").Get(), float)
+        surface = set()
+        sub = stage.GetPrimAtPath(prim.GetPath().AppendChild("surface"))
+        if sub:
+            surface = set(UsdGeom.Subset(sub).GetIndicesAttr().Get())
+        elif np.all(np.abs(np.linalg.norm(pts, axis=1) - 0.5) < 1e-3):
+            surface = set(range(len(counts)))
+        k = 0
+        for f, c in enumerate(counts):
+            p, n = pts[idx[k : k + c]], normals[k : k + c]
+            if f in surface:  # smooth: the vertex normals of the sphere, about radial
+                radial = p / np.linalg.norm(p, axis=1)[:, None]
+                worst_surface = max(worst_surface, float(np.degrees(np.arccos(np.clip((radial * n).sum(1), -1, 1))).max()))
+            else:  # flat: every corner has the face's own normal
+                worst_cut = max(worst_cut, float(np.abs(n - n[0]).max()))
+            k += c
+    assert worst_surface < 3.0 and worst_cut < 1e-6

@@ -93,7 +93,10 @@ def shard_arrays(fr: Fracture, source: Source):
     slot_normal = face_normal[slot_inc]
     surface_slot = ~is_cut[slot_inc]
     if source.smooth and surface_slot.any():
-        slot_normal[surface_slot] = source.surface_normals(v64[inc["verts"][surface_slot]], slot_normal[surface_slot])
+        planes = -1 - fr.complex.face_cells[inc["face"], 1]  # the solid plane of each surface face
+        slot_normal[surface_slot] = source.surface_normals(
+            v64[inc["verts"][surface_slot]], slot_normal[surface_slot], planes[slot_inc[surface_slot]]
+        )
     # box-projected texture coordinates: drop the normal's dominant axis, scale by the solid's size
     lo, hi = fr.solid.bounds
     size = float(np.max(hi - lo))

@@ -56,12 +56,12 @@ class Source:
     has_rigid_body: bool = False
     _normal_fn: object = field(default=None, repr=False)
 
-    def surface_normals(self, points: np.ndarray, face_normals: np.ndarray) -> np.ndarray:
-        """(n, 3) shading normals at points (n, 3) on the source surface; flat sources return
-        their face normals (n, 3) unchanged."""
+    def surface_normals(self, points: np.ndarray, face_normals: np.ndarray, planes: np.ndarray) -> np.ndarray:
+        """(n, 3) shading normals at points (n, 3) on the source surface, each on solid plane
+        ``planes`` (n,); flat sources return their face normals (n, 3) unchanged."""
         if not self.smooth or self._normal_fn is None:
             return face_normals
-        return self._normal_fn(points)
+        return self._normal_fn(points, planes)
 
 
 def load_source(path: str, prim: str | None = None, *, resolution: int = 48) -> Source:
@@ -196,10 +196,17 @@ def _source_from_stage(stage, path: str, prim_path: str | None, resolution: int)
     # chord error scales with the transform (bounded by the largest stretch)
     chord *= float(np.linalg.norm(lin, 2))
 
-    def normals_in_frame(points):
+    def analytic_normals(points, planes):
         local = (points - shift) @ np.linalg.inv(lin)
         n = normal_fn(local) @ np.linalg.inv(lin).T
         return n / np.linalg.norm(n, axis=1)[:, None]
+
+    if not smooth:
+        surface_normals = None
+    elif normal_fn is None:  # a smooth Mesh: interpolate its vertex normals
+        surface_normals = _vertex_normal_lookup(mesh, solid)
+    else:  # a curved primitive: its exact normals
+        surface_normals = analytic_normals
 
     up = str(UsdGeom.GetStageUpAxis(stage))
     mpu = float(UsdGeom.GetStageMetersPerUnit(stage))
@@ -211,7 +218,7 @@ def _source_from_stage(stage, path: str, prim_path: str | None, resolution: int)
         world_frame=world_frame, up_axis=up, meters_per_unit=mpu, kilograms_per_unit=kpu, density=density,
         physics_material=phys_mat, render_material=render_mat, chord_error=chord, smooth=smooth,
         has_collision=prim.HasAPI(UsdPhysics.CollisionAPI), has_rigid_body=prim.HasAPI(UsdPhysics.RigidBodyAPI),
-        _normal_fn=normals_in_frame if smooth else None,
+        _normal_fn=surface_normals,
     )
 
 
@@ -342,19 +349,53 @@ def _mesh_prim(prim):
         )
     if mesh.volume < 0:
         mesh.invert()
-    scheme = m.GetSubdivisionSchemeAttr().Get()
-    smooth = scheme != UsdGeom.Tokens.none
-    if not smooth:
-        return mesh, 0.0, None, False
-    vertex_normals = np.asarray(mesh.vertex_normals)
+    # USD's fallback subdivision is catmullClark: such a mesh is shaded smooth (normals come from
+    # its vertex normals once it is in the shards' frame, see _vertex_normal_lookup)
+    smooth = m.GetSubdivisionSchemeAttr().Get() != UsdGeom.Tokens.none
+    return mesh, 0.0, None, smooth
 
-    def normal_fn(p):
-        _, _, tri = trimesh.proximity.closest_point(mesh, p)
-        bary = trimesh.triangles.points_to_barycentric(mesh.triangles[tri], p)
-        n = np.einsum("ij,ijk->ik", bary, vertex_normals[mesh.faces[tri]])
-        return n / np.linalg.norm(n, axis=1)[:, None]
 
-    return mesh, 0.0, normal_fn, True
+def _vertex_normal_lookup(mesh, solid: ConvexSolid):
+    """normals(points (n, 3), planes (n,)) -> (n, 3): the mesh's vertex normals interpolated at
+    points on its surface. Each point lies on solid plane ``planes[i]``; the mesh triangles on that
+    plane are the only candidates, and the one holding the point (largest smallest barycentric
+    coordinate) is used."""
+    tris = np.asarray(mesh.triangles)  # (t, 3, 3) in the shards' frame
+    vertex_normals = np.asarray(mesh.vertex_normals)[np.asarray(mesh.faces)]  # (t, 3, 3)
+    centres = tris.mean(axis=1)
+    tri_normals = np.asarray(mesh.face_normals)
+    plane_of_tri = np.empty(len(tris), np.int64)
+    for lo in range(0, len(tris), 4096):
+        fit = tri_normals[lo : lo + 4096] @ solid.normals.T
+        fit -= np.abs(centres[lo : lo + 4096] @ solid.normals.T - solid.offsets) / solid.scale
+        plane_of_tri[lo : lo + 4096] = np.argmax(fit, axis=1)
+    order = np.argsort(plane_of_tri, kind="stable")
+    starts = np.searchsorted(plane_of_tri[order], np.arange(len(solid.normals) + 1))
+
+    def normals(points, planes):
+        out = np.empty_like(points)
+        for k in np.unique(planes):
+            at = np.flatnonzero(planes == k)
+            cand = order[starts[k] : starts[k + 1]]
+            if len(cand) == 0:
+                out[at] = solid.normals[k]
+                continue
+            a, b, c = tris[cand, 0], tris[cand, 1], tris[cand, 2]  # (m, 3)
+            v0, v1 = b - a, c - a
+            d00, d01, d11 = (v0 * v0).sum(1), (v0 * v1).sum(1), (v1 * v1).sum(1)
+            den = d00 * d11 - d01 * d01
+            r = points[at][:, None, :] - a[None]  # (p, m, 3)
+            d20, d21 = (r * v0[None]).sum(2), (r * v1[None]).sum(2)
+            w1 = (d11 * d20 - d01 * d21) / den
+            w2 = (d00 * d21 - d01 * d20) / den
+            bary = np.stack([1.0 - w1 - w2, w1, w2], axis=2)  # (p, m, 3)
+            best = np.argmax(bary.min(axis=2), axis=1)
+            wts = np.clip(bary[np.arange(len(at)), best], 0.0, 1.0)
+            n = np.einsum("pi,pij->pj", wts, vertex_normals[cand[best]])
+            out[at] = n / np.linalg.norm(n, axis=1)[:, None]
+        return out
+
+    return normals
 
 
 def _bound_materials(prim):

@@ -80,3 +80,25 @@ def test_simulate_bakes_a_shatter_that_settles(tmp_path):
     args[args.index(str(baked))] = str(baked2)
     subprocess.run(args, check=True, capture_output=True)
     assert baked.read_bytes() == baked2.read_bytes()
+
+
+def test_dropped_asset_scatters_and_settles(tmp_path):
+    import pybullet as pb
+
+    from usdfracture.bullet import load
+    from usdfracture.bullet.simulate import Settings, add_ground, configure, lowest_point, run
+
+    out = tmp_path / "c.usdc"
+    uf.build(EXAMPLE, 30, out=str(out), seed=5)
+    scene = load(str(out))
+    settings = Settings(iterations=100)
+    configure(scene, settings)
+    add_ground(scene, lowest_point(scene) - 1.0, friction=0.5, restitution=0.0)  # a 1 m drop
+    start = scene.com_positions()
+    run(scene, 4.0, settings)
+    end = scene.com_positions()
+    spread = lambda p: np.ptp(p[:, :2], axis=0).max()  # noqa: E731  (horizontal extent of the pile)
+    assert spread(end) > 1.2 * spread(start)  # it broke apart sideways
+    assert np.all(end[:, 2] < start[:, 2])  # everything came down
+    speeds = [np.linalg.norm(pb.getBaseVelocity(b.body_id, physicsClientId=scene.client)[0]) for b in scene.dynamic]
+    assert max(speeds) < 0.05  # and came to rest

@@ -108,7 +108,7 @@ def voronoi_cells(sites: np.ndarray, solid: ConvexSolid) -> CellComplex:
             boundary = clip_by_planes(boundary, plane_of_cell, normals, offsets, SNAP_TOL * scale, len(sites))
     cx = _compact(_concat(inner, boundary))
     if np.any(cx.face_cells[:, 1] >= len(sites)) or np.any(cx.face_cells[:, 1] < -len(solid.normals)):
-        raise FractureError("internal error: a sentinel cell or the bounding box reaches into the solid")
+        raise FractureError("internal error: a sentinel cell or a support polytope face reaches into the solid")
     cells = cx.face_cells
     cx.face_cells = np.where(cells >= 0, order[np.maximum(cells, 0)], cells)
     return cx

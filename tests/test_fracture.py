@@ -102,3 +102,18 @@ def test_shared_face_vertices_are_the_same_numbers():
     # and globally: a shard's vertex is one entry of the shared vertex array
     ids = np.concatenate([s.global_vertex_ids for s in fr.shards])
     assert np.array_equal(fr.complex.vertices[ids], np.concatenate([s.points for s in fr.shards]))
+
+
+@pytest.mark.parametrize("subdivisions, n", [(3, 30), (3, 400), (1, 200)])
+def test_many_planes_clip_in_stages_and_match_the_reference(subdivisions, n):
+    """Fine tessellations go through the coarse support polytopes first (over 32 and 400 planes)."""
+    ball = trimesh.creation.icosphere(subdivisions=subdivisions, radius=0.5)
+    solid = uf.convex_from_trimesh(ball)
+    fr = uf.fracture(solid, n=n, seed=1)
+    assert_valid_tiling(fr, ball.volume, rel=1e-11)
+    for i in range(0, n, max(1, n // 8)):
+        ref = reference_cell_volume(fr.sites, i, solid.normals, solid.offsets)
+        assert fr.shards[i].volume == pytest.approx(ref, rel=1e-8)
+    # no face is left on a support plane: every surface face lies on one of the solid's planes
+    planes = -1 - fr.complex.face_cells[:, 1][fr.complex.face_cells[:, 1] < 0]
+    assert planes.max() < len(solid.normals)

@@ -239,17 +239,16 @@ def _edge_rings(points, simplices, neighbors, n_sites):
     The walk steps from a tetrahedron to the neighbour across the face that contains the edge and
     the link vertex it did not enter by, so it needs no geometry and is exact for flat tetrahedra.
     """
-    va = simplices[:, _EDGE_I].reshape(-1)
-    vb = simplices[:, _EDGE_J].reshape(-1)
+    s32 = simplices.astype(np.int32)
+    va = np.take(s32, _EDGE_I, axis=1).reshape(-1)
+    vb = np.take(s32, _EDGE_J, axis=1).reshape(-1)
     lo, hi = np.minimum(va, vb), np.maximum(va, vb)
     n_pts = len(points)
-    key = lo * n_pts + hi
-    key[lo >= n_sites] = -1  # edges between sentinels bound no site's cell
-    order = np.argsort(key)
-    key = key[order]
+    site_edge = np.flatnonzero(lo < n_sites)  # edges between sentinels bound no site's cell
+    key = np.take(lo, site_edge).astype(np.int64) * n_pts + np.take(hi, site_edge)
+    key, inc = _sort_with_index(key, site_edge)
     first = group_starts(key)
-    first = first[key[first] >= 0]
-    inc = order[first]
+    inc = inc[first]
     start_tet = inc // 6
     e = inc % 6
     lo, hi = key[first] // n_pts, key[first] % n_pts
@@ -267,6 +266,20 @@ def _edge_rings(points, simplices, neighbors, n_sites):
     ring = _walk_rings(simplices, neighbors, start_tet, lo + hi, v_in)
     offsets, ring = ring
     return (offsets, ring), np.stack([lo, hi], axis=1), ccw
+
+
+def _sort_with_index(key: np.ndarray, index: np.ndarray):
+    """(sorted keys, index reordered alike) for non-negative int64 keys; equal keys keep index order.
+
+    Packs key and index into one int64 when they fit: ``np.sort`` of int64 is several times faster
+    than ``np.argsort`` here (SIMD sort; 0.07 s against 0.47 s for 4.6M keys)."""
+    kbits = int(key.max()).bit_length() if len(key) else 0
+    ibits = int(index.max()).bit_length() if len(index) else 0
+    if kbits + ibits <= 62:
+        packed = np.sort((key << ibits) | index)
+        return packed >> ibits, packed & ((1 << ibits) - 1)
+    order = np.argsort(key, kind="stable")
+    return key[order], index[order]
 
 
 def _walk_rings(simplices, neighbors, start_tet, edge_sum, v_in):

@@ -57,7 +57,7 @@ def test_simulate_bakes_a_shatter_that_settles(tmp_path):
     uf.build(EXAMPLE, 30, out=str(src), seed=3)
     baked = tmp_path / "baked.usda"
     args = [sys.executable, "-m", "usdfracture", "simulate", str(src), "-o", str(baked), "--seconds", "4",
-            "--impact", "0,0,0.6", "--impact-velocity=-15,0,-2", "-q"]
+            "--impact", "0,0,0.6", "--impact-velocity=-15,0,-2", "--impact-mass", "50", "-q"]  # 50 kg: a clear hit
     res = subprocess.run(args, capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
     stage = Usd.Stage.Open(str(baked))
@@ -66,15 +66,20 @@ def test_simulate_bakes_a_shatter_that_settles(tmp_path):
     shards = [p for p in stage.Traverse() if p.GetName().startswith("Shard_")]
     assert len(shards) == 30
 
-    def centres(t):
-        cache = UsdGeom.BBoxCache(Usd.TimeCode(t), ["default"], useExtentsHint=False)
-        return np.array([cache.ComputeWorldBound(p).ComputeCentroid() for p in shards])
+    def world_points(t):
+        """Each shard's stored points placed by its baked transform at time code t."""
+        out = []
+        for p in shards:
+            xf = np.array(UsdGeom.Xformable(p).ComputeLocalToWorldTransform(Usd.TimeCode(t)))
+            pts = np.asarray(UsdGeom.Mesh(p).GetPointsAttr().Get(), float)
+            out.append(pts @ xf[:3, :3] + xf[3, :3])
+        return out
 
-    start, late, end = centres(0), centres(210), centres(240)
-    moved = np.linalg.norm(end - start, axis=1)
+    start, late, end = world_points(0), world_points(210), world_points(240)
+    moved = np.array([np.linalg.norm(e.mean(0) - s.mean(0)) for s, e in zip(start, end)])
     assert np.sum(moved > 0.05) >= 5  # the hit scattered pieces
-    assert np.all(end[:, 2] > -0.05)  # nothing fell through the ground
-    assert np.abs(end - late).max() < 0.02  # and they settled
+    assert min(e[:, 2].min() for e in end) > -0.01  # nothing sank into or fell through the ground
+    assert max(np.abs(e - l).max() for e, l in zip(end, late)) < 0.02  # and they settled
     # same inputs, same bytes
     baked2 = tmp_path / "baked2.usda"
     args[args.index(str(baked))] = str(baked2)

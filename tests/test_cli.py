@@ -84,6 +84,7 @@ def test_not_a_usd_file(tmp_path):
     assert not (tmp_path / "o.usda").exists()
 
 
-def test_debug_shows_the_traceback(tmp_path):
-    res = run("--debug", "build", "missing.usda", cwd=tmp_path)
-    assert res.returncode != 0 and "Traceback" in res.stderr
+@pytest.mark.parametrize("args", [["--debug", "build", "missing.usda"], ["build", "missing.usda", "--debug"]])
+def test_debug_shows_the_traceback(tmp_path, args):
+    res = run(*args, cwd=tmp_path)
+    assert res.returncode != 0 and "Traceback" in res.stderr and "missing.usda: no such file" in res.stderr

@@ -101,6 +101,8 @@ def _parser() -> argparse.ArgumentParser:
 
     for extra in _extra_commands():
         extra(sub)
+    for command in sub.choices.values():  # --debug also after the subcommand
+        command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show tracebacks")
     return p
 
 

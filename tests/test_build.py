@@ -237,13 +237,11 @@ def test_several_solids_need_a_prim(tmp_path):
     assert_stage_ok(str(tmp_path / "o.usda"), 5)
 
 
-def test_non_convex_and_open_meshes_are_refused(tmp_path):
-    a = trimesh.creation.box(extents=[2, 1, 1])
-    b = trimesh.creation.box(extents=[1, 1, 1])
-    b.apply_translation([-0.5, 1, 0])
-    ell = trimesh.util.concatenate([a, b])  # two boxes touching: closed but not convex
-    src = mesh_stage(tmp_path / "ell.usda", ell)
-    with pytest.raises(uf.InputError, match="not convex|not closed"):
+def test_open_and_inconsistently_wound_meshes_are_refused(tmp_path):
+    flipped = trimesh.creation.icosphere(subdivisions=1)
+    flipped.faces[:5] = flipped.faces[:5, ::-1]
+    src = mesh_stage(tmp_path / "flipped.usda", flipped)
+    with pytest.raises(uf.InputError, match="not consistently wound"):
         uf.build(str(src), 5, out=str(tmp_path / "o.usda"))
     open_box = trimesh.creation.box()
     open_box.faces = open_box.faces[:-2]

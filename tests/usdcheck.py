@@ -41,12 +41,16 @@ def parsed_physics(path):
     return bodies, approx
 
 
-def assert_stage_ok(path, n_shards):
-    """Zero validator errors, N enabled rigid bodies with N convex-hull colliders, stagecheck passes."""
+def assert_stage_ok(path, n_shards, *, convex=True):
+    """Zero validator errors, N enabled rigid bodies with N colliders (all convex hulls, or with
+    ``convex=False`` hulls and convex decompositions), stagecheck passes."""
     assert validator_errors(path) == []
     bodies, approx = parsed_physics(path)
     assert len(bodies) == n_shards
-    assert approx == {"convexHull": n_shards}
+    if convex:
+        assert approx == {"convexHull": n_shards}
+    else:
+        assert set(approx) <= {"convexHull", "convexDecomposition"} and sum(approx.values()) == n_shards
     if os.path.exists(STAGECHECK):
         res = subprocess.run([sys.executable, STAGECHECK, path, "--shards", str(n_shards)],
                              capture_output=True, text=True)

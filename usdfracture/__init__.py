@@ -5,24 +5,29 @@
     fr.shards[0].points, fr.shards[0].volume, fr.shards[0].inertia
 """
 from .build import build
+from .clip import ClippedFracture
 from .errors import FractureError, InputError, UsdFractureError
 from .fracture import fracture
-from .shards import SOURCE_SURFACE, Fracture, Shard
-from .solids import Box, ConvexSolid, convex_from_planes, convex_from_trimesh
+from .shards import SOURCE_SURFACE, Fracture, Shard, ShardSet
+from .solids import Box, ConvexSolid, MeshSolid, convex_from_planes, convex_from_trimesh, solid_from_trimesh
 
 __all__ = [
     "Box",
+    "ClippedFracture",
     "ConvexSolid",
     "Fracture",
     "FractureError",
     "InputError",
+    "MeshSolid",
     "SOURCE_SURFACE",
     "Shard",
+    "ShardSet",
     "UsdFractureError",
     "build",
     "convex_from_planes",
     "convex_from_trimesh",
     "fracture",
+    "solid_from_trimesh",
 ]
 __version__ = "0.1.0"
 

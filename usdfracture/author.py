@@ -15,6 +15,11 @@ Layout (``Name`` is the source prim's name, ``Parent`` its parent):
                                     PhysicsMeshCollisionAPI, PhysicsMassAPI)
                 GeomSubset "surface", "interior"       # source faces / cut faces, materialBind
 
+A convex shard's collider is its hull (``convexHull``). A shard cut from a non-convex mesh that is
+not convex itself says ``convexDecomposition`` and carries its decomposition explicitly
+(``FractureHullsAPI``: ``fracture:hulls:points`` and ``fracture:hulls:counts``), so every reader
+of the schema collides with the same hulls; other engines decompose the mesh themselves.
+
 Shard points are stored in the fracture root's frame (the source prim's parent), not re-centred on
 each shard: a vertex shared by two shards is then the same float32 number in both, so the stored
 crack width is exactly 0. Mass properties are computed from the float32 points actually stored.
@@ -28,7 +33,7 @@ import numpy as np
 
 from .errors import InputError
 from .mass import principal_axes, rotation_to_quaternion
-from .shards import Fracture
+from .shards import ShardSet
 from .source import DEFAULT_DENSITY_SI, Source
 
 OUTPUT_EXTENSIONS = (".usda", ".usdc", ".usd", ".usdz")
@@ -69,7 +74,7 @@ def default_output_path(source_path: str, ext: str = ".usda") -> str:
     return f"{stem}.fractured{ext}"
 
 
-def shard_arrays(fr: Fracture, source: Source):
+def shard_arrays(fr: ShardSet, source: Source):
     """Per-shard mesh data for all shards at once, as flat arrays sliced by shard.
 
     Returns a dict with float32 ``points`` (nv, 3) shared, per incidence (a face as seen by one
@@ -77,7 +82,7 @@ def shard_arrays(fr: Fracture, source: Source):
     mass properties computed from the float32 points.
     """
     inc = fr._incidence
-    v64 = fr.complex.vertices
+    v64 = fr.vertices
     v32 = v64.astype(np.float32)
     stored = v32.astype(np.float64)
     sizes = np.diff(inc["offsets"])
@@ -93,9 +98,8 @@ def shard_arrays(fr: Fracture, source: Source):
     slot_normal = face_normal[slot_inc]
     surface_slot = ~is_cut[slot_inc]
     if source.smooth and surface_slot.any():
-        planes = -1 - fr.complex.face_cells[inc["face"], 1]  # the solid plane of each surface face
         slot_normal[surface_slot] = source.surface_normals(
-            v64[inc["verts"][surface_slot]], slot_normal[surface_slot], planes[slot_inc[surface_slot]]
+            v64[inc["verts"][surface_slot]], slot_normal[surface_slot], inc["surface_id"][slot_inc[surface_slot]]
         )
     # box-projected texture coordinates: drop the normal's dominant axis, scale by the solid's size
     lo, hi = fr.solid.bounds
@@ -109,7 +113,7 @@ def shard_arrays(fr: Fracture, source: Source):
                 is_cut=is_cut, volume=vol, com=com, inertia_unit=inertia)
 
 
-def write_stage(source: Source, fr: Fracture, out: str, *, density_si: float | None = None,
+def write_stage(source: Source, fr: ShardSet, out: str, *, density_si: float | None = None,
                 flatten: bool = False, interior_material: str | None = None, root_name: str | None = None,
                 progress=None) -> dict:
     """Write the fractured stage to ``out`` (.usda/.usdc/.usdz) and return a summary dict."""
@@ -211,7 +215,7 @@ def _author_variants(layer, source: Source, parent, root) -> None:
     off.active = False
 
 
-def _author_root(layer, source: Source, fr: Fracture, root, density: float, arrays) -> None:
+def _author_root(layer, source: Source, fr: ShardSet, root, density: float, arrays) -> None:
     from pxr import Sdf
 
     spec = Sdf.PrimSpec(layer.GetPrimAtPath(root.GetParentPath()), root.name, Sdf.SpecifierDef, "Xform")
@@ -247,7 +251,7 @@ def _author_interior_material(layer, path) -> None:
     surf.connectionPathList.explicitItems = [shader.path.AppendProperty("outputs:surface")]
 
 
-def _author_shards(layer, source: Source, fr: Fracture, root, density: float, arrays, interior, progress) -> None:
+def _author_shards(layer, source: Source, fr: ShardSet, root, density: float, arrays, interior, progress) -> None:
     """One Mesh spec per shard. The hot loop: every per-shard array is cut from flat arrays made
     once, and each attribute is one ``Sdf.AttributeSpec`` with its default."""
     from pxr import Gf, Sdf, Vt
@@ -274,6 +278,8 @@ def _author_shards(layer, source: Source, fr: Fracture, root, density: float, ar
     apis = ["PhysicsRigidBodyAPI", "PhysicsCollisionAPI", "PhysicsMeshCollisionAPI", "PhysicsMassAPI",
             "MaterialBindingAPI"]
     api_list = Sdf.TokenListOp.Create(prependedItems=apis)
+    hull_api_list = Sdf.TokenListOp.Create(prependedItems=apis + ["FractureHullsAPI"])
+    convex = fr.convex
     interior_targets = [Sdf.Path(interior)]
     physics_targets = [Sdf.Path(source.physics_material)] if source.physics_material else None
     surface_material = source.render_material
@@ -311,7 +317,14 @@ def _author_shards(layer, source: Source, fr: Fracture, root, density: float, ar
         st_attr = AttributeSpec(spec, "primvars:st", T.TexCoord2fArray)
         st_attr.default = Vt.Vec2fArray.FromNumpy(st[s0:s1])
         st_attr.SetInfo("interpolation", "faceVarying")
-        attr(spec, "physics:approximation", T.Token, "convexHull", uniform)
+        if convex[i]:
+            attr(spec, "physics:approximation", T.Token, "convexHull", uniform)
+        else:
+            spec.SetInfo("apiSchemas", hull_api_list)
+            attr(spec, "physics:approximation", T.Token, "convexDecomposition", uniform)
+            hulls = fr.collision_hulls(i)
+            attr(spec, "fracture:hulls:points", T.Point3fArray, vec3(np.vstack(hulls).astype(np.float32)))
+            attr(spec, "fracture:hulls:counts", T.IntArray, ints(np.array([len(h) for h in hulls], np.int32)))
         attr(spec, "physics:mass", T.Float, mass[i])
         attr(spec, "physics:centerOfMass", T.Point3f, Gf.Vec3f(*com[i]))
         attr(spec, "physics:diagonalInertia", T.Float3, Gf.Vec3f(*moments[i]))

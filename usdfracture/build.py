@@ -12,18 +12,20 @@ from .source import load_source
 def build(src: str, n: int = 50, *, out: str | None = None, seed: int = 0, prim: str | None = None,
           sites=None, method: str = "uniform", impact=None, density: float | None = None,
           flatten: bool = False, resolution: int = 48, interior_material: str | None = None,
-          progress=None) -> dict:
+          repair: bool = False, progress=None) -> dict:
     """Fracture the solid in ``src`` into ``n`` shards and write the stage to ``out``.
 
     src: a USD layer or a mesh file; prim: the solid prim (default: the only one).
     sites / impact: in the frame of the source prim's parent (world units of the stage).
     density: kg/m^3; default the source's MassAPI or physics material density, else 1000.
     out: default ``<src stem>.fractured.usda`` next to the source.
-    Returns a summary: output path, shard count, total volume and mass (stage units).
+    repair: try to close and re-orient a source Mesh that is not a closed solid.
+    Returns a summary: output path, shard count, total volume and mass (stage units), and
+    ``repairs``, what ``repair`` changed.
     """
     out = out or default_output_path(src)
     check_output_path(src, out)
-    source = load_source(src, prim, resolution=resolution)
+    source = load_source(src, prim, resolution=resolution, repair=repair)
     if impact is not None:
         impact = np.asarray(impact, dtype=np.float64).reshape(3)
         if not source.solid.contains(impact[None], tol=1e-9 * source.solid.scale)[0]:
@@ -34,4 +36,5 @@ def build(src: str, n: int = 50, *, out: str | None = None, seed: int = 0, prim:
                           interior_material=interior_material, progress=progress)
     summary["source_volume"] = float(source.solid.volume)
     summary["chord_error"] = float(source.chord_error)
+    summary["repairs"] = list(source.repairs)
     return summary

@@ -65,6 +65,8 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--density", type=float, metavar="KG_M3",
                    help="density in kg/m^3 (default: the source's, else 1000)")
     b.add_argument("--flatten", action="store_true", help="write one self-contained layer")
+    b.add_argument("--repair", action="store_true",
+                   help="try to close and re-orient a source mesh that is not a closed solid, and say what changed")
     b.add_argument("--resolution", type=int, default=48,
                    help="segments around curved primitives (default 48); see the chord error in info")
     b.add_argument("--interior-material", metavar="PATH", help="Material prim in the source for cut faces")
@@ -122,8 +124,10 @@ def _cmd_build(args) -> int:
     summary = build(
         args.src, args.n, out=args.out, seed=args.seed, prim=args.prim, method=args.sites, impact=impact,
         density=args.density, flatten=args.flatten, resolution=args.resolution,
-        interior_material=args.interior_material, progress=_progress(not args.quiet),
+        interior_material=args.interior_material, repair=args.repair, progress=_progress(not args.quiet),
     )
+    for change in summary["repairs"]:
+        print(f"repaired {change}", file=sys.stderr)
     if not args.quiet:
         print(
             f"wrote {summary['out']}: {summary['shards']} shards under {summary['root']}, "

@@ -1,21 +1,24 @@
-"""``fracture``: Voronoi shards of a convex solid."""
+"""``fracture``: Voronoi shards of a convex solid or of any closed mesh."""
 from __future__ import annotations
 
 import numpy as np
 
 from . import sites as site_methods
 from .errors import InputError
-from .shards import Fracture
-from .solids import as_solid
+from .shards import Fracture, ShardSet
+from .solids import MeshSolid, as_solid
 from .voronoi import voronoi_cells
 
 
 def fracture(solid, n=None, *, seed: int = 0, sites=None, method: str = "uniform", impact=None,
-             density: float = 1.0) -> Fracture:
-    """Cut a convex solid into Voronoi shards.
+             density: float = 1.0) -> ShardSet:
+    """Cut a solid into Voronoi shards.
 
-    solid: ``usdfracture.Box(...)``, a convex ``trimesh.Trimesh``, a ``ConvexSolid`` or a
-        ``(normals, offsets)`` pair of half-spaces ``normals @ x <= offsets``.
+    solid: ``usdfracture.Box(...)``, a closed ``trimesh.Trimesh`` (convex or not, any genus,
+        several bodies), a ``ConvexSolid``, a ``MeshSolid`` or a ``(normals, offsets)`` pair of
+        half-spaces ``normals @ x <= offsets``. Convex solids are cut exactly by planes
+        (``Fracture``); other meshes by a mesh boolean per cell (``clip.ClippedFracture``), where
+        a cell that cuts the mesh into separate pieces gives one shard per piece.
     n: number of shards (sites drawn by ``method`` with ``seed``); omit it when ``sites`` is given.
     sites: (n, 3) points inside or on the solid, one shard each, in the given order.
     method: ``uniform``, ``clustered`` or ``impact`` (``impact`` is the point where it hits).
@@ -37,5 +40,10 @@ def fracture(solid, n=None, *, seed: int = 0, sites=None, method: str = "uniform
             raise InputError("an impact point only applies to method='impact'")
         pts = site_methods.generate(solid, n, method, seed, **options)
         method_name = method
+    seed_used = seed if sites is None else None
+    if isinstance(solid, MeshSolid):
+        from .clip import clip_fracture
+
+        return clip_fracture(solid, pts, density=density, seed=seed_used, method=method_name)
     cells = voronoi_cells(pts, solid)
-    return Fracture(solid, pts, cells, density=density, seed=seed if sites is None else None, method=method_name)
+    return Fracture(solid, pts, cells, density=density, seed=seed_used, method=method_name)

@@ -1,12 +1,15 @@
-"""Convex solids as intersections of half-spaces: boxes, oriented boxes, convex meshes and plane sets.
+"""Solids to fracture: convex polytopes (boxes, convex meshes, plane sets) and closed meshes.
 
-A ``ConvexSolid`` is the domain the Voronoi cells are clipped to. It is stored as outward unit
-normals ``normals`` (k, 3) and offsets ``offsets`` (k,), the solid being ``normals @ x <= offsets``,
-together with its corner ``vertices`` (m, 3). All lengths are in the solid's own units.
+A ``ConvexSolid`` is the domain the Voronoi cells are clipped to exactly. It is stored as outward
+unit normals ``normals`` (k, 3) and offsets ``offsets`` (k,), the solid being
+``normals @ x <= offsets``, together with its corner ``vertices`` (m, 3).
+A ``MeshSolid`` is any closed, oriented triangle mesh (any genus, several bodies); its cells are
+cut by a mesh boolean (see ``clip``). All lengths are in the solid's own units.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -104,6 +107,132 @@ def convex_from_planes(normals, offsets) -> ConvexSolid:
     return ConvexSolid(normals[used], offsets[used], vertices[hull.vertices], float(hull.volume))
 
 
+@dataclass(frozen=True, eq=False)
+class MeshSolid:
+    """A closed, consistently wound triangle mesh: any genus, one or several bodies.
+
+    vertices: (m, 3) float64; triangles: (t, 3) int64, counter-clockwise seen from outside.
+    volume: enclosed volume (> 0).
+    """
+
+    vertices: np.ndarray
+    triangles: np.ndarray
+    volume: float
+    name: str = "mesh"
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """(2, 3) axis-aligned bounds, min then max."""
+        return np.array([self.vertices.min(axis=0), self.vertices.max(axis=0)])
+
+    @property
+    def scale(self) -> float:
+        """Length of the bounding-box diagonal."""
+        lo, hi = self.bounds
+        return float(np.linalg.norm(hi - lo))
+
+    @cached_property
+    def manifold(self):
+        """The mesh as a ``manifold3d.Manifold``; triangle ``t`` keeps face id ``t``."""
+        import manifold3d
+
+        mesh = manifold3d.Mesh64(vert_properties=np.array(self.vertices, dtype=np.float64, order="C"),
+                                 tri_verts=np.array(self.triangles, dtype=np.uint64, order="C"),
+                                 face_id=np.arange(len(self.triangles), dtype=np.uint64))
+        return manifold3d.Manifold(mesh)
+
+    def contains(self, points: np.ndarray, tol: float = 0.0) -> np.ndarray:
+        """(n,) bool: points strictly inside (winding number along a ray > 0); ``tol`` is unused
+        (points on the surface are measure-zero for random sites and ambiguous for given ones)."""
+        points = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        reach = 2.0 * self.scale
+        m = self.manifold
+        inside = np.empty(len(points), dtype=bool)
+        for i, p in enumerate(points):
+            hits = m.ray_cast(p, p + reach * _RAY)
+            inside[i] = sum(1 if float(np.dot(h.normal, _RAY)) > 0 else -1 for h in hits) > 0
+        return inside
+
+
+# an irrational-looking direction: a ray from a random point along it meets no edge or vertex
+_RAY = np.array([0.5773, 0.5774, 0.5775]) / np.linalg.norm([0.5773, 0.5774, 0.5775])
+
+
+def barycentric(points: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+    """(..., 3) barycentric coordinates of ``points`` in triangles ``(a, b, c)`` (all (..., 3),
+    broadcast), for points in (or projected onto) each triangle's plane."""
+    v0, v1, r = b - a, c - a, points - a
+    d00, d01, d11 = (v0 * v0).sum(-1), (v0 * v1).sum(-1), (v1 * v1).sum(-1)
+    d20, d21 = (r * v0).sum(-1), (r * v1).sum(-1)
+    den = d00 * d11 - d01 * d01
+    w1 = (d11 * d20 - d01 * d21) / den
+    w2 = (d00 * d21 - d01 * d20) / den
+    return np.stack([1.0 - w1 - w2, w1, w2], axis=-1)
+
+
+def open_edges(mesh) -> np.ndarray:
+    """(k, 2) vertex pairs of the edges of a ``trimesh.Trimesh`` not shared by exactly two faces."""
+    edges = np.sort(np.asarray(mesh.edges), axis=1)
+    uniq, counts = np.unique(edges, axis=0, return_counts=True)
+    return uniq[counts != 2]
+
+
+def repair_mesh(mesh):
+    """Try to make a ``trimesh.Trimesh`` a closed, consistently wound solid: merge coincident
+    vertices, drop degenerate and duplicate faces, fill holes, make the winding consistent and
+    outward. Returns (repaired copy, [what changed, in words]); the caller checks the result."""
+    import trimesh
+
+    m = mesh.copy()
+    changes = []
+    n_vertices, n_faces, n_open = len(m.vertices), len(m.faces), len(open_edges(m))
+    m.merge_vertices()
+    if len(m.vertices) < n_vertices:
+        changes.append(f"merged {n_vertices - len(m.vertices)} coincident vertices")
+    m.update_faces(m.nondegenerate_faces())
+    m.update_faces(m.unique_faces())
+    if len(m.faces) < n_faces:
+        changes.append(f"dropped {n_faces - len(m.faces)} degenerate or duplicate faces")
+    if len(open_edges(m)):
+        before = len(m.faces)
+        trimesh.repair.fill_holes(m)
+        changes.append(f"filled holes with {len(m.faces) - before} faces ({n_open} open edges before, "
+                       f"{len(open_edges(m))} after)")
+    if not m.is_winding_consistent:
+        trimesh.repair.fix_winding(m)
+        changes.append("made the winding consistent")
+    if m.is_watertight and m.volume < 0:
+        m.invert()
+        changes.append("turned the faces outward")
+    return m, changes
+
+
+def mesh_solid_from_trimesh(mesh) -> MeshSolid:
+    """A ``MeshSolid`` from a closed ``trimesh.Trimesh``; raises ``InputError`` naming the open
+    edges, an inconsistent winding or a mesh manifold3d rejects."""
+    bad = open_edges(mesh)
+    if len(bad):
+        where = np.asarray(mesh.vertices)[bad[0, 0]].round(6).tolist()
+        raise InputError(f"the mesh is not closed ({len(bad)} edges are not shared by exactly two faces, "
+                         f"first near {where}); --repair may fix it")
+    if not mesh.is_winding_consistent:
+        raise InputError("the mesh is not consistently wound (neighbouring faces disagree on which side is "
+                         "out); --repair may fix it")
+    vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    triangles = np.asarray(mesh.faces, dtype=np.int64)
+    volume = float(mesh.volume)
+    if volume < 0:
+        triangles = triangles[:, ::-1].copy()
+        volume = -volume
+    if not volume > 0:
+        raise InputError("the mesh encloses no volume")
+    solid = MeshSolid(vertices, triangles, volume)
+    status = solid.manifold.status()
+    if str(status).split(".")[-1] != "NoError":
+        raise InputError(f"the mesh is not an oriented 2-manifold (manifold3d: {status})")
+    return solid
+
+
 def convex_from_trimesh(mesh, *, tol: float = 1e-9) -> ConvexSolid:
     """A solid from a closed convex ``trimesh.Trimesh``; raises ``InputError`` if it is not one.
 
@@ -120,7 +249,7 @@ def convex_from_trimesh(mesh, *, tol: float = 1e-9) -> ConvexSolid:
     if abs(hull.volume - volume) > 1e-6 * hull.volume:
         raise InputError(
             f"the mesh is not convex (volume {volume:.6g}, convex hull {hull.volume:.6g}); "
-            "only convex solids can be fractured so far"
+            "use solid_from_trimesh for any closed mesh"
         )
     normals, offsets = _merge_coplanar(hull.equations, tol * size)
     solid = ConvexSolid(normals, offsets, vertices[hull.vertices], float(hull.volume), name="mesh")
@@ -148,12 +277,29 @@ def _used_planes(normals, offsets, vertices, tol) -> np.ndarray:
     return touching.sum(axis=0) >= 3
 
 
-def as_solid(solid) -> ConvexSolid:
-    """Accept a ``ConvexSolid``, a ``trimesh.Trimesh``, or a ``(normals, offsets)`` pair."""
-    if isinstance(solid, ConvexSolid):
+def is_convex(mesh, rel_tol: float = 1e-6) -> bool:
+    """Whether a closed ``trimesh.Trimesh`` is convex: its volume equals its hull's to ``rel_tol``."""
+    from scipy.spatial import ConvexHull
+
+    hull = ConvexHull(np.asarray(mesh.vertices, dtype=np.float64))
+    return abs(hull.volume - abs(float(mesh.volume))) <= rel_tol * hull.volume
+
+
+def solid_from_trimesh(mesh):
+    """A convex closed mesh as a ``ConvexSolid`` (exact planar cells), any other closed mesh as a
+    ``MeshSolid`` (cells cut by a mesh boolean)."""
+    if not mesh.is_watertight:
+        return mesh_solid_from_trimesh(mesh)  # raises, naming the open edges
+    return convex_from_trimesh(mesh) if is_convex(mesh) else mesh_solid_from_trimesh(mesh)
+
+
+def as_solid(solid):
+    """Accept a ``ConvexSolid``, a ``MeshSolid``, a ``trimesh.Trimesh`` (convex or not), or a
+    ``(normals, offsets)`` pair."""
+    if isinstance(solid, (ConvexSolid, MeshSolid)):
         return solid
     if hasattr(solid, "vertices") and hasattr(solid, "faces") and hasattr(solid, "is_watertight"):
-        return convex_from_trimesh(solid)
+        return solid_from_trimesh(solid)
     if isinstance(solid, tuple) and len(solid) == 2:
         return convex_from_planes(*solid)
     raise InputError(

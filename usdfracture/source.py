@@ -1,8 +1,8 @@
 """Solids from USD prims and mesh files: tessellation, transforms, units, density and materials.
 
-``load_source`` returns a ``Source``: the convex solid in the frame the shards will live in (the
-source prim's parent, or the world when the parent's transform is not a similarity), the stage
-metadata to copy, and what the source says about mass and physics materials.
+``load_source`` returns a ``Source``: the solid (convex, or any closed mesh) in the frame the shards
+will live in (the source prim's parent, or the world when the parent's transform is not a
+similarity), the stage metadata to copy, and what the source says about mass and physics materials.
 """
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError
-from .solids import ConvexSolid, convex_from_trimesh
+from .solids import ConvexSolid, MeshSolid, barycentric, open_edges, repair_mesh, solid_from_trimesh
 
 USD_EXTENSIONS = (".usd", ".usda", ".usdc", ".usdz")
 MESH_EXTENSIONS = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
@@ -24,7 +24,7 @@ DEFAULT_DENSITY_SI = 1000.0  # kg/m^3, UsdPhysics' own default
 class Source:
     """A solid to fracture and what the output stage needs to know about where it came from.
 
-    solid: the convex solid in the shards' frame (stage units).
+    solid: the ``ConvexSolid`` or ``MeshSolid`` in the shards' frame (stage units).
     stage: the opened ``Usd.Stage`` (an in-memory one for mesh files).
     prim_path: the source prim; parent_path: where the fracture root goes (its parent).
     world_frame: True when the solid is in world coordinates (the fracture root then resets the
@@ -35,9 +35,10 @@ class Source:
     render_material: path of the bound (all-purpose) material, or None.
     chord_error: largest distance between the curved surface and its tessellation (stage units).
     smooth: True if the source surface is shaded smooth; ``surface_normals`` then gives normals.
+    repairs: what ``--repair`` changed in the source mesh (empty when nothing was repaired).
     """
 
-    solid: ConvexSolid
+    solid: ConvexSolid | MeshSolid
     stage: object
     path: str
     prim_path: str
@@ -54,18 +55,23 @@ class Source:
     is_mesh_file: bool = False
     has_collision: bool = False
     has_rigid_body: bool = False
+    repairs: list = field(default_factory=list)
     _normal_fn: object = field(default=None, repr=False)
 
     def surface_normals(self, points: np.ndarray, face_normals: np.ndarray, planes: np.ndarray) -> np.ndarray:
-        """(n, 3) shading normals at points (n, 3) on the source surface, each on solid plane
-        ``planes`` (n,); flat sources return their face normals (n, 3) unchanged."""
+        """(n, 3) shading normals at points (n, 3) on the source surface, each on surface ``planes``
+        (n,) (a plane of a ``ConvexSolid``, a triangle of a ``MeshSolid``); flat sources return
+        their face normals (n, 3) unchanged."""
         if not self.smooth or self._normal_fn is None:
             return face_normals
         return self._normal_fn(points, planes)
 
 
-def load_source(path: str, prim: str | None = None, *, resolution: int = 48) -> Source:
-    """Open ``path`` (USD layer or mesh file) and pick the solid prim to fracture."""
+def load_source(path: str, prim: str | None = None, *, resolution: int = 48, repair: bool = False) -> Source:
+    """Open ``path`` (USD layer or mesh file) and pick the solid prim to fracture.
+
+    repair: try to close and re-orient a Mesh that is not a closed, consistently wound solid
+    (``Source.repairs`` says what changed); without it such a mesh is refused."""
     if not os.path.exists(path):
         raise InputError(f"{path}: no such file")
     if not os.path.isfile(path) or not os.access(path, os.R_OK):
@@ -74,13 +80,13 @@ def load_source(path: str, prim: str | None = None, *, resolution: int = 48) -> 
         raise InputError(f"--resolution must be an integer >= 8, got {resolution!r}")
     ext = os.path.splitext(path)[1].lower()
     if ext in MESH_EXTENSIONS:
-        return _load_mesh_file(path, prim, resolution)
+        return _load_mesh_file(path, prim, resolution, repair)
     if ext not in USD_EXTENSIONS:
         raise InputError(
             f"{path}: unknown file type {ext!r}; give a USD layer ({', '.join(USD_EXTENSIONS)}) "
             f"or a mesh file ({', '.join(MESH_EXTENSIONS)})"
         )
-    return _source_from_stage(open_usd(path), path, prim, resolution)
+    return _source_from_stage(open_usd(path), path, prim, resolution, repair)
 
 
 def open_usd(path: str):
@@ -98,7 +104,7 @@ def open_usd(path: str):
     return stage
 
 
-def _load_mesh_file(path: str, prim: str | None, resolution: int) -> Source:
+def _load_mesh_file(path: str, prim: str | None, resolution: int, repair: bool) -> Source:
     import trimesh
     from pxr import Usd, UsdGeom, UsdPhysics, Vt
 
@@ -125,7 +131,7 @@ def _load_mesh_file(path: str, prim: str | None, resolution: int) -> Source:
     m.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
     lo, hi = mesh.bounds
     m.CreateExtentAttr([tuple(map(float, lo)), tuple(map(float, hi))])
-    src = _source_from_stage(stage, path, f"/World/{name}", resolution)
+    src = _source_from_stage(stage, path, f"/World/{name}", resolution, repair)
     src.is_mesh_file = True
     return src
 
@@ -145,7 +151,7 @@ def solid_prims(stage) -> list:
     return [p for p in Usd.PrimRange(root) if p.GetTypeName() in SOLID_TYPES and p.IsActive()]
 
 
-def _source_from_stage(stage, path: str, prim_path: str | None, resolution: int) -> Source:
+def _source_from_stage(stage, path: str, prim_path: str | None, resolution: int, repair: bool = False) -> Source:
     from pxr import Sdf, Usd, UsdGeom, UsdPhysics
 
     if prim_path is not None:
@@ -174,7 +180,8 @@ def _source_from_stage(stage, path: str, prim_path: str | None, resolution: int)
             f"{path}: {prim.GetPath()} is a root prim; put it under an Xform (like /World) so the "
             "shards can sit next to it"
         )
-    mesh, chord, normal_fn, smooth = _tessellate(prim, resolution)
+    repairs = []
+    mesh, chord, normal_fn, smooth = _tessellate(prim, resolution, repairs if repair else None)
     to_world = _matrix(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(Usd.TimeCode.Default()))
     parent_to_world = _matrix(UsdGeom.Xformable(parent).ComputeLocalToWorldTransform(Usd.TimeCode.Default())) \
         if parent.IsA(UsdGeom.Xformable) else np.eye(4)
@@ -190,7 +197,7 @@ def _source_from_stage(stage, path: str, prim_path: str | None, resolution: int)
     if np.linalg.det(lin) < 0:
         mesh.invert()
     try:
-        solid = convex_from_trimesh(mesh)
+        solid = solid_from_trimesh(mesh)
     except InputError as e:
         raise InputError(f"{path}: {prim.GetPath()}: {e}") from None
     # chord error scales with the transform (bounded by the largest stretch)
@@ -204,7 +211,8 @@ def _source_from_stage(stage, path: str, prim_path: str | None, resolution: int)
     if not smooth:
         surface_normals = None
     elif normal_fn is None:  # a smooth Mesh: interpolate its vertex normals
-        surface_normals = _vertex_normal_lookup(mesh, solid)
+        surface_normals = _vertex_normal_lookup(mesh, solid) if isinstance(solid, ConvexSolid) \
+            else _triangle_normal_lookup(mesh)
     else:  # a curved primitive: its exact normals
         surface_normals = analytic_normals
 
@@ -218,7 +226,7 @@ def _source_from_stage(stage, path: str, prim_path: str | None, resolution: int)
         world_frame=world_frame, up_axis=up, meters_per_unit=mpu, kilograms_per_unit=kpu, density=density,
         physics_material=phys_mat, render_material=render_mat, chord_error=chord, smooth=smooth,
         has_collision=prim.HasAPI(UsdPhysics.CollisionAPI), has_rigid_body=prim.HasAPI(UsdPhysics.RigidBodyAPI),
-        _normal_fn=surface_normals,
+        repairs=repairs, _normal_fn=surface_normals,
     )
 
 
@@ -240,7 +248,7 @@ def _axis_rotation(axis: str) -> np.ndarray:
             "Y": np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], float)}[axis]
 
 
-def _tessellate(prim, resolution: int):
+def _tessellate(prim, resolution: int, repairs: list | None = None):
     """(trimesh in prim-local coordinates, chord error, normal function, smooth?) of a solid prim."""
     import trimesh
 
@@ -259,7 +267,7 @@ def _tessellate(prim, resolution: int):
         box = trimesh.creation.box(extents=[size] * 3)
         return box, 0.0, None, False
     if kind == "Mesh":
-        return _mesh_prim(prim)
+        return _mesh_prim(prim, repairs)
     radius = float(attr("radius", 1.0))
     height = float(attr("height", 2.0))
     axis = str(attr("axis", "Z"))
@@ -320,8 +328,11 @@ def _tessellate(prim, resolution: int):
     raise InputError(f"{path}: cannot fracture a {kind}")
 
 
-def _mesh_prim(prim):
-    """A Mesh prim as a closed trimesh (fan-triangulated polygons), shaded as its subdivision says."""
+def _mesh_prim(prim, repairs: list | None = None):
+    """A Mesh prim as a closed trimesh (fan-triangulated polygons), shaded as its subdivision says.
+
+    repairs: None to refuse a mesh that is not closed; a list to try ``repair_mesh`` and append
+    what it changed."""
     import trimesh
     from pxr import UsdGeom
 
@@ -338,14 +349,15 @@ def _mesh_prim(prim):
 
     tris, _ = fan_triangles(np.r_[0, np.cumsum(counts)], idx)
     mesh = trimesh.Trimesh(pts, tris, process=True)
-    if not mesh.is_watertight:
-        from collections import Counter
-
-        edges = Counter(map(tuple, np.sort(mesh.edges, axis=1).tolist()))
-        open_edges = [e for e, k in edges.items() if k != 2]
+    if repairs is not None and not (mesh.is_watertight and mesh.is_winding_consistent):
+        mesh, changed = repair_mesh(mesh)
+        repairs += [f"{path}: {c}" for c in changed]
+    bad = open_edges(mesh)
+    if len(bad):
+        hint = "; --repair could not close it" if repairs is not None else "; --repair may fix it"
         raise InputError(
-            f"{path}: the mesh is not closed ({len(open_edges)} edges are not shared by exactly two faces, "
-            f"first near {mesh.vertices[open_edges[0][0]].round(6).tolist()})"
+            f"{path}: the mesh is not closed ({len(bad)} edges are not shared by exactly two faces, "
+            f"first near {mesh.vertices[bad[0, 0]].round(6).tolist()}){hint}"
         )
     if mesh.volume < 0:
         mesh.invert()
@@ -380,20 +392,27 @@ def _vertex_normal_lookup(mesh, solid: ConvexSolid):
             if len(cand) == 0:
                 out[at] = solid.normals[k]
                 continue
-            a, b, c = tris[cand, 0], tris[cand, 1], tris[cand, 2]  # (m, 3)
-            v0, v1 = b - a, c - a
-            d00, d01, d11 = (v0 * v0).sum(1), (v0 * v1).sum(1), (v1 * v1).sum(1)
-            den = d00 * d11 - d01 * d01
-            r = points[at][:, None, :] - a[None]  # (p, m, 3)
-            d20, d21 = (r * v0[None]).sum(2), (r * v1[None]).sum(2)
-            w1 = (d11 * d20 - d01 * d21) / den
-            w2 = (d00 * d21 - d01 * d20) / den
-            bary = np.stack([1.0 - w1 - w2, w1, w2], axis=2)  # (p, m, 3)
+            bary = barycentric(points[at][:, None, :], tris[cand, 0][None], tris[cand, 1][None],
+                               tris[cand, 2][None])  # (p, m, 3)
             best = np.argmax(bary.min(axis=2), axis=1)
             wts = np.clip(bary[np.arange(len(at)), best], 0.0, 1.0)
             n = np.einsum("pi,pij->pj", wts, vertex_normals[cand[best]])
             out[at] = n / np.linalg.norm(n, axis=1)[:, None]
         return out
+
+    return normals
+
+
+def _triangle_normal_lookup(mesh):
+    """normals(points (n, 3), triangles (n,)) -> (n, 3): the mesh's vertex normals interpolated
+    at points inside the given triangles of ``mesh`` (the triangles of its ``MeshSolid``)."""
+    tris = np.asarray(mesh.triangles)  # (t, 3, 3)
+    vertex_normals = np.asarray(mesh.vertex_normals)[np.asarray(mesh.faces)]  # (t, 3, 3)
+
+    def normals(points, triangles):
+        wts = np.clip(barycentric(points, tris[triangles, 0], tris[triangles, 1], tris[triangles, 2]), 0.0, 1.0)
+        n = np.einsum("pi,pij->pj", wts, vertex_normals[triangles])
+        return n / np.linalg.norm(n, axis=1)[:, None]
 
     return normals
 

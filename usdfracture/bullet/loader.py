@@ -5,12 +5,16 @@ outside. Each rigid body becomes one PyBullet body whose base frame is its centr
 principal axes, so the inertia is exactly the stage's (``changeDynamics(localInertiaDiagonal=...)``)
 and not PyBullet's bounding-box guess for hulls. Convex hulls are shrunk inward by the collision
 margin, which PyBullet adds outside every hull: touching shards then start exactly touching instead
-of 2 margins interpenetrated.
+of 2 margins interpenetrated. A ``convexDecomposition`` collider becomes a compound of convex hulls:
+the ones the stage carries (usdfracture's ``FractureHullsAPI``), else our own decomposition of the
+mesh (``usdfracture.collision``); PyBullet builds a compound from an OBJ file with one object per
+hull, the only way it takes several hulls in one shape.
 """
 from __future__ import annotations
 
 import math
 import os
+import tempfile
 import warnings
 from dataclasses import dataclass, field
 
@@ -45,6 +49,7 @@ class Body:
     dynamic: bool
     half_size: float = 0.0
     bounds: np.ndarray | None = None  # (2, 3) world bounds of the colliders at load time (m)
+    shapes: int = 1  # collision shapes in the body (convex pieces of a compound, primitives)
 
 
 @dataclass
@@ -270,6 +275,75 @@ def _hull_points(stage, kind, path, desc):
     return None
 
 
+def _decomposition(stage, path, desc):
+    """The convex pieces (list of (k, 3) in the body frame) of a convexDecomposition collider."""
+    from pxr import UsdGeom
+
+    prim = stage.GetPrimAtPath(path)
+    points_attr = prim.GetAttribute("fracture:hulls:points")
+    counts_attr = prim.GetAttribute("fracture:hulls:counts")
+    if points_attr and counts_attr and points_attr.HasAuthoredValue() and counts_attr.HasAuthoredValue():
+        pts = np.array(points_attr.Get(), float).reshape(-1, 3)
+        counts = np.array(counts_attr.Get(), int)
+        if counts.sum() == len(pts) and np.all(counts >= 4):
+            pieces = np.split(pts, np.cumsum(counts)[:-1])
+        else:
+            pieces = None
+    else:
+        pieces = None
+    if pieces is None:  # no stored decomposition: make one from the mesh
+        from ..collision import convex_pieces
+        from ..mass import fan_triangles
+
+        mesh = UsdGeom.Mesh(prim)
+        pts = np.array(mesh.GetPointsAttr().Get(), float)
+        counts = np.array(mesh.GetFaceVertexCountsAttr().Get(), int)
+        tris, _ = fan_triangles(np.r_[0, np.cumsum(counts)], np.array(mesh.GetFaceVertexIndicesAttr().Get(), int))
+        pieces = convex_pieces(pts, tris)
+    r = _matrix(_quat_wxyz(desc.localRot))
+    t = np.array(desc.localPos, float)
+    scale = np.array(desc.meshScale, float)
+    return [(p * scale) @ r.T + t for p in pieces]
+
+
+def _hull_compound(pb, hulls, client):
+    """One PyBullet collision shape of several convex hulls ((k, 3) each, metres): PyBullet reads
+    each object of an OBJ file as one hull of a compound."""
+    from scipy.spatial import ConvexHull
+
+    lines, base = [], 1
+    for k, h in enumerate(hulls):
+        hull = ConvexHull(h)
+        keep = hull.vertices
+        index = np.full(len(h), -1)
+        index[keep] = np.arange(len(keep)) + base
+        lines.append(f"o hull{k}")
+        lines += ["v %.17g %.17g %.17g" % tuple(v) for v in h[keep]]
+        lines += ["f %d %d %d" % tuple(f) for f in index[hull.simplices]]
+        base += len(keep)
+    with tempfile.TemporaryDirectory(prefix="usdfracture-") as folder:
+        path = os.path.join(folder, "hulls.obj")
+        with open(path, "w") as f:
+            f.write("\n".join(lines) + "\n")
+        return pb.createCollisionShape(pb.GEOM_MESH, fileName=path, physicsClientId=client)
+
+
+def _mesh_mass(stage, path, points):
+    """(volume, com (3,), inertia (3, 3) unit density) of a closed Mesh collider's own polyhedron,
+    its points (k, 3) already in the body frame."""
+    from pxr import UsdGeom
+
+    from ..mass import fan_triangles, polyhedra_mass_properties
+
+    mesh = UsdGeom.Mesh(stage.GetPrimAtPath(path))
+    counts = np.array(mesh.GetFaceVertexCountsAttr().Get(), int)
+    tris, _ = fan_triangles(np.r_[0, np.cumsum(counts)], np.array(mesh.GetFaceVertexIndicesAttr().Get(), int))
+    vol, com, inertia = polyhedra_mass_properties(points, tris, np.zeros(len(tris), int), 1, points.mean(0)[None])
+    if vol[0] < 0:  # wound inward: the same body, every integral negated
+        return -float(vol[0]), com[0], -inertia[0]
+    return float(vol[0]), com[0], inertia[0]
+
+
 def _convex_mass(points):
     """(volume, com (3,), inertia (3, 3) unit density) of the convex hull of points."""
     from scipy.spatial import ConvexHull
@@ -314,20 +388,39 @@ def _round_mass(kind, desc):
 
 def _shrink(points: np.ndarray, margin: float):
     """Vertices of the hull of points eroded by ``margin`` (and the margin used, smaller for slivers)."""
+    shrunk, m = _shrink_all([points], margin)
+    return shrunk[0], m
+
+
+def _shrink_all(hulls: list, margin: float):
+    """The hulls of each (k, 3) point set eroded by one common margin: ``margin``, or less where a
+    hull is thinner than 4 margins (a quarter of its depth). Returns (vertices per hull, margin).
+    One margin for all: PyBullet has one margin per body, and a hull eroded by less than it would
+    start interpenetrating its neighbours."""
     from scipy.spatial import ConvexHull, HalfspaceIntersection
 
-    hull = ConvexHull(points)
-    centre = points[hull.vertices].mean(axis=0)
-    eq = hull.equations.copy()
-    depth = -(eq[:, :3] @ centre + eq[:, 3])  # distance of the centre inside each face
-    m = min(margin, 0.25 * float(depth.min()))
+    prepared = []
+    m = margin
+    for points in hulls:
+        try:
+            hull = ConvexHull(points)
+        except Exception:  # flat or degenerate: nothing to erode
+            return [np.asarray(p) for p in hulls], 0.0
+        centre = points[hull.vertices].mean(axis=0)
+        depth = -(hull.equations[:, :3] @ centre + hull.equations[:, 3])  # the centre's depth in each face
+        m = min(m, 0.25 * float(depth.min()))
+        prepared.append((points, hull, centre))
     if m <= 0:
-        return points[hull.vertices], 0.0
-    eq[:, 3] += m
-    try:
-        return HalfspaceIntersection(eq, centre).intersections, m
-    except Exception:  # a degenerate hull: keep it as it is, with no margin shrink
-        return points[hull.vertices], 0.0
+        return [p[hull.vertices] for p, hull, _ in prepared], 0.0
+    out = []
+    for points, hull, centre in prepared:
+        eq = hull.equations.copy()
+        eq[:, 3] += m
+        try:
+            out.append(HalfspaceIntersection(eq, centre).intersections)
+        except Exception:  # a degenerate hull: keep them all as they are, with no margin shrink
+            return [p[h.vertices] for p, h, _ in prepared], 0.0
+    return out, m
 
 
 def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, maximal, warn) -> Body:
@@ -342,9 +435,11 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
         if kind == "MeshShape" and sdesc.approximation not in ("convexHull", "convexDecomposition",
                                                                 "boundingCube", "boundingSphere"):
             warn(f"{spath}: approximation {sdesc.approximation!r} simulated as its convex hull")
-        elif kind == "MeshShape" and sdesc.approximation == "convexDecomposition":
-            warn(f"{spath}: convexDecomposition simulated as one convex hull")
-        if pts is not None:
+        if kind == "MeshShape" and sdesc.approximation == "convexDecomposition":
+            pieces = _decomposition(stage, spath, sdesc)
+            parts += [("hull", p) for p in pieces]
+            infos[spath] = lambda pts=pts, spath=spath: _mesh_mass(stage, spath, pts)
+        elif pts is not None:
             parts.append(("hull", pts))
             infos[spath] = lambda pts=pts: _convex_mass(pts)
         elif kind in ("SphereShape", "CapsuleShape", "CylinderShape"):
@@ -387,11 +482,9 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
             world = (data if m_body is _IDENTITY else data @ m_body.T) + p_body
             lo, hi = np.minimum(lo, world.min(0) * mpu), np.maximum(hi, world.max(0) * mpu)
             local = (data - com) @ m_principal * mpu
-            shrunk, m = _shrink(local, margin)
-            used_margin = min(used_margin, m) if m > 0 else used_margin
             extent = max(extent, float(np.abs(local).max()))
             types.append(pb.GEOM_MESH)
-            kw["vertices"].append(shrunk.tolist())
+            kw["vertices"].append(local)
             frame_p, frame_q = [0, 0, 0], [0, 0, 0, 1]
             rad = half = 0.0
         else:
@@ -415,22 +508,35 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
         kw["planeNormals"].append([0, 0, 1])
         kw["collisionFramePositions"].append(frame_p)
         kw["collisionFrameOrientations"].append(frame_q)
-    if len(types) > 1 and pb.GEOM_MESH in types:
+    hulls = [i for i, t in enumerate(types) if t == pb.GEOM_MESH]
+    if hulls:
+        shrunk, used_margin = _shrink_all([kw["vertices"][i] for i in hulls], margin)
+        for i, v in zip(hulls, shrunk):
+            kw["vertices"][i] = v.tolist()
+    compound = len(types) > 1 and len(hulls) == len(types)
+    if compound:
+        shape = _hull_compound(pb, [np.array(v) for v in kw["vertices"]], client)
+    elif len(types) > 1 and hulls:
         # PyBullet cannot put hull vertices into a compound shape: one hull around all parts
         warn(f"{path}: {len(types)} colliders with a mesh among them simulated as one convex hull")
         merged = np.vstack([(d - com) @ m_principal * mpu if k == "hull" else
                             ((d[0] - com) @ m_principal * mpu)[None] for k, d in parts])
-        shrunk, m = _shrink(merged, margin)
+        shrunk, used_margin = _shrink(merged, margin)
         types, kw = [pb.GEOM_MESH], dict(kw, vertices=[shrunk.tolist()], collisionFramePositions=[[0, 0, 0]],
                                          collisionFrameOrientations=[[0, 0, 0, 1]])
-    shape = _shape(pb, types, kw, client)
+        shape = _shape(pb, types, kw, client)
+    else:
+        shape = _shape(pb, types, kw, client)
     base_pos = (p_body + m_body @ com) * mpu
     q_principal = _quat_xyzw(m_principal)
     q_base = q_principal if m_body is _IDENTITY else _quat_xyzw(m_body @ m_principal)
     body_id = pb.createMultiBody(
         baseMass=float(mass * kpu) if dynamic else 0.0, baseCollisionShapeIndex=shape,
         basePosition=base_pos.tolist(), baseOrientation=q_base.tolist(),
-        useMaximalCoordinates=maximal, physicsClientId=client,
+        # measured: a maximal-coordinate body's compound children keep PyBullet's default 1 mm
+        # margin whatever changeDynamics sets (0.8 mm initial overlaps); as a multibody base they
+        # take it
+        useMaximalCoordinates=maximal and not compound, physicsClientId=client,
     )
     inertia_si = np.array(diag, float) * kpu * mpu**2
     # the mass goes with the inertia: with maximal coordinates PyBullet zeroes a mass left out here
@@ -447,7 +553,7 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
             pb.changeDynamics(body_id, -1, activationState=pb.ACTIVATION_STATE_SLEEP, physicsClientId=client)
     q = q_principal
     return Body(path, body_id, float(mass * kpu) if dynamic else 0.0, inertia_si, com * mpu, q, dynamic,
-                half_size=extent, bounds=np.array([lo, hi]))
+                half_size=extent, bounds=np.array([lo, hi]), shapes=len(types))
 
 
 def _shape(pb, types, kw, client):

@@ -1,0 +1,202 @@
+"""Fracture of closed non-convex meshes: tiling, islands, decomposition colliders, stages, physics."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+
+import usdfracture as uf
+from usdfracture.collision import hull_excess
+from sources import (holed_block_mesh, l_block_mesh, mesh_stage, shipped_scan_path, torus_mesh,
+                     two_bodies_mesh)
+from usdcheck import assert_stage_ok
+
+MESHES = {"torus": torus_mesh, "l_block": l_block_mesh, "holed": holed_block_mesh, "two_bodies": two_bodies_mesh,
+          "bunny": lambda: trimesh.load(shipped_scan_path(), force="mesh")}
+
+
+@pytest.fixture(scope="module", params=sorted(MESHES))
+def fractured(request):
+    mesh = MESHES[request.param]()
+    return request.param, mesh, uf.fracture(mesh, 30, seed=1)
+
+
+def _shard_mesh(shard):
+    return trimesh.Trimesh(shard.points, shard.face_indices.reshape(-1, 3), process=False)
+
+
+def test_shard_volumes_sum_to_the_mesh_and_match_trimesh(fractured):
+    name, mesh, fr = fractured
+    assert isinstance(fr, uf.ClippedFracture)
+    assert abs(fr.volume - mesh.volume) <= 1e-9 * mesh.volume
+    for s in fr.shards:
+        m = _shard_mesh(s)
+        assert m.is_watertight and m.is_winding_consistent, f"{name} shard {s.index} is not a closed manifold"
+        assert m.volume > 0
+        assert abs(m.volume - s.volume) <= 1e-9 * mesh.volume
+        assert np.allclose(m.center_mass, s.center_of_mass, atol=1e-9 * fr.solid.scale)
+        assert np.allclose(m.moment_inertia, s.inertia, atol=1e-9 * np.abs(s.inertia).max())
+
+
+def test_points_lie_in_exactly_one_shard_inside_and_none_outside(fractured):
+    name, mesh, fr = fractured
+    rng = np.random.default_rng(0)
+    lo, hi = mesh.bounds
+    x = rng.uniform(lo, hi, (300, 3))
+    inside = fr.solid.contains(x)
+    count = np.zeros(len(x), int)
+    for s in fr.shards:
+        box_lo, box_hi = s.points.min(0), s.points.max(0)
+        near = np.flatnonzero(np.all((x >= box_lo) & (x <= box_hi), axis=1))
+        if len(near):
+            solid = uf.MeshSolid(s.points, s.face_indices.reshape(-1, 3), s.volume)
+            count[near[solid.contains(x[near])]] += 1
+    assert np.all(count[inside] == 1), f"{name}: {np.sum(count[inside] != 1)} inside points not in exactly one shard"
+    assert np.all(count[~inside] == 0)
+
+
+def test_cut_faces_of_neighbours_coincide(fractured):
+    """Every cut triangle names its neighbour; both sides cover the same area with the same
+    vertices (shared, not merely close), and neighbourhood is symmetric."""
+    name, mesh, fr = fractured
+    inc = fr._incidence
+    tris = inc["verts"].reshape(-1, 3)
+    v = fr.vertices
+    area = 0.5 * np.linalg.norm(np.cross(v[tris[:, 1]] - v[tris[:, 0]], v[tris[:, 2]] - v[tris[:, 0]]), axis=1)
+    cut = inc["neighbor"] >= 0
+    pair_area = {}
+    pair_verts = {}
+    for t in np.flatnonzero(cut):
+        key = (int(inc["cell"][t]), int(inc["neighbor"][t]))
+        pair_area[key] = pair_area.get(key, 0.0) + area[t]
+        pair_verts.setdefault(key, set()).update(tris[t].tolist())
+    for (a, b), s in pair_area.items():
+        assert (b, a) in pair_area, f"{name}: shard {a} cuts against {b} but not back"
+        assert abs(s - pair_area[(b, a)]) <= 1e-9 * fr.solid.scale**2
+        # the outline of the shared face is made of the same vertices on both sides
+        assert len(pair_verts[(a, b)] & pair_verts[(b, a)]) >= 3
+    assert np.all(inc["surface_id"][~cut] >= 0) and np.all(inc["surface_id"][cut] == -1)
+
+
+def test_decomposition_hulls_cover_the_shard_and_stay_in_its_cell(fractured):
+    name, mesh, fr = fractured
+    sites = fr.sites
+    scale = fr.solid.scale
+    excesses = []
+    for s in fr.shards:
+        hulls = s.collision_hulls
+        if s.convex:
+            assert len(hulls) == 1
+            continue
+        excess = hull_excess(s.points, s.face_indices.reshape(-1, 3), hulls)
+        excesses.append(excess)
+        # each piece is within 5 % of its hull unless the split depth ran out first
+        assert -1e-9 <= excess <= 0.25, f"{name} shard {s.index}: hull excess {excess}"
+        pts = np.vstack(hulls)
+        d = np.linalg.norm(pts[:, None, :] - sites[None], axis=2)
+        own = d[:, s.cell]
+        assert np.all(own <= d.min(axis=1) + 1e-9 * scale), "a collider hull reaches into another cell"
+    if excesses:
+        assert np.median(excesses) <= 0.05
+
+
+def test_a_cell_spanning_two_bodies_gives_two_shards():
+    mesh = two_bodies_mesh()
+    fr = uf.fracture(mesh, sites=[[0.0, 0.0, 0.0]])
+    assert len(fr) == 2
+    assert [s.cell for s in fr.shards] == [0, 0]
+    assert abs(fr.volume - mesh.volume) <= 1e-9 * mesh.volume
+    assert all(len(s.neighbors) == 0 for s in fr.shards)
+
+
+def test_sites_outside_the_mesh_are_refused():
+    with pytest.raises(uf.InputError, match="outside the mesh"):
+        uf.fracture(torus_mesh(), sites=[[1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])  # the second is in the hole
+
+
+@pytest.mark.parametrize("name", ["torus", "l_block", "holed", "two_bodies"])
+def test_built_stage_passes_validators_parser_and_stagecheck(tmp_path, name):
+    from pxr import Usd
+
+    src = mesh_stage(tmp_path / f"{name}.usda", MESHES[name]())
+    out = str(tmp_path / f"{name}.fractured.usda")
+    summary = uf.build(str(src), 40, out=out)
+    assert_stage_ok(out, summary["shards"], convex=False)
+    stage = Usd.Stage.Open(out)
+    decomposed = 0
+    for prim in stage.GetPrimAtPath(summary["root"]).GetChildren():
+        if prim.GetTypeName() != "Mesh":
+            continue
+        approx = prim.GetAttribute("physics:approximation").Get()
+        counts = prim.GetAttribute("fracture:hulls:counts").Get()
+        if approx == "convexDecomposition":
+            decomposed += 1
+            assert prim.HasAPI("FractureHullsAPI") and len(counts) >= 1
+            assert sum(counts) == len(prim.GetAttribute("fracture:hulls:points").Get())
+        else:
+            assert counts is None
+    if name in ("torus", "two_bodies"):  # curved concave surfaces leave non-convex shards
+        assert decomposed > 0
+
+
+def test_scanned_mesh_file_builds_and_is_deterministic(tmp_path):
+    a, b = str(tmp_path / "a.usda"), str(tmp_path / "b.usda")
+    summary = uf.build(shipped_scan_path(), 30, out=a, seed=3)
+    uf.build(shipped_scan_path(), 30, out=b, seed=3)
+    assert open(a, "rb").read() == open(b, "rb").read()
+    assert_stage_ok(a, summary["shards"], convex=False)
+    assert summary["shards"] >= 30
+
+
+def test_repair_closes_a_mesh_with_a_hole_and_says_so(tmp_path):
+    box = trimesh.creation.box()
+    box.faces = box.faces[:-1]  # one triangle missing
+    src = mesh_stage(tmp_path / "holey.usda", box)
+    with pytest.raises(uf.InputError, match=r"not closed \(3 edges.*--repair may fix it"):
+        uf.build(str(src), 5, out=str(tmp_path / "o.usda"))
+    summary = uf.build(str(src), 5, out=str(tmp_path / "o.usda"), repair=True)
+    assert any("filled holes" in c for c in summary["repairs"])
+    assert abs(summary["volume"] - 1.0) < 1e-6
+
+
+@pytest.mark.parametrize("name", ["l_block", "holed"])
+def test_non_convex_assets_pass_verify(tmp_path, name):
+    pytest.importorskip("pybullet")
+    from usdfracture.bullet.verify import verify
+
+    src = mesh_stage(tmp_path / f"{name}.usda", MESHES[name]())
+    out = str(tmp_path / f"{name}.fractured.usda")
+    uf.build(str(src), 40, out=out)
+    report = verify(out)
+    assert report["ok"], [c for c in report["checks"] if not c["ok"]]
+
+
+def test_decomposed_shards_load_as_compounds_that_start_touching(tmp_path):
+    """A torus: the stored hulls become one PyBullet compound per shard, and no two bodies start
+    interpenetrated (margin-shrunk hulls; compounds as multibody bases, see loader)."""
+    pytest.importorskip("pybullet")
+    from pxr import Usd
+
+    from usdfracture.bullet import load
+    from usdfracture.bullet.quiet import pybullet
+    from usdfracture.bullet.verify import verify
+
+    src = mesh_stage(tmp_path / "torus.usda", torus_mesh())
+    out = str(tmp_path / "torus.fractured.usda")
+    uf.build(str(src), 30, out=out)
+    stage = Usd.Stage.Open(out)
+    pb = pybullet()
+    client = pb.connect(pb.DIRECT)
+    try:
+        scene = load(stage, client)
+        compounds = 0
+        for path, body in scene.bodies.items():
+            counts = stage.GetPrimAtPath(path).GetAttribute("fracture:hulls:counts").Get()
+            assert body.shapes == (len(counts) if counts is not None else 1)
+            compounds += body.shapes > 1
+        assert compounds > 0
+    finally:
+        pb.disconnect(client)
+    report = {c["name"]: c for c in verify(out)["checks"]}
+    assert report["initial interpenetration m"]["ok"] and report["zero-g drift m"]["ok"]
+    assert report["finite"]["ok"] and report["drop energy gain J"]["ok"]

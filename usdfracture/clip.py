@@ -1,0 +1,196 @@
+"""Voronoi cells intersected with a closed mesh (manifold3d): any genus, several bodies.
+
+The cells come from the exact convex path (``voronoi_cells`` in a box a little larger than the
+mesh); each cell is intersected with the mesh by one manifold3d boolean, and a cell that cuts the
+mesh into separate pieces gives one shard per piece. Every triangle keeps a face id through the
+boolean: below the mesh's triangle count it is the source triangle it lies in, above it the cell
+face (of the cell complex) it lies on, which names the neighbour across it. Vertices that
+coincide to ``MERGE_TOL`` of the model size are then merged into one shared array, so neighbours
+store the same numbers on their common cut faces.
+"""
+from __future__ import annotations
+
+from functools import cached_property
+
+import numpy as np
+
+from .errors import FractureError, InputError
+from .mass import fan_triangles
+from .shards import SOURCE_SURFACE, Fracture, ShardSet
+from .solids import Box, MeshSolid, barycentric
+from .voronoi import voronoi_cells
+
+MERGE_TOL = 1e-12  #: vertices closer than this (relative to the model size) are one vertex
+CONVEX_TOL = 1e-6  #: a shard is convex when no vertex lies this far (relative) above a face plane
+
+
+class ClippedFracture(ShardSet):
+    """Shards of a closed mesh: the pieces of each Voronoi cell inside it.
+
+    vertices: (nv, 3) float64 shared by all shards; cell_of_shard: (n,) the site of each shard.
+    Faces are triangles; ``_incidence["surface_id"]`` is the source triangle of each surface face.
+    """
+
+    def __init__(self, solid: MeshSolid, sites: np.ndarray, vertices: np.ndarray, cell_of_shard: np.ndarray,
+                 incidence: dict, *, density: float = 1.0, seed=None, method: str = "given",
+                 boolean_seconds: float = 0.0):
+        self.solid = solid
+        self.sites = sites
+        self.vertices = vertices
+        self.cell_of_shard = cell_of_shard
+        self._incidence = incidence
+        self.density = float(density)
+        self.seed = seed
+        self.method = method
+        self.boolean_seconds = boolean_seconds
+        self._hulls: dict = {}
+
+    @cached_property
+    def convex(self) -> np.ndarray:
+        """(n,) bool: no shard vertex lies more than ``CONVEX_TOL`` of the model size above any
+        of the shard's face planes, tested on the points as stored (rounded to float32): a thin
+        triangle's plane tilts with that rounding, and a reader sees only the stored points."""
+        tol = CONVEX_TOL * self.solid.scale
+        stored = self.vertices.astype(np.float32).astype(np.float64)
+        return np.array([shard_is_convex(stored[s.global_vertex_ids], _triangles(s), tol) for s in self.shards],
+                        dtype=bool)
+
+    def collision_hulls(self, i: int) -> list:
+        """Convex pieces of shard ``i`` (each (k, 3) hull points); see ``collision.convex_pieces``."""
+        if self.convex[i]:
+            return [self.shards[i].points]
+        if i not in self._hulls:
+            from .collision import convex_pieces
+
+            s = self.shards[i]
+            self._hulls[i] = convex_pieces(s.points, _triangles(s))
+        return self._hulls[i]
+
+
+def _triangles(shard) -> np.ndarray:
+    return shard.face_indices.reshape(-1, 3)
+
+
+def shard_is_convex(points: np.ndarray, triangles: np.ndarray, tol: float) -> bool:
+    """Whether the closed triangle mesh (points (k, 3), triangles (t, 3)) is convex: every point
+    lies at most ``tol`` above every triangle's plane."""
+    a, b, c = points[triangles[:, 0]], points[triangles[:, 1]], points[triangles[:, 2]]
+    n = np.cross(b - a, c - a)
+    length = np.linalg.norm(n, axis=1)
+    keep = length > 0
+    n = n[keep] / length[keep, None]
+    height = points @ n.T - np.einsum("ij,ij->i", n, a[keep])
+    return bool(height.max(initial=-np.inf) <= tol)
+
+
+def check_sites_inside(solid: MeshSolid, sites: np.ndarray) -> None:
+    """Raise ``InputError`` if any site is outside the mesh."""
+    outside = np.flatnonzero(~solid.contains(sites))
+    if len(outside):
+        raise InputError(f"{len(outside)} of {len(sites)} sites lie outside the mesh (first: site {outside[0]} at "
+                         f"{np.round(sites[outside[0]], 6).tolist()}); every site must be inside the solid")
+
+
+def clip_fracture(solid: MeshSolid, sites: np.ndarray, *, density: float = 1.0, seed=None,
+                  method: str = "given") -> ClippedFracture:
+    """Voronoi shards of ``sites`` (n, 3), all inside the closed mesh ``solid``."""
+    import time
+
+    check_sites_inside(solid, sites)
+    lo, hi = solid.bounds
+    pad = 1e-3 * solid.scale
+    box = Box(hi - lo + 2 * pad, (hi + lo) / 2)
+    cells = Fracture(box, sites, voronoi_cells(sites, box))
+    t0 = time.perf_counter()
+    pieces = _cut_cells(solid, cells)
+    boolean_seconds = time.perf_counter() - t0
+    if not pieces:
+        raise FractureError("no piece of any cell lies inside the mesh")
+    vertices, cell_of_shard, incidence = _assemble(solid, cells, pieces)
+    return ClippedFracture(solid, sites, vertices, cell_of_shard, incidence, density=density, seed=seed,
+                           method=method, boolean_seconds=boolean_seconds)
+
+
+def _cut_cells(solid: MeshSolid, cells: Fracture) -> list:
+    """[(cell, points (k, 3), triangles (t, 3), face_id (t,))] for every piece of every cell inside
+    the mesh, cells in order, the pieces of a cell by decreasing volume."""
+    import manifold3d
+
+    n_src = len(solid.triangles)
+    mesh = solid.manifold
+    inc = cells._incidence
+    tris, tri_inc = fan_triangles(inc["offsets"], inc["verts"])
+    tri_cell = inc["cell"][tri_inc]
+    tri_face = inc["face"][tri_inc]
+    tri_start = np.searchsorted(tri_cell, np.arange(len(cells) + 1))
+    pieces = []
+    for i in range(len(cells)):
+        t = tris[tri_start[i] : tri_start[i + 1]]
+        used, local = np.unique(t, return_inverse=True)
+        cell_mesh = manifold3d.Mesh64(
+            vert_properties=np.array(cells.vertices[used], order="C"),
+            tri_verts=local.reshape(-1, 3).astype(np.uint64),
+            face_id=(n_src + tri_face[tri_start[i] : tri_start[i + 1]]).astype(np.uint64),
+        )
+        inside = mesh ^ manifold3d.Manifold(cell_mesh)
+        if inside.is_empty():
+            continue
+        parts = sorted(inside.decompose(), key=lambda m: -m.volume())
+        for part in parts:
+            out = part.to_mesh64()
+            pieces.append((i, np.asarray(out.vert_properties, dtype=np.float64)[:, :3],
+                           np.asarray(out.tri_verts, dtype=np.int64), np.asarray(out.face_id, dtype=np.int64)))
+    return pieces
+
+
+def _assemble(solid: MeshSolid, cells: Fracture, pieces: list):
+    """Shared vertices, the cell of each shard and the incidence arrays of ``ShardSet``."""
+    n_src = len(solid.triangles)
+    cell_of_shard = np.array([p[0] for p in pieces], dtype=np.int64)
+    counts = np.array([len(p[1]) for p in pieces])
+    base = np.r_[0, np.cumsum(counts)]
+    points = np.vstack([p[1] for p in pieces])
+    tris = np.vstack([p[2] + base[k] for k, p in enumerate(pieces)])
+    face_id = np.concatenate([p[3] for p in pieces])
+    tri_shard = np.repeat(np.arange(len(pieces)), [len(p[2]) for p in pieces])
+    # one vertex for points that coincide to MERGE_TOL (the two sides of a cut face)
+    key = np.round(points / (MERGE_TOL * solid.scale)).astype(np.int64)
+    _, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    vertices = points[first]
+    tris = inverse.reshape(-1)[tris]
+    ok = (tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
+    tris, face_id, tri_shard = tris[ok], face_id[ok], tri_shard[ok]
+    neighbor = _neighbors(cells, cell_of_shard, vertices, tris, face_id - n_src, tri_shard)
+    neighbor[face_id < n_src] = SOURCE_SURFACE
+    return vertices, cell_of_shard, dict(
+        cell=tri_shard, neighbor=neighbor, surface_id=np.where(face_id < n_src, face_id, -1),
+        offsets=np.arange(0, 3 * len(tris) + 1, 3, dtype=np.int64), verts=tris.reshape(-1),
+        shard_start=np.searchsorted(tri_shard, np.arange(len(pieces) + 1)),
+    )
+
+
+def _neighbors(cells: Fracture, cell_of_shard, vertices, tris, cell_face, tri_shard) -> np.ndarray:
+    """(t,) the shard across each cut triangle (``cell_face`` >= 0: its face in the cell complex).
+
+    The cell across is known from the complex; when that cell left several pieces, the piece
+    whose triangles on the same face contain this triangle's centroid is the neighbour."""
+    neighbor = np.full(len(tris), SOURCE_SURFACE, dtype=np.int64)
+    cut = np.flatnonzero(cell_face >= 0)
+    fc = cells.complex.face_cells[cell_face[cut]]
+    own = cell_of_shard[tri_shard[cut]]
+    other = np.where(fc[:, 0] == own, fc[:, 1], fc[:, 0])
+    pieces_of = np.searchsorted(cell_of_shard, np.arange(len(cells) + 1))  # shards are sorted by cell
+    n_pieces = np.diff(pieces_of)[other]
+    single = n_pieces == 1
+    neighbor[cut[single]] = pieces_of[other[single]]
+    if np.any(n_pieces == 0):
+        raise FractureError("internal error: a cut face borders a cell with no piece inside the mesh")
+    centroid = vertices[tris].mean(axis=1)
+    for k in np.flatnonzero(~single):
+        t = cut[k]
+        lo, hi = pieces_of[other[k]], pieces_of[other[k] + 1]
+        cand = np.flatnonzero((cell_face == cell_face[t]) & (tri_shard >= lo) & (tri_shard < hi))
+        corners = vertices[tris[cand]]
+        score = barycentric(centroid[t], corners[:, 0], corners[:, 1], corners[:, 2]).min(axis=1)
+        neighbor[t] = tri_shard[cand[np.argmax(score)]]
+    return neighbor

@@ -154,11 +154,11 @@ def test_warnings_name_what_cannot_be_modelled(tmp_path):
     s = stage(tmp_path / "joint.usda")
     a = body(s, "/World/A", translate=(0, 0, 1))
     b = body(s, "/World/B", translate=(0, 0, 2))
-    joint = UsdPhysics.FixedJoint.Define(s, "/World/Glue")
+    joint = UsdPhysics.RevoluteJoint.Define(s, "/World/Hinge")  # only fixed joints are simulated
     joint.CreateBody0Rel().SetTargets([a.GetPath()])
     joint.CreateBody1Rel().SetTargets([b.GetPath()])
     s.Save()
-    with pytest.warns(LoaderWarning, match="/World/Glue"):
+    with pytest.warns(LoaderWarning, match="/World/Hinge"):
         load(str(tmp_path / "joint.usda"))
 
 

@@ -54,7 +54,7 @@ def test_simulate_bakes_a_shatter_that_settles(tmp_path):
     from pxr import Usd, UsdGeom
 
     src = tmp_path / "c.usda"
-    uf.build(EXAMPLE, 30, out=str(src), seed=3)
+    uf.build(EXAMPLE, 30, out=str(src), seed=3, glue=False)  # loose shards scatter
     baked = tmp_path / "baked.usda"
     args = [sys.executable, "-m", "usdfracture", "simulate", str(src), "-o", str(baked), "--seconds", "4",
             "--impact", "0,0,0.6", "--impact-velocity=-15,0,-2", "--impact-mass", "50", "-q"]  # 50 kg: a clear hit

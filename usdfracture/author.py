@@ -101,13 +101,17 @@ def shard_arrays(fr: ShardSet, source: Source):
         slot_normal[surface_slot] = source.surface_normals(
             v64[inc["verts"][surface_slot]], slot_normal[surface_slot], inc["surface_id"][slot_inc[surface_slot]]
         )
-    # box-projected texture coordinates: drop the normal's dominant axis, scale by the solid's size
+    # cut faces: box-projected texture coordinates (drop the normal's dominant axis, scale by the
+    # solid's size); source faces keep the source's own where it has them
     lo, hi = fr.solid.bounds
     size = float(np.max(hi - lo))
     axis = np.argmax(np.abs(face_normal), axis=1)[slot_inc]
     uv_axes = np.array([[1, 2], [0, 2], [0, 1]])[axis]
     local = (v64[inc["verts"]] - lo) / size
     st = np.take_along_axis(local, uv_axes, axis=1)
+    if source.has_st and surface_slot.any():  # the source's own texture coordinates on its surface
+        st[surface_slot] = source.surface_st(v64[inc["verts"][surface_slot]],
+                                             inc["surface_id"][slot_inc[surface_slot]])
     vol, com, inertia = fr.mass_properties(stored)
     return dict(points32=v32, slot_normal=slot_normal.astype(np.float32), st=st.astype(np.float32),
                 is_cut=is_cut, volume=vol, com=com, inertia_unit=inertia)
@@ -115,8 +119,11 @@ def shard_arrays(fr: ShardSet, source: Source):
 
 def write_stage(source: Source, fr: ShardSet, out: str, *, density_si: float | None = None,
                 flatten: bool = False, interior_material: str | None = None, root_name: str | None = None,
-                progress=None) -> dict:
-    """Write the fractured stage to ``out`` (.usda/.usdc/.usdz) and return a summary dict."""
+                bonds=None, strength_si: float | None = None, progress=None) -> dict:
+    """Write the fractured stage to ``out`` (.usda/.usdc/.usdz) and return a summary dict.
+
+    bonds: a ``bonds.Bonds`` to glue the shards with (``PhysicsFixedJoint`` per bond), breaking
+    at ``strength_si`` (Pa) over each bond's area; None writes loose shards."""
     from pxr import Sdf
 
     check_output_path(source.path, out)
@@ -149,6 +156,8 @@ def write_stage(source: Source, fr: ShardSet, out: str, *, density_si: float | N
         if not interior_material:
             _author_interior_material(layer, interior)
         _author_shards(layer, source, fr, root, density, arrays, interior, progress)
+        if bonds is not None and len(bonds):
+            _author_bonds(layer, source, root, len(fr), bonds, strength_si)
     save_layer(layer, out, self_contained)
     return dict(out=out, shards=len(fr), volume=float(arrays["volume"].sum()), density=density,
                 mass=float(arrays["volume"].sum() * density), root=str(root))
@@ -292,7 +301,6 @@ def _author_shards(layer, source: Source, fr: ShardSet, root, density: float, ar
     vec3 = Vt.Vec3fArray.FromNumpy
     ints = Vt.IntArray.FromNumpy
     n = len(fr)
-    width = max(4, len(str(n - 1)))
 
     def attr(spec, name, type_name, value, variability=Sdf.VariabilityVarying):
         AttributeSpec(spec, name, type_name, variability).default = value
@@ -304,7 +312,7 @@ def _author_shards(layer, source: Source, fr: ShardSet, root, density: float, ar
         f0, f1 = shard_start[i], shard_start[i + 1]
         s0, s1 = offsets[f0], offsets[f1]
         pts = points[point_start[i] : point_start[i + 1]]
-        spec = PrimSpec(root_spec, f"Shard_{i:0{width}d}", Sdf.SpecifierDef, "Mesh")
+        spec = PrimSpec(root_spec, shard_name(i, n), Sdf.SpecifierDef, "Mesh")
         spec.SetInfo("apiSchemas", api_list)
         attr(spec, "points", T.Point3fArray, vec3(pts))
         attr(spec, "faceVertexCounts", T.IntArray, ints(counts[f0:f1]))
@@ -341,6 +349,49 @@ def _author_shards(layer, source: Source, fr: ShardSet, root, density: float, ar
             _author_subsets(spec, is_cut[f0:f1], interior, surface_material)
         if progress is not None:
             progress(i + 1, n)
+
+
+def shard_name(i: int, n: int) -> str:
+    """``Shard_0007``: zero-padded to at least 4 digits, to the width of the largest index."""
+    return f"Shard_{i:0{max(4, len(str(n - 1)))}d}"
+
+
+def _author_bonds(layer, source: Source, root, n_shards: int, bonds, strength_si: float) -> None:
+    """A ``Bonds`` scope under the fracture root: the bond table (``FractureBondsAPI``) and one
+    ``PhysicsFixedJoint`` per bond, at the shared face's centroid in both bodies' frames (the
+    shards have no transform of their own, so both are the centroid), with breakForce and
+    breakTorque converted to stage units (F_stage = F_N / (kilogramsPerUnit * metersPerUnit))."""
+    from pxr import Gf, Sdf, Vt
+
+    if not np.isfinite(strength_si) or strength_si <= 0:
+        raise InputError(f"--strength must be a positive number of pascals, got {strength_si}")
+    T = Sdf.ValueTypeNames
+    strength = strength_si * source.meters_per_unit / source.kilograms_per_unit  # stage pressure units
+    force = bonds.break_force(strength).tolist()
+    torque = bonds.break_torque(strength).tolist()
+    scope = Sdf.PrimSpec(layer.GetPrimAtPath(root), "Bonds", Sdf.SpecifierDef, "Scope")
+    _api_schemas(scope, ["FractureBondsAPI"])
+    _attr(scope, "fracture:bonds:shards", T.Int2Array, Vt.Vec2iArray.FromNumpy(bonds.pairs.astype(np.int32)))
+    _attr(scope, "fracture:bonds:area", T.FloatArray, Vt.FloatArray.FromNumpy(bonds.area.astype(np.float32)))
+    _attr(scope, "fracture:bonds:centroid", T.Point3fArray, Vt.Vec3fArray.FromNumpy(bonds.centroid.astype(np.float32)))
+    _attr(scope, "fracture:bonds:normal", T.Normal3fArray, Vt.Vec3fArray.FromNumpy(bonds.normal.astype(np.float32)))
+    _attr(scope, "fracture:bonds:strength", T.Double, float(strength_si))
+    _attr(scope, "fracture:bonds:width", T.Float, float(bonds.width))
+    shard_paths = [root.AppendChild(shard_name(i, n_shards)) for i in range(n_shards)]
+    centroid = bonds.centroid.tolist()
+    width = max(5, len(str(len(bonds) - 1)))
+    AttributeSpec, RelationshipSpec, PrimSpec = Sdf.AttributeSpec, Sdf.RelationshipSpec, Sdf.PrimSpec
+    uniform = Sdf.VariabilityUniform
+    for k, (a, b) in enumerate(bonds.pairs.tolist()):
+        spec = PrimSpec(scope, f"Bond_{k:0{width}d}", Sdf.SpecifierDef, "PhysicsFixedJoint")
+        RelationshipSpec(spec, "physics:body0", False).targetPathList.explicitItems = [shard_paths[a]]
+        RelationshipSpec(spec, "physics:body1", False).targetPathList.explicitItems = [shard_paths[b]]
+        at = Gf.Vec3f(*centroid[k])
+        AttributeSpec(spec, "physics:localPos0", T.Point3f).default = at
+        AttributeSpec(spec, "physics:localPos1", T.Point3f).default = at
+        AttributeSpec(spec, "physics:breakForce", T.Float).default = force[k]
+        AttributeSpec(spec, "physics:breakTorque", T.Float).default = torque[k]
+        AttributeSpec(spec, "physics:excludeFromArticulation", T.Bool, uniform).default = True
 
 
 def _author_subsets(spec, cut: np.ndarray, interior, surface_material) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 import numpy as np
 
 from .author import check_output_path, default_output_path, write_stage
+from .bonds import DEFAULT_STRENGTH_PA, find_bonds
 from .errors import InputError
 from .fracture import fracture
 from .source import load_source
@@ -12,7 +13,7 @@ from .source import load_source
 def build(src: str, n: int = 50, *, out: str | None = None, seed: int = 0, prim: str | None = None,
           sites=None, method: str = "uniform", impact=None, density: float | None = None,
           flatten: bool = False, resolution: int = 48, interior_material: str | None = None,
-          repair: bool = False, progress=None) -> dict:
+          repair: bool = False, glue: bool = True, strength: float | None = None, progress=None) -> dict:
     """Fracture the solid in ``src`` into ``n`` shards and write the stage to ``out``.
 
     src: a USD layer or a mesh file; prim: the solid prim (default: the only one).
@@ -20,6 +21,9 @@ def build(src: str, n: int = 50, *, out: str | None = None, seed: int = 0, prim:
     density: kg/m^3; default the source's MassAPI or physics material density, else 1000.
     out: default ``<src stem>.fractured.usda`` next to the source.
     repair: try to close and re-orient a source Mesh that is not a closed solid.
+    glue: bond every pair of shards that share a cut face (``PhysicsFixedJoint`` per bond) so the
+    asset stands as one object until something breaks it; strength: the bonds' strength in Pa
+    (default ``bonds.DEFAULT_STRENGTH_PA``).
     Returns a summary: output path, shard count, total volume and mass (stage units), and
     ``repairs``, what ``repair`` changed.
     """
@@ -32,9 +36,14 @@ def build(src: str, n: int = 50, *, out: str | None = None, seed: int = 0, prim:
             raise InputError(f"--impact {impact.tolist()}: the point is not inside or on the solid")
     fr = fracture(source.solid, None if sites is not None else n, seed=seed, sites=sites, method=method,
                   impact=impact)
+    if strength is not None and not glue:
+        raise InputError("--strength only applies with glue; drop --no-glue or --strength")
+    bonds = find_bonds(fr) if glue else None
     summary = write_stage(source, fr, out, density_si=density, flatten=flatten,
-                          interior_material=interior_material, progress=progress)
+                          interior_material=interior_material, bonds=bonds,
+                          strength_si=DEFAULT_STRENGTH_PA if strength is None else float(strength), progress=progress)
     summary["source_volume"] = float(source.solid.volume)
     summary["chord_error"] = float(source.chord_error)
     summary["repairs"] = list(source.repairs)
+    summary["bonds"] = len(bonds) if bonds is not None else 0
     return summary

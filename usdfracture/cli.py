@@ -65,6 +65,10 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--density", type=float, metavar="KG_M3",
                    help="density in kg/m^3 (default: the source's, else 1000)")
     b.add_argument("--flatten", action="store_true", help="write one self-contained layer")
+    b.add_argument("--glue", action=argparse.BooleanOptionalAction, default=True,
+                   help="bond shards that share a face with breakable PhysicsFixedJoints (default: on)")
+    b.add_argument("--strength", type=float, metavar="PA",
+                   help="bond strength in pascals: breakForce = strength x face area (default 3e5)")
     b.add_argument("--repair", action="store_true",
                    help="try to close and re-orient a source mesh that is not a closed solid, and say what changed")
     b.add_argument("--resolution", type=int, default=48,
@@ -124,14 +128,16 @@ def _cmd_build(args) -> int:
     summary = build(
         args.src, args.n, out=args.out, seed=args.seed, prim=args.prim, method=args.sites, impact=impact,
         density=args.density, flatten=args.flatten, resolution=args.resolution,
-        interior_material=args.interior_material, repair=args.repair, progress=_progress(not args.quiet),
+        interior_material=args.interior_material, repair=args.repair, glue=args.glue, strength=args.strength,
+        progress=_progress(not args.quiet),
     )
     for change in summary["repairs"]:
         print(f"repaired {change}", file=sys.stderr)
     if not args.quiet:
         print(
             f"wrote {summary['out']}: {summary['shards']} shards under {summary['root']}, "
-            f"volume {summary['volume']:.6g} (source {summary['source_volume']:.6g}), mass {summary['mass']:.6g}"
+            f"volume {summary['volume']:.6g} (source {summary['source_volume']:.6g}), mass {summary['mass']:.6g}, "
+            f"{summary['bonds']} bonds"
         )
     return 0
 

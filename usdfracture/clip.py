@@ -93,10 +93,12 @@ def check_sites_inside(solid: MeshSolid, sites: np.ndarray) -> None:
 
 def clip_fracture(solid: MeshSolid, sites: np.ndarray, *, density: float = 1.0, seed=None,
                   method: str = "given") -> ClippedFracture:
-    """Voronoi shards of ``sites`` (n, 3), all inside the closed mesh ``solid``."""
+    """Voronoi shards of ``sites`` (n, 3), all inside the closed mesh ``solid`` (checked for given
+    sites; generated ones are drawn inside)."""
     import time
 
-    check_sites_inside(solid, sites)
+    if method == "given":
+        check_sites_inside(solid, sites)
     lo, hi = solid.bounds
     pad = 1e-3 * solid.scale
     box = Box(hi - lo + 2 * pad, (hi + lo) / 2)

@@ -57,6 +57,16 @@ class Source:
     has_rigid_body: bool = False
     repairs: list = field(default_factory=list)
     _normal_fn: object = field(default=None, repr=False)
+    _st_fn: object = field(default=None, repr=False)
+
+    @property
+    def has_st(self) -> bool:
+        """Whether the source surface carries texture coordinates (``surface_st``)."""
+        return self._st_fn is not None
+
+    def surface_st(self, points: np.ndarray, surface_ids: np.ndarray) -> np.ndarray:
+        """(n, 2) the source's texture coordinates at points (n, 3) on surfaces ``surface_ids``."""
+        return self._st_fn(points, surface_ids)
 
     def surface_normals(self, points: np.ndarray, face_normals: np.ndarray, planes: np.ndarray) -> np.ndarray:
         """(n, 3) shading normals at points (n, 3) on the source surface, each on surface ``planes``
@@ -106,7 +116,7 @@ def open_usd(path: str):
 
 def _load_mesh_file(path: str, prim: str | None, resolution: int, repair: bool) -> Source:
     import trimesh
-    from pxr import Usd, UsdGeom, UsdPhysics, Vt
+    from pxr import Sdf, Usd, UsdGeom, UsdPhysics, Vt
 
     try:
         mesh = trimesh.load(path, force="mesh", process=True)
@@ -129,6 +139,10 @@ def _load_mesh_file(path: str, prim: str | None, resolution: int, repair: bool) 
     m.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(mesh.faces), 3, np.int32)))
     m.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(np.asarray(mesh.faces, np.int32).reshape(-1)))
     m.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+    uv = getattr(mesh.visual, "uv", None)
+    if uv is not None and len(uv) == len(mesh.vertices):
+        UsdGeom.PrimvarsAPI(m).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.vertex).Set(
+            Vt.Vec2fArray.FromNumpy(np.asarray(uv, np.float32)))
     lo, hi = mesh.bounds
     m.CreateExtentAttr([tuple(map(float, lo)), tuple(map(float, hi))])
     src = _source_from_stage(stage, path, f"/World/{name}", resolution, repair)
@@ -195,7 +209,7 @@ def _source_from_stage(stage, path: str, prim_path: str | None, resolution: int,
     mesh = mesh.copy()
     mesh.vertices = np.asarray(mesh.vertices) @ lin + shift
     if np.linalg.det(lin) < 0:
-        mesh.invert()
+        _invert(mesh)
     try:
         solid = solid_from_trimesh(mesh)
     except InputError as e:
@@ -208,13 +222,15 @@ def _source_from_stage(stage, path: str, prim_path: str | None, resolution: int,
         n = normal_fn(local) @ np.linalg.inv(lin).T
         return n / np.linalg.norm(n, axis=1)[:, None]
 
+    corner_st = mesh.metadata.get("corner_st")
+    locate = surface_locator(mesh, solid) if (smooth and normal_fn is None) or corner_st is not None else None
     if not smooth:
         surface_normals = None
     elif normal_fn is None:  # a smooth Mesh: interpolate its vertex normals
-        surface_normals = _vertex_normal_lookup(mesh, solid) if isinstance(solid, ConvexSolid) \
-            else _triangle_normal_lookup(mesh)
+        surface_normals = interpolated_normals(locate, mesh)
     else:  # a curved primitive: its exact normals
         surface_normals = analytic_normals
+    surface_st = interpolated_st(locate, corner_st) if corner_st is not None else None
 
     up = str(UsdGeom.GetStageUpAxis(stage))
     mpu = float(UsdGeom.GetStageMetersPerUnit(stage))
@@ -226,7 +242,7 @@ def _source_from_stage(stage, path: str, prim_path: str | None, resolution: int,
         world_frame=world_frame, up_axis=up, meters_per_unit=mpu, kilograms_per_unit=kpu, density=density,
         physics_material=phys_mat, render_material=render_mat, chord_error=chord, smooth=smooth,
         has_collision=prim.HasAPI(UsdPhysics.CollisionAPI), has_rigid_body=prim.HasAPI(UsdPhysics.RigidBodyAPI),
-        repairs=repairs, _normal_fn=surface_normals,
+        repairs=repairs, _normal_fn=surface_normals, _st_fn=surface_st,
     )
 
 
@@ -328,6 +344,38 @@ def _tessellate(prim, resolution: int, repairs: list | None = None):
     raise InputError(f"{path}: cannot fracture a {kind}")
 
 
+def _invert(mesh) -> None:
+    """Turn a trimesh inside out, keeping its per-corner texture coordinates with their corners."""
+    mesh.invert()
+    if "corner_st" in mesh.metadata:
+        mesh.metadata["corner_st"] = mesh.metadata["corner_st"][:, ::-1].copy()
+
+
+def _corner_st(mesh_schema, counts, idx) -> np.ndarray | None:
+    """(t, 3, 2) the Mesh's ``primvars:st`` at the corners of its fan triangles, or None when it has
+    no per-vertex or per-face-vertex texture coordinates."""
+    from pxr import UsdGeom
+
+    from .mass import fan_triangles
+
+    pv = UsdGeom.PrimvarsAPI(mesh_schema.GetPrim()).GetPrimvar("st")
+    if not pv or not pv.HasValue():
+        return None
+    values = pv.ComputeFlattened()
+    if values is None:
+        return None
+    st = np.asarray(values, dtype=np.float64).reshape(-1, 2)
+    interpolation = pv.GetInterpolation()
+    if interpolation in (UsdGeom.Tokens.vertex, UsdGeom.Tokens.varying) and len(st) > idx.max():
+        per_slot = st[idx]
+    elif interpolation == UsdGeom.Tokens.faceVarying and len(st) == len(idx):
+        per_slot = st
+    else:
+        return None
+    slots, _ = fan_triangles(np.r_[0, np.cumsum(counts)], np.arange(len(idx)))
+    return per_slot[slots]
+
+
 def _mesh_prim(prim, repairs: list | None = None):
     """A Mesh prim as a closed trimesh (fan-triangulated polygons), shaded as its subdivision says.
 
@@ -348,9 +396,15 @@ def _mesh_prim(prim, repairs: list | None = None):
     from .mass import fan_triangles
 
     tris, _ = fan_triangles(np.r_[0, np.cumsum(counts)], idx)
-    mesh = trimesh.Trimesh(pts, tris, process=True)
+    mesh = trimesh.Trimesh(pts, tris, process=True)  # merges vertices; keeps the faces in order
+    corner_st = _corner_st(m, counts, idx)
+    if corner_st is not None and len(corner_st) == len(mesh.faces):
+        mesh.metadata["corner_st"] = corner_st
     if repairs is not None and not (mesh.is_watertight and mesh.is_winding_consistent):
         mesh, changed = repair_mesh(mesh)
+        if "corner_st" in mesh.metadata and changed:
+            del mesh.metadata["corner_st"]
+            changed.append("dropped the texture coordinates (the faces changed)")
         repairs += [f"{path}: {c}" for c in changed]
     bad = open_edges(mesh)
     if len(bad):
@@ -360,20 +414,29 @@ def _mesh_prim(prim, repairs: list | None = None):
             f"first near {mesh.vertices[bad[0, 0]].round(6).tolist()}){hint}"
         )
     if mesh.volume < 0:
-        mesh.invert()
+        _invert(mesh)
     # USD's fallback subdivision is catmullClark: such a mesh is shaded smooth (normals come from
     # its vertex normals once it is in the shards' frame, see _vertex_normal_lookup)
     smooth = m.GetSubdivisionSchemeAttr().Get() != UsdGeom.Tokens.none
     return mesh, 0.0, None, smooth
 
 
-def _vertex_normal_lookup(mesh, solid: ConvexSolid):
-    """normals(points (n, 3), planes (n,)) -> (n, 3): the mesh's vertex normals interpolated at
-    points on its surface. Each point lies on solid plane ``planes[i]``; the mesh triangles on that
-    plane are the only candidates, and the one holding the point (largest smallest barycentric
-    coordinate) is used."""
-    tris = np.asarray(mesh.triangles)  # (t, 3, 3) in the shards' frame
-    vertex_normals = np.asarray(mesh.vertex_normals)[np.asarray(mesh.faces)]  # (t, 3, 3)
+def surface_locator(mesh, solid):
+    """locate(points (n, 3), surface_ids (n,)) -> (triangle (n,), weights (n, 3)): the triangle of
+    ``mesh`` (in the shards' frame) holding each point on the source surface, and the point's
+    barycentric weights in it.
+
+    For a ``MeshSolid`` the surface id is the triangle itself. For a ``ConvexSolid`` it is a solid
+    plane: the mesh triangles on that plane are the candidates, and the one holding the point
+    (largest smallest barycentric coordinate) is used."""
+    tris = np.asarray(mesh.triangles)  # (t, 3, 3)
+
+    if isinstance(solid, MeshSolid):
+        def locate(points, triangles):
+            wts = barycentric(points, tris[triangles, 0], tris[triangles, 1], tris[triangles, 2])
+            return triangles, np.clip(wts, 0.0, 1.0)
+
+        return locate
     centres = tris.mean(axis=1)
     tri_normals = np.asarray(mesh.face_normals)
     plane_of_tri = np.empty(len(tris), np.int64)
@@ -384,37 +447,45 @@ def _vertex_normal_lookup(mesh, solid: ConvexSolid):
     order = np.argsort(plane_of_tri, kind="stable")
     starts = np.searchsorted(plane_of_tri[order], np.arange(len(solid.normals) + 1))
 
-    def normals(points, planes):
-        out = np.empty_like(points)
+    def locate(points, planes):
+        tri = np.empty(len(points), np.int64)
+        wts = np.empty((len(points), 3))
         for k in np.unique(planes):
             at = np.flatnonzero(planes == k)
             cand = order[starts[k] : starts[k + 1]]
             if len(cand) == 0:
-                out[at] = solid.normals[k]
-                continue
+                cand = np.arange(len(tris))
             bary = barycentric(points[at][:, None, :], tris[cand, 0][None], tris[cand, 1][None],
                                tris[cand, 2][None])  # (p, m, 3)
             best = np.argmax(bary.min(axis=2), axis=1)
-            wts = np.clip(bary[np.arange(len(at)), best], 0.0, 1.0)
-            n = np.einsum("pi,pij->pj", wts, vertex_normals[cand[best]])
-            out[at] = n / np.linalg.norm(n, axis=1)[:, None]
-        return out
+            tri[at] = cand[best]
+            wts[at] = np.clip(bary[np.arange(len(at)), best], 0.0, 1.0)
+        return tri, wts
 
-    return normals
+    return locate
 
 
-def _triangle_normal_lookup(mesh):
-    """normals(points (n, 3), triangles (n,)) -> (n, 3): the mesh's vertex normals interpolated
-    at points inside the given triangles of ``mesh`` (the triangles of its ``MeshSolid``)."""
-    tris = np.asarray(mesh.triangles)  # (t, 3, 3)
+def interpolated_normals(locate, mesh):
+    """normals(points, surface_ids) -> (n, 3): the mesh's vertex normals interpolated at the points."""
     vertex_normals = np.asarray(mesh.vertex_normals)[np.asarray(mesh.faces)]  # (t, 3, 3)
 
-    def normals(points, triangles):
-        wts = np.clip(barycentric(points, tris[triangles, 0], tris[triangles, 1], tris[triangles, 2]), 0.0, 1.0)
-        n = np.einsum("pi,pij->pj", wts, vertex_normals[triangles])
+    def normals(points, surface_ids):
+        tri, wts = locate(points, surface_ids)
+        n = np.einsum("pi,pij->pj", wts, vertex_normals[tri])
         return n / np.linalg.norm(n, axis=1)[:, None]
 
     return normals
+
+
+def interpolated_st(locate, corner_st: np.ndarray):
+    """st(points, surface_ids) -> (n, 2): texture coordinates ``corner_st`` (t, 3, 2), given at the
+    corners of each mesh triangle, interpolated at the points."""
+
+    def st(points, surface_ids):
+        tri, wts = locate(points, surface_ids)
+        return np.einsum("pi,pij->pj", wts, corner_st[tri])
+
+    return st
 
 
 def _bound_materials(prim):

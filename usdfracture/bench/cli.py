@@ -11,7 +11,7 @@ def add_bench_command(sub) -> None:
     b.set_defaults(handler=_run)
 
 
-SECTIONS = ("fracture", "accuracy", "authoring", "loader", "stability")
+SECTIONS = ("fracture", "accuracy", "authoring", "loader", "stability", "meshes")
 
 
 def _run(args) -> int:
@@ -32,6 +32,8 @@ def _run(args) -> int:
             from .authoring import run_authoring_bench as run
         elif section == "loader":
             from .loader import run_loader_bench as run
+        elif section == "meshes":
+            from .meshes import run_mesh_bench as run
         else:
             from .stability import run_stability_bench as run
         run(args.out, quick=args.quick, repeat=args.repeat, echo=print)

@@ -22,6 +22,7 @@ import numpy as np
 
 from .quiet import pybullet
 
+from .joints import Glue, jointed_bodies, load_fixed_joints
 from .parse import JOINT_KINDS, parse_stage
 
 DEFAULT_MARGIN_M = 0.001  # PyBullet's default collision margin
@@ -66,6 +67,14 @@ class Scene:
     warnings: list
     path_of: dict = field(default_factory=dict)
     owns_client: bool = False
+    glue: object = None  # joints.Glue when the stage has fixed joints
+
+    def step(self) -> list:
+        """One simulation step; fixed joints break as UsdPhysics says. Returns the joints broken."""
+        if self.glue is not None:
+            return self.glue.step()
+        pybullet().stepSimulation(physicsClientId=self.client)
+        return []
 
     def __post_init__(self):
         self.path_of = {b.body_id: p for p, b in self.bodies.items()}
@@ -144,9 +153,10 @@ def load(stage_or_path, client=None, *, margin: float = DEFAULT_MARGIN_M, maxima
     pb.setGravity(*g, physicsClientId=client)
     materials = {p: d for p, d in parsed.get("RigidBodyMaterial", [])}
     for kind in JOINT_KINDS:
-        if parsed.get(kind):
+        if kind != "FixedJoint" and parsed.get(kind):
             paths = ", ".join(p for p, _ in parsed[kind][:5])
-            warn(f"{len(parsed[kind])} {kind}(s) not simulated (joints are not supported yet): {paths}")
+            warn(f"{len(parsed[kind])} {kind}(s) not simulated (only fixed joints are supported): {paths}")
+    jointed = jointed_bodies(parsed)
     shapes_of: dict[str, list] = {}
     static_shapes = []
     for kind, items in parsed.items():
@@ -173,12 +183,19 @@ def load(stage_or_path, client=None, *, margin: float = DEFAULT_MARGIN_M, maxima
         if not shapes:
             warn(f"{path}: rigid body without an enabled collider, not simulated")
             continue
+        # getConstraintState, which breaking needs, works only for multibody bodies
         bodies[path] = _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin,
-                                  maximal_coordinates, warn)
+                                  maximal_coordinates and path not in jointed, warn)
     static_ids = [_load_static(stage, kind, path, desc, materials, client, mpu, margin, warn)
                   for kind, path, desc in static_shapes]
+    glue = None
+    if parsed.get("FixedJoint"):
+        joints = load_fixed_joints(parsed, bodies, client, mpu, kpu, warn)
+        if joints:
+            glue = Glue(client, joints, [b.body_id for b in bodies.values() if b.dynamic])
+            glue.filter_touching({b.body_id: b.bounds for b in bodies.values()}, margin)
     return Scene(client, bodies, [i for i in static_ids if i is not None], mpu, kpu, up, g, notes,
-                 owns_client=owns)
+                 owns_client=owns, glue=glue)
 
 
 def _gravity(parsed, up: str, mpu: float) -> np.ndarray:

@@ -118,13 +118,11 @@ def radial_impulse(scene: Scene, centre, impulse: float, radius: float) -> None:
 def run(scene: Scene, seconds: float, settings: Settings, *, every: int = 1, record=None) -> int:
     """Step ``seconds`` at ``settings.hz``; call ``record(step)`` every ``every`` steps (and at step
     0), stopping early when it returns True. Returns the number of steps taken."""
-    pb = pybullet()
-
     steps = int(round(seconds * settings.hz))
     if record is not None and record(0):
         return 0
     for i in range(1, steps + 1):
-        pb.stepSimulation(physicsClientId=scene.client)
+        scene.step()
         if record is not None and i % every == 0 and record(i):
             return i
     return steps

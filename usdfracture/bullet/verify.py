@@ -7,7 +7,8 @@ Checks, each with its value, limit and verdict:
 - standing: on a ground plane under gravity with friction 1 the asset must stand; solver iterations
   are raised (50, 100, 200, 400) until it does, and the count needed is reported;
 - sliding: the same at friction 0.5, reported, never failed (unbonded shards really slide apart);
-- drop: dropped from a height, the total energy must not grow;
+  a glued asset (fixed joints) must stand there too, and no bond may break standing;
+- drop: dropped from a height, the total energy must not grow (a glued asset: pieces reported);
 - finite: every body stays finite.
 Limits scale with the asset's size (the largest side of its bounding box, in metres).
 """
@@ -77,15 +78,20 @@ def _drift(scene: Scene, seconds: float, settings: Settings, give_up: float = np
 
 
 def _drift_on_ground(stage, margin, settings: Settings, friction: float, seconds: float, give_up=np.inf):
-    """(drift m, finite) of the asset standing on a ground plane with the given friction."""
+    """(drift m, finite, bonds broken) of the asset standing on a ground plane with the given friction."""
     scene = _fresh(stage, margin)
     configure(scene, settings)
     add_ground(scene, friction=1.0, restitution=0.0)  # Bullet multiplies frictions: the body's counts
     set_friction(scene, friction)
     try:
-        return _drift(scene, seconds, settings, give_up)
+        drift, finite = _drift(scene, seconds, settings, give_up)
+        return drift, finite, _broken(scene)
     finally:
         scene.disconnect()
+
+
+def _broken(scene: Scene) -> int:
+    return len(scene.glue.broken_log) if scene.glue is not None else 0
 
 
 def _max_penetration(scene: Scene, size: float) -> float:
@@ -143,7 +149,11 @@ def verify(stage_or_path, *, seconds: float = 2.0, hz: float = 240.0, margin: fl
                              "no masses authored" if authored is None else "against the authored masses"))
         pen = _max_penetration(scene, size)
         checks.append(_check("initial interpenetration m", pen, PENETRATION_PER_M * size,
-                             pen <= PENETRATION_PER_M * size))
+                             pen <= PENETRATION_PER_M * size, "between bodies that collide"))
+        bonds = len(scene.glue.joints) if scene.glue is not None else 0
+        if bonds:
+            checks.append(_check("bonds", bonds, None, True,
+                                 f"fixed joints; {len(scene.glue.filtered)} touching pairs inside pieces do not collide"))
     finally:
         scene.disconnect()
 
@@ -159,19 +169,26 @@ def verify(stage_or_path, *, seconds: float = 2.0, hz: float = 240.0, margin: fl
 
     # standing on the ground with friction 1, with as many solver iterations as it takes
     for iterations in ITERATION_LADDER:
-        drift, ok_finite = _drift_on_ground(stage, margin, Settings(hz=hz, iterations=iterations), 1.0, seconds,
-                                            give_up=4 * STANDING_DRIFT_PER_M * size)
+        drift, ok_finite, broken = _drift_on_ground(stage, margin, Settings(hz=hz, iterations=iterations), 1.0,
+                                                    seconds, give_up=4 * STANDING_DRIFT_PER_M * size)
         if ok_finite and drift <= STANDING_DRIFT_PER_M * size:
             break
     checks.append(_check("standing drift m", drift, STANDING_DRIFT_PER_M * size,
                          ok_finite and drift <= STANDING_DRIFT_PER_M * size,
                          f"friction 1, {iterations} solver iterations"))
+    if bonds:
+        checks.append(_check("bonds broken standing", broken, 0, broken == 0, "a glued asset stands intact"))
 
-    # sliding at friction 0.5: reported only
+    # sliding at friction 0.5: reported only (failed for a glued asset, which must stand)
     settings = Settings(hz=hz, iterations=iterations)
-    slide, _ = _drift_on_ground(stage, margin, settings, 0.5, seconds)
-    checks.append(_check("sliding drift m (friction 0.5)", slide, None, True,
-                         "reported, not failed: unbonded shards slide apart"))
+    slide, _, broken = _drift_on_ground(stage, margin, settings, 0.5, seconds)
+    if bonds:
+        checks.append(_check("sliding drift m (friction 0.5)", slide, STANDING_DRIFT_PER_M * size,
+                             slide <= STANDING_DRIFT_PER_M * size and broken == 0,
+                             f"glued: must stand; {broken} bonds broke"))
+    else:
+        checks.append(_check("sliding drift m (friction 0.5)", slide, None, True,
+                             "reported, not failed: unbonded shards slide apart"))
 
     # drop: energy must not grow
     h = drop_height if drop_height is not None else 0.2 * size
@@ -192,10 +209,15 @@ def verify(stage_or_path, *, seconds: float = 2.0, hz: float = 240.0, margin: fl
         peak = max(peak, e)
 
     run(scene, seconds, settings, every=2, record=watch)
+    pieces = len(scene.glue.pieces()) if scene.glue is not None else None
+    dropped_bonds = _broken(scene)
     scene.disconnect()
     gain = peak - e0
     checks.append(_check("drop energy gain J", gain, ENERGY_GAIN * released, finite and gain <= ENERGY_GAIN * released,
                          f"dropped {h:.3g} m, released {released:.4g} J"))
+    if bonds:
+        checks.append(_check("pieces after the drop", pieces, None, True,
+                             f"reported: {dropped_bonds} of {bonds} bonds broke landing"))
     checks.append(_check("finite", finite, True, finite))
     return dict(ok=all(c["ok"] for c in checks), size_m=size, checks=checks, notes=notes)
 

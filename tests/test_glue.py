@@ -1,0 +1,218 @@
+"""Glue: bonds from shared faces, fixed joints in the stage, and joints that break as UsdPhysics says."""
+import warnings
+
+import numpy as np
+import pytest
+
+import usdfracture as uf
+from sources import cube_stage
+from usdcheck import STAGECHECK, parsed_physics, stagecheck_available, validator_errors
+
+G = 9.81
+
+
+def test_bonds_are_the_shared_faces_of_the_fracture():
+    fr = uf.fracture(uf.Box(), 40, seed=2)
+    from usdfracture.bonds import find_bonds, shared_faces
+
+    pairs, area, centroid, normal = shared_faces(fr)
+    for (a, b), ar, c, n in zip(pairs, area, centroid, normal):
+        s = fr.shards[a]
+        faces = np.split(s.face_indices, np.cumsum(s.face_counts)[:-1])
+        (k,) = np.flatnonzero(s.face_neighbors == b)
+        p = s.points[faces[k]]
+        # the shared polygon: area by the shoelace formula in its own plane, centroid inside it
+        vec = 0.5 * np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0)
+        assert np.linalg.norm(vec) == pytest.approx(ar, rel=1e-9)
+        assert np.allclose(vec / np.linalg.norm(vec), n, atol=1e-9)
+        assert abs(np.dot(c - p[0], n)) < 1e-12
+        # outward for a, towards b's site
+        assert np.dot(fr.sites[b] - fr.sites[a], n) > 0
+    bonds = find_bonds(fr)
+    assert len(bonds) + bonds.slivers == len(pairs)
+    assert bonds.area.min() >= bonds.min_area or bonds.slivers == 0
+    assert set(np.unique(bonds.pairs)) == set(range(len(fr)))  # every shard keeps at least one bond
+
+
+def test_glued_stage_has_one_fixed_joint_per_bond_and_passes_the_validators(tmp_path):
+    from pxr import Usd, UsdPhysics
+
+    out = str(tmp_path / "glued.usda")
+    summary = uf.build(str(cube_stage(tmp_path / "c.usda", size=2.0)), 30, out=out, strength=2e5)
+    assert validator_errors(out) == []
+    stage = Usd.Stage.Open(out)
+    table = stage.GetPrimAtPath(summary["root"] + "/Bonds")
+    assert table.HasAPI("FractureBondsAPI")
+    pairs = np.array(table.GetAttribute("fracture:bonds:shards").Get())
+    area = np.array(table.GetAttribute("fracture:bonds:area").Get())
+    width = table.GetAttribute("fracture:bonds:width").Get()
+    assert width > 0 and np.median(area) >= width**2  # the median of all shared faces, slivers included
+    assert len(pairs) == summary["bonds"] > 30
+    from usdfracture.bullet.parse import parse_stage
+
+    joints = dict(parse_stage(stage)["FixedJoint"])
+    assert len(joints) == len(pairs)
+    for k, (a, b) in enumerate(pairs):
+        d = joints[f"{summary['root']}/Bonds/Bond_{k:05d}"]
+        assert str(d.body0).endswith(f"Shard_{a:04d}") and str(d.body1).endswith(f"Shard_{b:04d}")
+        assert d.breakForce == pytest.approx(2e5 * area[k], rel=1e-6)  # m and kg: stage units are SI
+        assert d.breakTorque == pytest.approx(2e5 * area[k] * width, rel=1e-6)
+        assert d.excludeFromArticulation and not d.collisionEnabled
+        assert np.allclose(d.localPose0Position, d.localPose1Position)
+    prim = stage.GetPrimAtPath(f"{summary['root']}/Bonds/Bond_00000")
+    assert UsdPhysics.FixedJoint(prim)
+    bodies, _ = parsed_physics(out)
+    assert len(bodies) == 30
+    if stagecheck_available():
+        import subprocess
+        import sys
+
+        res = subprocess.run([sys.executable, STAGECHECK, out, "--shards", "30"], capture_output=True, text=True)
+        assert res.returncode == 0, res.stdout
+
+
+def test_break_force_is_converted_to_stage_units(tmp_path):
+    """The same asset in centimetres and grams: breakForce = F_N / (kilogramsPerUnit * metersPerUnit)."""
+    from pxr import Usd
+
+    from usdfracture.bullet.parse import parse_stage
+
+    m = cube_stage(tmp_path / "m.usda", size=1.0)
+    cm = cube_stage(tmp_path / "cm.usda", size=100.0, mpu=0.01, kpu=0.001)
+    forces = []
+    for src in (m, cm):
+        out = str(src).replace(".usda", ".glued.usda")
+        uf.build(str(src), 10, out=out, strength=1e5, seed=4)
+        joints = parse_stage(Usd.Stage.Open(out))["FixedJoint"]
+        forces.append(np.array([d.breakForce for _, d in joints]))
+        torques = np.array([d.breakTorque for _, d in joints])
+        if src == cm:
+            assert np.allclose(forces[1], forces[0] / (0.001 * 0.01), rtol=1e-5)
+            assert np.allclose(torques, torques_m / (0.001 * 0.01**2), rtol=1e-5)
+        torques_m = torques
+    assert validator_errors(str(cm).replace(".usda", ".glued.usda")) == []
+
+
+def test_no_glue_and_bad_strength(tmp_path):
+    src = str(cube_stage(tmp_path / "c.usda"))
+    summary = uf.build(src, 10, out=str(tmp_path / "loose.usda"), glue=False)
+    assert summary["bonds"] == 0
+    assert "Bonds" not in open(tmp_path / "loose.usda").read()
+    with pytest.raises(uf.InputError, match="strength"):
+        uf.build(src, 10, out=str(tmp_path / "bad.usda"), strength=-1.0)
+    with pytest.raises(uf.InputError, match="--strength only applies"):
+        uf.build(src, 10, out=str(tmp_path / "bad.usda"), glue=False, strength=1e5)
+    assert not (tmp_path / "bad.usda").exists()
+
+
+pb = pytest.importorskip("pybullet")
+
+
+def _beam(path, *, mpu=1.0, break_force=np.inf, break_torque=np.inf):
+    """A held box A (kinematic) and a 2 kg box B beside it, glued on their shared face: the joint
+    carries B's weight, F = m g, and its moment about the face, m g * 0.05 m (sizes in metres)."""
+    from pxr import Gf, UsdPhysics
+
+    from physics_stages import body, stage
+
+    s = stage(path, mpu=mpu)
+    u = 1.0 / mpu
+    a = body(s, "/World/A", translate=(0, 0, 1 * u), size=0.1 * u)
+    UsdPhysics.RigidBodyAPI(a).CreateKinematicEnabledAttr(True)
+    b = body(s, "/World/B", translate=(0.1 * u, 0, 1 * u), size=0.1 * u, mass=2.0)
+    joint = UsdPhysics.FixedJoint.Define(s, "/World/Glue")
+    joint.CreateBody0Rel().SetTargets([a.GetPath()])
+    joint.CreateBody1Rel().SetTargets([b.GetPath()])
+    joint.CreateLocalPos0Attr(Gf.Vec3f(0.05 * u, 0, 0))
+    joint.CreateLocalPos1Attr(Gf.Vec3f(-0.05 * u, 0, 0))
+    joint.CreateBreakForceAttr(float(break_force / mpu))  # kilogramsPerUnit = 1
+    joint.CreateBreakTorqueAttr(float(break_torque / mpu**2))
+    s.Save()
+    return path
+
+
+def _drop_of_b(path, seconds=1.0):
+    from usdfracture.bullet import load
+    from usdfracture.bullet.simulate import Settings, configure, run
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the kinematic holder is simulated as static
+        scene = load(str(path))
+    configure(scene, Settings(iterations=100))
+    z0 = scene.prim_pose("/World/B")[0][2] * scene.meters_per_unit
+    run(scene, seconds, Settings(iterations=100))
+    z1 = scene.prim_pose("/World/B")[0][2] * scene.meters_per_unit
+    return z0 - z1, scene.glue
+
+
+@pytest.mark.parametrize("mpu", [1.0, 0.01])
+def test_beam_holds_below_its_break_force_and_breaks_above(tmp_path, mpu):
+    weight = 2.0 * G  # 19.6 N, moment 0.98 N m
+    sag, glue = _drop_of_b(_beam(tmp_path / "hold.usda", mpu=mpu, break_force=1.3 * weight), 1.0)
+    assert sag < 1e-3 and glue.broken_log == []
+    fell, glue = _drop_of_b(_beam(tmp_path / "break.usda", mpu=mpu, break_force=0.7 * weight), 1.0)
+    assert fell > 0.4 and len(glue.broken_log) == 1
+    assert glue.broken_log[0][0] == 1  # at the first step: the full weight comes on at once
+    # torque: m g * 0.05 m = 0.98 N m
+    sag, glue = _drop_of_b(_beam(tmp_path / "t_hold.usda", mpu=mpu, break_torque=1.3 * weight * 0.05), 1.0)
+    assert sag < 1e-3 and glue.broken_log == []
+    fell, glue = _drop_of_b(_beam(tmp_path / "t_break.usda", mpu=mpu, break_torque=0.7 * weight * 0.05), 1.0)
+    assert fell > 0.4 and len(glue.broken_log) == 1
+
+
+@pytest.fixture(scope="module")
+def small_glued_cube(tmp_path_factory):
+    """A 0.2 m stone cube (2400 kg/m^3, friction 0.5) in 50 glued shards, default strength."""
+    folder = tmp_path_factory.mktemp("glued")
+    src = cube_stage(folder / "cube.usda", size=0.2, translate=(0, 0, 0.1))
+    out = str(folder / "cube.glued.usda")
+    uf.build(str(src), 50, out=out, density=2400, seed=0)
+    return out
+
+
+def _scene(path, *, ground_at=None):
+    from usdfracture.bullet import load
+    from usdfracture.bullet.simulate import Settings, add_ground, configure, set_friction
+
+    scene = load(path)
+    configure(scene, Settings(iterations=50))
+    add_ground(scene, height=ground_at, restitution=0.0)
+    set_friction(scene, 0.5)
+    return scene
+
+
+def test_glued_cube_stands_without_breaking(small_glued_cube):
+    from usdfracture.bullet.simulate import Settings, run
+
+    scene = _scene(small_glued_cube)
+    p0 = scene.com_positions()
+    run(scene, 2.0, Settings(iterations=50))
+    drift = np.linalg.norm(scene.com_positions() - p0, axis=1).max()
+    assert drift < 1e-3 * 0.2  # under 1 mm per metre of size
+    assert scene.glue.broken_log == [] and len(scene.glue.pieces()) == 1
+    # the loose shards of the same cube do slide apart at friction 0.5
+    loose = small_glued_cube.replace(".glued.", ".loose.")
+    uf.build(small_glued_cube.replace(".glued.usda", ".usda"), 50, out=loose, density=2400, seed=0, glue=False)
+    scene = _scene(loose)
+    p0 = scene.com_positions()
+    run(scene, 2.0, Settings(iterations=50))
+    assert np.linalg.norm(scene.com_positions() - p0, axis=1).max() > 10 * drift
+
+
+def test_glued_cube_dropped_stays_in_one_piece(small_glued_cube):
+    from usdfracture.bullet.simulate import Settings, run
+
+    scene = _scene(small_glued_cube, ground_at=-0.2)  # 0.2 m below it
+    run(scene, 1.5, Settings(iterations=50))
+    assert len(scene.glue.pieces()) == 1
+    assert min(scene.com_positions()[:, 2]) < 0.0  # it did land
+
+
+def test_glued_cube_shatters_when_hit(small_glued_cube):
+    from usdfracture.bullet.simulate import Settings, fire_projectile, run
+
+    scene = _scene(small_glued_cube)
+    fire_projectile(scene, [0, 0, 0.1], [-10, 0, 0], mass=5.0, radius=0.05)
+    run(scene, 1.0, Settings(iterations=50))
+    assert len(scene.glue.pieces()) >= 3
+    assert len(scene.glue.broken_log) > 10

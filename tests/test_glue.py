@@ -216,3 +216,30 @@ def test_glued_cube_shatters_when_hit(small_glued_cube):
     run(scene, 1.0, Settings(iterations=50))
     assert len(scene.glue.pieces()) >= 3
     assert len(scene.glue.broken_log) > 10
+
+
+def test_simulate_bakes_the_shatter_and_verify_reports_the_bonds(small_glued_cube, tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    from pxr import Usd, UsdGeom
+
+    baked = str(tmp_path / "baked.usda")
+    res = subprocess.run([sys.executable, "-m", "usdfracture", "simulate", small_glued_cube, "-o", baked,
+                          "--seconds", "1", "--impact", "0,0,0.1", "--impact-velocity=-10,0,0", "--impact-mass", "5",
+                          "--impact-radius", "0.05", "--iterations", "50", "-q"], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    stage = Usd.Stage.Open(baked)
+    shards = [p for p in stage.Traverse() if p.GetName().startswith("Shard_")]
+    end = stage.GetEndTimeCode()
+    moved = [np.linalg.norm(np.array(UsdGeom.Xformable(p).ComputeLocalToWorldTransform(Usd.TimeCode(end)))[3, :3]
+                            - np.array(UsdGeom.Xformable(p).ComputeLocalToWorldTransform(Usd.TimeCode(0)))[3, :3])
+             for p in shards]
+    assert max(moved) - min(moved) > 0.05  # not one rigid piece pushed along: it came apart
+    res = subprocess.run([sys.executable, "-m", "usdfracture", "verify", small_glued_cube, "--json"],
+                         capture_output=True, text=True)
+    report = json.loads(res.stdout)
+    checks = {c["name"]: c for c in report["checks"]}
+    assert res.returncode == 0 and report["ok"], res.stdout
+    assert checks["bonds"]["value"] > 100 and checks["bonds broken standing"]["value"] == 0

@@ -11,7 +11,7 @@ def add_bench_command(sub) -> None:
     b.set_defaults(handler=_run)
 
 
-SECTIONS = ("fracture", "accuracy", "authoring", "loader", "stability", "meshes")
+SECTIONS = ("fracture", "accuracy", "authoring", "loader", "stability", "meshes", "glue")
 
 
 def _run(args) -> int:
@@ -34,6 +34,8 @@ def _run(args) -> int:
             from .loader import run_loader_bench as run
         elif section == "meshes":
             from .meshes import run_mesh_bench as run
+        elif section == "glue":
+            from .glue import run_glue_bench as run
         else:
             from .stability import run_stability_bench as run
         run(args.out, quick=args.quick, repeat=args.repeat, echo=print)

@@ -79,17 +79,15 @@ def test_break_force_is_converted_to_stage_units(tmp_path):
 
     m = cube_stage(tmp_path / "m.usda", size=1.0)
     cm = cube_stage(tmp_path / "cm.usda", size=100.0, mpu=0.01, kpu=0.001)
-    forces = []
+    limits = []
     for src in (m, cm):
         out = str(src).replace(".usda", ".glued.usda")
         uf.build(str(src), 10, out=out, strength=1e5, seed=4)
         joints = parse_stage(Usd.Stage.Open(out))["FixedJoint"]
-        forces.append(np.array([d.breakForce for _, d in joints]))
-        torques = np.array([d.breakTorque for _, d in joints])
-        if src == cm:
-            assert np.allclose(forces[1], forces[0] / (0.001 * 0.01), rtol=1e-5)
-            assert np.allclose(torques, torques_m / (0.001 * 0.01**2), rtol=1e-5)
-        torques_m = torques
+        limits.append((np.array([d.breakForce for _, d in joints]), np.array([d.breakTorque for _, d in joints])))
+    (force_m, torque_m), (force_cm, torque_cm) = limits
+    assert np.allclose(force_cm, force_m / (0.001 * 0.01), rtol=1e-5)
+    assert np.allclose(torque_cm, torque_m / (0.001 * 0.01**2), rtol=1e-5)
     assert validator_errors(str(cm).replace(".usda", ".glued.usda")) == []
 
 

@@ -231,7 +231,7 @@ def _author_root(layer, source: Source, fr: ShardSet, root, density: float, arra
     _api_schemas(spec, ["FractureAPI"])
     T = Sdf.ValueTypeNames
     _attr(spec, "fracture:seed", T.Int, int(fr.seed) if fr.seed is not None else 0)
-    _attr(spec, "fracture:count", T.Int, len(fr))
+    _attr(spec, "fracture:count", T.Int, len(fr.sites))
     _attr(spec, "fracture:method", T.Token, fr.method)
     _rel(spec, "fracture:sourcePrim", source.prim_path)
     _attr(spec, "fracture:sourceVolume", T.Double, float(fr.solid.volume))

@@ -5,6 +5,7 @@ import numpy as np
 
 from .author import check_output_path, default_output_path, write_stage
 from .bonds import DEFAULT_STRENGTH_PA, find_bonds
+from .merge import merge_small
 from .errors import InputError
 from .fracture import fracture
 from .source import load_source
@@ -13,7 +14,8 @@ from .source import load_source
 def build(src: str, n: int = 50, *, out: str | None = None, seed: int = 0, prim: str | None = None,
           sites=None, method: str = "uniform", impact=None, density: float | None = None,
           flatten: bool = False, resolution: int = 48, interior_material: str | None = None,
-          repair: bool = False, glue: bool = True, strength: float | None = None, progress=None) -> dict:
+          repair: bool = False, glue: bool = True, strength: float | None = None, min_volume: float = 0.0,
+          progress=None) -> dict:
     """Fracture the solid in ``src`` into ``n`` shards and write the stage to ``out``.
 
     src: a USD layer or a mesh file; prim: the solid prim (default: the only one).
@@ -24,6 +26,7 @@ def build(src: str, n: int = 50, *, out: str | None = None, seed: int = 0, prim:
     glue: bond every pair of shards that share a cut face (``PhysicsFixedJoint`` per bond) so the
     asset stands as one object until something breaks it; strength: the bonds' strength in Pa
     (default ``bonds.DEFAULT_STRENGTH_PA``).
+    min_volume: merge shards below this fraction of the solid's volume into a neighbour.
     Returns a summary: output path, shard count, total volume and mass (stage units), and
     ``repairs``, what ``repair`` changed.
     """
@@ -36,6 +39,7 @@ def build(src: str, n: int = 50, *, out: str | None = None, seed: int = 0, prim:
             raise InputError(f"--impact {impact.tolist()}: the point is not inside or on the solid")
     fr = fracture(source.solid, None if sites is not None else n, seed=seed, sites=sites, method=method,
                   impact=impact)
+    fr = merge_small(fr, min_volume)
     if strength is not None and not glue:
         raise InputError("--strength only applies with glue; drop --no-glue or --strength")
     bonds = find_bonds(fr) if glue else None

@@ -69,6 +69,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="bond shards that share a face with breakable PhysicsFixedJoints (default: on)")
     b.add_argument("--strength", type=float, metavar="PA",
                    help="bond strength in pascals: breakForce = strength x face area (default 3e5)")
+    b.add_argument("--min-volume", type=float, default=0.0, metavar="FRACTION",
+                   help="merge shards smaller than this fraction of the solid into a neighbour (default 0: none)")
     b.add_argument("--repair", action="store_true",
                    help="try to close and re-orient a source mesh that is not a closed solid, and say what changed")
     b.add_argument("--resolution", type=int, default=48,
@@ -129,6 +131,7 @@ def _cmd_build(args) -> int:
         args.src, args.n, out=args.out, seed=args.seed, prim=args.prim, method=args.sites, impact=impact,
         density=args.density, flatten=args.flatten, resolution=args.resolution,
         interior_material=args.interior_material, repair=args.repair, glue=args.glue, strength=args.strength,
+        min_volume=args.min_volume,
         progress=_progress(not args.quiet),
     )
     for change in summary["repairs"]:

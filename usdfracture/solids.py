@@ -16,8 +16,25 @@ import numpy as np
 from .errors import InputError
 
 
+class _Bounded:
+    """Bounds and size of a solid with corner or mesh ``vertices`` (m, 3)."""
+
+    vertices: np.ndarray
+
+    @property
+    def bounds(self) -> np.ndarray:
+        """(2, 3) axis-aligned bounds, min then max."""
+        return np.array([self.vertices.min(axis=0), self.vertices.max(axis=0)])
+
+    @property
+    def scale(self) -> float:
+        """Length of the bounding-box diagonal: the model size every tolerance is scaled by."""
+        lo, hi = self.bounds
+        return float(np.linalg.norm(hi - lo))
+
+
 @dataclass(frozen=True, eq=False)
-class ConvexSolid:
+class ConvexSolid(_Bounded):
     """A bounded convex polytope ``{x : normals @ x <= offsets}``.
 
     normals: (k, 3) float64 outward unit normals, one per distinct face plane.
@@ -31,17 +48,6 @@ class ConvexSolid:
     vertices: np.ndarray
     volume: float
     name: str = "convex"
-
-    @property
-    def bounds(self) -> np.ndarray:
-        """(2, 3) axis-aligned bounds, min then max."""
-        return np.array([self.vertices.min(axis=0), self.vertices.max(axis=0)])
-
-    @property
-    def scale(self) -> float:
-        """Length of the bounding-box diagonal: the model size every tolerance is scaled by."""
-        lo, hi = self.bounds
-        return float(np.linalg.norm(hi - lo))
 
     def signed_distance_bound(self, points: np.ndarray) -> np.ndarray:
         """(n,) max over planes of ``n.x - d``: <= 0 inside, > 0 outside (exact distance off faces)."""
@@ -108,7 +114,7 @@ def convex_from_planes(normals, offsets) -> ConvexSolid:
 
 
 @dataclass(frozen=True, eq=False)
-class MeshSolid:
+class MeshSolid(_Bounded):
     """A closed, consistently wound triangle mesh: any genus, one or several bodies.
 
     vertices: (m, 3) float64; triangles: (t, 3) int64, counter-clockwise seen from outside.
@@ -119,17 +125,6 @@ class MeshSolid:
     triangles: np.ndarray
     volume: float
     name: str = "mesh"
-
-    @property
-    def bounds(self) -> np.ndarray:
-        """(2, 3) axis-aligned bounds, min then max."""
-        return np.array([self.vertices.min(axis=0), self.vertices.max(axis=0)])
-
-    @property
-    def scale(self) -> float:
-        """Length of the bounding-box diagonal."""
-        lo, hi = self.bounds
-        return float(np.linalg.norm(hi - lo))
 
     @cached_property
     def manifold(self):

@@ -238,3 +238,14 @@ def test_source_faces_keep_the_source_uvs(tmp_path, name):
         assert np.allclose(st[surface_slots], pts[idx[surface_slots], :2], atol=1e-5)
         checked += surface_slots.sum()
     assert checked > 0
+
+
+def test_glued_scanned_mesh_passes_verify(tmp_path):
+    """The bunny's curved base: loose shards slump apart (standing fails); glued, it stands."""
+    pytest.importorskip("pybullet")
+    from usdfracture.bullet.verify import verify
+
+    out = str(tmp_path / "bunny.usda")
+    uf.build(shipped_scan_path(), 50, out=out, seed=0)  # at 40 shards two small bonds break standing
+    report = verify(out)
+    assert report["ok"], [c for c in report["checks"] if not c["ok"]]

@@ -416,7 +416,7 @@ def _mesh_prim(prim, repairs: list | None = None):
     if mesh.volume < 0:
         _invert(mesh)
     # USD's fallback subdivision is catmullClark: such a mesh is shaded smooth (normals come from
-    # its vertex normals once it is in the shards' frame, see _vertex_normal_lookup)
+    # its vertex normals once it is in the shards' frame, see surface_locator)
     smooth = m.GetSubdivisionSchemeAttr().Get() != UsdGeom.Tokens.none
     return mesh, 0.0, None, smooth
 

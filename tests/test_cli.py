@@ -24,6 +24,8 @@ def test_build_and_info(tmp_path):
     root = report["/World/Cube_fractured"]
     assert root["shards"] == 20 and root["seed"] == 2 and root["volume_error"] < 1e-6
     assert root["mass"] == pytest.approx(2400.0, rel=1e-5)
+    bonds = int(res.stdout.split(" bonds")[0].split()[-1])
+    assert root["bonds"] == bonds > 20 and root["decomposed_shards"] == 0
 
 
 def test_default_output_next_to_the_source(tmp_path):

@@ -75,5 +75,8 @@ def stage_info(path: str) -> dict:
             "density": get("fracture:density"),
             "chord_error": get("fracture:chordError"),
             "bounds": [lo.tolist(), hi.tolist()] if shards else None,
+            "bonds": sum(1 for c in root.GetChild("Bonds").GetChildren() if c.IsA(UsdPhysics.FixedJoint))
+            if root.GetChild("Bonds") else 0,
+            "decomposed_shards": sum(1 for c in shards if c.HasAPI("FractureHullsAPI")),
         }
     return report

@@ -6,7 +6,7 @@ import pytest
 import trimesh
 
 import usdfracture as uf
-from usdfracture.collision import hull_excess
+from usdfracture.collision import hull_quality
 from sources import (holed_block_mesh, l_block_mesh, mesh_stage, shipped_scan_path, torus_mesh,
                      two_bodies_mesh)
 from usdcheck import assert_stage_ok
@@ -88,7 +88,8 @@ def test_decomposition_hulls_cover_the_shard_and_stay_in_its_cell(fractured):
         if s.convex:
             assert len(hulls) == 1
             continue
-        excess = hull_excess(s.points, s.face_indices.reshape(-1, 3), hulls)
+        excess, coverage = hull_quality(s.points, s.face_indices.reshape(-1, 3), hulls)
+        assert coverage >= 1 - 1e-6  # no part of the shard without a collider (to hull rounding)
         excesses.append(excess)
         # each piece is within 10 % of its hull unless the split depth ran out first
         assert -1e-9 <= excess <= 0.3, f"{name} shard {s.index}: hull excess {excess}"

@@ -17,7 +17,7 @@ import numpy as np
 from .errors import FractureError, InputError
 from .mass import fan_triangles
 from .shards import SOURCE_SURFACE, Fracture, ShardSet
-from .solids import Box, MeshSolid, barycentric
+from .solids import Box, MeshSolid, barycentric, to_manifold
 from .voronoi import voronoi_cells
 
 MERGE_TOL = 1e-12  #: vertices closer than this (relative to the model size) are one vertex
@@ -116,8 +116,6 @@ def clip_fracture(solid: MeshSolid, sites: np.ndarray, *, density: float = 1.0, 
 def _cut_cells(solid: MeshSolid, cells: Fracture) -> list:
     """[(cell, points (k, 3), triangles (t, 3), face_id (t,))] for every piece of every cell inside
     the mesh, cells in order, the pieces of a cell by decreasing volume."""
-    import manifold3d
-
     n_src = len(solid.triangles)
     mesh = solid.manifold
     inc = cells._incidence
@@ -129,12 +127,8 @@ def _cut_cells(solid: MeshSolid, cells: Fracture) -> list:
     for i in range(len(cells)):
         t = tris[tri_start[i] : tri_start[i + 1]]
         used, local = np.unique(t, return_inverse=True)
-        cell_mesh = manifold3d.Mesh64(
-            vert_properties=np.array(cells.vertices[used], order="C"),
-            tri_verts=local.reshape(-1, 3).astype(np.uint64),
-            face_id=(n_src + tri_face[tri_start[i] : tri_start[i + 1]]).astype(np.uint64),
-        )
-        inside = mesh ^ manifold3d.Manifold(cell_mesh)
+        cell = to_manifold(cells.vertices[used], local.reshape(-1, 3), n_src + tri_face[tri_start[i] : tri_start[i + 1]])
+        inside = mesh ^ cell
         if inside.is_empty():
             continue
         parts = sorted(inside.decompose(), key=lambda m: -m.volume())

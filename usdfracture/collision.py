@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .solids import to_manifold
+
 MAX_EXCESS = 0.1  #: a piece is convex enough when hull volume <= (1 + MAX_EXCESS) * its volume
 MAX_DEPTH = 6  #: at most 2**MAX_DEPTH pieces per shard
 
@@ -29,11 +31,7 @@ def convex_pieces(points: np.ndarray, triangles: np.ndarray, *, max_excess: floa
     The union of the hulls contains the mesh; each hull exceeds its piece by <= ``max_excess``
     of the piece's volume unless ``max_depth`` splits were reached first.
     """
-    import manifold3d
-
-    solid = manifold3d.Manifold(manifold3d.Mesh64(
-        vert_properties=np.array(points, dtype=np.float64, order="C"),
-        tri_verts=np.array(triangles, dtype=np.uint64, order="C")))
+    solid = to_manifold(points, triangles)
     if solid.is_empty():
         return [np.asarray(points, dtype=np.float64)]
     floor = 1e-9 * solid.volume()
@@ -61,14 +59,14 @@ def _bounds(piece):
     return box[:3], box[3:]
 
 
-def hull_excess(points: np.ndarray, triangles: np.ndarray, hulls: list) -> float:
-    """(volume of the union of ``hulls`` - mesh volume) / mesh volume: how much the colliders
-    add to the shard (0 for an exact decomposition)."""
+def hull_quality(points: np.ndarray, triangles: np.ndarray, hulls: list) -> tuple[float, float]:
+    """(excess, coverage) of collider ``hulls`` (each (k, 3) points) for a closed triangle mesh:
+    excess = (volume of the union of the hulls - mesh volume) / mesh volume (0 for an exact
+    decomposition); coverage = the fraction of the mesh's volume inside the hulls (1: nothing of it
+    is left without a collider)."""
     import manifold3d
 
-    mesh = manifold3d.Manifold(manifold3d.Mesh64(
-        vert_properties=np.array(points, dtype=np.float64, order="C"),
-        tri_verts=np.array(triangles, dtype=np.uint64, order="C")))
-    union = manifold3d.Manifold.batch_boolean([manifold3d.Manifold.hull_points(h) for h in hulls],
-                                             manifold3d.OpType.Add)
-    return union.volume() / mesh.volume() - 1.0
+    mesh = to_manifold(points, triangles)
+    union = manifold3d.Manifold.batch_boolean(
+        [manifold3d.Manifold.hull_points(np.asarray(h, dtype=np.float64)) for h in hulls], manifold3d.OpType.Add)
+    return union.volume() / mesh.volume() - 1.0, (union ^ mesh).volume() / mesh.volume()

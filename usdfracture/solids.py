@@ -129,12 +129,7 @@ class MeshSolid(_Bounded):
     @cached_property
     def manifold(self):
         """The mesh as a ``manifold3d.Manifold``; triangle ``t`` keeps face id ``t``."""
-        import manifold3d
-
-        mesh = manifold3d.Mesh64(vert_properties=np.array(self.vertices, dtype=np.float64, order="C"),
-                                 tri_verts=np.array(self.triangles, dtype=np.uint64, order="C"),
-                                 face_id=np.arange(len(self.triangles), dtype=np.uint64))
-        return manifold3d.Manifold(mesh)
+        return to_manifold(self.vertices, self.triangles, np.arange(len(self.triangles)))
 
     def contains(self, points: np.ndarray, tol: float = 0.0) -> np.ndarray:
         """(n,) bool: points inside (winding number along a ray > 0); ``tol`` is unused (points
@@ -145,6 +140,18 @@ class MeshSolid(_Bounded):
 # the ray direction is tilted off +z by these slopes (x and y per unit z), so that rays from points
 # on a regular grid do not run along mesh edges laid out on the same grid
 _SHEAR = (0.0123456789, 0.00765432198)
+
+
+def to_manifold(points: np.ndarray, triangles: np.ndarray, face_id: np.ndarray | None = None):
+    """A ``manifold3d.Manifold`` of a closed triangle mesh (points (m, 3), triangles (t, 3)), each
+    triangle tagged with ``face_id`` (t,) when given (ids survive booleans). manifold3d takes only
+    writeable C-ordered float64 / uint64 arrays, hence the copies."""
+    import manifold3d
+
+    mesh = manifold3d.Mesh64(vert_properties=np.array(points, dtype=np.float64, order="C"),
+                             tri_verts=np.array(triangles, dtype=np.uint64, order="C"),
+                             face_id=None if face_id is None else np.array(face_id, dtype=np.uint64, order="C"))
+    return manifold3d.Manifold(mesh)
 
 
 def ray_winding(points: np.ndarray, vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:

@@ -71,7 +71,7 @@ def decomposition_study(*, quick: bool = False, echo=print) -> list[dict]:
     seconds per shard, hull excess (union of hulls over the shard, 0 is exact), coverage
     (shard volume inside the hulls: 1 means nothing of the shard is left without a collider)
     and hulls per shard."""
-    from ..collision import convex_pieces
+    from ..collision import convex_pieces, hull_quality
     from ..fracture import fracture
 
     fr = fracture(torus(10_000), 50, seed=0)
@@ -100,7 +100,7 @@ def decomposition_study(*, quick: bool = False, echo=print) -> list[dict]:
             t0 = time.perf_counter()
             hulls = run(p, t)
             times.append(time.perf_counter() - t0)
-            e, c = _quality(p, t, hulls)
+            e, c = hull_quality(p, t, hulls)
             excess.append(e)
             coverage.append(c)
             count.append(len(hulls))
@@ -111,17 +111,6 @@ def decomposition_study(*, quick: bool = False, echo=print) -> list[dict]:
         echo(f"{name:>11}: {r['seconds_per_shard'] * 1e3:8.1f} ms/shard, excess median {r['excess_median']:.4f} "
              f"max {r['excess_max']:.4f}, coverage min {r['coverage_min']:.4f}, {r['hulls_mean']:.1f} hulls")
     return rows
-
-
-def _quality(points, triangles, hulls):
-    """(hull excess, coverage) of ``hulls`` against the shard mesh."""
-    import manifold3d
-
-    shard = manifold3d.Manifold(manifold3d.Mesh64(vert_properties=np.array(points, dtype=np.float64, order="C"),
-                                                  tri_verts=np.array(triangles, dtype=np.uint64, order="C")))
-    union = manifold3d.Manifold.batch_boolean(
-        [manifold3d.Manifold.hull_points(np.asarray(h, dtype=np.float64)) for h in hulls], manifold3d.OpType.Add)
-    return union.volume() / shard.volume() - 1.0, (union ^ shard).volume() / shard.volume()
 
 
 def _chart(rows, path):

@@ -129,13 +129,13 @@ def _beam(path, *, mpu=1.0, break_force=np.inf, break_torque=np.inf):
     return path
 
 
-def _drop_of_b(path, seconds=1.0):
+def _drop_of_b(path, seconds=1.0, model="cluster"):
     from usdfracture.bullet import load
     from usdfracture.bullet.simulate import Settings, configure, run
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the kinematic holder is simulated as static
-        scene = load(str(path))
+        scene = load(str(path), glue=model)
     configure(scene, Settings(iterations=100))
     z0 = scene.prim_pose("/World/B")[0][2] * scene.meters_per_unit
     run(scene, seconds, Settings(iterations=100))
@@ -143,18 +143,20 @@ def _drop_of_b(path, seconds=1.0):
     return z0 - z1, scene.glue
 
 
+@pytest.mark.parametrize("model", ["cluster", "joints"])
 @pytest.mark.parametrize("mpu", [1.0, 0.01])
-def test_beam_holds_below_its_break_force_and_breaks_above(tmp_path, mpu):
+def test_beam_holds_below_its_break_force_and_breaks_above(tmp_path, mpu, model):
     weight = 2.0 * G  # 19.6 N, moment 0.98 N m
-    sag, glue = _drop_of_b(_beam(tmp_path / "hold.usda", mpu=mpu, break_force=1.3 * weight), 1.0)
+    sag, glue = _drop_of_b(_beam(tmp_path / "hold.usda", mpu=mpu, break_force=1.3 * weight), 1.0, model)
     assert sag < 1e-3 and glue.broken_log == []
-    fell, glue = _drop_of_b(_beam(tmp_path / "break.usda", mpu=mpu, break_force=0.7 * weight), 1.0)
+    fell, glue = _drop_of_b(_beam(tmp_path / "break.usda", mpu=mpu, break_force=0.7 * weight), 1.0, model)
     assert fell > 0.4 and len(glue.broken_log) == 1
     assert glue.broken_log[0][0] == 1  # at the first step: the full weight comes on at once
     # torque: m g * 0.05 m = 0.98 N m
-    sag, glue = _drop_of_b(_beam(tmp_path / "t_hold.usda", mpu=mpu, break_torque=1.3 * weight * 0.05), 1.0)
+    sag, glue = _drop_of_b(_beam(tmp_path / "t_hold.usda", mpu=mpu, break_torque=1.3 * weight * 0.05), 1.0, model)
     assert sag < 1e-3 and glue.broken_log == []
-    fell, glue = _drop_of_b(_beam(tmp_path / "t_break.usda", mpu=mpu, break_torque=0.7 * weight * 0.05), 1.0)
+    fell, glue = _drop_of_b(_beam(tmp_path / "t_break.usda", mpu=mpu, break_torque=0.7 * weight * 0.05), 1.0,
+                            model)
     assert fell > 0.4 and len(glue.broken_log) == 1
 
 
@@ -168,21 +170,22 @@ def small_glued_cube(tmp_path_factory):
     return out
 
 
-def _scene(path, *, ground_at=None):
+def _scene(path, *, ground_at=None, model="cluster"):
     from usdfracture.bullet import load
     from usdfracture.bullet.simulate import Settings, add_ground, configure, set_friction
 
-    scene = load(path)
+    scene = load(path, glue=model)
     configure(scene, Settings(iterations=50))
     add_ground(scene, height=ground_at, restitution=0.0)
     set_friction(scene, 0.5)
     return scene
 
 
-def test_glued_cube_stands_without_breaking(small_glued_cube):
+@pytest.mark.parametrize("model", ["cluster", "joints"])
+def test_glued_cube_stands_without_breaking(small_glued_cube, model):
     from usdfracture.bullet.simulate import Settings, run
 
-    scene = _scene(small_glued_cube)
+    scene = _scene(small_glued_cube, model=model)
     p0 = scene.com_positions()
     run(scene, 2.0, Settings(iterations=50))
     drift = np.linalg.norm(scene.com_positions() - p0, axis=1).max()
@@ -197,23 +200,97 @@ def test_glued_cube_stands_without_breaking(small_glued_cube):
     assert np.linalg.norm(scene.com_positions() - p0, axis=1).max() > 10 * drift
 
 
-def test_glued_cube_dropped_stays_in_one_piece(small_glued_cube):
+@pytest.mark.parametrize("model", ["cluster", "joints"])
+def test_glued_cube_dropped_stays_in_one_piece(small_glued_cube, model):
     from usdfracture.bullet.simulate import Settings, run
 
-    scene = _scene(small_glued_cube, ground_at=-0.2)  # 0.2 m below it
+    scene = _scene(small_glued_cube, ground_at=-0.2, model=model)  # 0.2 m below it
     run(scene, 1.5, Settings(iterations=50))
     assert len(scene.glue.pieces()) == 1
     assert min(scene.com_positions()[:, 2]) < 0.0  # it did land
 
 
-def test_glued_cube_shatters_when_hit(small_glued_cube):
+def test_cluster_and_joint_models_agree_on_a_hard_landing(small_glued_cube):
+    """Dropped 1 m onto rigid ground the cube breaks; the two models of its bonds (one compound
+    body with a stress solve, one constraint per bond) break it into about as many pieces
+    (measured 25 and 23)."""
+    from usdfracture.bullet.simulate import Settings, run
+
+    pieces = {}
+    for model in ("cluster", "joints"):
+        scene = _scene(small_glued_cube, ground_at=-1.0, model=model)
+        run(scene, 1.5, Settings(iterations=50))
+        pieces[model] = len(scene.glue.pieces())
+    assert min(pieces.values()) > 10
+    assert 0.7 < pieces["cluster"] / pieces["joints"] < 1.4, pieces
+
+
+@pytest.mark.parametrize("model", ["cluster", "joints"])
+def test_glued_cube_shatters_when_hit(small_glued_cube, model):
     from usdfracture.bullet.simulate import Settings, fire_projectile, run
 
-    scene = _scene(small_glued_cube)
+    scene = _scene(small_glued_cube, model=model)
     fire_projectile(scene, [0, 0, 0.1], [-10, 0, 0], mass=5.0, radius=0.05)
     run(scene, 1.0, Settings(iterations=50))
     assert len(scene.glue.pieces()) >= 3
     assert len(scene.glue.broken_log) > 10
+
+
+def _momentum(scene, extra=()):
+    """Total linear momentum (3,) kg m/s of the dynamic bodies and of extra (body id, mass)."""
+    p = sum(b.mass * scene.base_velocity(b)[0] for b in scene.dynamic)
+    for body, mass in extra:
+        p = p + mass * np.asarray(pb.getBaseVelocity(body, physicsClientId=scene.client)[0])
+    return p
+
+
+def test_a_cluster_hit_in_zero_gravity_conserves_momentum_and_energy(small_glued_cube):
+    """The parts that break off take what the ball gives them: momentum is conserved through the
+    split (the step is solved again after it), and no energy appears."""
+    from usdfracture.bullet import load
+    from usdfracture.bullet.simulate import Settings, configure, fire_projectile, run
+
+    scene = load(small_glued_cube)
+    configure(scene, Settings(iterations=50))
+    pb.setGravity(0, 0, 0, physicsClientId=scene.client)
+    ball = fire_projectile(scene, [0, 0, 0.1], [-10, 0, 0], mass=5.0, radius=0.05)
+    p0 = _momentum(scene, [(ball, 5.0)])
+    e0 = 0.5 * 5.0 * 100
+    run(scene, 0.5, Settings(iterations=50))
+    assert len(scene.glue.pieces()) >= 3
+    np.testing.assert_allclose(_momentum(scene, [(ball, 5.0)]), p0, atol=0.01 * np.linalg.norm(p0))
+    v_ball = np.asarray(pb.getBaseVelocity(ball, physicsClientId=scene.client)[0])
+    energy = 0.5 * 5.0 * v_ball @ v_ball + sum(0.5 * b.mass * scene.base_velocity(b)[0] @ scene.base_velocity(b)[0]
+                                              for b in scene.dynamic)
+    assert energy <= 1.01 * e0
+
+
+def test_impulses_on_a_cluster_load_its_bonds(small_glued_cube):
+    """The same impulse per unit mass on every shard accelerates the piece and loads no bond; an
+    outward burst breaks it."""
+    from usdfracture.bullet import load
+    from usdfracture.bullet.simulate import Settings, configure, radial_impulse
+
+    scene = load(small_glued_cube)
+    configure(scene, Settings())
+    kick = np.array([0.0, 3.0, 0.0])  # m/s
+    scene.apply_impulses([(b, b.mass * kick) for b in scene.dynamic])
+    assert scene.glue.broken_log == [] and len(scene.glue.pieces()) == 1
+    velocities = np.array([scene.base_velocity(b)[0] for b in scene.dynamic])
+    np.testing.assert_allclose(velocities, np.broadcast_to(kick, velocities.shape), atol=1e-9)
+    radial_impulse(scene, [0, 0, 0.1], 20.0, 0.3)
+    assert len(scene.glue.pieces()) > 10
+
+
+def test_cluster_shards_sit_where_the_loose_shards_do(small_glued_cube):
+    from usdfracture.bullet import load
+
+    glued, loose = load(small_glued_cube), load(small_glued_cube, glue="none")
+    assert loose.glue is None and len(glued.glue.pieces()) == 1
+    for path in glued.bodies:
+        a, b = glued.prim_pose(path), loose.prim_pose(path)
+        np.testing.assert_allclose(a[0], b[0], atol=1e-9)
+        assert abs(abs(np.dot(a[1], b[1])) - 1) < 1e-9
 
 
 def test_simulate_bakes_the_shatter_and_verify_reports_the_bonds(small_glued_cube, tmp_path):
@@ -224,10 +301,14 @@ def test_simulate_bakes_the_shatter_and_verify_reports_the_bonds(small_glued_cub
     from pxr import Usd, UsdGeom
 
     baked = str(tmp_path / "baked.usda")
-    res = subprocess.run([sys.executable, "-m", "usdfracture", "simulate", small_glued_cube, "-o", baked,
-                          "--seconds", "1", "--impact", "0,0,0.1", "--impact-velocity=-10,0,0", "--impact-mass", "5",
-                          "--impact-radius", "0.05", "--iterations", "50", "-q"], capture_output=True, text=True)
+    args = [sys.executable, "-m", "usdfracture", "simulate", small_glued_cube, "-o", baked, "--seconds", "1",
+            "--impact", "0,0,0.1", "--impact-velocity=-10,0,0", "--impact-mass", "5", "--impact-radius", "0.05",
+            "--iterations", "50", "-q"]
+    res = subprocess.run(args, capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
+    again = str(tmp_path / "again.usda")  # the cluster model's splits are deterministic too
+    subprocess.run([again if a == baked else a for a in args], check=True, capture_output=True)
+    assert open(baked, "rb").read() == open(again, "rb").read()
     stage = Usd.Stage.Open(baked)
     shards = [p for p in stage.Traverse() if p.GetName().startswith("Shard_")]
     end = stage.GetEndTimeCode()

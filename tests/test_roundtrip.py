@@ -15,8 +15,10 @@ from usdfracture.bullet.verify import verify  # noqa: E402
 EXAMPLE = os.path.join(os.path.dirname(__file__), "..", "examples", "cube.usda")
 
 
-@pytest.mark.parametrize("n", [50, 200])
+@pytest.mark.parametrize("n", [50, 200, 1000])
 def test_built_cubes_pass_verify(tmp_path, n):
+    """With the defaults (glued, the cluster model): 1000 shards take about 2.5 min, most of it the
+    loose pile the drop leaves."""
     out = tmp_path / f"c{n}.usdc"
     uf.build(EXAMPLE, n, out=str(out), seed=1)
     report = verify(str(out))
@@ -24,6 +26,8 @@ def test_built_cubes_pass_verify(tmp_path, n):
     checks = {c["name"]: c for c in report["checks"]}
     assert checks["bodies"]["value"] == n
     assert checks["initial interpenetration m"]["value"] < 1e-4
+    assert checks["bonds broken standing"]["value"] == 0
+    assert "50 solver iterations" in checks["standing drift m"]["note"]
 
 
 def test_verify_cli_json_and_exit_code(tmp_path):

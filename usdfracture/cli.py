@@ -9,7 +9,11 @@ import argparse
 import json
 import sys
 
+from .bullet.loader import GLUE_MODELS
 from .errors import InputError, UsdFractureError
+
+GLUE_HELP = ("fixed joints as: cluster (an intact piece is one body; bonds break from the loads it carries; "
+             "default), joints (one constraint per joint: slow), none (ignored: loose bodies)")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -95,6 +99,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--impact-mass", type=float, default=5.0, help="projectile mass in kg")
     s.add_argument("--impact-radius", type=float, default=0.1, help="projectile radius in m")
     s.add_argument("--impulse", type=float, default=50.0, help="radial impulse at the centre, N s")
+    s.add_argument("--glue-model", choices=GLUE_MODELS, default="cluster", help=GLUE_HELP)
     s.add_argument("-q", "--quiet", action="store_true")
 
     v = sub.add_parser("verify", help="round-trip physics and geometry report; exit 1 on failure")
@@ -102,6 +107,7 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--json", action="store_true")
     v.add_argument("--seconds", type=float, default=2.0)
     v.add_argument("--hz", type=float, default=240.0)
+    v.add_argument("--glue-model", choices=GLUE_MODELS, default="cluster", help=GLUE_HELP)
 
     i = sub.add_parser("info", help="summarise a fractured stage")
     i.add_argument("stage")
@@ -161,7 +167,8 @@ def _cmd_simulate(args) -> int:
             radial = dict(centre=point, impulse=args.impulse, radius=1.0)
     settings = Settings(hz=args.hz, substeps=args.substeps, iterations=args.iterations, ground=args.ground)
     summary = bake(args.stage, args.out, seconds=args.seconds, fps=args.fps, settings=settings,
-                   projectile=projectile, radial=radial, progress=_progress(not args.quiet, "simulating"))
+                   projectile=projectile, radial=radial, progress=_progress(not args.quiet, "simulating"),
+                   glue=args.glue_model)
     if not args.quiet:
         print(f"wrote {summary['out']}: {summary['bodies']} bodies, {summary['frames']} frames over {args.seconds:g} s")
     return 0
@@ -170,7 +177,7 @@ def _cmd_simulate(args) -> int:
 def _cmd_verify(args) -> int:
     from .bullet.verify import format_report, verify
 
-    report = verify(args.stage, seconds=args.seconds, hz=args.hz)
+    report = verify(args.stage, seconds=args.seconds, hz=args.hz, glue=args.glue_model)
     print(json.dumps(report, indent=1) if args.json else format_report(report))
     return 0 if report["ok"] else 1
 

@@ -77,6 +77,9 @@ class Glue:
             out[lab].add(body)
         return out
 
+    def describe(self) -> str:
+        return f"fixed joints; {len(self.filtered)} touching pairs inside pieces do not collide (joint model)"
+
     def filter_touching(self, bounds: dict, margin: float) -> None:
         """Turn collisions off between touching bodies of the same piece (and between the two
         bodies of every joint that says collisionEnabled = false)."""
@@ -184,17 +187,9 @@ def jointed_bodies(parsed: dict) -> set:
     return out
 
 
-def load_fixed_joints(parsed: dict, bodies: dict, client: int, mpu: float, kpu: float, warn) -> list:
-    """A PyBullet fixed constraint per enabled FixedJoint between two loaded dynamic bodies.
-
-    Each side's frame (localPos/localRot in the body prim's frame, stage units) is expressed in
-    the body's PyBullet base frame (centre of mass, principal axes, metres). Break limits go to SI:
-    F_N = F_stage * kilogramsPerUnit * metersPerUnit, torque times metersPerUnit once more."""
-    from scipy.spatial.transform import Rotation
-
-    pb = pybullet()
-    joints = []
-    skipped = []
+def fixed_joints(parsed: dict, bodies: dict, warn) -> list:
+    """(path, desc, body0, body1) of every enabled FixedJoint between two different loaded bodies."""
+    out, skipped = [], []
     for path, desc in parsed.get("FixedJoint", []):
         if not desc.jointEnabled:
             continue
@@ -202,18 +197,40 @@ def load_fixed_joints(parsed: dict, bodies: dict, client: int, mpu: float, kpu: 
         if b0 is None or b1 is None or b0 is b1:
             skipped.append(path)
             continue
-        frames = []
-        for body, pos, rot in ((b0, desc.localPose0Position, desc.localPose0Orientation),
-                               (b1, desc.localPose1Position, desc.localPose1Orientation)):
-            principal = Rotation.from_quat(body.principal)
-            w, x, y, z = rot.GetReal(), *rot.GetImaginary()
-            local = principal.inv().apply(np.array(pos, float) * mpu - body.com_local)
-            frames.append((local.tolist(), (principal.inv() * Rotation.from_quat([x, y, z, w])).as_quat().tolist()))
-        cid = pb.createConstraint(b0.body_id, -1, b1.body_id, -1, pb.JOINT_FIXED, [0, 0, 0],
-                                  frames[0][0], frames[1][0], frames[0][1], frames[1][1], physicsClientId=client)
-        pb.changeConstraint(cid, maxForce=UNBREAKABLE_FORCE, physicsClientId=client)
-        joints.append(Joint(path, cid, b0.body_id, b1.body_id, float(desc.breakForce) * kpu * mpu,
-                            float(desc.breakTorque) * kpu * mpu * mpu, collide=bool(desc.collisionEnabled)))
+        out.append((path, desc, b0, b1))
     if skipped:
-        warn(f"{len(skipped)} fixed joint(s) not between two loaded dynamic bodies, skipped: {', '.join(skipped[:5])}")
+        warn(f"{len(skipped)} fixed joint(s) not between two loaded bodies, skipped: {', '.join(skipped[:5])}")
+    return out
+
+
+def break_limits(desc, mpu: float, kpu: float) -> tuple[float, float]:
+    """(force N, torque N m) of a joint's breakForce / breakTorque, from stage units:
+    F_N = F_stage * kilogramsPerUnit * metersPerUnit, torque times metersPerUnit once more."""
+    return float(desc.breakForce) * kpu * mpu, float(desc.breakTorque) * kpu * mpu * mpu
+
+
+def base_frame(body, pos, rot, mpu: float):
+    """A frame given in a body prim's frame (position in stage units, Gf quaternion) in the body's
+    PyBullet base frame (centre of mass, principal axes, metres): (position (3,), xyzw (4,))."""
+    from scipy.spatial.transform import Rotation
+
+    principal = Rotation.from_quat(body.principal)
+    w, x, y, z = rot.GetReal(), *rot.GetImaginary()
+    local = principal.inv().apply(np.array(pos, float) * mpu - body.com_local)
+    return local, (principal.inv() * Rotation.from_quat([x, y, z, w])).as_quat()
+
+
+def load_fixed_joints(parsed: dict, bodies: dict, client: int, mpu: float, kpu: float, warn) -> list:
+    """A PyBullet fixed constraint per enabled FixedJoint between two loaded bodies, each side's
+    frame expressed in its body's base frame."""
+    pb = pybullet()
+    joints = []
+    for path, desc, b0, b1 in fixed_joints(parsed, bodies, warn):
+        p0, q0 = base_frame(b0, desc.localPose0Position, desc.localPose0Orientation, mpu)
+        p1, q1 = base_frame(b1, desc.localPose1Position, desc.localPose1Orientation, mpu)
+        cid = pb.createConstraint(b0.body_id, -1, b1.body_id, -1, pb.JOINT_FIXED, [0, 0, 0],
+                                  p0.tolist(), p1.tolist(), q0.tolist(), q1.tolist(), physicsClientId=client)
+        pb.changeConstraint(cid, maxForce=UNBREAKABLE_FORCE, physicsClientId=client)
+        force, torque = break_limits(desc, mpu, kpu)
+        joints.append(Joint(path, cid, b0.body_id, b1.body_id, force, torque, collide=bool(desc.collisionEnabled)))
     return joints

@@ -16,13 +16,14 @@ import math
 import os
 import tempfile
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from .quiet import pybullet
 
-from .joints import Glue, jointed_bodies, load_fixed_joints
+from .cluster import Bond, Clusters
+from .joints import Glue, break_limits, fixed_joints, jointed_bodies, load_fixed_joints
 from .parse import JOINT_KINDS, parse_stage
 
 DEFAULT_MARGIN_M = 0.001  # PyBullet's default collision margin
@@ -51,6 +52,13 @@ class Body:
     half_size: float = 0.0
     bounds: np.ndarray | None = None  # (2, 3) world bounds of the colliders at load time (m)
     shapes: int = 1  # collision shapes in the body (convex pieces of a compound, primitives)
+    hulls: list | None = None  # (k, 3) convex hulls in the base frame (m, shrunk); None: primitives too
+    margin: float = DEFAULT_MARGIN_M  # the collision margin the body was given (m)
+    friction: float = DEFAULT_FRICTION
+    restitution: float = 0.0
+    # (position (3,), rotation (3, 3)) of this body's base frame in the PyBullet body that carries it
+    # when it is part of an intact piece (cluster model), else None: body_id is its own body
+    offset: tuple | None = None
 
 
 @dataclass
@@ -65,9 +73,8 @@ class Scene:
     up_axis: str
     gravity: np.ndarray  # (3,) m/s^2
     warnings: list
-    path_of: dict = field(default_factory=dict)
     owns_client: bool = False
-    glue: object = None  # joints.Glue when the stage has fixed joints
+    glue: object = None  # cluster.Clusters or joints.Glue when the stage has fixed joints
 
     def step(self) -> list:
         """One simulation step; fixed joints break as UsdPhysics says. Returns the joints broken."""
@@ -76,8 +83,38 @@ class Scene:
         pybullet().stepSimulation(physicsClientId=self.client)
         return []
 
-    def __post_init__(self):
-        self.path_of = {b.body_id: p for p, b in self.bodies.items()}
+    def base_pose(self, b: Body):
+        """World pose of a body's base frame (centre of mass, principal axes): (position (3,) m,
+        quaternion (4,) xyzw), also when an intact piece carries it."""
+        pb = pybullet()
+        pos, orn = pb.getBasePositionAndOrientation(b.body_id, physicsClientId=self.client)
+        if b.offset is None:
+            return np.asarray(pos), np.asarray(orn)
+        rot = np.asarray(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        return np.asarray(pos) + rot @ b.offset[0], _quat_xyzw(rot @ b.offset[1])
+
+    def base_velocity(self, b: Body):
+        """(velocity of the centre of mass (3,) m/s, angular velocity (3,) rad/s), world frame."""
+        pb = pybullet()
+        v, w = (np.asarray(x) for x in pb.getBaseVelocity(b.body_id, physicsClientId=self.client))
+        if b.offset is None:
+            return v, w
+        pos, orn = pb.getBasePositionAndOrientation(b.body_id, physicsClientId=self.client)
+        rot = np.asarray(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
+        return v + np.cross(w, rot @ b.offset[0]), w
+
+    def apply_impulses(self, impulses: list) -> None:
+        """Impulses [(Body, (3,) N s)] at bodies' centres of mass, all at once (the bonds of an
+        intact piece take them first, and may break)."""
+        pb = pybullet()
+        for b, j in impulses:
+            if b.offset is None:  # its own body
+                v, w = pb.getBaseVelocity(b.body_id, physicsClientId=self.client)
+                pb.resetBaseVelocity(b.body_id, (np.asarray(v) + np.asarray(j) / b.mass).tolist(), w,
+                                     physicsClientId=self.client)
+        held = [(b, j) for b, j in impulses if b.offset is not None]
+        if held:
+            self.glue.apply_impulses(held)
 
     @property
     def dynamic(self) -> list:
@@ -85,11 +122,9 @@ class Scene:
 
     def prim_pose(self, path: str):
         """World pose of the prim's frame: (position (3,) in stage units, quaternion (4,) wxyz)."""
-        pb = pybullet()
-
         b = self.bodies[path]
-        pos, orn = pb.getBasePositionAndOrientation(b.body_id, physicsClientId=self.client)
-        return self._prim_from_base(b, np.asarray(pos), np.asarray(orn))
+        pos, orn = self.base_pose(b)
+        return self._prim_from_base(b, pos, orn)
 
     def _prim_from_base(self, b: Body, pos, orn):
         from scipy.spatial.transform import Rotation
@@ -102,10 +137,7 @@ class Scene:
 
     def com_positions(self) -> np.ndarray:
         """(n, 3) centres of mass of the dynamic bodies, metres, in ``dynamic`` order."""
-        pb = pybullet()
-
-        return np.array([pb.getBasePositionAndOrientation(b.body_id, physicsClientId=self.client)[0]
-                         for b in self.dynamic]).reshape(-1, 3)
+        return np.array([self.base_pose(b)[0] for b in self.dynamic]).reshape(-1, 3)
 
     def disconnect(self) -> None:
         pb = pybullet()
@@ -123,18 +155,29 @@ def open_stage(stage_or_path):
     return stage_or_path
 
 
+GLUE_MODELS = ("cluster", "joints", "none")
+
+
 def load(stage_or_path, client=None, *, margin: float = DEFAULT_MARGIN_M, maximal_coordinates: bool = True,
-         gravity=None) -> Scene:
+         gravity=None, glue: str = "cluster") -> Scene:
     """Load every UsdPhysics rigid body and collider of a stage into PyBullet.
 
     client: a PyBullet client id (default: a new DIRECT client owned by the scene).
     margin: collision margin in metres; hulls are shrunk by it so the surfaces stay where the stage
         put them. gravity: (3,) m/s^2 to override the stage's PhysicsScene.
+    glue: how fixed joints are simulated: "cluster" (bodies held together are one compound body
+        until their joints break, ``cluster.Clusters``) or "joints" (one PyBullet constraint per
+        joint, ``joints.Glue``; bodies with round colliders are always jointed), or "none" (fixed
+        joints ignored: every body loose).
     Warnings (``LoaderWarning``) name the prims the loader cannot model.
     """
     pb = pybullet()
     from pxr import UsdGeom, UsdPhysics
 
+    from ..errors import InputError
+
+    if glue not in GLUE_MODELS:
+        raise InputError(f"glue model must be one of {', '.join(GLUE_MODELS)}, got {glue!r}")
     stage = open_stage(stage_or_path)
     owns = client is None
     if owns:
@@ -188,14 +231,36 @@ def load(stage_or_path, client=None, *, margin: float = DEFAULT_MARGIN_M, maxima
                                   maximal_coordinates and path not in jointed, warn)
     static_ids = [_load_static(stage, kind, path, desc, materials, client, mpu, margin, warn)
                   for kind, path, desc in static_shapes]
-    glue = None
-    if parsed.get("FixedJoint"):
-        joints = load_fixed_joints(parsed, bodies, client, mpu, kpu, warn)
-        if joints:
-            glue = Glue(client, joints, [b.body_id for b in bodies.values() if b.dynamic])
-            glue.filter_touching({b.body_id: b.bounds for b in bodies.values()}, margin)
+    held = None
+    if parsed.get("FixedJoint") and glue != "none":
+        held = _glue(parsed, bodies, glue, client, mpu, kpu, margin, warn)
     return Scene(client, bodies, [i for i in static_ids if i is not None], mpu, kpu, up, g, notes,
-                 owns_client=owns, glue=glue)
+                 owns_client=owns, glue=held)
+
+
+def _glue(parsed, bodies: dict, model: str, client, mpu, kpu, margin, warn):
+    """The scene's fixed joints as ``Clusters`` or ``Glue`` (None when none joins two bodies)."""
+    if model == "cluster":
+        found = fixed_joints(parsed, bodies, warn)
+        if not found:
+            return None
+        shards = sorted({id(b): b for _, _, b0, b1 in found for b in (b0, b1)}.values(), key=lambda b: b.path)
+        if all(b.hulls is not None for b in shards):
+            index = {id(b): i for i, b in enumerate(shards)}
+            # the bond acts at body0's joint frame origin, in body0's base frame (m)
+            axes = {id(b): _matrix(np.roll(b.principal, 1)) for b in shards}
+            bonds = [Bond(path, index[id(b0)], index[id(b1)],
+                          axes[id(b0)].T @ (np.array(desc.localPose0Position, float) * mpu - b0.com_local),
+                          *break_limits(desc, mpu, kpu)) for path, desc, b0, b1 in found]
+            return Clusters(client, shards, bonds)
+        warn("jointed bodies with round colliders: fixed joints simulated as PyBullet constraints")
+    said = model == "cluster"  # the skipped joints were named already
+    joints = load_fixed_joints(parsed, bodies, client, mpu, kpu, (lambda _: None) if said else warn)
+    if not joints:
+        return None
+    glue = Glue(client, joints, [b.body_id for b in bodies.values() if b.dynamic])
+    glue.filter_touching({b.body_id: b.bounds for b in bodies.values()}, margin)
+    return glue
 
 
 def _gravity(parsed, up: str, mpu: float) -> np.ndarray:
@@ -335,8 +400,9 @@ def _hull_compound(pb, hulls, client):
         index = np.full(len(h), -1)
         index[keep] = np.arange(len(keep)) + base
         lines.append(f"o hull{k}")
-        lines += ["v %.17g %.17g %.17g" % tuple(v) for v in h[keep]]
-        lines += ["f %d %d %d" % tuple(f) for f in index[hull.simplices]]
+        # plain Python numbers: formatting numpy scalars costs ~10x more (1.7 s for 1000 hulls)
+        lines += ["v %.17g %.17g %.17g" % tuple(v) for v in h[keep].tolist()]
+        lines += ["f %d %d %d" % tuple(f) for f in index[hull.simplices].tolist()]
         base += len(keep)
     with tempfile.TemporaryDirectory(prefix="usdfracture-") as folder:
         path = os.path.join(folder, "hulls.obj")
@@ -569,8 +635,11 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
         if desc.startsAsleep:
             pb.changeDynamics(body_id, -1, activationState=pb.ACTIVATION_STATE_SLEEP, physicsClientId=client)
     q = q_principal
+    hull_only = bool(types) and all(t == pb.GEOM_MESH for t in types)
     return Body(path, body_id, float(mass * kpu) if dynamic else 0.0, inertia_si, com * mpu, q, dynamic,
-                half_size=extent, bounds=np.array([lo, hi]), shapes=len(types))
+                half_size=extent, bounds=np.array([lo, hi]), shapes=len(types),
+                hulls=[np.array(v, float) for v in kw["vertices"]] if hull_only else None, margin=used_margin,
+                friction=friction, restitution=restitution)
 
 
 def _shape(pb, types, kw, client):

@@ -99,20 +99,18 @@ def fire_projectile(scene: Scene, target, velocity, *, mass: float = 5.0, radius
 
 def radial_impulse(scene: Scene, centre, impulse: float, radius: float) -> None:
     """Push every dynamic body away from ``centre`` (m) with ``impulse`` N s at the centre, falling off
-    linearly to 0 at ``radius`` m (applied as a velocity change, so no step has to carry it)."""
-    pb = pybullet()
+    linearly to 0 at ``radius`` m (applied as a velocity change, so no step has to carry it; the bonds
+    of an intact piece take it first)."""
 
     centre = np.asarray(centre, float)
+    impulses = []
     for b in scene.dynamic:
-        pos = np.asarray(pb.getBasePositionAndOrientation(b.body_id, physicsClientId=scene.client)[0])
-        d = pos - centre
+        d = scene.base_pose(b)[0] - centre
         dist = float(np.linalg.norm(d))
         if dist >= radius or dist == 0:
             continue
-        j = impulse * (1.0 - dist / radius)
-        v, w = pb.getBaseVelocity(b.body_id, physicsClientId=scene.client)
-        pb.resetBaseVelocity(b.body_id, (np.asarray(v) + d / dist * j / b.mass).tolist(), w,
-                             physicsClientId=scene.client)
+        impulses.append((b, d / dist * impulse * (1.0 - dist / radius)))
+    scene.apply_impulses(impulses)
 
 
 def run(scene: Scene, seconds: float, settings: Settings, *, every: int = 1, record=None) -> int:
@@ -129,13 +127,14 @@ def run(scene: Scene, seconds: float, settings: Settings, *, every: int = 1, rec
 
 
 def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float = 60.0, settings: Settings | None = None,
-         projectile=None, radial=None, progress=None) -> dict:
+         projectile=None, radial=None, progress=None, glue: str = "cluster") -> dict:
     """Simulate ``stage_path`` and write the motion to ``out``, a layer that sublayers it.
 
     projectile: dict(target=(3,) m, velocity=(3,) m/s, mass=kg, radius=m) or None.
     radial: dict(centre=(3,) m, impulse=N s, radius=m) or None.
     Each rigid body gets ``xformOp:translate:sim`` and ``xformOp:orient:sim`` time samples (and its
     own scale, kept constant) so any USD viewer plays the result; the projectile is baked as a Sphere.
+    glue: the loader's model of fixed joints (``loader.load``).
     """
     pb = pybullet()
 
@@ -146,7 +145,7 @@ def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float = 60.0, 
 
     check_output_path(stage_path, out)
     stage = open_stage(stage_path)
-    scene = load(stage)
+    scene = load(stage, glue=glue)
     try:
         configure(scene, settings)
         if settings.ground == "auto" and not scene.static_ids:

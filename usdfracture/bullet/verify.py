@@ -54,10 +54,10 @@ def _authored_mass(stage) -> float | None:
     return total * UsdPhysics.GetStageKilogramsPerUnit(stage) if any_mass else None
 
 
-def _fresh(stage, margin) -> Scene:
+def _fresh(stage, margin, glue) -> Scene:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LoaderWarning)
-        return load(stage, margin=margin)
+        return load(stage, margin=margin, glue=glue)
 
 
 def _drift(scene: Scene, seconds: float, settings: Settings, give_up: float = np.inf) -> tuple[float, bool]:
@@ -77,9 +77,9 @@ def _drift(scene: Scene, seconds: float, settings: Settings, give_up: float = np
     return float(np.linalg.norm(p1 - p0, axis=1).max()), finite and bool(np.all(np.isfinite(p1)))
 
 
-def _drift_on_ground(stage, margin, settings: Settings, friction: float, seconds: float, give_up=np.inf):
+def _drift_on_ground(stage, margin, glue, settings: Settings, friction: float, seconds: float, give_up=np.inf):
     """(drift m, finite, bonds broken) of the asset standing on a ground plane with the given friction."""
-    scene = _fresh(stage, margin)
+    scene = _fresh(stage, margin, glue)
     configure(scene, settings)
     add_ground(scene, friction=1.0, restitution=0.0)  # Bullet multiplies frictions: the body's counts
     set_friction(scene, friction)
@@ -103,10 +103,15 @@ def _max_penetration(scene: Scene, size: float) -> float:
     hi = np.array([b.bounds[1] for b in bodies])
     pad = 1e-3 * size
     deepest = 0.0
+    seen = set()
     for i in range(len(bodies)):
         near = np.flatnonzero(np.all((lo[i + 1:] <= hi[i] + pad) & (hi[i + 1:] >= lo[i] - pad), axis=1)) + i + 1
         for j in near:
-            pts = pb.getClosestPoints(bodies[i].body_id, bodies[j].body_id, pad, physicsClientId=scene.client)
+            pair = (min(bodies[i].body_id, bodies[j].body_id), max(bodies[i].body_id, bodies[j].body_id))
+            if pair[0] == pair[1] or pair in seen:  # shards of one intact piece do not collide
+                continue
+            seen.add(pair)
+            pts = pb.getClosestPoints(*pair, pad, physicsClientId=scene.client)
             if pts:
                 deepest = max(deepest, -min(p[8] for p in pts))
     return deepest
@@ -119,8 +124,8 @@ def _energy(scene: Scene) -> float:
     g = scene.gravity
     e = 0.0
     for b in scene.dynamic:
-        pos, orn = pb.getBasePositionAndOrientation(b.body_id, physicsClientId=scene.client)
-        v, w = pb.getBaseVelocity(b.body_id, physicsClientId=scene.client)
+        pos, orn = scene.base_pose(b)
+        v, w = scene.base_velocity(b)
         rot = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
         w_body = rot.T @ np.asarray(w)
         e += 0.5 * b.mass * float(np.dot(v, v)) + 0.5 * float(np.dot(b.inertia * w_body, w_body))
@@ -129,13 +134,14 @@ def _energy(scene: Scene) -> float:
 
 
 def verify(stage_or_path, *, seconds: float = 2.0, hz: float = 240.0, margin: float = 0.001,
-           drop_height: float | None = None) -> dict:
-    """Run the checks; ``report["ok"]`` is False when any failing check fails."""
+           drop_height: float | None = None, glue: str = "cluster") -> dict:
+    """Run the checks; ``report["ok"]`` is False when any failing check fails. glue: the loader's
+    model of fixed joints (``load``); bodies, masses and initial overlaps are measured loose."""
     pb = pybullet()
 
     stage = open_stage(stage_or_path)
     checks = []
-    scene = load(stage, margin=margin)
+    scene = load(stage, margin=margin, glue="none")
     notes = list(scene.warnings)
     try:
         if not scene.dynamic:
@@ -149,17 +155,16 @@ def verify(stage_or_path, *, seconds: float = 2.0, hz: float = 240.0, margin: fl
                              "no masses authored" if authored is None else "against the authored masses"))
         pen = _max_penetration(scene, size)
         checks.append(_check("initial interpenetration m", pen, PENETRATION_PER_M * size,
-                             pen <= PENETRATION_PER_M * size, "between bodies that collide"))
-        bonds = len(scene.glue.joints) if scene.glue is not None else 0
-        if bonds:
-            checks.append(_check("bonds", bonds, None, True,
-                                 f"fixed joints; {len(scene.glue.filtered)} touching pairs inside pieces do not collide"))
+                             pen <= PENETRATION_PER_M * size, "between any two bodies (loaded loose)"))
     finally:
         scene.disconnect()
 
     base = Settings(hz=hz)
     # zero gravity: nothing may move
-    scene = _fresh(stage, margin)
+    scene = _fresh(stage, margin, glue)
+    bonds = len(scene.glue.joints) if scene.glue is not None else 0
+    if bonds:
+        checks.append(_check("bonds", bonds, None, True, scene.glue.describe()))
     configure(scene, base)
     pb.setGravity(0, 0, 0, physicsClientId=scene.client)
     drift, finite = _drift(scene, seconds, base)
@@ -169,7 +174,7 @@ def verify(stage_or_path, *, seconds: float = 2.0, hz: float = 240.0, margin: fl
 
     # standing on the ground with friction 1, with as many solver iterations as it takes
     for iterations in ITERATION_LADDER:
-        drift, ok_finite, broken = _drift_on_ground(stage, margin, Settings(hz=hz, iterations=iterations), 1.0,
+        drift, ok_finite, broken = _drift_on_ground(stage, margin, glue, Settings(hz=hz, iterations=iterations), 1.0,
                                                     seconds, give_up=4 * STANDING_DRIFT_PER_M * size)
         if ok_finite and drift <= STANDING_DRIFT_PER_M * size:
             break
@@ -181,7 +186,7 @@ def verify(stage_or_path, *, seconds: float = 2.0, hz: float = 240.0, margin: fl
 
     # sliding at friction 0.5: reported only (failed for a glued asset, which must stand)
     settings = Settings(hz=hz, iterations=iterations)
-    slide, _, broken = _drift_on_ground(stage, margin, settings, 0.5, seconds)
+    slide, _, broken = _drift_on_ground(stage, margin, glue, settings, 0.5, seconds)
     if bonds:
         checks.append(_check("sliding drift m (friction 0.5)", slide, STANDING_DRIFT_PER_M * size,
                              slide <= STANDING_DRIFT_PER_M * size and broken == 0,
@@ -192,7 +197,7 @@ def verify(stage_or_path, *, seconds: float = 2.0, hz: float = 240.0, margin: fl
 
     # drop: energy must not grow
     h = drop_height if drop_height is not None else 0.2 * size
-    scene = _fresh(stage, margin)
+    scene = _fresh(stage, margin, glue)
     configure(scene, settings)
     from .simulate import lowest_point
 

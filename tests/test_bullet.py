@@ -260,3 +260,30 @@ def test_fast_projectile_does_not_tunnel_through_a_thin_plate(tmp_path):
     run(scene, 0.5, st)
     z = pb.getBasePositionAndOrientation(ball, physicsClientId=scene.client)[0][2]
     assert z > 1.0  # stopped on (and bounced off) the plate instead of passing through it
+
+
+def test_a_thin_flake_does_not_tunnel_through_a_thin_plate(tmp_path):
+    """A 5 mm flake at 20 m/s moves 83 mm a step: each one-hull body sweeps a sphere of half its
+    depth (continuous collision detection), and without it the flake passes through."""
+    from pxr import UsdGeom, UsdPhysics
+
+    s = stage(tmp_path / "flake.usda")
+    plate = UsdGeom.Cube.Define(s, "/World/Plate")
+    plate.CreateSizeAttr(1.0)
+    plate.AddTranslateOp().Set((0, 0, 1))
+    plate.AddScaleOp().Set((1, 1, 0.01))  # 1 cm thick
+    UsdPhysics.CollisionAPI.Apply(plate.GetPrim())
+    flake = body(s, "/World/Flake", translate=(0, 0, 1.5), size=1.0, mass=0.1, velocity=(0, 0, -20))
+    UsdGeom.Xformable(flake).AddScaleOp().Set((0.1, 0.1, 0.005))
+    s.Save()
+    heights = []
+    for ccd in (True, False):
+        scene = load(str(tmp_path / "flake.usda"), gravity=(0, 0, 0))
+        configure(scene, Settings())
+        b = scene.bodies["/World/Flake"]
+        if not ccd:
+            pb.changeDynamics(b.body_id, -1, ccdSweptSphereRadius=0, physicsClientId=scene.client)
+        run(scene, 0.5, Settings())
+        heights.append(scene.prim_pose("/World/Flake")[0][2])
+    assert heights[0] > 1.0  # stopped on the plate
+    assert heights[1] < 0.0  # without the sweep it went through

@@ -66,3 +66,22 @@ def test_merged_glued_stage_passes_stagecheck_and_verify(tmp_path):
     assert_stage_ok(out, summary["shards"], convex=False)
     report = verify(out)
     assert report["ok"], [c for c in report["checks"] if not c["ok"]]
+
+
+def test_glued_impact_shards_with_a_mass_ratio_over_1e4_pass_verify_unmerged(tmp_path):
+    """Where loose shards fail (the 0.7 g pieces of an impact pattern are squeezed out of a pile of
+    kilogram neighbours), glue holds: inside an intact piece no contact meets a mass ratio."""
+    pytest.importorskip("pybullet")
+    from usdfracture.bullet.verify import verify
+
+    out = str(tmp_path / "impact.usdc")
+    uf.build(EXAMPLE, 200, out=out, method="impact", impact=[0.5, 0.5, 1.0])
+    from pxr import Usd, UsdPhysics
+
+    stage = Usd.Stage.Open(out)
+    masses = [UsdPhysics.MassAPI(p).GetMassAttr().Get() for p in stage.Traverse() if p.GetName().startswith("Shard_")]
+    assert max(masses) / min(masses) > 1e4
+    report = verify(out)
+    checks = {c["name"]: c for c in report["checks"]}
+    assert report["ok"], [c for c in report["checks"] if not c["ok"]]
+    assert checks["bonds broken standing"]["value"] == 0

@@ -627,6 +627,8 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
                       localInertiaDiagonal=inertia_si.tolist() if dynamic else [0, 0, 0],
                       lateralFriction=friction, restitution=restitution, linearDamping=0.0, angularDamping=0.0,
                       collisionMargin=used_margin, physicsClientId=client)
+    if dynamic and maximal and not compound and types == [pb.GEOM_MESH]:
+        set_ccd(pb, body_id, np.asarray(kw["vertices"][0]), client)
     if dynamic:
         v = np.array(desc.linearVelocity, float) * mpu
         w = np.radians(np.array(desc.angularVelocity, float))
@@ -640,6 +642,22 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
                 half_size=extent, bounds=np.array([lo, hi]), shapes=len(types),
                 hulls=[np.array(v, float) for v in kw["vertices"]] if hull_only else None, margin=used_margin,
                 friction=friction, restitution=restitution)
+
+
+def set_ccd(pb, body_id: int, hull: np.ndarray, client: int) -> None:
+    """Continuous collision detection for a one-hull body (vertices (k, 3) in its base frame, m): a
+    swept sphere of half the centre of mass's depth in the hull. A thin shard moves more than its
+    thickness in a step at a few m/s (5 mm at 240 Hz: 1.2 m/s) and would pass through thin
+    things; Bullet sweeps it only once it moves more than half that radius in a step. (PyBullet has
+    no CCD for multibody bodies: compounds and jointed bodies go without, measured.)"""
+    from scipy.spatial import ConvexHull
+
+    try:
+        depth = -float(ConvexHull(hull).equations[:, 3].max())  # the origin's distance to the nearest face
+    except Exception:  # flat: nothing to sweep
+        return
+    if depth > 0:
+        pb.changeDynamics(body_id, -1, ccdSweptSphereRadius=0.5 * depth, physicsClientId=client)
 
 
 def _shape(pb, types, kw, client):

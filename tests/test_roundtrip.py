@@ -27,7 +27,7 @@ def test_built_cubes_pass_verify(tmp_path, n):
     assert checks["bodies"]["value"] == n
     assert checks["initial interpenetration m"]["value"] < 1e-4
     assert checks["bonds broken standing"]["value"] == 0
-    assert "50 solver iterations" in checks["standing drift m"]["note"]
+    assert "friction 1, 10 solver iterations" in checks["standing drift m"]["note"]  # the fewest tried
 
 
 def test_verify_cli_json_and_exit_code(tmp_path):

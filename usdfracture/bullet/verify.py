@@ -5,7 +5,7 @@ Checks, each with its value, limit and verdict:
 - interpenetration: deepest initial overlap between two bodies (closest-point distance);
 - zero-g drift: the intact asset floating for ``seconds`` must not move (numerical artefacts only);
 - standing: on a ground plane under gravity with friction 1 the asset must stand; solver iterations
-  are raised (50, 100, 200, 400) until it does, and the count needed is reported;
+  are raised (10, 25, 50, 100, 200, 400) until it does, and the fewest that pass are reported;
 - sliding: the same at friction 0.5, reported, never failed (unbonded shards really slide apart);
   a glued asset (fixed joints) must stand there too, and no bond may break standing;
 - drop: dropped from a height, the total energy must not grow (a glued asset: pieces reported);
@@ -27,7 +27,7 @@ ZERO_G_DRIFT_PER_M = 1e-3
 STANDING_DRIFT_PER_M = 5e-3
 PENETRATION_PER_M = 1e-4
 ENERGY_GAIN = 0.01  # of the potential energy released by the drop
-ITERATION_LADDER = (50, 100, 200, 400)
+ITERATION_LADDER = (10, 25, 50, 100, 200, 400)  # glued (cluster) assets stand at 10, loose ones need 50+
 
 
 def _check(name, value, limit, ok, note=""):

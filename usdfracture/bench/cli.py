@@ -16,14 +16,17 @@ SECTIONS = ("fracture", "accuracy", "authoring", "loader", "stability", "meshes"
 
 def _run(args) -> int:
     import os
+    import time
 
     from ..errors import InputError
 
     if args.repeat < 1:
         raise InputError("--repeat must be at least 1")
     os.makedirs(args.out, exist_ok=True)
+    started = time.perf_counter()
     for section in args.only or SECTIONS:
         print(f"== {section}")
+        t0 = time.perf_counter()
         if section == "fracture":
             from .speed import run_fracture_bench as run
         elif section == "accuracy":
@@ -39,4 +42,6 @@ def _run(args) -> int:
         else:
             from .stability import run_stability_bench as run
         run(args.out, quick=args.quick, repeat=args.repeat, echo=print)
+        print(f"   ({section}: {time.perf_counter() - t0:.1f} s)")
+    print(f"bench done in {time.perf_counter() - started:.1f} s")
     return 0

@@ -63,8 +63,9 @@ MODELS = (("joints", "step, fixed joints", "o-"), ("cluster", "step, cluster (on
 
 
 def _step_times(echo, quick) -> list[dict]:
-    """Load time and median step time (100 steps at rest on the ground, 50 solver iterations) of the
-    glued asset as fixed joints, as one cluster body with the bond stress solve, and loose."""
+    """Load time and median step time (100 steps at rest on the ground, 30 in quick runs; 50 solver
+    iterations) of the glued asset as fixed joints, as one cluster body with the bond stress solve,
+    and loose."""
     from ..build import build
     from ..bullet import load
     from ..bullet.simulate import Settings, add_ground, configure
@@ -82,7 +83,7 @@ def _step_times(echo, quick) -> list[dict]:
                 loaded = time.perf_counter() - t0
                 configure(scene, settings)
                 add_ground(scene, restitution=0.0)
-                steps[model] = _median_step(scene.step, 100)
+                steps[model] = _median_step(scene.step, 30 if quick else 100)
                 broken = len(scene.glue.broken_log) if scene.glue is not None else 0
                 scene.disconnect()
                 rows.append(dict(case=case, shards=n, bonds=summary["bonds"], step_ms=steps[model] * 1e3,

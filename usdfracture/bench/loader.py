@@ -52,7 +52,7 @@ def run_loader_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo
     with tempfile.TemporaryDirectory() as tmp:
         for n in sizes:
             path = os.path.join(tmp, f"c{n}.usdc")
-            build(example, n, out=path, seed=0)
+            build(example, n, out=path, seed=0, glue=False)  # the same loose bodies as direct_bodies
             fr = fracture(load_source(example).solid, n, seed=0)
             loads, directs, steps = [], [], []
             for _ in range(repeat):

@@ -46,8 +46,9 @@ def run_stability_bench(out_dir: str, *, quick: bool = False, repeat: int = 1, e
         configs = [(50, "none", hz, it, 1) for hz in (120, 240) for it in (25, 50, 100)]
         configs += [(50, "cluster", 240, it, 1) for it in (10, 25, 50)]
     else:
-        configs = [(50, "none", hz, it, sub) for hz in (120, 240, 480) for it in (25, 50, 100, 200) for sub in (1, 2)]
-        configs += [(200, "none", 240, it, 1) for it in (50, 100, 200, 400)]
+        configs = [(50, "none", hz, it, 1) for hz in (120, 240, 480) for it in (25, 50, 100, 200)]
+        configs += [(50, "none", 240, it, 2) for it in (25, 50, 100)]  # substeps against iterations
+        configs += [(200, "none", 240, it, 1) for it in (50, 100, 200)]
         configs += [(n, "cluster", hz, it, 1) for n in (50, 1000) for hz in (60, 240) for it in (10, 25, 50)]
     seconds = 1.0 if quick else 2.0
     rows = []

@@ -212,10 +212,10 @@ class Clusters:
                           lateralFriction=shards[0].friction, restitution=shards[0].restitution, linearDamping=0.0,
                           angularDamping=0.0, collisionMargin=min(s.margin for s in shards),
                           physicsClientId=self.client)
-        if dynamic and len(hulls) == 1:
+        if dynamic and len(shards) == 1 and len(hulls) == 1:  # a shard on its own: its base frame is the body's
             from .loader import set_ccd
 
-            set_ccd(pb, body_id, hulls[0], self.client)
+            set_ccd(pb, body_id, shards[0].ccd_radius, self.client)
         if dynamic and centre0 is not None:
             pb.resetBaseVelocity(body_id, (v0 + cross(w0, centre - centre0)).tolist(), list(w0),
                                  physicsClientId=self.client)

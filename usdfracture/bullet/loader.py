@@ -56,6 +56,7 @@ class Body:
     margin: float = DEFAULT_MARGIN_M  # the collision margin the body was given (m)
     friction: float = DEFAULT_FRICTION
     restitution: float = 0.0
+    ccd_radius: float = 0.0  # swept-sphere radius for continuous collision detection (m; 0: none)
     # (position (3,), rotation (3, 3)) of this body's base frame in the PyBullet body that carries it
     # when it is part of an intact piece (cluster model), else None: body_id is its own body
     offset: tuple | None = None
@@ -471,15 +472,15 @@ def _round_mass(kind, desc):
 
 def _shrink(points: np.ndarray, margin: float):
     """Vertices of the hull of points eroded by ``margin`` (and the margin used, smaller for slivers)."""
-    shrunk, m = _shrink_all([points], margin)
+    shrunk, m, _ = _shrink_all([points], margin)
     return shrunk[0], m
 
 
 def _shrink_all(hulls: list, margin: float):
     """The hulls of each (k, 3) point set eroded by one common margin: ``margin``, or less where a
-    hull is thinner than 4 margins (a quarter of its depth). Returns (vertices per hull, margin).
-    One margin for all: PyBullet has one margin per body, and a hull eroded by less than it would
-    start interpenetrating its neighbours."""
+    hull is thinner than 4 margins (a quarter of its depth). Returns (vertices per hull, margin,
+    depth of the origin in each eroded hull (m, <= 0 outside)). One margin for all: PyBullet has one
+    margin per body, and a hull eroded by less than it would start interpenetrating its neighbours."""
     from scipy.spatial import ConvexHull, HalfspaceIntersection
 
     prepared = []
@@ -488,22 +489,25 @@ def _shrink_all(hulls: list, margin: float):
         try:
             hull = ConvexHull(points)
         except Exception:  # flat or degenerate: nothing to erode
-            return [np.asarray(p) for p in hulls], 0.0
+            return [np.asarray(p) for p in hulls], 0.0, np.zeros(len(hulls))
         centre = points[hull.vertices].mean(axis=0)
         depth = -(hull.equations[:, :3] @ centre + hull.equations[:, 3])  # the centre's depth in each face
         m = min(m, 0.25 * float(depth.min()))
         prepared.append((points, hull, centre))
     if m <= 0:
-        return [p[hull.vertices] for p, hull, _ in prepared], 0.0
+        m = 0.0
     out = []
     for points, hull, centre in prepared:
+        if m == 0.0:
+            out.append(points[hull.vertices])
+            continue
         eq = hull.equations.copy()
         eq[:, 3] += m
         try:
             out.append(HalfspaceIntersection(eq, centre).intersections)
         except Exception:  # a degenerate hull: keep them all as they are, with no margin shrink
-            return [p[h.vertices] for p, h, _ in prepared], 0.0
-    return out, m
+            return [p[h.vertices] for p, h, _ in prepared], 0.0, np.zeros(len(hulls))
+    return out, m, np.array([-float(h.equations[:, 3].max()) - m for _, h, _ in prepared])
 
 
 def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, maximal, warn) -> Body:
@@ -592,8 +596,9 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
         kw["collisionFramePositions"].append(frame_p)
         kw["collisionFrameOrientations"].append(frame_q)
     hulls = [i for i, t in enumerate(types) if t == pb.GEOM_MESH]
+    depths = np.zeros(1)
     if hulls:
-        shrunk, used_margin = _shrink_all([kw["vertices"][i] for i in hulls], margin)
+        shrunk, used_margin, depths = _shrink_all([kw["vertices"][i] for i in hulls], margin)
         for i, v in zip(hulls, shrunk):
             kw["vertices"][i] = v.tolist()
     compound = len(types) > 1 and len(hulls) == len(types)
@@ -604,7 +609,7 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
         warn(f"{path}: {len(types)} colliders with a mesh among them simulated as one convex hull")
         merged = np.vstack([(d - com) @ m_principal * mpu if k == "hull" else
                             ((d[0] - com) @ m_principal * mpu)[None] for k, d in parts])
-        shrunk, used_margin = _shrink(merged, margin)
+        (shrunk,), used_margin, depths = _shrink_all([merged], margin)
         types, kw = [pb.GEOM_MESH], dict(kw, vertices=[shrunk.tolist()], collisionFramePositions=[[0, 0, 0]],
                                          collisionFrameOrientations=[[0, 0, 0, 1]])
         shape = _shape(pb, types, kw, client)
@@ -627,8 +632,9 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
                       localInertiaDiagonal=inertia_si.tolist() if dynamic else [0, 0, 0],
                       lateralFriction=friction, restitution=restitution, linearDamping=0.0, angularDamping=0.0,
                       collisionMargin=used_margin, physicsClientId=client)
-    if dynamic and maximal and not compound and types == [pb.GEOM_MESH]:
-        set_ccd(pb, body_id, np.asarray(kw["vertices"][0]), client)
+    ccd = max(0.5 * float(depths[0]), 0.0) if dynamic and types == [pb.GEOM_MESH] else 0.0
+    if maximal and not compound:  # multibody bodies are never swept
+        set_ccd(pb, body_id, ccd, client)
     if dynamic:
         v = np.array(desc.linearVelocity, float) * mpu
         w = np.radians(np.array(desc.angularVelocity, float))
@@ -641,23 +647,17 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
     return Body(path, body_id, float(mass * kpu) if dynamic else 0.0, inertia_si, com * mpu, q, dynamic,
                 half_size=extent, bounds=np.array([lo, hi]), shapes=len(types),
                 hulls=[np.array(v, float) for v in kw["vertices"]] if hull_only else None, margin=used_margin,
-                friction=friction, restitution=restitution)
+                friction=friction, restitution=restitution, ccd_radius=ccd)
 
 
-def set_ccd(pb, body_id: int, hull: np.ndarray, client: int) -> None:
-    """Continuous collision detection for a one-hull body (vertices (k, 3) in its base frame, m): a
-    swept sphere of half the centre of mass's depth in the hull. A thin shard moves more than its
-    thickness in a step at a few m/s (5 mm at 240 Hz: 1.2 m/s) and would pass through thin
-    things; Bullet sweeps it only once it moves more than half that radius in a step. (PyBullet has
+def set_ccd(pb, body_id: int, radius: float, client: int) -> None:
+    """Continuous collision detection for a one-hull body: a swept sphere of ``radius`` (m; half its
+    centre of mass's depth in the hull, ``Body.ccd_radius``; 0: none). A thin shard moves more than
+    its thickness in a step at a few m/s (5 mm at 240 Hz: 1.2 m/s) and would pass through thin
+    things; Bullet sweeps it only once it moves more than half the radius in a step. (PyBullet has
     no CCD for multibody bodies: compounds and jointed bodies go without, measured.)"""
-    from scipy.spatial import ConvexHull
-
-    try:
-        depth = -float(ConvexHull(hull).equations[:, 3].max())  # the origin's distance to the nearest face
-    except Exception:  # flat: nothing to sweep
-        return
-    if depth > 0:
-        pb.changeDynamics(body_id, -1, ccdSweptSphereRadius=0.5 * depth, physicsClientId=client)
+    if radius > 0:
+        pb.changeDynamics(body_id, -1, ccdSweptSphereRadius=radius, physicsClientId=client)
 
 
 def _shape(pb, types, kw, client):

@@ -322,3 +322,26 @@ def test_simulate_bakes_the_shatter_and_verify_reports_the_bonds(small_glued_cub
     checks = {c["name"]: c for c in report["checks"]}
     assert res.returncode == 0 and report["ok"], res.stdout
     assert checks["bonds"]["value"] > 100 and checks["bonds broken standing"]["value"] == 0
+
+
+def test_glue_models_are_checked_and_round_colliders_fall_back_to_joints(tmp_path):
+    from pxr import UsdPhysics
+
+    from physics_stages import body, stage
+    from usdfracture.bullet import LoaderWarning, load
+    from usdfracture.bullet.joints import Glue
+
+    s = stage(tmp_path / "balls.usda")
+    a = body(s, "/World/A", "Sphere", translate=(0, 0, 1), radius=0.1)
+    b = body(s, "/World/B", "Sphere", translate=(0.2, 0, 1), radius=0.1)
+    joint = UsdPhysics.FixedJoint.Define(s, "/World/Glue")
+    joint.CreateBody0Rel().SetTargets([a.GetPath()])
+    joint.CreateBody1Rel().SetTargets([b.GetPath()])
+    joint.CreateBreakForceAttr(100.0)
+    s.Save()
+    with pytest.raises(uf.InputError, match="glue model"):
+        load(str(tmp_path / "balls.usda"), glue="springs")
+    with pytest.warns(LoaderWarning, match="round colliders"):
+        scene = load(str(tmp_path / "balls.usda"))
+    assert isinstance(scene.glue, Glue) and len(scene.glue.joints) == 1
+    assert load(str(tmp_path / "balls.usda"), glue="none").glue is None

@@ -1,4 +1,5 @@
-"""UsdPhysics fixed joints as PyBullet constraints that break the way UsdPhysics says.
+"""UsdPhysics fixed joints as PyBullet constraints that break the way UsdPhysics says (the joint
+model, ``load(glue="joints")``; the default is ``cluster.Clusters``, 19x cheaper a step at 1000 shards).
 
 PhysX semantics: a joint breaks when its constraint force exceeds ``breakForce`` or its torque
 exceeds ``breakTorque``. PyBullet has no breakable constraint, so ``Glue.step`` reads every live

@@ -8,7 +8,8 @@ margin, which PyBullet adds outside every hull: touching shards then start exact
 of 2 margins interpenetrated. A ``convexDecomposition`` collider becomes a compound of convex hulls:
 the ones the stage carries (usdfracture's ``FractureHullsAPI``), else our own decomposition of the
 mesh (``usdfracture.collision``); PyBullet builds a compound from an OBJ file with one object per
-hull, the only way it takes several hulls in one shape.
+hull, the only way it takes several hulls in one shape. Fixed joints are simulated as intact pieces
+(``cluster``, the default) or as PyBullet constraints (``joints``).
 """
 from __future__ import annotations
 

@@ -95,7 +95,8 @@ def _broken(scene: Scene) -> int:
 
 
 def _max_penetration(scene: Scene, size: float) -> float:
-    """Deepest overlap (m, >= 0) between any two dynamic bodies whose bounds touch."""
+    """Deepest overlap (m, >= 0) between any two dynamic bodies whose bounds touch (a loose scene:
+    every body its own)."""
     pb = pybullet()
 
     bodies = scene.dynamic
@@ -103,15 +104,10 @@ def _max_penetration(scene: Scene, size: float) -> float:
     hi = np.array([b.bounds[1] for b in bodies])
     pad = 1e-3 * size
     deepest = 0.0
-    seen = set()
     for i in range(len(bodies)):
         near = np.flatnonzero(np.all((lo[i + 1:] <= hi[i] + pad) & (hi[i + 1:] >= lo[i] - pad), axis=1)) + i + 1
         for j in near:
-            pair = (min(bodies[i].body_id, bodies[j].body_id), max(bodies[i].body_id, bodies[j].body_id))
-            if pair[0] == pair[1] or pair in seen:  # shards of one intact piece do not collide
-                continue
-            seen.add(pair)
-            pts = pb.getClosestPoints(*pair, pad, physicsClientId=scene.client)
+            pts = pb.getClosestPoints(bodies[i].body_id, bodies[j].body_id, pad, physicsClientId=scene.client)
             if pts:
                 deepest = max(deepest, -min(p[8] for p in pts))
     return deepest
@@ -162,6 +158,7 @@ def verify(stage_or_path, *, seconds: float = 2.0, hz: float = 240.0, margin: fl
     base = Settings(hz=hz)
     # zero gravity: nothing may move
     scene = _fresh(stage, margin, glue)
+    notes += [n for n in scene.warnings if n not in notes]  # how the glue is simulated, if it could not be
     bonds = len(scene.glue.joints) if scene.glue is not None else 0
     if bonds:
         checks.append(_check("bonds", bonds, None, True, scene.glue.describe()))

@@ -1,7 +1,7 @@
 """Glued shards as intact pieces: each piece is one PyBullet compound body, its bonds break from the
 loads it carries, and a piece whose bonds break splits into new bodies.
 
-The joint model (``joints.Glue``) solves every bond as a PyBullet constraint each step (258 ms a step
+The joint model (``joints.Glue``) solves every bond as a PyBullet constraint each step (264 ms a step
 for a 1000-shard cube at rest, measured); here a piece costs what one rigid body costs, plus one
 sparse solve of its bond loads when something pushes on it (``usdfracture.stress``). After each step
 the loads on every shard of a piece are what touched it (contact forces, attributed to the shard whose

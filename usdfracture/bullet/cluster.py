@@ -25,6 +25,7 @@ import numpy as np
 from .quiet import pybullet
 
 from ..stress import BondNetwork, StressSolver
+from .shapes import carried_pose, hull_compound, quat_xyzw, set_ccd
 
 NEAREST_HULLS = 8  #: candidate hulls tried per contact point (nearest by centre)
 MAX_RESOLVES = 8  #: at most this many re-solves of one step (each after the pieces that broke split)
@@ -97,15 +98,8 @@ class Piece:
 
 
 def _pose(client, body_id):
-    pb = pybullet()
-    pos, orn = pb.getBasePositionAndOrientation(body_id, physicsClientId=client)
-    return np.asarray(pos), np.asarray(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
-
-
-def _quat_xyzw(rot: np.ndarray) -> list:
-    from scipy.spatial.transform import Rotation
-
-    return Rotation.from_matrix(rot).as_quat().tolist()
+    """World pose of a PyBullet body's base frame: (position (3,) m, rotation matrix (3, 3))."""
+    return carried_pose(client, body_id, None)
 
 
 @dataclass
@@ -201,20 +195,16 @@ class Clusters:
         if len(shards) == 1 and len(hulls) == 1:
             shape = pb.createCollisionShape(pb.GEOM_MESH, vertices=hulls[0].tolist(), physicsClientId=self.client)
         else:
-            from .loader import _hull_compound
-
-            shape = _hull_compound(pb, hulls, self.client)
+            shape = hull_compound(pb, hulls, self.client)
         mass = float(masses.sum()) if dynamic else 0.0
         body_id = pb.createMultiBody(baseMass=mass, baseCollisionShapeIndex=shape, basePosition=centre.tolist(),
-                                     baseOrientation=_quat_xyzw(axes), useMaximalCoordinates=len(hulls) == 1,
+                                     baseOrientation=quat_xyzw(axes).tolist(), useMaximalCoordinates=len(hulls) == 1,
                                      physicsClientId=self.client)
         pb.changeDynamics(body_id, -1, mass=mass, localInertiaDiagonal=(moments if dynamic else np.zeros(3)).tolist(),
                           lateralFriction=shards[0].friction, restitution=shards[0].restitution, linearDamping=0.0,
                           angularDamping=0.0, collisionMargin=min(s.margin for s in shards),
                           physicsClientId=self.client)
         if dynamic and len(shards) == 1 and len(hulls) == 1:  # a shard on its own: its base frame is the body's
-            from .loader import set_ccd
-
             set_ccd(pb, body_id, shards[0].ccd_radius, self.client)
         if dynamic and centre0 is not None:
             pb.resetBaseVelocity(body_id, (v0 + cross(w0, centre - centre0)).tolist(), list(w0),
@@ -239,10 +229,7 @@ class Clusters:
 
     def shard_pose(self, s):
         """World pose of a shard's base frame: (position (3,) m, rotation matrix (3, 3))."""
-        pos, rot = _pose(self.client, s.body_id)
-        if s.offset is None:
-            return pos, rot
-        return pos + rot @ s.offset[0], rot @ s.offset[1]
+        return carried_pose(self.client, s.body_id, s.offset)
 
     # --- loads ----------------------------------------------------------------------------------
 

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import warnings
 from dataclasses import dataclass
 
@@ -26,6 +25,7 @@ from .quiet import pybullet
 from .cluster import Bond, Clusters
 from .joints import Glue, break_limits, fixed_joints, jointed_bodies, load_fixed_joints
 from .parse import JOINT_KINDS, parse_stage
+from .shapes import carried_pose, hull_compound, quat_xyzw, set_ccd
 
 DEFAULT_MARGIN_M = 0.001  # PyBullet's default collision margin
 DEFAULT_FRICTION = 0.5  # PyBullet's default lateral friction, used where no material is bound
@@ -88,12 +88,11 @@ class Scene:
     def base_pose(self, b: Body):
         """World pose of a body's base frame (centre of mass, principal axes): (position (3,) m,
         quaternion (4,) xyzw), also when an intact piece carries it."""
-        pb = pybullet()
-        pos, orn = pb.getBasePositionAndOrientation(b.body_id, physicsClientId=self.client)
         if b.offset is None:
+            pos, orn = pybullet().getBasePositionAndOrientation(b.body_id, physicsClientId=self.client)
             return np.asarray(pos), np.asarray(orn)
-        rot = np.asarray(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
-        return np.asarray(pos) + rot @ b.offset[0], _quat_xyzw(rot @ b.offset[1])
+        pos, rot = carried_pose(self.client, b.body_id, b.offset)
+        return pos, quat_xyzw(rot)
 
     def base_velocity(self, b: Body):
         """(velocity of the centre of mass (3,) m/s, angular velocity (3,) rad/s), world frame."""
@@ -313,24 +312,6 @@ def _matrix(q_wxyz) -> np.ndarray:
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
-def _quat_xyzw(m: np.ndarray) -> np.ndarray:
-    """Unit quaternion (x, y, z, w) of a rotation matrix (3, 3) (Shepperd's method)."""
-    t = np.trace(m)
-    if t > 0:
-        s = 2.0 * np.sqrt(t + 1.0)
-        q = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s, 0.25 * s]
-    else:
-        i = int(np.argmax(np.diag(m)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * np.sqrt(1.0 + m[i, i] - m[j, j] - m[k, k])
-        q = [0.0, 0.0, 0.0, (m[k, j] - m[j, k]) / s]
-        q[i] = 0.25 * s
-        q[j] = (m[j, i] + m[i, j]) / s
-        q[k] = (m[k, i] + m[i, k]) / s
-    q = np.asarray(q)
-    return q / np.linalg.norm(q)
-
-
 def _rot(q_wxyz):
     from scipy.spatial.transform import Rotation
 
@@ -388,29 +369,6 @@ def _decomposition(stage, path, desc):
     t = np.array(desc.localPos, float)
     scale = np.array(desc.meshScale, float)
     return [(p * scale) @ r.T + t for p in pieces]
-
-
-def _hull_compound(pb, hulls, client):
-    """One PyBullet collision shape of several convex hulls ((k, 3) each, metres): PyBullet reads
-    each object of an OBJ file as one hull of a compound."""
-    from scipy.spatial import ConvexHull
-
-    lines, base = [], 1
-    for k, h in enumerate(hulls):
-        hull = ConvexHull(h)
-        keep = hull.vertices
-        index = np.full(len(h), -1)
-        index[keep] = np.arange(len(keep)) + base
-        lines.append(f"o hull{k}")
-        # plain Python numbers: formatting numpy scalars costs ~10x more (1.7 s for 1000 hulls)
-        lines += ["v %.17g %.17g %.17g" % tuple(v) for v in h[keep].tolist()]
-        lines += ["f %d %d %d" % tuple(f) for f in index[hull.simplices].tolist()]
-        base += len(keep)
-    with tempfile.TemporaryDirectory(prefix="usdfracture-") as folder:
-        path = os.path.join(folder, "hulls.obj")
-        with open(path, "w") as f:
-            f.write("\n".join(lines) + "\n")
-        return pb.createCollisionShape(pb.GEOM_MESH, fileName=path, physicsClientId=client)
 
 
 def _mesh_mass(stage, path, points):
@@ -583,7 +541,7 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
             to_axis = {0: [0, 0.7071067811865476, 0, 0.7071067811865476],
                        1: [-0.7071067811865476, 0, 0, 0.7071067811865476], 2: [0, 0, 0, 1]}[axis]
             frame_p = ((pos - com) @ m_principal * mpu).tolist()
-            frame_q = _quat_xyzw(m_principal.T @ _matrix(q) @ _matrix(np.roll(to_axis, 1))).tolist()
+            frame_q = quat_xyzw(m_principal.T @ _matrix(q) @ _matrix(np.roll(to_axis, 1))).tolist()
             kw["vertices"].append([])
             extent = max(extent, float(np.linalg.norm(frame_p)) + (rad + half) * mpu)
             centre = (m_body @ pos + p_body) * mpu
@@ -604,7 +562,7 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
             kw["vertices"][i] = v.tolist()
     compound = len(types) > 1 and len(hulls) == len(types)
     if compound:
-        shape = _hull_compound(pb, [np.array(v) for v in kw["vertices"]], client)
+        shape = hull_compound(pb, [np.array(v) for v in kw["vertices"]], client)
     elif len(types) > 1 and hulls:
         # PyBullet cannot put hull vertices into a compound shape: one hull around all parts
         warn(f"{path}: {len(types)} colliders with a mesh among them simulated as one convex hull")
@@ -617,8 +575,8 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
     else:
         shape = _shape(pb, types, kw, client)
     base_pos = (p_body + m_body @ com) * mpu
-    q_principal = _quat_xyzw(m_principal)
-    q_base = q_principal if m_body is _IDENTITY else _quat_xyzw(m_body @ m_principal)
+    q_principal = quat_xyzw(m_principal)
+    q_base = q_principal if m_body is _IDENTITY else quat_xyzw(m_body @ m_principal)
     body_id = pb.createMultiBody(
         baseMass=float(mass * kpu) if dynamic else 0.0, baseCollisionShapeIndex=shape,
         basePosition=base_pos.tolist(), baseOrientation=q_base.tolist(),
@@ -649,16 +607,6 @@ def _load_body(stage, path, desc, shapes, materials, client, mpu, kpu, margin, m
                 half_size=extent, bounds=np.array([lo, hi]), shapes=len(types),
                 hulls=[np.array(v, float) for v in kw["vertices"]] if hull_only else None, margin=used_margin,
                 friction=friction, restitution=restitution, ccd_radius=ccd)
-
-
-def set_ccd(pb, body_id: int, radius: float, client: int) -> None:
-    """Continuous collision detection for a one-hull body: a swept sphere of ``radius`` (m; half its
-    centre of mass's depth in the hull, ``Body.ccd_radius``; 0: none). A thin shard moves more than
-    its thickness in a step at a few m/s (5 mm at 240 Hz: 1.2 m/s) and would pass through thin
-    things; Bullet sweeps it only once it moves more than half the radius in a step. (PyBullet has
-    no CCD for multibody bodies: compounds and jointed bodies go without, measured.)"""
-    if radius > 0:
-        pb.changeDynamics(body_id, -1, ccdSweptSphereRadius=radius, physicsClientId=client)
 
 
 def _shape(pb, types, kw, client):

@@ -59,15 +59,15 @@ def test_cut_faces_of_neighbours_coincide(fractured):
     """Every cut triangle names its neighbour; both sides cover the same area with the same
     vertices (shared, not merely close), and neighbourhood is symmetric."""
     name, mesh, fr = fractured
-    inc = fr._incidence
-    tris = inc["verts"].reshape(-1, 3)
+    faces = fr.faces
+    tris = faces.vertex_ids.reshape(-1, 3)
     v = fr.vertices
     area = 0.5 * np.linalg.norm(np.cross(v[tris[:, 1]] - v[tris[:, 0]], v[tris[:, 2]] - v[tris[:, 0]]), axis=1)
-    cut = inc["neighbor"] >= 0
+    cut = faces.neighbor >= 0
     pair_area = {}
     pair_verts = {}
     for t in np.flatnonzero(cut):
-        key = (int(inc["cell"][t]), int(inc["neighbor"][t]))
+        key = (int(faces.shard[t]), int(faces.neighbor[t]))
         pair_area[key] = pair_area.get(key, 0.0) + area[t]
         pair_verts.setdefault(key, set()).update(tris[t].tolist())
     for (a, b), s in pair_area.items():
@@ -75,7 +75,7 @@ def test_cut_faces_of_neighbours_coincide(fractured):
         assert abs(s - pair_area[(b, a)]) <= 1e-9 * fr.solid.scale**2
         # the outline of the shared face is made of the same vertices on both sides
         assert len(pair_verts[(a, b)] & pair_verts[(b, a)]) >= 3
-    assert np.all(inc["surface_id"][~cut] >= 0) and np.all(inc["surface_id"][cut] == -1)
+    assert np.all(faces.surface_id[~cut] >= 0) and np.all(faces.surface_id[cut] == -1)
 
 
 def test_decomposition_hulls_cover_the_shard_and_stay_in_its_cell(fractured):
@@ -95,7 +95,7 @@ def test_decomposition_hulls_cover_the_shard_and_stay_in_its_cell(fractured):
         assert -1e-9 <= excess <= 0.3, f"{name} shard {s.index}: hull excess {excess}"
         pts = np.vstack(hulls)
         d = np.linalg.norm(pts[:, None, :] - sites[None], axis=2)
-        own = d[:, s.cell]
+        own = d[:, s.site_index]
         assert np.all(own <= d.min(axis=1) + 1e-9 * scale), "a collider hull reaches into another cell"
     if excesses:
         assert np.median(excesses) <= 0.05
@@ -105,7 +105,7 @@ def test_a_cell_spanning_two_bodies_gives_two_shards():
     mesh = two_bodies_mesh()
     fr = uf.fracture(mesh, sites=[[0.0, 0.0, 0.0]])
     assert len(fr) == 2
-    assert [s.cell for s in fr.shards] == [0, 0]
+    assert [s.site_index for s in fr.shards] == [0, 0]
     assert abs(fr.volume - mesh.volume) <= 1e-9 * mesh.volume
     assert all(len(s.neighbors) == 0 for s in fr.shards)
 

@@ -8,12 +8,13 @@ from .build import build
 from .clip import ClippedFracture
 from .errors import FractureError, InputError, UsdFractureError
 from .fracture import fracture
-from .shards import SOURCE_SURFACE, Fracture, Shard, ShardSet
+from .shards import SOURCE_SURFACE, ConvexFracture, Fracture, Shard, ShardFaces, ShardVertices
 from .solids import Box, ConvexSolid, MeshSolid, convex_from_planes, convex_from_trimesh, solid_from_trimesh
 
 __all__ = [
     "Box",
     "ClippedFracture",
+    "ConvexFracture",
     "ConvexSolid",
     "Fracture",
     "FractureError",
@@ -21,7 +22,8 @@ __all__ = [
     "MeshSolid",
     "SOURCE_SURFACE",
     "Shard",
-    "ShardSet",
+    "ShardFaces",
+    "ShardVertices",
     "UsdFractureError",
     "build",
     "convex_from_planes",

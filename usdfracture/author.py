@@ -32,8 +32,10 @@ import tempfile
 import numpy as np
 
 from .errors import InputError
-from .mass import principal_axes, rotation_to_quaternion
-from .shards import ShardSet
+from .mass import principal_axes
+from .polygons import polygon_of_slot, unit_normals
+from .rotations import quaternion
+from .shards import Fracture
 from .source import DEFAULT_DENSITY_SI, Source
 
 OUTPUT_EXTENSIONS = (".usda", ".usdc", ".usd", ".usdz")
@@ -74,32 +76,25 @@ def default_output_path(source_path: str, ext: str = ".usda") -> str:
     return f"{stem}.fractured{ext}"
 
 
-def shard_arrays(fr: ShardSet, source: Source):
+def shard_arrays(fr: Fracture, source: Source):
     """Per-shard mesh data for all shards at once, as flat arrays sliced by shard.
 
     Returns a dict with float32 ``points`` (nv, 3) shared, per incidence (a face as seen by one
     shard) ``normal`` (m, 3) and ``is_cut`` (m,), per face-vertex slot ``normal`` and ``st``, and the
     mass properties computed from the float32 points.
     """
-    inc = fr._incidence
+    faces = fr.faces
     v64 = fr.vertices
     v32 = v64.astype(np.float32)
     stored = v32.astype(np.float64)
-    sizes = np.diff(inc["offsets"])
-    slot_inc = np.repeat(np.arange(len(sizes)), sizes)
-    # Newell normal of each incidence (outward for its shard)
-    nxt = np.arange(len(inc["verts"])) + 1
-    nxt[inc["offsets"][1:] - 1] = inc["offsets"][:-1]
-    p, q = v64[inc["verts"]], v64[inc["verts"][nxt]]
-    cross = np.cross(p, q)
-    area_vec = np.stack([np.bincount(slot_inc, cross[:, k], minlength=len(sizes)) for k in range(3)], 1)
-    face_normal = area_vec / np.linalg.norm(area_vec, axis=1)[:, None]
-    is_cut = inc["neighbor"] >= 0
+    slot_inc = polygon_of_slot(faces.offsets)
+    face_normal = unit_normals(v64, faces.offsets, faces.vertex_ids)  # outward for its shard
+    is_cut = faces.is_cut
     slot_normal = face_normal[slot_inc]
     surface_slot = ~is_cut[slot_inc]
     if source.smooth and surface_slot.any():
         slot_normal[surface_slot] = source.surface_normals(
-            v64[inc["verts"][surface_slot]], slot_normal[surface_slot], inc["surface_id"][slot_inc[surface_slot]]
+            v64[faces.vertex_ids[surface_slot]], slot_normal[surface_slot], faces.surface_id[slot_inc[surface_slot]]
         )
     # cut faces: box-projected texture coordinates (drop the normal's dominant axis, scale by the
     # solid's size); source faces keep the source's own where it has them
@@ -107,17 +102,17 @@ def shard_arrays(fr: ShardSet, source: Source):
     size = float(np.max(hi - lo))
     axis = np.argmax(np.abs(face_normal), axis=1)[slot_inc]
     uv_axes = np.array([[1, 2], [0, 2], [0, 1]])[axis]
-    local = (v64[inc["verts"]] - lo) / size
+    local = (v64[faces.vertex_ids] - lo) / size
     st = np.take_along_axis(local, uv_axes, axis=1)
     if source.has_st and surface_slot.any():  # the source's own texture coordinates on its surface
-        st[surface_slot] = source.surface_st(v64[inc["verts"][surface_slot]],
-                                             inc["surface_id"][slot_inc[surface_slot]])
+        st[surface_slot] = source.surface_st(v64[faces.vertex_ids[surface_slot]],
+                                             faces.surface_id[slot_inc[surface_slot]])
     vol, com, inertia = fr.mass_properties(stored)
     return dict(points32=v32, slot_normal=slot_normal.astype(np.float32), st=st.astype(np.float32),
                 is_cut=is_cut, volume=vol, com=com, inertia_unit=inertia)
 
 
-def write_stage(source: Source, fr: ShardSet, out: str, *, density_si: float | None = None,
+def write_stage(source: Source, fr: Fracture, out: str, *, density_si: float | None = None,
                 flatten: bool = False, interior_material: str | None = None, root_name: str | None = None,
                 bonds=None, strength_si: float | None = None, progress=None) -> dict:
     """Write the fractured stage to ``out`` (.usda/.usdc/.usdz) and return a summary dict.
@@ -224,7 +219,7 @@ def _author_variants(layer, source: Source, parent, root) -> None:
     off.active = False
 
 
-def _author_root(layer, source: Source, fr: ShardSet, root, density: float, arrays) -> None:
+def _author_root(layer, source: Source, fr: Fracture, root, density: float, arrays) -> None:
     from pxr import Sdf
 
     spec = Sdf.PrimSpec(layer.GetPrimAtPath(root.GetParentPath()), root.name, Sdf.SpecifierDef, "Xform")
@@ -260,28 +255,28 @@ def _author_interior_material(layer, path) -> None:
     surf.connectionPathList.explicitItems = [shader.path.AppendProperty("outputs:surface")]
 
 
-def _author_shards(layer, source: Source, fr: ShardSet, root, density: float, arrays, interior, progress) -> None:
+def _author_shards(layer, source: Source, fr: Fracture, root, density: float, arrays, interior, progress) -> None:
     """One Mesh spec per shard. The hot loop: every per-shard array is cut from flat arrays made
     once, and each attribute is one ``Sdf.AttributeSpec`` with its default."""
     from pxr import Gf, Sdf, Vt
 
     T = Sdf.ValueTypeNames
-    inc = fr._incidence
-    loc = fr._local
+    faces = fr.faces
+    sv = fr.shard_vertices
     root_spec = layer.GetPrimAtPath(root)
     inertia = arrays["inertia_unit"] * density
     moments, axes = principal_axes(inertia)
-    quats = rotation_to_quaternion(axes).tolist()
+    quats = quaternion(axes).tolist()
     mass = (arrays["volume"] * density).tolist()
     com = arrays["com"].tolist()
     moments = moments.tolist()
-    offsets = inc["offsets"]
-    shard_start = inc["shard_start"]
-    point_start = loc["point_start"]
+    offsets = faces.offsets
+    shard_start = faces.shard_start
+    point_start = sv.start
     is_cut = arrays["is_cut"]
-    points = arrays["points32"][loc["global_vertex"]]
-    counts = np.diff(offsets).astype(np.int32)
-    indices = loc["face_indices"].astype(np.int32)
+    points = arrays["points32"][sv.vertex_ids]
+    counts = faces.sizes.astype(np.int32)
+    indices = sv.face_indices.astype(np.int32)
     normals, st = arrays["slot_normal"], arrays["st"]
     extents = np.stack([np.minimum.reduceat(points, point_start[:-1]), np.maximum.reduceat(points, point_start[:-1])], 1)
     apis = ["PhysicsRigidBodyAPI", "PhysicsCollisionAPI", "PhysicsMeshCollisionAPI", "PhysicsMassAPI",

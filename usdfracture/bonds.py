@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .mass import fan_triangles
-from .shards import ShardSet
+from .polygons import cross, rows
+from .shards import Fracture
 
 MIN_AREA_FRACTION = 0.2  #: shared faces below this fraction of the median bond area are slivers
 DEFAULT_STRENGTH_PA = 3.0e5  #: bond strength (Pa) when none is given; see the glue benchmark
@@ -60,19 +60,19 @@ class Bonds:
         return strength * self.area * self.width
 
 
-def shared_faces(fr: ShardSet):
+def shared_faces(fr: Fracture):
     """(pairs (p, 2), area (p,), centroid (p, 3), normal (p, 3)) of every pair of shards that share
     a cut face, seen from the lower-numbered shard."""
-    inc = fr._incidence
-    lower = np.flatnonzero(inc["neighbor"] > inc["cell"])
-    tris, tri_inc = fan_triangles(inc["offsets"], inc["verts"])
+    faces = fr.faces
+    lower = np.flatnonzero(faces.neighbor > faces.shard)
+    tris, tri_inc = faces.triangles()
     keep = np.isin(tri_inc, lower)
     tris, tri_inc = tris[keep], tri_inc[keep]
     v = fr.vertices
-    a, b, c = v[tris[:, 0]], v[tris[:, 1]], v[tris[:, 2]]
-    area_vec = 0.5 * np.cross(b - a, c - a)  # (t, 3), outward for the lower shard
+    a, b, c = rows(v, tris[:, 0]), rows(v, tris[:, 1]), rows(v, tris[:, 2])
+    area_vec = 0.5 * cross(b - a, c - a)  # (t, 3), outward for the lower shard
     tri_area = np.linalg.norm(area_vec, axis=1)
-    key = inc["cell"][tri_inc] * len(fr) + inc["neighbor"][tri_inc]
+    key = faces.shard[tri_inc] * len(fr) + faces.neighbor[tri_inc]
     pair_key, pair_of_tri = np.unique(key, return_inverse=True)
     sums = lambda w: np.stack([np.bincount(pair_of_tri, w[:, k], minlength=len(pair_key))  # noqa: E731
                                for k in range(w.shape[1])], axis=1)
@@ -84,7 +84,7 @@ def shared_faces(fr: ShardSet):
     return pairs, area, centroid, normal
 
 
-def find_bonds(fr: ShardSet, *, min_area_fraction: float = MIN_AREA_FRACTION) -> Bonds:
+def find_bonds(fr: Fracture, *, min_area_fraction: float = MIN_AREA_FRACTION) -> Bonds:
     """The bonds of a fracture: shared faces, slivers dropped (see the module notes)."""
     pairs, area, centroid, normal = shared_faces(fr)
     if len(pairs) == 0:

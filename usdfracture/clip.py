@@ -15,8 +15,8 @@ from functools import cached_property
 import numpy as np
 
 from .errors import FractureError, InputError
-from .mass import fan_triangles
-from .shards import SOURCE_SURFACE, Fracture, ShardSet
+from .polygons import offsets_of
+from .shards import SOURCE_SURFACE, ConvexFracture, Fracture, ShardFaces
 from .solids import Box, MeshSolid, barycentric, to_manifold
 from .voronoi import voronoi_cells
 
@@ -24,21 +24,21 @@ MERGE_TOL = 1e-12  #: vertices closer than this (relative to the model size) are
 CONVEX_TOL = 1e-6  #: a shard is convex when no vertex lies this far (relative) above a face plane
 
 
-class ClippedFracture(ShardSet):
+class ClippedFracture(Fracture):
     """Shards of a closed mesh: the pieces of each Voronoi cell inside it.
 
-    vertices: (nv, 3) float64 shared by all shards; cell_of_shard: (n,) the site of each shard.
-    Faces are triangles; ``_incidence["surface_id"]`` is the source triangle of each surface face.
+    vertices: (nv, 3) float64 shared by all shards; site_of_shard: (n,) the site of each shard.
+    Faces are triangles; ``faces.surface_id`` is the source triangle of each surface face.
     """
 
-    def __init__(self, solid: MeshSolid, sites: np.ndarray, vertices: np.ndarray, cell_of_shard: np.ndarray,
-                 incidence: dict, *, density: float = 1.0, seed=None, method: str = "given",
+    def __init__(self, solid: MeshSolid, sites: np.ndarray, vertices: np.ndarray, site_of_shard: np.ndarray,
+                 faces: ShardFaces, *, density: float = 1.0, seed=None, method: str = "given",
                  boolean_seconds: float = 0.0):
         self.solid = solid
         self.sites = sites
         self.vertices = vertices
-        self.cell_of_shard = cell_of_shard
-        self._incidence = incidence
+        self.site_of_shard = site_of_shard
+        self.faces = faces
         self.density = float(density)
         self.seed = seed
         self.method = method
@@ -102,26 +102,25 @@ def clip_fracture(solid: MeshSolid, sites: np.ndarray, *, density: float = 1.0, 
     lo, hi = solid.bounds
     pad = 1e-3 * solid.scale
     box = Box(hi - lo + 2 * pad, (hi + lo) / 2)
-    cells = Fracture(box, sites, voronoi_cells(sites, box))
+    cells = ConvexFracture(box, sites, voronoi_cells(sites, box))
     t0 = time.perf_counter()
     pieces = _cut_cells(solid, cells)
     boolean_seconds = time.perf_counter() - t0
     if not pieces:
         raise FractureError("no piece of any cell lies inside the mesh")
-    vertices, cell_of_shard, incidence = _assemble(solid, cells, pieces)
-    return ClippedFracture(solid, sites, vertices, cell_of_shard, incidence, density=density, seed=seed,
+    vertices, site_of_shard, faces = _assemble(solid, cells, pieces)
+    return ClippedFracture(solid, sites, vertices, site_of_shard, faces, density=density, seed=seed,
                            method=method, boolean_seconds=boolean_seconds)
 
 
-def _cut_cells(solid: MeshSolid, cells: Fracture) -> list:
+def _cut_cells(solid: MeshSolid, cells: ConvexFracture) -> list:
     """[(cell, points (k, 3), triangles (t, 3), face_id (t,))] for every piece of every cell inside
     the mesh, cells in order, the pieces of a cell by decreasing volume."""
     n_src = len(solid.triangles)
     mesh = solid.manifold
-    inc = cells._incidence
-    tris, tri_inc = fan_triangles(inc["offsets"], inc["verts"])
-    tri_cell = inc["cell"][tri_inc]
-    tri_face = inc["face"][tri_inc]
+    tris, tri_inc = cells.faces.triangles()
+    tri_cell = cells.faces.shard[tri_inc]
+    tri_face = cells.faces.complex_face[tri_inc]
     tri_start = np.searchsorted(tri_cell, np.arange(len(cells) + 1))
     pieces = []
     for i in range(len(cells)):
@@ -139,10 +138,10 @@ def _cut_cells(solid: MeshSolid, cells: Fracture) -> list:
     return pieces
 
 
-def _assemble(solid: MeshSolid, cells: Fracture, pieces: list):
-    """Shared vertices, the cell of each shard and the incidence arrays of ``ShardSet``."""
+def _assemble(solid: MeshSolid, cells: ConvexFracture, pieces: list):
+    """(shared vertices, the site of each shard, the ``ShardFaces`` of the pieces)."""
     n_src = len(solid.triangles)
-    cell_of_shard = np.array([p[0] for p in pieces], dtype=np.int64)
+    site_of_shard = np.array([p[0] for p in pieces], dtype=np.int64)
     counts = np.array([len(p[1]) for p in pieces])
     base = np.r_[0, np.cumsum(counts)]
     points = np.vstack([p[1] for p in pieces])
@@ -156,16 +155,16 @@ def _assemble(solid: MeshSolid, cells: Fracture, pieces: list):
     tris = inverse.reshape(-1)[tris]
     ok = (tris[:, 0] != tris[:, 1]) & (tris[:, 1] != tris[:, 2]) & (tris[:, 0] != tris[:, 2])
     tris, face_id, tri_shard = tris[ok], face_id[ok], tri_shard[ok]
-    neighbor = _neighbors(cells, cell_of_shard, vertices, tris, face_id - n_src, tri_shard)
+    neighbor = _neighbors(cells, site_of_shard, vertices, tris, face_id - n_src, tri_shard)
     neighbor[face_id < n_src] = SOURCE_SURFACE
-    return vertices, cell_of_shard, dict(
-        cell=tri_shard, neighbor=neighbor, surface_id=np.where(face_id < n_src, face_id, -1),
-        offsets=np.arange(0, 3 * len(tris) + 1, 3, dtype=np.int64), verts=tris.reshape(-1),
+    return vertices, site_of_shard, ShardFaces(
+        shard=tri_shard, neighbor=neighbor, surface_id=np.where(face_id < n_src, face_id, -1),
+        offsets=offsets_of(np.full(len(tris), 3)), vertex_ids=tris.reshape(-1),
         shard_start=np.searchsorted(tri_shard, np.arange(len(pieces) + 1)),
     )
 
 
-def _neighbors(cells: Fracture, cell_of_shard, vertices, tris, cell_face, tri_shard) -> np.ndarray:
+def _neighbors(cells: ConvexFracture, site_of_shard, vertices, tris, cell_face, tri_shard) -> np.ndarray:
     """(t,) the shard across each cut triangle (``cell_face`` >= 0: its face in the cell complex).
 
     The cell across is known from the complex; when that cell left several pieces, the piece
@@ -173,9 +172,9 @@ def _neighbors(cells: Fracture, cell_of_shard, vertices, tris, cell_face, tri_sh
     neighbor = np.full(len(tris), SOURCE_SURFACE, dtype=np.int64)
     cut = np.flatnonzero(cell_face >= 0)
     fc = cells.complex.face_cells[cell_face[cut]]
-    own = cell_of_shard[tri_shard[cut]]
+    own = site_of_shard[tri_shard[cut]]
     other = np.where(fc[:, 0] == own, fc[:, 1], fc[:, 0])
-    pieces_of = np.searchsorted(cell_of_shard, np.arange(len(cells) + 1))  # shards are sorted by cell
+    pieces_of = np.searchsorted(site_of_shard, np.arange(len(cells) + 1))  # shards are sorted by site
     n_pieces = np.diff(pieces_of)[other]
     single = n_pieces == 1
     neighbor[cut[single]] = pieces_of[other[single]]

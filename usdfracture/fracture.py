@@ -5,19 +5,19 @@ import numpy as np
 
 from . import sites as site_methods
 from .errors import InputError
-from .shards import Fracture, ShardSet
+from .shards import ConvexFracture, Fracture
 from .solids import MeshSolid, as_solid
 from .voronoi import voronoi_cells
 
 
 def fracture(solid, n=None, *, seed: int = 0, sites=None, method: str = "uniform", impact=None,
-             density: float = 1.0) -> ShardSet:
+             density: float = 1.0) -> Fracture:
     """Cut a solid into Voronoi shards.
 
     solid: ``usdfracture.Box(...)``, a closed ``trimesh.Trimesh`` (convex or not, any genus,
         several bodies), a ``ConvexSolid``, a ``MeshSolid`` or a ``(normals, offsets)`` pair of
         half-spaces ``normals @ x <= offsets``. Convex solids are cut exactly by planes
-        (``Fracture``); other meshes by a mesh boolean per cell (``clip.ClippedFracture``), where
+        (``shards.ConvexFracture``); other meshes by a mesh boolean per cell (``clip.ClippedFracture``), where
         a cell that cuts the mesh into separate pieces gives one shard per piece.
     n: number of shards (sites drawn by ``method`` with ``seed``); omit it when ``sites`` is given.
     sites: (n, 3) points inside or on the solid, one shard each, in the given order.
@@ -46,4 +46,4 @@ def fracture(solid, n=None, *, seed: int = 0, sites=None, method: str = "uniform
 
         return clip_fracture(solid, pts, density=density, seed=seed_used, method=method_name)
     cells = voronoi_cells(pts, solid)
-    return Fracture(solid, pts, cells, density=density, seed=seed_used, method=method_name)
+    return ConvexFracture(solid, pts, cells, density=density, seed=seed_used, method=method_name)

@@ -20,13 +20,13 @@ def fracture_roots(stage) -> list:
 
 
 def polyhedron_volume(points: np.ndarray, counts, indices) -> float:
-    """Signed volume of a closed polygon mesh (fan triangulation, divergence theorem)."""
-    from .mass import fan_triangles
+    """Signed volume of a closed polygon mesh (points (k, 3), USD face counts and indices)."""
+    from .mass import polyhedra_mass_properties
+    from .polygons import fan_triangles_of_counts
 
-    tris, _ = fan_triangles(np.r_[0, np.cumsum(counts)], np.asarray(indices))
-    p = points - points.mean(axis=0)
-    a, b, c = p[tris[:, 0]], p[tris[:, 1]], p[tris[:, 2]]
-    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+    tris, _ = fan_triangles_of_counts(counts, indices)
+    volume, _, _ = polyhedra_mass_properties(points, tris, np.zeros(len(tris), np.int64), 1, points.mean(0)[None])
+    return float(volume[0])
 
 
 def stage_info(path: str) -> dict:

@@ -8,22 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .voronoi import cross, rows
-
-
-def fan_triangles(offsets: np.ndarray, fverts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Fan triangulation of polygons given in CSR form.
-
-    offsets: (nf + 1,) int; fverts: (m,) int vertex indices.
-    Returns (tris (t, 3) int, face (t,) int): triangle (v0, vi, vi+1) of each polygon, in order.
-    """
-    sizes = np.diff(offsets)
-    n_tri = np.maximum(sizes - 2, 0)
-    face = np.repeat(np.arange(len(sizes)), n_tri)
-    first = offsets[:-1][face]
-    local = np.arange(len(face)) - np.repeat(np.cumsum(n_tri) - n_tri, n_tri) + 1
-    tris = np.stack([fverts[first], fverts[first + local], fverts[first + local + 1]], axis=1)
-    return tris, face
+from .polygons import cross, rows
 
 
 def polyhedra_mass_properties(vertices, tris, tri_body, n_bodies, origin):
@@ -56,18 +41,10 @@ def polyhedra_mass_properties(vertices, tris, tri_body, n_bodies, origin):
 
 
 def principal_axes(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Principal moments (n, 3), ascending, and axes (n, 3, 3) as columns of proper rotations."""
+    """Principal moments (..., 3), ascending, and axes (..., 3, 3) as the columns of proper
+    rotations (the third axis flipped where the eigenvectors form a left-handed set):
+    ``inertia = axes @ diag(moments) @ axes.T``."""
     moments, axes = np.linalg.eigh(inertia)
     flip = np.linalg.det(axes) < 0
-    axes[flip, :, 2] *= -1.0
+    axes[..., 2] *= np.where(flip, -1.0, 1.0)[..., None]
     return moments, axes
-
-
-def rotation_to_quaternion(rot: np.ndarray) -> np.ndarray:
-    """(n, 4) unit quaternions (w, x, y, z), w >= 0, of rotation matrices (n, 3, 3)."""
-    from scipy.spatial.transform import Rotation
-
-    xyzw = Rotation.from_matrix(rot).as_quat()
-    wxyz = np.concatenate([xyzw[:, 3:], xyzw[:, :3]], axis=1)
-    wxyz[wxyz[:, 0] < 0] *= -1.0
-    return wxyz

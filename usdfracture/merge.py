@@ -16,7 +16,7 @@ import numpy as np
 
 from .bonds import shared_faces
 from .errors import InputError
-from .shards import SOURCE_SURFACE, ShardSet
+from .shards import SOURCE_SURFACE, Fracture, ShardFaces
 
 
 def merge_groups(volumes: np.ndarray, pairs: np.ndarray, area: np.ndarray, threshold: float) -> np.ndarray:
@@ -64,11 +64,11 @@ def merge_groups(volumes: np.ndarray, pairs: np.ndarray, area: np.ndarray, thres
     return np.array([label_of_root[r] for r in roots], dtype=np.int64)
 
 
-class MergedFracture(ShardSet):
-    """Shards of another ``ShardSet`` merged in groups: shard ``g`` is the union of the original
+class MergedFracture(Fracture):
+    """Shards of another ``Fracture`` merged in groups: shard ``g`` is the union of the original
     shards ``members(g)``; vertices, faces and sites are the original's."""
 
-    def __init__(self, base: ShardSet, group: np.ndarray):
+    def __init__(self, base: Fracture, group: np.ndarray):
         self.base = base
         self.group = group
         self.solid, self.sites, self.density = base.solid, base.sites, base.density
@@ -77,7 +77,7 @@ class MergedFracture(ShardSet):
         n_groups = int(group.max()) + 1
         first = np.full(n_groups, len(group))
         np.minimum.at(first, group, np.arange(len(group)))
-        self.cell_of_shard = base.cell_of_shard[first]
+        self.site_of_shard = base.site_of_shard[first]
         self._members = [np.flatnonzero(group == g) for g in range(n_groups)]
 
     def members(self, g: int) -> np.ndarray:
@@ -85,26 +85,22 @@ class MergedFracture(ShardSet):
         return self._members[g]
 
     @cached_property
-    def _incidence(self):
-        inc = self.base._incidence
-        cell = self.group[inc["cell"]]
-        nb = inc["neighbor"]
+    def faces(self) -> ShardFaces:
+        """The original faces minus the ones between members of one group, renumbered by group."""
+        base = self.base.faces
+        shard = self.group[base.shard]
+        nb = base.neighbor
         nb_group = np.where(nb >= 0, self.group[np.maximum(nb, 0)], SOURCE_SURFACE)
-        keep = np.flatnonzero((nb < 0) | (nb_group != cell))
-        keep = keep[np.argsort(cell[keep], kind="stable")]
-        sizes = np.diff(inc["offsets"])[keep]
-        starts = inc["offsets"][keep]
-        slots = np.repeat(starts - np.r_[0, np.cumsum(sizes)[:-1]], sizes) + np.arange(sizes.sum())
-        return dict(cell=cell[keep], neighbor=nb_group[keep], surface_id=inc["surface_id"][keep],
-                    offsets=np.r_[0, np.cumsum(sizes)].astype(np.int64), verts=inc["verts"][slots],
-                    shard_start=np.searchsorted(cell[keep], np.arange(len(self._members) + 1)))
+        keep = np.flatnonzero((nb < 0) | (nb_group != shard))
+        keep = keep[np.argsort(shard[keep], kind="stable")]
+        return base.select(keep, shard[keep], nb_group[keep], len(self._members))
 
     @cached_property
     def convex(self) -> np.ndarray:
         """(n,) bool: single shards keep their own verdict; merged ones are tested on their stored
         points like any non-convex source's shards."""
         from .clip import CONVEX_TOL, shard_is_convex
-        from .mass import fan_triangles
+        from .polygons import fan_triangles_of_counts
 
         out = np.empty(len(self._members), dtype=bool)
         stored = self.vertices.astype(np.float32).astype(np.float64)
@@ -114,7 +110,7 @@ class MergedFracture(ShardSet):
                 out[g] = self.base.convex[m[0]]
                 continue
             s = self.shards[g]
-            tris, _ = fan_triangles(np.r_[0, np.cumsum(s.face_counts)], s.face_indices)
+            tris, _ = fan_triangles_of_counts(s.face_counts, s.face_indices)
             out[g] = shard_is_convex(stored[s.global_vertex_ids], tris, tol)
         return out
 
@@ -125,7 +121,7 @@ class MergedFracture(ShardSet):
         return [h for m in self._members[i] for h in self.base.collision_hulls(int(m))]
 
 
-def merge_small(fr: ShardSet, min_fraction: float) -> ShardSet:
+def merge_small(fr: Fracture, min_fraction: float) -> Fracture:
     """``fr`` with every shard below ``min_fraction`` of the solid's volume merged into a
     neighbour (see the module notes); ``fr`` itself when nothing is that small."""
     if isinstance(min_fraction, bool) or not np.isfinite(min_fraction) or not 0 <= min_fraction < 1:

@@ -1,34 +1,115 @@
 """The result of a fracture: shards with shared geometry and exact mass properties.
 
-Every kind of fracture is a ``ShardSet``: one shared vertex array and, per shard, its faces as
-incidences (a face as seen by one shard, wound outward for it), sorted by shard. A ``Fracture``
-(convex solid) derives them from one shared cell complex (see ``voronoi.CellComplex``); a
-``ClippedFracture`` (any closed mesh, see ``clip``) is given them. Per-shard arrays are built for
+Every kind of fracture is a ``Fracture``: one shared vertex array and the ``ShardFaces`` table, the
+public contract between the modules that make shards (``voronoi``, ``clip``, ``merge``) and the ones
+that use them (``bonds``, ``author``, ``mass``). A ``ConvexFracture`` (convex solid) derives its
+table from one shared cell complex (``voronoi.CellComplex``); a ``ClippedFracture`` (any closed mesh,
+see ``clip``) and a ``MergedFracture`` (``merge``) are given theirs. Per-shard arrays are built for
 all shards at once, on first use; ``fracture.shards[i]`` is a light view.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
 
-from .mass import fan_triangles, polyhedra_mass_properties, principal_axes
+from .mass import polyhedra_mass_properties, principal_axes
+from .polygons import fan_triangles, offsets_of, polygon_of_slot
 from .solids import ConvexSolid
 from .voronoi import CellComplex, cell_volumes
 
-SOURCE_SURFACE = -1  #: ``face_neighbors`` value of a face on the solid's own surface
+SOURCE_SURFACE = -1  #: ``ShardFaces.neighbor`` of a face on the solid's own surface
 
 
-class ShardSet:
+@dataclass(frozen=True)
+class ShardFaces:
+    """Every face once per shard it bounds (a face *incidence*), wound outward for that shard, the
+    incidences sorted by shard. m incidences, n shards.
+
+    shard: (m,) int64 the shard each incidence bounds (non-decreasing).
+    neighbor: (m,) int64 the shard across it, ``SOURCE_SURFACE`` on the source's own surface.
+    surface_id: (m,) int64 where on the source's surface it lies (a plane of a ``ConvexSolid``, a
+        triangle of a ``MeshSolid``), -1 on cut faces.
+    offsets: (m + 1,) int64 CSR offsets into ``vertex_ids``.
+    vertex_ids: (offsets[-1],) int64 indices into the fracture's shared ``vertices``, wound
+        counter-clockwise seen from outside the shard.
+    shard_start: (n + 1,) int64 first incidence of each shard.
+    complex_face: (m,) int64 the ``CellComplex`` face of each incidence (``ConvexFracture`` only,
+        else None).
+    """
+
+    shard: np.ndarray
+    neighbor: np.ndarray
+    surface_id: np.ndarray
+    offsets: np.ndarray
+    vertex_ids: np.ndarray
+    shard_start: np.ndarray
+    complex_face: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return len(self.shard)
+
+    @property
+    def sizes(self) -> np.ndarray:
+        """(m,) corners of each face."""
+        return np.diff(self.offsets)
+
+    @property
+    def is_cut(self) -> np.ndarray:
+        """(m,) bool: the face is a cut between two shards (not the source's surface)."""
+        return self.neighbor >= 0
+
+    def triangles(self) -> tuple[np.ndarray, np.ndarray]:
+        """Fan triangles of every face: (triangles (t, 3) into the shared vertices, incidence (t,))."""
+        return fan_triangles(self.offsets, self.vertex_ids)
+
+    def select(self, keep: np.ndarray, shard: np.ndarray, neighbor: np.ndarray, n_shards: int) -> "ShardFaces":
+        """The incidences ``keep`` (k,) (in that order, sorted by the new ``shard`` (k,)), renumbered
+        to ``shard`` / ``neighbor`` (k,) for a fracture of ``n_shards``."""
+        sizes = self.sizes[keep]
+        slots = np.repeat(self.offsets[keep] - offsets_of(sizes)[:-1], sizes) + np.arange(int(sizes.sum()))
+        return ShardFaces(shard=shard, neighbor=neighbor, surface_id=self.surface_id[keep], offsets=offsets_of(sizes),
+                          vertex_ids=self.vertex_ids[slots],
+                          shard_start=np.searchsorted(shard, np.arange(n_shards + 1)),
+                          complex_face=None if self.complex_face is None else self.complex_face[keep])
+
+
+@dataclass(frozen=True)
+class ShardVertices:
+    """Each shard's own numbering of its vertices (what one Mesh prim stores). p shard points in all.
+
+    vertex_ids: (p,) int64 the shared vertex of each shard point, shard after shard, each shard's in
+        increasing shared index.
+    start: (n + 1,) int64 first point of each shard.
+    face_indices: (offsets[-1],) int64 for every slot of ``ShardFaces.vertex_ids``, the index of that
+        vertex among its own shard's points (0-based per shard).
+    """
+
+    vertex_ids: np.ndarray
+    start: np.ndarray
+    face_indices: np.ndarray
+
+
+def shard_vertices(faces: ShardFaces, n_vertices: int, n_shards: int) -> ShardVertices:
+    """The ``ShardVertices`` numbering of a face table over ``n_vertices`` shared vertices."""
+    slot_shard = np.repeat(faces.shard, faces.sizes)
+    key = slot_shard * n_vertices + faces.vertex_ids
+    uniq, local_of_slot = np.unique(key, return_inverse=True)
+    point_shard = uniq // n_vertices
+    start = np.searchsorted(point_shard, np.arange(n_shards + 1))
+    return ShardVertices(vertex_ids=uniq % n_vertices, start=start,
+                         face_indices=local_of_slot.reshape(-1) - start[slot_shard])
+
+
+class Fracture:
     """Shards of a solid: ``fracture.shards[i]`` for i < ``len(fracture)``.
 
-    Subclasses provide ``vertices`` (nv, 3) float64, ``cell_of_shard`` (n,) int (the site each
-    shard belongs to) and ``_incidence``, a dict of arrays over incidences sorted by shard:
-    ``cell`` (m,) the shard, ``neighbor`` (m,) the shard across (``SOURCE_SURFACE`` on the
-    source's surface), ``surface_id`` (m,) what the source calls that surface (a plane or a
-    triangle; -1 on cut faces), ``offsets`` (m + 1,) into ``verts`` (global vertex ids, wound
-    outward), and ``shard_start`` (n + 1,).
-    sites: (s, 3) float64 Voronoi sites; density: mass per unit volume for ``mass`` and ``inertia``.
+    Subclasses provide ``vertices`` (nv, 3) float64 shared by all shards, ``site_of_shard`` (n,)
+    int64 (the Voronoi site each shard belongs to: several shards share one where a cell cut a
+    non-convex solid into separate pieces) and ``faces`` (``ShardFaces``).
+    sites: (s, 3) float64 Voronoi sites; density: mass per unit volume for ``mass`` and ``inertia``;
+    seed, method: how the sites were drawn (seed None for given sites).
     """
 
     solid: object
@@ -36,9 +117,12 @@ class ShardSet:
     density: float
     seed: object
     method: str
+    vertices: np.ndarray
+    site_of_shard: np.ndarray
+    faces: ShardFaces
 
     def __len__(self) -> int:
-        return len(self.cell_of_shard)
+        return len(self.site_of_shard)
 
     @property
     def shards(self) -> "ShardList":
@@ -55,17 +139,9 @@ class ShardSet:
         return [self.shards[i].points]
 
     @cached_property
-    def _local(self):
-        """Per shard: its vertices in order of global index, and the face indices into them."""
-        inc = self._incidence
-        nv = len(self.vertices)
-        slot_cell = np.repeat(inc["cell"], np.diff(inc["offsets"]))
-        key = slot_cell * nv + inc["verts"]
-        uniq, local_of_slot = np.unique(key, return_inverse=True)
-        point_cell = uniq // nv
-        point_start = np.searchsorted(point_cell, np.arange(len(self) + 1))
-        local_of_slot = local_of_slot - point_start[slot_cell]
-        return dict(global_vertex=uniq % nv, point_start=point_start, face_indices=local_of_slot)
+    def shard_vertices(self) -> ShardVertices:
+        """Each shard's own numbering of its vertices."""
+        return shard_vertices(self.faces, len(self.vertices), len(self))
 
     @cached_property
     def _mass(self):
@@ -74,10 +150,9 @@ class ShardSet:
     def mass_properties(self, vertices: np.ndarray):
         """(volume (n,), centre of mass (n, 3), inertia (n, 3, 3) for unit density) of every shard,
         computed with ``vertices`` (nv, 3) in place of the shared vertices (e.g. rounded to float32)."""
-        inc = self._incidence
-        tris, tri_inc = fan_triangles(inc["offsets"], inc["verts"])
-        return polyhedra_mass_properties(vertices, tris, inc["cell"][tri_inc], len(self),
-                                         self.sites[self.cell_of_shard])
+        tris, tri_face = self.faces.triangles()
+        return polyhedra_mass_properties(vertices, tris, self.faces.shard[tri_face], len(self),
+                                         self.sites[self.site_of_shard])
 
     @property
     def volumes(self) -> np.ndarray:
@@ -104,7 +179,7 @@ class ShardSet:
         return float(self.volumes.sum())
 
 
-class Fracture(ShardSet):
+class ConvexFracture(Fracture):
     """Voronoi shards of a convex solid: shard ``i`` is the cell of ``sites[i]`` clipped to it,
     every face stored once in ``complex`` and shared by the two shards it separates."""
 
@@ -116,36 +191,36 @@ class Fracture(ShardSet):
         self.density = float(density)
         self.seed = seed
         self.method = method
-        self.cell_of_shard = np.arange(len(sites))
+        self.site_of_shard = np.arange(len(sites))
 
     @property
     def vertices(self) -> np.ndarray:
         return self.complex.vertices
 
     @cached_property
-    def _incidence(self):
-        """Every face once per shard it bounds, wound outward for that shard."""
+    def faces(self) -> ShardFaces:
+        """Every complex face once per cell it bounds, wound outward for that cell."""
         cx = self.complex
         nf = cx.n_faces
         c0, c1 = cx.face_cells[:, 0], cx.face_cells[:, 1]
         inner = np.flatnonzero(c1 >= 0)
-        cell = np.r_[c0, c1[inner]]
+        shard = np.r_[c0, c1[inner]]
         face = np.r_[np.arange(nf), inner]
         reverse = np.r_[np.zeros(nf, bool), np.ones(len(inner), bool)]
         neighbor = np.r_[np.where(c1 >= 0, c1, SOURCE_SURFACE), c0[inner]]
-        order = np.argsort(cell * nf + face, kind="stable")
-        cell, face, reverse, neighbor = cell[order], face[order], reverse[order], neighbor[order]
+        order = np.argsort(shard * nf + face, kind="stable")
+        shard, face, reverse, neighbor = shard[order], face[order], reverse[order], neighbor[order]
         sizes = np.diff(cx.face_offsets)[face]
-        offsets = np.r_[0, np.cumsum(sizes)].astype(np.int64)
+        offsets = offsets_of(sizes)
         # slots of each incidence, reversed (keeping the first vertex) for the second cell
-        inc = np.repeat(np.arange(len(face)), sizes)
+        inc = polygon_of_slot(offsets)
         local = np.arange(len(inc)) - offsets[inc]
         local = np.where(reverse[inc], (sizes[inc] - local) % sizes[inc], local)
-        verts = cx.face_vertices[cx.face_offsets[face][inc] + local]
-        shard_start = np.searchsorted(cell, np.arange(len(self) + 1))
+        vertex_ids = cx.face_vertices[cx.face_offsets[face][inc] + local]
         surface_id = np.where(neighbor < 0, -1 - cx.face_cells[face, 1], -1)  # the solid plane
-        return dict(cell=cell, face=face, neighbor=neighbor, surface_id=surface_id, offsets=offsets, verts=verts,
-                    shard_start=shard_start)
+        return ShardFaces(shard=shard, neighbor=neighbor, surface_id=surface_id, offsets=offsets,
+                          vertex_ids=vertex_ids, shard_start=np.searchsorted(shard, np.arange(len(self) + 1)),
+                          complex_face=face)
 
     @cached_property
     def volumes(self) -> np.ndarray:
@@ -154,9 +229,9 @@ class Fracture(ShardSet):
 
 
 class ShardList:
-    """Sequence of ``Shard`` views of a ``ShardSet``."""
+    """Sequence of ``Shard`` views of a ``Fracture``."""
 
-    def __init__(self, fracture: ShardSet):
+    def __init__(self, fracture: Fracture):
         self._fracture = fracture
 
     def __len__(self) -> int:
@@ -184,7 +259,7 @@ class Shard:
     face_neighbors: (f,) int shard across each face, or ``SOURCE_SURFACE`` (-1).
     """
 
-    def __init__(self, fracture: ShardSet, index: int):
+    def __init__(self, fracture: Fracture, index: int):
         self._f = fracture
         self.index = index
 
@@ -193,35 +268,31 @@ class Shard:
 
     @property
     def _faces(self) -> slice:
-        s = self._f._incidence["shard_start"]
+        s = self._f.faces.shard_start
         return slice(s[self.index], s[self.index + 1])
-
-    @property
-    def points(self) -> np.ndarray:
-        loc = self._f._local
-        s = loc["point_start"]
-        return self._f.vertices[loc["global_vertex"][s[self.index] : s[self.index + 1]]]
 
     @property
     def global_vertex_ids(self) -> np.ndarray:
         """(k,) indices of ``points`` in the fracture's shared vertex array."""
-        loc = self._f._local
-        s = loc["point_start"]
-        return loc["global_vertex"][s[self.index] : s[self.index + 1]]
+        sv = self._f.shard_vertices
+        return sv.vertex_ids[sv.start[self.index] : sv.start[self.index + 1]]
+
+    @property
+    def points(self) -> np.ndarray:
+        return self._f.vertices[self.global_vertex_ids]
 
     @property
     def face_counts(self) -> np.ndarray:
-        off = self._f._incidence["offsets"][self._faces.start : self._faces.stop + 1]
-        return np.diff(off)
+        return np.diff(self._f.faces.offsets[self._faces.start : self._faces.stop + 1])
 
     @property
     def face_indices(self) -> np.ndarray:
-        off = self._f._incidence["offsets"]
-        return self._f._local["face_indices"][off[self._faces.start] : off[self._faces.stop]]
+        off = self._f.faces.offsets
+        return self._f.shard_vertices.face_indices[off[self._faces.start] : off[self._faces.stop]]
 
     @property
     def face_neighbors(self) -> np.ndarray:
-        return self._f._incidence["neighbor"][self._faces]
+        return self._f.faces.neighbor[self._faces]
 
     @property
     def neighbors(self) -> np.ndarray:
@@ -230,14 +301,15 @@ class Shard:
         return np.unique(nb[nb >= 0])
 
     @property
-    def cell(self) -> int:
-        """The Voronoi site this shard belongs to (several shards share one where the cell cut
-        the solid into separate pieces)."""
-        return int(self._f.cell_of_shard[self.index])
+    def site_index(self) -> int:
+        """The Voronoi site this shard belongs to (several shards share one where the cell cut the
+        solid into separate pieces)."""
+        return int(self._f.site_of_shard[self.index])
 
     @property
     def site(self) -> np.ndarray:
-        return self._f.sites[self.cell]
+        """(3,) the coordinates of that site."""
+        return self._f.sites[self.site_index]
 
     @property
     def convex(self) -> bool:

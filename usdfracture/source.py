@@ -196,8 +196,8 @@ def _source_from_stage(stage, path: str, prim_path: str | None, resolution: int,
         )
     repairs = []
     mesh, chord, normal_fn, smooth = _tessellate(prim, resolution, repairs if repair else None)
-    to_world = _matrix(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(Usd.TimeCode.Default()))
-    parent_to_world = _matrix(UsdGeom.Xformable(parent).ComputeLocalToWorldTransform(Usd.TimeCode.Default())) \
+    to_world = _row_transform(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(Usd.TimeCode.Default()))
+    parent_to_world = _row_transform(UsdGeom.Xformable(parent).ComputeLocalToWorldTransform(Usd.TimeCode.Default())) \
         if parent.IsA(UsdGeom.Xformable) else np.eye(4)
     world_frame = not _is_similarity(parent_to_world[:3, :3])
     frame = to_world if world_frame else to_world @ np.linalg.inv(parent_to_world)
@@ -246,8 +246,8 @@ def _source_from_stage(stage, path: str, prim_path: str | None, resolution: int,
     )
 
 
-def _matrix(gf_matrix) -> np.ndarray:
-    """(4, 4) float64 row-vector transform (points @ m[:3, :3] + m[3, :3]) from a Gf.Matrix4d."""
+def _row_transform(gf_matrix) -> np.ndarray:
+    """(4, 4) float64 row-vector transform, USD's convention (points @ m[:3, :3] + m[3, :3]) from a Gf.Matrix4d."""
     return np.array(gf_matrix, dtype=np.float64).reshape(4, 4)
 
 
@@ -351,12 +351,10 @@ def _invert(mesh) -> None:
         mesh.metadata["corner_st"] = mesh.metadata["corner_st"][:, ::-1].copy()
 
 
-def _corner_st(mesh_schema, counts, idx) -> np.ndarray | None:
-    """(t, 3, 2) the Mesh's ``primvars:st`` at the corners of its fan triangles, or None when it has
-    no per-vertex or per-face-vertex texture coordinates."""
+def _corner_st(mesh_schema, slot_tris, idx) -> np.ndarray | None:
+    """(t, 3, 2) the Mesh's ``primvars:st`` at the corners of its triangles (``slot_tris`` (t, 3):
+    face-vertex slots), or None when it has no per-vertex or per-face-vertex texture coordinates."""
     from pxr import UsdGeom
-
-    from .mass import fan_triangles
 
     pv = UsdGeom.PrimvarsAPI(mesh_schema.GetPrim()).GetPrimvar("st")
     if not pv or not pv.HasValue():
@@ -372,8 +370,7 @@ def _corner_st(mesh_schema, counts, idx) -> np.ndarray | None:
         per_slot = st
     else:
         return None
-    slots, _ = fan_triangles(np.r_[0, np.cumsum(counts)], np.arange(len(idx)))
-    return per_slot[slots]
+    return per_slot[slot_tris]
 
 
 def _mesh_prim(prim, repairs: list | None = None):
@@ -393,11 +390,11 @@ def _mesh_prim(prim, repairs: list | None = None):
         raise InputError(f"{path}: the mesh has too few points or faces to be a closed solid")
     if counts.sum() != len(idx) or np.any(counts < 3) or idx.min() < 0 or idx.max() >= len(pts):
         raise InputError(f"{path}: invalid mesh topology (face counts and indices disagree)")
-    from .mass import fan_triangles
+    from .polygons import triangulate
 
-    tris, _ = fan_triangles(np.r_[0, np.cumsum(counts)], idx)
-    mesh = trimesh.Trimesh(pts, tris, process=True)  # merges vertices; keeps the faces in order
-    corner_st = _corner_st(m, counts, idx)
+    slot_tris, _ = triangulate(pts[idx], counts, np.arange(len(idx)))  # concave polygons ear-clipped
+    mesh = trimesh.Trimesh(pts, idx[slot_tris], process=True)  # merges vertices; keeps the faces in order
+    corner_st = _corner_st(m, slot_tris, idx)
     if corner_st is not None and len(corner_st) == len(mesh.faces):
         mesh.metadata["corner_st"] = corner_st
     if repairs is not None and not (mesh.is_watertight and mesh.is_winding_consistent):

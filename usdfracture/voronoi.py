@@ -23,6 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import FractureError, InputError
+from .polygons import (connected_labels, cross, group_starts, next_in_polygon, offsets_of, perimeters,
+                       polygon_of_slot, rows, vector_areas)
 from .solids import ConvexSolid
 
 #: relative tolerances, scaled by the solid's size (bounding-box diagonal)
@@ -181,11 +183,7 @@ def _merge_labels(cc: np.ndarray, neighbors: np.ndarray, tol: float):
     close = np.einsum("ij,ij->i", diff, diff) <= tol * tol
     if not close.any():
         return None
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    graph = coo_matrix((np.ones(close.sum()), (t[close], nb[close])), shape=(len(cc), len(cc)))
-    _, labels = connected_components(graph, directed=False)
+    _, labels = connected_labels(len(cc), np.stack([t[close], nb[close]], axis=1))
     return labels
 
 
@@ -345,13 +343,13 @@ def _orient_faces(cx: CellComplex, points: np.ndarray, ccw: np.ndarray) -> CellC
     undecided = np.flatnonzero(ccw == 0)
     if len(undecided):
         sub = _select_faces(cx, ccw == 0)
-        area = face_vector_areas(sub.vertices, sub.face_offsets, sub.face_vertices)
+        area = vector_areas(sub.vertices, sub.face_offsets, sub.face_vertices)
         c0, c1 = sub.face_cells[:, 0], sub.face_cells[:, 1]
         flip[undecided] = np.einsum("ij,ij->i", area, points[c1] - points[c0]) < 0
     if not flip.any():
         return cx
     sizes = cx.face_sizes()
-    face = np.repeat(np.arange(len(sizes)), sizes)
+    face = polygon_of_slot(cx.face_offsets)
     local = np.arange(len(cx.face_vertices)) - cx.face_offsets[face]
     src = np.where(flip[face], cx.face_offsets[face] + sizes[face] - 1 - local, np.arange(len(face)))
     return CellComplex(cx.vertices, cx.face_offsets, cx.face_vertices[src], cx.face_cells)
@@ -381,63 +379,13 @@ def _select_faces(cx: CellComplex, mask: np.ndarray) -> CellComplex:
     return CellComplex(cx.vertices, offsets, cx.face_vertices[slot_mask], cx.face_cells[mask])
 
 
-def offsets_of(sizes) -> np.ndarray:
-    """(k + 1,) int64 CSR offsets of groups with the given sizes (k,)."""
-    out = np.zeros(len(sizes) + 1, dtype=np.int64)
-    np.cumsum(sizes, out=out[1:])
-    return out
-
-
-def group_starts(sorted_keys: np.ndarray) -> np.ndarray:
-    """Indices where a new run of equal values begins in a sorted array."""
-    change = np.empty(len(sorted_keys), bool)
-    change[:1] = True
-    np.not_equal(sorted_keys[1:], sorted_keys[:-1], out=change[1:])
-    return np.flatnonzero(change)
-
-
-def rows(a: np.ndarray, idx) -> np.ndarray:
-    """``a[idx]`` for an (n, k) array: ``np.take`` along axis 0, several times faster than fancy indexing."""
-    return np.take(a, idx, axis=0)
-
-
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (n, 3) arrays (faster than ``np.cross`` for this shape)."""
-    out = np.empty_like(a)
-    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
-    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
-    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
-    return out
-
-
-def face_vector_areas(vertices, offsets, fverts) -> np.ndarray:
-    """(nf, 3) vector area of each polygon (normal times area), fanned from its first vertex.
-
-    Works on contiguous coordinate rows (3, m): the cross products are then six contiguous products.
-    """
-    sizes = np.diff(offsets)
-    if len(sizes) == 0:
-        return np.zeros((0, 3))
-    nxt = np.arange(1, len(fverts) + 1)
-    nxt[offsets[1:] - 1] = offsets[:-1]
-    pts = np.take(np.ascontiguousarray(vertices.T), fverts, axis=1)
-    p0 = np.repeat(np.take(pts, offsets[:-1], axis=1), sizes, axis=1)
-    a = pts - p0
-    b = np.take(pts, nxt, axis=1) - p0
-    c = np.empty_like(a)
-    np.subtract(a[1] * b[2], a[2] * b[1], out=c[0])
-    np.subtract(a[2] * b[0], a[0] * b[2], out=c[1])
-    np.subtract(a[0] * b[1], a[1] * b[0], out=c[2])
-    return 0.5 * np.add.reduceat(c, offsets[:-1], axis=1).T
-
-
 def cell_volumes(cx: CellComplex, sites: np.ndarray) -> np.ndarray:
     """(n,) cell volumes: each face's vector area (fanned from its first vertex v0) contributes
     ``(v0 - site) . area / 3`` to the cell it bounds and minus that to the cell across it.
 
     This equals the sum over the fan's tetrahedra from each site, so it is exact for the stored
     (possibly not exactly planar) polygons and the cells tile to rounding."""
-    area = face_vector_areas(cx.vertices, cx.face_offsets, cx.face_vertices)
+    area = vector_areas(cx.vertices, cx.face_offsets, cx.face_vertices)
     v0 = rows(cx.vertices, cx.face_vertices[cx.face_offsets[:-1]])
     c0, c1 = cx.face_cells[:, 0], cx.face_cells[:, 1]
     inner = c1 >= 0
@@ -447,19 +395,10 @@ def cell_volumes(cx: CellComplex, sites: np.ndarray) -> np.ndarray:
     return vol / 3.0
 
 
-def face_perimeters(vertices, offsets, fverts) -> np.ndarray:
-    """(nf,) perimeter of each polygon."""
-    sizes = np.diff(offsets)
-    nxt = np.arange(len(fverts)) + 1
-    nxt[offsets[1:] - 1] = offsets[:-1]
-    length = np.linalg.norm(vertices[fverts[nxt]] - vertices[fverts], axis=1)
-    return np.bincount(np.repeat(np.arange(len(sizes)), sizes), length, minlength=len(sizes))
-
-
 def _remove_flat_faces(cx: CellComplex, tol: float, n_sites: int) -> CellComplex:
     """Drop faces of zero area (degenerate input) and split neighbouring edges they leave T-junctions on."""
-    area = np.linalg.norm(face_vector_areas(cx.vertices, cx.face_offsets, cx.face_vertices), axis=1)
-    flat = area <= tol * face_perimeters(cx.vertices, cx.face_offsets, cx.face_vertices)
+    area = np.linalg.norm(vector_areas(cx.vertices, cx.face_offsets, cx.face_vertices), axis=1)
+    flat = area <= tol * perimeters(cx.vertices, cx.face_offsets, cx.face_vertices)
     if not flat.any():
         return cx
     sizes = cx.face_sizes()
@@ -617,7 +556,7 @@ def clip_by_planes(cx: CellComplex, plane_of_cell: np.ndarray, normals: np.ndarr
     """
     sizes = cx.face_sizes()
     starts = cx.face_offsets[:-1]
-    face_of_slot = np.repeat(np.arange(len(sizes)), sizes)
+    face_of_slot = polygon_of_slot(cx.face_offsets)
     c0, c1 = cx.face_cells[:, 0], cx.face_cells[:, 1]
     inner1 = (c1 >= 0) & (c1 < n_cells)
     p0 = plane_of_cell[c0]
@@ -645,8 +584,7 @@ def clip_by_planes(cx: CellComplex, plane_of_cell: np.ndarray, normals: np.ndarr
 
     # clip the crossing faces slot by slot: keep inside/on vertices, add one vertex per crossing edge
     slot_idx = np.flatnonzero(clipped[face_of_slot])
-    nxt_local = np.arange(1, len(cx.face_vertices) + 1)
-    nxt_local[cx.face_offsets[1:] - 1] = starts
+    nxt_local = next_in_polygon(cx.face_offsets)
     a = cx.face_vertices[slot_idx]
     b = cx.face_vertices[nxt_local[slot_idx]]
     sa, sb = s[slot_idx], s[nxt_local[slot_idx]]
@@ -709,7 +647,7 @@ def _caps(cx: CellComplex, n_old: int, cut: np.ndarray, plane_of_cell: np.ndarra
     dropped: ((k, 2) cells, (k,) vertices) on-plane vertices of faces removed whole by the cut.
     """
     n_cells = len(cut)
-    slot_face = np.repeat(np.arange(cx.n_faces), cx.face_sizes())
+    slot_face = polygon_of_slot(cx.face_offsets)
     cells_of_slot, verts_of_slot = [], []
     drop_cells, drop_verts = dropped
     for side in (0, 1):
@@ -770,11 +708,8 @@ def cell_edges_closed(cx: CellComplex, cells: np.ndarray) -> np.ndarray:
     """(len(cells),) bool: each cell has faces, and every directed edge of its faces is matched by
     its reverse exactly once (a closed, consistently wound polyhedron)."""
     cells = np.asarray(cells, dtype=np.int64)
-    sizes = cx.face_sizes()
-    face = np.repeat(np.arange(len(sizes)), sizes)
-    nxt = np.arange(1, len(cx.face_vertices) + 1)
-    nxt[cx.face_offsets[1:] - 1] = cx.face_offsets[:-1]
-    a, b = cx.face_vertices, cx.face_vertices[nxt]
+    face = polygon_of_slot(cx.face_offsets)
+    a, b = cx.face_vertices, cx.face_vertices[next_in_polygon(cx.face_offsets)]
     c0, c1 = cx.face_cells[face, 0], cx.face_cells[face, 1]
     in0, in1 = np.isin(c0, cells), np.isin(c1, cells)
     # directed edges as each cell sees them (reversed for the second cell of a face)

@@ -358,12 +358,12 @@ def _decomposition(stage, path, desc):
         pieces = None
     if pieces is None:  # no stored decomposition: make one from the mesh
         from ..collision import convex_pieces
-        from ..mass import fan_triangles
+        from ..polygons import fan_triangles_of_counts
 
         mesh = UsdGeom.Mesh(prim)
         pts = np.array(mesh.GetPointsAttr().Get(), float)
         counts = np.array(mesh.GetFaceVertexCountsAttr().Get(), int)
-        tris, _ = fan_triangles(np.r_[0, np.cumsum(counts)], np.array(mesh.GetFaceVertexIndicesAttr().Get(), int))
+        tris, _ = fan_triangles_of_counts(counts, mesh.GetFaceVertexIndicesAttr().Get())
         pieces = convex_pieces(pts, tris)
     r = _matrix(_quat_wxyz(desc.localRot))
     t = np.array(desc.localPos, float)
@@ -376,11 +376,12 @@ def _mesh_mass(stage, path, points):
     its points (k, 3) already in the body frame."""
     from pxr import UsdGeom
 
-    from ..mass import fan_triangles, polyhedra_mass_properties
+    from ..mass import polyhedra_mass_properties
+    from ..polygons import fan_triangles_of_counts
 
     mesh = UsdGeom.Mesh(stage.GetPrimAtPath(path))
     counts = np.array(mesh.GetFaceVertexCountsAttr().Get(), int)
-    tris, _ = fan_triangles(np.r_[0, np.cumsum(counts)], np.array(mesh.GetFaceVertexIndicesAttr().Get(), int))
+    tris, _ = fan_triangles_of_counts(counts, mesh.GetFaceVertexIndicesAttr().Get())
     vol, com, inertia = polyhedra_mass_properties(points, tris, np.zeros(len(tris), int), 1, points.mean(0)[None])
     if vol[0] < 0:  # wound inward: the same body, every integral negated
         return -float(vol[0]), com[0], -inertia[0]
@@ -649,9 +650,9 @@ def _load_static(stage, kind, path, desc, materials, client, mpu, margin, warn):
             world = (pts @ xf[:3, :3] + xf[3, :3]) * mpu
             counts = np.asarray(m.GetFaceVertexCountsAttr().Get())
             idx = np.asarray(m.GetFaceVertexIndicesAttr().Get())
-            from ..mass import fan_triangles
+            from ..polygons import fan_triangles_of_counts
 
-            tris, _ = fan_triangles(np.r_[0, np.cumsum(counts)], idx)
+            tris, _ = fan_triangles_of_counts(counts, idx)
             if desc.approximation == "none":
                 shape = pb.createCollisionShape(pb.GEOM_MESH, vertices=world.tolist(),
                                                 indices=tris.reshape(-1).tolist(), physicsClientId=client)

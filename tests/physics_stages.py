@@ -14,12 +14,19 @@ def stage(path, *, up="Z", mpu=1.0, kpu=1.0, scene=True):
     return s
 
 
-def material(s, path, *, friction=0.5, restitution=0.0):
+def material(s, path, *, friction=0.5, restitution=0.0, static=None, combine=None):
+    """A physics material (static friction defaults to the dynamic one); combine: PhysX's combine
+    mode for friction and restitution, authored as physxMaterial:*CombineMode when given."""
+    from pxr import Sdf
+
     mat = UsdShade.Material.Define(s, path)
     api = UsdPhysics.MaterialAPI.Apply(mat.GetPrim())
-    api.CreateStaticFrictionAttr(friction)
+    api.CreateStaticFrictionAttr(friction if static is None else static)
     api.CreateDynamicFrictionAttr(friction)
     api.CreateRestitutionAttr(restitution)
+    if combine is not None:
+        for name in ("frictionCombineMode", "restitutionCombineMode"):
+            mat.GetPrim().CreateAttribute(f"physxMaterial:{name}", Sdf.ValueTypeNames.Token).Set(combine)
     return mat
 
 

@@ -196,16 +196,16 @@ def test_flatten_and_usdz_are_self_contained(tmp_path):
 def test_schema_registers_and_stage_opens_without_it(tmp_path):
     from pxr import Usd
 
-    assert Usd.SchemaRegistry.GetSchemaKind("FractureAPI") == Usd.SchemaKind.SingleApplyAPI
+    assert Usd.SchemaRegistry.GetSchemaKind("UsdFractureAPI") == Usd.SchemaKind.SingleApplyAPI
     out = tmp_path / "s.usda"
     uf.build(EXAMPLE, 8, out=str(out), seed=3)
     stage = Usd.Stage.Open(str(out))
     root = stage.GetPrimAtPath("/World/Cube_fractured")
-    assert "FractureAPI" in root.GetAppliedSchemas()
+    assert "UsdFractureAPI" in root.GetAppliedSchemas()
     code = (
         "from pxr import Usd, Usd as U; s = Usd.Stage.Open(%r); p = s.GetPrimAtPath('/World/Cube_fractured');"
-        "print(p.GetAttribute('fracture:count').Get(), p.GetAttribute('fracture:seed').Get(),"
-        "Usd.SchemaRegistry.GetSchemaKind('FractureAPI'))" % str(out)
+        "print(p.GetAttribute('usdfracture:count').Get(), p.GetAttribute('usdfracture:seed').Get(),"
+        "Usd.SchemaRegistry.GetSchemaKind('UsdFractureAPI'))" % str(out)
     )
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert res.stdout.split()[:2] == ["8", "3"]

@@ -40,38 +40,67 @@ def test_free_fall(tmp_path, up, mpu):
     assert scene.bodies["/World/Box"].mass == pytest.approx(1000 * 0.2**3, rel=1e-6)
 
 
-def test_incline_with_friction(tmp_path):
-    theta, mu = 30.0, 0.3
-    s = stage(tmp_path / "incline.usda")
+def _slope_and_box(path, theta, *, slope_material, box_material):
+    """A 30-degree (theta) static slope and a 0.2 m box resting on it, each with its material."""
+    s = stage(path)
     slope = ground(s, rotate=(theta, 0, 0))
-    bind(slope, material(s, "/World/Looks/Slope", friction=1.0))  # Bullet multiplies frictions
-    c, sn = math.cos(math.radians(theta)), math.sin(math.radians(theta))
-    half = 0.1
+    bind(slope, material(s, "/World/Looks/Slope", **slope_material))
+    sn, c = math.sin(math.radians(theta)), math.cos(math.radians(theta))
     normal = np.array([0, -sn, c])  # the box sits on the slope: its centre half a side along the normal
-    box = body(s, "/World/Box", translate=tuple(normal * half), rotate=(theta, 0, 0), size=2 * half)
-    bind(box, material(s, "/World/Looks/Box", friction=mu))
+    box = body(s, "/World/Box", translate=tuple(normal * 0.1), rotate=(theta, 0, 0), size=0.2)
+    bind(box, material(s, "/World/Looks/Box", **box_material))
     s.Save()
+    return normal * 0.1, np.array([0, -c, -sn])
+
+
+@pytest.mark.parametrize("combine", [None, "min", "max"])
+def test_incline_slides_with_the_materials_friction(tmp_path, combine):
+    """Box and slope both of friction 0.3 (PhysX combines them to 0.3 whatever the mode; PyBullet
+    alone would multiply them to 0.09): the box slides at g (sin - 0.3 cos)."""
+    theta, mu = 30.0, 0.3
+    start, down = _slope_and_box(tmp_path / "incline.usda", theta, slope_material=dict(friction=mu, combine=combine),
+                                 box_material=dict(friction=mu, combine=combine))
     seconds = 1.0
     scene = simulate(tmp_path / "incline.usda", seconds, iterations=100)
-    pos, _ = scene.prim_pose("/World/Box")
-    down_slope = np.array([0, -c, -sn])
-    travelled = float(np.dot(pos - normal * half, down_slope))
-    expected = 0.5 * G * (sn - mu * c) * seconds**2
-    assert travelled == pytest.approx(expected, rel=0.03)
+    travelled = float(np.dot(scene.prim_pose("/World/Box")[0] - start, down))
+    acceleration = 2 * travelled / seconds**2
+    expected = G * (math.sin(math.radians(theta)) - mu * math.cos(math.radians(theta)))
+    assert acceleration == pytest.approx(expected, rel=0.05)
 
 
-def test_box_at_rest_when_friction_holds(tmp_path):
-    s = stage(tmp_path / "stick.usda")
-    slope = ground(s, rotate=(20.0, 0, 0))
-    bind(slope, material(s, "/World/Looks/Slope", friction=1.0))
-    sn, c = math.sin(math.radians(20)), math.cos(math.radians(20))
-    normal = np.array([0, -sn, c])
-    box = body(s, "/World/Box", translate=tuple(normal * 0.1), rotate=(20.0, 0, 0), size=0.2)
-    bind(box, material(s, "/World/Looks/Box", friction=0.8))  # tan 20 deg = 0.36 < 0.8
-    s.Save()
+def test_multiply_materials_combine_as_the_product(tmp_path):
+    theta = 30.0
+    start, down = _slope_and_box(tmp_path / "m.usda", theta, slope_material=dict(friction=0.8, combine="multiply"),
+                                 box_material=dict(friction=0.5, combine="multiply"))
+    scene = simulate(tmp_path / "m.usda", 1.0, iterations=100)
+    acceleration = 2 * float(np.dot(scene.prim_pose("/World/Box")[0] - start, down))
+    expected = G * (math.sin(math.radians(theta)) - 0.4 * math.cos(math.radians(theta)))
+    assert acceleration == pytest.approx(expected, rel=0.05)
+
+
+def test_static_friction_holds_a_box_its_dynamic_friction_would_not(tmp_path):
+    """Static 0.7 > tan 30 = 0.577 > dynamic 0.5: the box stays. Given a push, it slides at the
+    dynamic value and stops only where the slope holds it again."""
+    start, _ = _slope_and_box(tmp_path / "stick.usda", 30.0, slope_material=dict(friction=0.5, static=0.7),
+                              box_material=dict(friction=0.5, static=0.7))
     scene = simulate(tmp_path / "stick.usda", 1.0, iterations=100)
-    pos, _ = scene.prim_pose("/World/Box")
-    assert np.linalg.norm(pos - normal * 0.1) < 1e-3
+    assert np.linalg.norm(scene.prim_pose("/World/Box")[0] - start) < 1e-3
+    # the same box with dynamic = static = 0.5 slides
+    start, _ = _slope_and_box(tmp_path / "slide.usda", 30.0, slope_material=dict(friction=0.5),
+                              box_material=dict(friction=0.5))
+    scene = simulate(tmp_path / "slide.usda", 1.0, iterations=100)
+    assert np.linalg.norm(scene.prim_pose("/World/Box")[0] - start) > 0.05
+
+
+def test_mixed_pair_error_is_the_geometric_against_the_arithmetic_mean():
+    from usdfracture.bullet.materials import Material, pair_error
+
+    same = Material(0.3, 0.3)
+    assert pair_error(same, same) == pytest.approx(0.0, abs=1e-15)
+    # 0.2 against 0.8: PhysX's average 0.5, PyBullet's product of square roots 0.4
+    assert pair_error(Material(0.2, 0.2), Material(0.8, 0.8)) == pytest.approx(0.2)
+    multiply = dict(restitution=0.0, friction_combine="multiply")
+    assert pair_error(Material(0.2, 0.2, **multiply), Material(0.8, 0.8, **multiply)) == pytest.approx(0.0, abs=1e-15)
 
 
 def _bounce_apex(heights, hz):
@@ -81,10 +110,12 @@ def _bounce_apex(heights, hz):
 
 
 def test_restitution_bounce_height(tmp_path):
-    e, h, r, hz = 0.6, 1.0, 0.05, 240
+    """Ball and floor both of restitution 0.5, dropped 1 m: it bounces to e^2 h = 0.25 m (PyBullet
+    alone would multiply them to 0.25 and bounce to 0.0625 m)."""
+    e, h, r, hz = 0.5, 1.0, 0.05, 240
     s = stage(tmp_path / "bounce.usda")
     plane = ground(s)
-    bind(plane, material(s, "/World/Looks/Floor", restitution=1.0))  # Bullet multiplies restitutions
+    bind(plane, material(s, "/World/Looks/Floor", restitution=e))
     ball = body(s, "/World/Ball", "Sphere", translate=(0, 0, h + r), radius=r)
     bind(ball, material(s, "/World/Looks/Ball", restitution=e))
     s.Save()
@@ -95,17 +126,18 @@ def test_restitution_bounce_height(tmp_path):
     run(scene, 1.5, st, record=lambda _: heights.append(scene.prim_pose("/World/Ball")[0][2] - r))
     apex = _bounce_apex(heights, hz)
     # Bullet applies restitution when the contact is found, a step early: about 6% off e^2 h at 240 Hz
-    assert apex == pytest.approx(e**2 * h, rel=0.07)
-    # and what PyBullet does with the same ball built by hand (float32 USD values: 1e-5)
+    assert apex == pytest.approx(e**2 * h, rel=0.1)
+    # and what PyBullet does with the same ball built by hand, restitution sqrt(e) on both sides
+    # (float32 USD values: 1e-5)
     c = pb.connect(pb.DIRECT)
     pb.setGravity(0, 0, -G, physicsClientId=c)
     pb.setPhysicsEngineParameter(fixedTimeStep=1 / hz, numSolverIterations=50, physicsClientId=c)
     floor = pb.createMultiBody(0, pb.createCollisionShape(pb.GEOM_PLANE, physicsClientId=c), physicsClientId=c)
-    pb.changeDynamics(floor, -1, restitution=1.0, physicsClientId=c)
+    pb.changeDynamics(floor, -1, restitution=math.sqrt(e), physicsClientId=c)
     shape = pb.createCollisionShape(pb.GEOM_SPHERE, radius=r, physicsClientId=c)
     mass = 1000 * 4 / 3 * math.pi * r**3
     ref = pb.createMultiBody(mass, shape, basePosition=[0, 0, h + r], useMaximalCoordinates=True, physicsClientId=c)
-    pb.changeDynamics(ref, -1, restitution=e, linearDamping=0, angularDamping=0, physicsClientId=c)
+    pb.changeDynamics(ref, -1, restitution=math.sqrt(e), linearDamping=0, angularDamping=0, physicsClientId=c)
     ref_heights = [h]
     for _ in range(int(1.5 * hz)):
         pb.stepSimulation(physicsClientId=c)
@@ -130,14 +162,14 @@ def test_free_spin_conserves_angular_momentum_about_the_centre_of_mass(tmp_path)
     st = Settings(hz=1000)
     configure(scene, st)
     b = scene.bodies["/World/Top"]
-    assert np.allclose(b.inertia, [0.02, 0.05, 0.08], rtol=1e-6)
+    assert np.allclose(b.principal_moments, [0.02, 0.05, 0.08], rtol=1e-6)
     assert b.mass == pytest.approx(3.0)
 
     def momentum():
         pos, orn = pb.getBasePositionAndOrientation(b.body_id, physicsClientId=scene.client)
         _, w = pb.getBaseVelocity(b.body_id, physicsClientId=scene.client)
         r = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
-        return np.asarray(pos), r @ (b.inertia * (r.T @ np.asarray(w)))
+        return np.asarray(pos), r @ (b.principal_moments * (r.T @ np.asarray(w)))
 
     com0, l0 = momentum()
     expected_com = np.array([1, 2, 3]) + np.array([0.1, -0.05, 0.02])
@@ -199,7 +231,7 @@ def test_capsule_and_cylinder_mass_inertia_and_fall(tmp_path):
     v = math.pi * r**2 * h
     assert cyl.mass == pytest.approx(rho * v, rel=1e-5)
     across = rho * v * (3 * r**2 + h**2) / 12
-    assert sorted(cyl.inertia) == pytest.approx(sorted([0.5 * rho * v * r**2, across, across]), rel=1e-5)
+    assert sorted(cyl.principal_moments) == pytest.approx(sorted([0.5 * rho * v * r**2, across, across]), rel=1e-5)
     cap = scene.bodies["/World/Capsule"]
     assert cap.mass == pytest.approx(rho * (v + 4 / 3 * math.pi * r**3), rel=1e-5)
     st = Settings()

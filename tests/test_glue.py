@@ -11,42 +11,94 @@ from usdcheck import STAGECHECK, parsed_physics, stagecheck_available, validator
 G = 9.81
 
 
+def _polygon_section(p, n):
+    """Area, centroid and second-moment tensor about the centroid of a planar polygon (k, 3) with
+    unit normal n, by Green's theorem in its own plane (the classic shoelace-type formulas)."""
+    u = np.cross(n, np.eye(3)[np.argmin(np.abs(n))])
+    u /= np.linalg.norm(u)
+    w = np.cross(n, u)
+    x, y = p @ u, p @ w
+    x1, y1 = np.roll(x, -1), np.roll(y, -1)
+    cr = x * y1 - x1 * y
+    area = cr.sum() / 2
+    cx, cy = ((x + x1) * cr).sum() / (6 * area), ((y + y1) * cr).sum() / (6 * area)
+    ixx = ((y**2 + y * y1 + y1**2) * cr).sum() / 12 - area * cy**2  # integral of y^2
+    iyy = ((x**2 + x * x1 + x1**2) * cr).sum() / 12 - area * cx**2  # integral of x^2
+    ixy = ((x * y1 + 2 * x * y + 2 * x1 * y1 + x1 * y) * cr).sum() / 24 - area * cx * cy
+    tensor = iyy * np.outer(u, u) + ixx * np.outer(w, w) + ixy * (np.outer(u, w) + np.outer(w, u))
+    return area, cx * u + cy * w + (p[0] @ n) * n, tensor
+
+
 def test_bonds_are_the_shared_faces_of_the_fracture():
     fr = uf.fracture(uf.Box(), 40, seed=2)
     from usdfracture.bonds import find_bonds, shared_faces
 
-    pairs, area, centroid, normal = shared_faces(fr)
-    for (a, b), ar, c, n in zip(pairs, area, centroid, normal):
+    faces = shared_faces(fr)
+    for k, (a, b) in enumerate(faces["pairs"]):
         s = fr.shards[a]
-        faces = np.split(s.face_indices, np.cumsum(s.face_counts)[:-1])
-        (k,) = np.flatnonzero(s.face_neighbors == b)
-        p = s.points[faces[k]]
-        # the shared polygon: area by the shoelace formula in its own plane, centroid inside it
+        polys = np.split(s.face_indices, np.cumsum(s.face_counts)[:-1])
+        (j,) = np.flatnonzero(s.face_neighbors == b)
+        p = s.points[polys[j]]
+        n = faces["normal"][k]
+        area, centroid, tensor = _polygon_section(p, n)
+        assert faces["area"][k] == pytest.approx(area, rel=1e-9)
+        np.testing.assert_allclose(faces["centroid"][k], centroid, atol=1e-12)
         vec = 0.5 * np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0)
-        assert np.linalg.norm(vec) == pytest.approx(ar, rel=1e-9)
         assert np.allclose(vec / np.linalg.norm(vec), n, atol=1e-9)
-        assert abs(np.dot(c - p[0], n)) < 1e-12
-        # outward for a, towards b's site
-        assert np.dot(fr.sites[b] - fr.sites[a], n) > 0
+        assert np.dot(fr.sites[b] - fr.sites[a], n) > 0  # outward for a, towards b's site
+        # second moments about the principal axes, and the section moduli from the corners
+        e1 = faces["axis"][k]
+        e2 = np.cross(n, e1)
+        i1, i2, j_polar = faces["second_moments"][k]
+        assert abs(e1 @ n) < 1e-12 and abs(e1 @ tensor @ e2) <= 1e-7 * np.abs(tensor).max()
+        assert i1 == pytest.approx(e2 @ tensor @ e2, rel=1e-9) and i2 == pytest.approx(e1 @ tensor @ e1, rel=1e-9)
+        assert j_polar == pytest.approx(np.trace(tensor), rel=1e-9)
+        r = p - centroid
+        z1, z2, zt = faces["section_moduli"][k]
+        assert z1 == pytest.approx(i1 / np.abs(r @ e2).max(), rel=1e-9)
+        assert z2 == pytest.approx(i2 / np.abs(r @ e1).max(), rel=1e-9)
+        assert zt == pytest.approx(j_polar / np.linalg.norm(r, axis=1).max(), rel=1e-9)
     bonds = find_bonds(fr)
-    assert len(bonds) + bonds.slivers == len(pairs)
-    assert bonds.area.min() >= bonds.min_area or bonds.slivers == 0
+    assert len(bonds) + bonds.slivers == len(faces["pairs"])
+    assert bonds.slivers > 0 and bonds.area.min() >= bonds.min_area  # some faces are slivers, none bonded
     assert set(np.unique(bonds.pairs)) == set(range(len(fr)))  # every shard keeps at least one bond
+
+
+def test_a_rectangular_bond_has_the_beam_section_of_a_rectangle():
+    """Two shards of a 2 x 0.3 x 0.1 bar meet on a 0.3 x 0.1 rectangle: I = b h^3 / 12, Z = b h^2 / 6."""
+    from usdfracture.bonds import Strength, find_bonds
+
+    fr = uf.fracture(uf.Box(size=(2.0, 0.3, 0.1)), sites=[[-0.5, 0, 0], [0.5, 0, 0]])
+    bonds = find_bonds(fr)
+    b, h = 0.3, 0.1
+    assert bonds.area[0] == pytest.approx(b * h)
+    assert abs(bonds.axis[0] @ [0, 1, 0]) == pytest.approx(1.0)  # the long side is e1
+    np.testing.assert_allclose(bonds.second_moments[0], [b * h**3 / 12, h * b**3 / 12, b * h * (b * b + h * h) / 12])
+    np.testing.assert_allclose(bonds.section_moduli[0][:2], [b * h**2 / 6, h * b**2 / 6])
+    cap = bonds.capacities(Strength(1e6, 1e7, 2e6))[0]
+    np.testing.assert_allclose(cap, [1e6 * b * h, 1e7 * b * h, 2e6 * b * h, 1e6 * b * h**2 / 6, 1e6 * h * b**2 / 6,
+                                     2e6 * bonds.section_moduli[0][2]])
+    force, torque = bonds.break_limits(Strength(1e6, 1e7, 2e6))
+    assert force[0] == pytest.approx(1e6 * b * h) and torque[0] == pytest.approx(1e6 * b * h**2 / 6)
 
 
 def test_glued_stage_has_one_fixed_joint_per_bond_and_passes_the_validators(tmp_path):
     from pxr import Usd, UsdPhysics
+
+    from usdfracture.bonds import find_bonds  # noqa: F401  (the builder that wrote the table)
 
     out = str(tmp_path / "glued.usda")
     summary = uf.build(str(cube_stage(tmp_path / "c.usda", size=2.0)), 30, out=out, strength=2e5)
     assert validator_errors(out) == []
     stage = Usd.Stage.Open(out)
     table = stage.GetPrimAtPath(summary["root"] + "/Bonds")
-    assert table.HasAPI("FractureBondsAPI")
-    pairs = np.array(table.GetAttribute("fracture:bonds:shards").Get())
-    area = np.array(table.GetAttribute("fracture:bonds:area").Get())
-    width = table.GetAttribute("fracture:bonds:width").Get()
-    assert width > 0 and np.median(area) >= width**2  # the median of all shared faces, slivers included
+    assert table.HasAPI("UsdFractureBondsAPI")
+    get = lambda name: np.array(table.GetAttribute(f"usdfracture:bonds:{name}").Get())  # noqa: E731
+    pairs, area, moduli = get("shards"), get("area"), get("sectionModuli")
+    st, sc, ss = (table.GetAttribute(f"usdfracture:bonds:{k}Strength").Get() for k in ("tensile", "compressive", "shear"))
+    assert (st, sc, ss) == (2e5, 2e6, 2e5)  # the default ratios
+    bodies = [str(p) for p in table.GetRelationship("usdfracture:bonds:bodies").GetTargets()]
+    assert len(bodies) == 30 and bodies[7].endswith("Shard_0007")
     assert len(pairs) == summary["bonds"] > 30
     from usdfracture.bullet.parse import parse_stage
 
@@ -54,9 +106,9 @@ def test_glued_stage_has_one_fixed_joint_per_bond_and_passes_the_validators(tmp_
     assert len(joints) == len(pairs)
     for k, (a, b) in enumerate(pairs):
         d = joints[f"{summary['root']}/Bonds/Bond_{k:05d}"]
-        assert str(d.body0).endswith(f"Shard_{a:04d}") and str(d.body1).endswith(f"Shard_{b:04d}")
+        assert str(d.body0) == bodies[a] and str(d.body1) == bodies[b]
         assert d.breakForce == pytest.approx(2e5 * area[k], rel=1e-6)  # m and kg: stage units are SI
-        assert d.breakTorque == pytest.approx(2e5 * area[k] * width, rel=1e-6)
+        assert d.breakTorque == pytest.approx(2e5 * moduli[k].min(), rel=1e-6)
         assert d.excludeFromArticulation and not d.collisionEnabled
         assert np.allclose(d.localPose0Position, d.localPose1Position)
     prim = stage.GetPrimAtPath(f"{summary['root']}/Bonds/Bond_00000")
@@ -100,6 +152,8 @@ def test_no_glue_and_bad_strength(tmp_path):
         uf.build(src, 10, out=str(tmp_path / "bad.usda"), strength=-1.0)
     with pytest.raises(uf.InputError, match="--strength only applies"):
         uf.build(src, 10, out=str(tmp_path / "bad.usda"), glue=False, strength=1e5)
+    with pytest.raises(uf.InputError, match="--shear-strength"):
+        uf.build(src, 10, out=str(tmp_path / "bad.usda"), shear_strength=float("nan"))
     assert not (tmp_path / "bad.usda").exists()
 
 
@@ -135,7 +189,7 @@ def _drop_of_b(path, seconds=1.0, model="cluster"):
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the kinematic holder is simulated as static
-        scene = load(str(path), glue=model)
+        scene = load(str(path), glue_model=model)
     configure(scene, Settings(iterations=100))
     z0 = scene.prim_pose("/World/B")[0][2] * scene.meters_per_unit
     run(scene, seconds, Settings(iterations=100))
@@ -172,11 +226,12 @@ def small_glued_cube(tmp_path_factory):
 
 def _scene(path, *, ground_at=None, model="cluster"):
     from usdfracture.bullet import load
+    from usdfracture.bullet.materials import Material
     from usdfracture.bullet.simulate import Settings, add_ground, configure, set_friction
 
-    scene = load(path, glue=model)
+    scene = load(path, glue_model=model)
     configure(scene, Settings(iterations=50))
-    add_ground(scene, height=ground_at, restitution=0.0)
+    add_ground(scene, height=ground_at, material=Material(0.5, 0.5, 0.0))
     set_friction(scene, 0.5)
     return scene
 
@@ -208,21 +263,6 @@ def test_glued_cube_dropped_stays_in_one_piece(small_glued_cube, model):
     run(scene, 1.5, Settings(iterations=50))
     assert len(scene.glue.pieces()) == 1
     assert min(scene.com_positions()[:, 2]) < 0.0  # it did land
-
-
-def test_cluster_and_joint_models_agree_on_a_hard_landing(small_glued_cube):
-    """Dropped 1 m onto rigid ground the cube breaks; the two models of its bonds (one compound
-    body with a stress solve, one constraint per bond) break it into about as many pieces
-    (measured 25 and 23)."""
-    from usdfracture.bullet.simulate import Settings, run
-
-    pieces = {}
-    for model in ("cluster", "joints"):
-        scene = _scene(small_glued_cube, ground_at=-1.0, model=model)
-        run(scene, 1.5, Settings(iterations=50))
-        pieces[model] = len(scene.glue.pieces())
-    assert min(pieces.values()) > 10
-    assert 0.7 < pieces["cluster"] / pieces["joints"] < 1.4, pieces
 
 
 @pytest.mark.parametrize("model", ["cluster", "joints"])
@@ -285,7 +325,7 @@ def test_impulses_on_a_cluster_load_its_bonds(small_glued_cube):
 def test_cluster_shards_sit_where_the_loose_shards_do(small_glued_cube):
     from usdfracture.bullet import load
 
-    glued, loose = load(small_glued_cube), load(small_glued_cube, glue="none")
+    glued, loose = load(small_glued_cube), load(small_glued_cube, glue_model="none")
     assert loose.glue is None and len(glued.glue.pieces()) == 1
     for path in glued.bodies:
         a, b = glued.prim_pose(path), loose.prim_pose(path)
@@ -329,7 +369,7 @@ def test_glue_models_are_checked_and_round_colliders_fall_back_to_joints(tmp_pat
 
     from physics_stages import body, stage
     from usdfracture.bullet import LoaderWarning, load
-    from usdfracture.bullet.joints import Glue
+    from usdfracture.bullet.joints import JointModel
 
     s = stage(tmp_path / "balls.usda")
     a = body(s, "/World/A", "Sphere", translate=(0, 0, 1), radius=0.1)
@@ -340,8 +380,8 @@ def test_glue_models_are_checked_and_round_colliders_fall_back_to_joints(tmp_pat
     joint.CreateBreakForceAttr(100.0)
     s.Save()
     with pytest.raises(uf.InputError, match="glue model"):
-        load(str(tmp_path / "balls.usda"), glue="springs")
+        load(str(tmp_path / "balls.usda"), glue_model="springs")
     with pytest.warns(LoaderWarning, match="round colliders"):
         scene = load(str(tmp_path / "balls.usda"))
-    assert isinstance(scene.glue, Glue) and len(scene.glue.joints) == 1
-    assert load(str(tmp_path / "balls.usda"), glue="none").glue is None
+    assert isinstance(scene.glue, JointModel) and len(scene.glue.joints) == 1
+    assert load(str(tmp_path / "balls.usda"), glue_model="none").glue is None

@@ -129,11 +129,11 @@ def test_built_stage_passes_validators_parser_and_stagecheck(tmp_path, name):
         if prim.GetTypeName() != "Mesh":
             continue
         approx = prim.GetAttribute("physics:approximation").Get()
-        counts = prim.GetAttribute("fracture:hulls:counts").Get()
+        counts = prim.GetAttribute("usdfracture:hulls:counts").Get()
         if approx == "convexDecomposition":
             decomposed += 1
-            assert prim.HasAPI("FractureHullsAPI") and len(counts) >= 1
-            assert sum(counts) == len(prim.GetAttribute("fracture:hulls:points").Get())
+            assert prim.HasAPI("UsdFractureHullsAPI") and len(counts) >= 1
+            assert sum(counts) == len(prim.GetAttribute("usdfracture:hulls:points").Get())
         else:
             assert counts is None
     if name in ("torus", "two_bodies"):  # curved concave surfaces leave non-convex shards
@@ -192,7 +192,7 @@ def test_decomposed_shards_load_as_compounds_that_start_touching(tmp_path):
         scene = load(stage, client)
         compounds = 0
         for path, body in scene.bodies.items():
-            counts = stage.GetPrimAtPath(path).GetAttribute("fracture:hulls:counts").Get()
+            counts = stage.GetPrimAtPath(path).GetAttribute("usdfracture:hulls:counts").Get()
             assert body.shapes == (len(counts) if counts is not None else 1)
             compounds += body.shapes > 1
         assert compounds > 0

@@ -35,7 +35,7 @@ __version__ = "0.1.0"
 
 
 def _register_schema() -> None:
-    """Register the codeless FractureAPI schema with OpenUSD (must happen before stages open)."""
+    """Register the codeless UsdFractureAPI schema with OpenUSD (must happen before stages open)."""
     from importlib.resources import files
 
     from pxr import Plug

@@ -9,7 +9,7 @@ Layout (``Name`` is the source prim's name, ``Parent`` its parent):
     over Parent (variants = {fracture = "fractured"})   # switch intact / fractured in one selection
         variantSet "fracture": "fractured" hides the source from rendering and physics,
                                "intact" deactivates the fracture root
-        def Xform "Name_fractured" (FractureAPI)      # seed, count, method, source prim and volume
+        def Xform "Name_fractured" (UsdFractureAPI)      # seed, count, method, source prim and volume
             def Scope "Looks" { def Material "Interior" }   # only when no material is given
             def Mesh "Shard_0000" (PhysicsRigidBodyAPI, PhysicsCollisionAPI,
                                     PhysicsMeshCollisionAPI, PhysicsMassAPI)
@@ -17,7 +17,7 @@ Layout (``Name`` is the source prim's name, ``Parent`` its parent):
 
 A convex shard's collider is its hull (``convexHull``). A shard cut from a non-convex mesh that is
 not convex itself says ``convexDecomposition`` and carries its decomposition explicitly
-(``FractureHullsAPI``: ``fracture:hulls:points`` and ``fracture:hulls:counts``), so every reader
+(``UsdFractureHullsAPI``: ``usdfracture:hulls:points`` and ``usdfracture:hulls:counts``), so every reader
 of the schema collides with the same hulls; other engines decompose the mesh themselves.
 
 Shard points are stored in the fracture root's frame (the source prim's parent), not re-centred on
@@ -114,11 +114,11 @@ def shard_arrays(fr: Fracture, source: Source):
 
 def write_stage(source: Source, fr: Fracture, out: str, *, density_si: float | None = None,
                 flatten: bool = False, interior_material: str | None = None, root_name: str | None = None,
-                bonds=None, strength_si: float | None = None, progress=None) -> dict:
+                bonds=None, strength=None, progress=None) -> dict:
     """Write the fractured stage to ``out`` (.usda/.usdc/.usdz) and return a summary dict.
 
     bonds: a ``bonds.Bonds`` to glue the shards with (``PhysicsFixedJoint`` per bond), breaking
-    at ``strength_si`` (Pa) over each bond's area; None writes loose shards."""
+    at the ``bonds.Strength`` ``strength`` (Pa); None writes loose shards."""
     from pxr import Sdf
 
     check_output_path(source.path, out)
@@ -152,7 +152,7 @@ def write_stage(source: Source, fr: Fracture, out: str, *, density_si: float | N
             _author_interior_material(layer, interior)
         _author_shards(layer, source, fr, root, density, arrays, interior, progress)
         if bonds is not None and len(bonds):
-            _author_bonds(layer, source, root, len(fr), bonds, strength_si)
+            _author_bonds(layer, source, root, len(fr), bonds, strength)
     save_layer(layer, out, self_contained)
     return dict(out=out, shards=len(fr), volume=float(arrays["volume"].sum()), density=density,
                 mass=float(arrays["volume"].sum() * density), root=str(root))
@@ -223,15 +223,16 @@ def _author_root(layer, source: Source, fr: Fracture, root, density: float, arra
     from pxr import Sdf
 
     spec = Sdf.PrimSpec(layer.GetPrimAtPath(root.GetParentPath()), root.name, Sdf.SpecifierDef, "Xform")
-    _api_schemas(spec, ["FractureAPI"])
+    _api_schemas(spec, ["UsdFractureAPI"])
     T = Sdf.ValueTypeNames
-    _attr(spec, "fracture:seed", T.Int, int(fr.seed) if fr.seed is not None else 0)
-    _attr(spec, "fracture:count", T.Int, len(fr.sites))
-    _attr(spec, "fracture:method", T.Token, fr.method)
-    _rel(spec, "fracture:sourcePrim", source.prim_path)
-    _attr(spec, "fracture:sourceVolume", T.Double, float(fr.solid.volume))
-    _attr(spec, "fracture:chordError", T.Double, float(source.chord_error))
-    _attr(spec, "fracture:density", T.Double, float(density))
+    _attr(spec, "usdfracture:seed", T.Int, int(fr.seed) if fr.seed is not None else 0)
+    _attr(spec, "usdfracture:count", T.Int, len(fr.sites))
+    _attr(spec, "usdfracture:shardCount", T.Int, len(fr))
+    _attr(spec, "usdfracture:method", T.Token, fr.method)
+    _rel(spec, "usdfracture:sourcePrim", source.prim_path)
+    _attr(spec, "usdfracture:sourceVolume", T.Double, float(fr.solid.volume))
+    _attr(spec, "usdfracture:chordError", T.Double, float(source.chord_error))
+    _attr(spec, "usdfracture:density", T.Double, float(density))
     if source.world_frame:
         _attr(spec, "xformOpOrder", T.TokenArray, ["!resetXformStack!"], uniform=True)
 
@@ -282,7 +283,7 @@ def _author_shards(layer, source: Source, fr: Fracture, root, density: float, ar
     apis = ["PhysicsRigidBodyAPI", "PhysicsCollisionAPI", "PhysicsMeshCollisionAPI", "PhysicsMassAPI",
             "MaterialBindingAPI"]
     api_list = Sdf.TokenListOp.Create(prependedItems=apis)
-    hull_api_list = Sdf.TokenListOp.Create(prependedItems=apis + ["FractureHullsAPI"])
+    hull_api_list = Sdf.TokenListOp.Create(prependedItems=apis + ["UsdFractureHullsAPI"])
     convex = fr.convex
     interior_targets = [Sdf.Path(interior)]
     physics_targets = [Sdf.Path(source.physics_material)] if source.physics_material else None
@@ -326,8 +327,8 @@ def _author_shards(layer, source: Source, fr: Fracture, root, density: float, ar
             spec.SetInfo("apiSchemas", hull_api_list)
             attr(spec, "physics:approximation", T.Token, "convexDecomposition", uniform)
             hulls = fr.collision_hulls(i)
-            attr(spec, "fracture:hulls:points", T.Point3fArray, vec3(np.vstack(hulls).astype(np.float32)))
-            attr(spec, "fracture:hulls:counts", T.IntArray, ints(np.array([len(h) for h in hulls], np.int32)))
+            attr(spec, "usdfracture:hulls:points", T.Point3fArray, vec3(np.vstack(hulls).astype(np.float32)))
+            attr(spec, "usdfracture:hulls:counts", T.IntArray, ints(np.array([len(h) for h in hulls], np.int32)))
         attr(spec, "physics:mass", T.Float, mass[i])
         attr(spec, "physics:centerOfMass", T.Point3f, Gf.Vec3f(*com[i]))
         attr(spec, "physics:diagonalInertia", T.Float3, Gf.Vec3f(*moments[i]))
@@ -351,28 +352,31 @@ def shard_name(i: int, n: int) -> str:
     return f"Shard_{i:0{max(4, len(str(n - 1)))}d}"
 
 
-def _author_bonds(layer, source: Source, root, n_shards: int, bonds, strength_si: float) -> None:
-    """A ``Bonds`` scope under the fracture root: the bond table (``FractureBondsAPI``) and one
+def _author_bonds(layer, source: Source, root, n_shards: int, bonds, strength) -> None:
+    """A ``Bonds`` scope under the fracture root: the bond table (``UsdFractureBondsAPI``) and one
     ``PhysicsFixedJoint`` per bond, at the shared face's centroid in both bodies' frames (the
-    shards have no transform of their own, so both are the centroid), with breakForce and
-    breakTorque converted to stage units (F_stage = F_N / (kilogramsPerUnit * metersPerUnit))."""
+    shards have no transform of their own, so both are the centroid). breakForce / breakTorque are
+    ``Bonds.break_limits`` in stage units (F_stage = F_N / (kilogramsPerUnit * metersPerUnit))."""
     from pxr import Gf, Sdf, Vt
 
-    if not np.isfinite(strength_si) or strength_si <= 0:
-        raise InputError(f"--strength must be a positive number of pascals, got {strength_si}")
     T = Sdf.ValueTypeNames
-    strength = strength_si * source.meters_per_unit / source.kilograms_per_unit  # stage pressure units
-    force = bonds.break_force(strength).tolist()
-    torque = bonds.break_torque(strength).tolist()
+    force, torque = (x.tolist() for x in bonds.break_limits(strength.in_stage_units(source.meters_per_unit,
+                                                                                    source.kilograms_per_unit)))
     scope = Sdf.PrimSpec(layer.GetPrimAtPath(root), "Bonds", Sdf.SpecifierDef, "Scope")
-    _api_schemas(scope, ["FractureBondsAPI"])
-    _attr(scope, "fracture:bonds:shards", T.Int2Array, Vt.Vec2iArray.FromNumpy(bonds.pairs.astype(np.int32)))
-    _attr(scope, "fracture:bonds:area", T.FloatArray, Vt.FloatArray.FromNumpy(bonds.area.astype(np.float32)))
-    _attr(scope, "fracture:bonds:centroid", T.Point3fArray, Vt.Vec3fArray.FromNumpy(bonds.centroid.astype(np.float32)))
-    _attr(scope, "fracture:bonds:normal", T.Normal3fArray, Vt.Vec3fArray.FromNumpy(bonds.normal.astype(np.float32)))
-    _attr(scope, "fracture:bonds:strength", T.Double, float(strength_si))
-    _attr(scope, "fracture:bonds:width", T.Float, float(bonds.width))
+    _api_schemas(scope, ["UsdFractureBondsAPI"])
+    f32 = lambda a: np.ascontiguousarray(a, dtype=np.float32)  # noqa: E731
     shard_paths = [root.AppendChild(shard_name(i, n_shards)) for i in range(n_shards)]
+    _attr(scope, "usdfracture:bonds:shards", T.Int2Array, Vt.Vec2iArray.FromNumpy(bonds.pairs.astype(np.int32)))
+    Sdf.RelationshipSpec(scope, "usdfracture:bonds:bodies", False).targetPathList.explicitItems = shard_paths
+    _attr(scope, "usdfracture:bonds:area", T.FloatArray, Vt.FloatArray.FromNumpy(f32(bonds.area)))
+    _attr(scope, "usdfracture:bonds:centroid", T.Point3fArray, Vt.Vec3fArray.FromNumpy(f32(bonds.centroid)))
+    _attr(scope, "usdfracture:bonds:normal", T.Normal3fArray, Vt.Vec3fArray.FromNumpy(f32(bonds.normal)))
+    _attr(scope, "usdfracture:bonds:axis", T.Vector3fArray, Vt.Vec3fArray.FromNumpy(f32(bonds.axis)))
+    _attr(scope, "usdfracture:bonds:secondMoments", T.Float3Array, Vt.Vec3fArray.FromNumpy(f32(bonds.second_moments)))
+    _attr(scope, "usdfracture:bonds:sectionModuli", T.Float3Array, Vt.Vec3fArray.FromNumpy(f32(bonds.section_moduli)))
+    _attr(scope, "usdfracture:bonds:tensileStrength", T.Double, float(strength.tensile))
+    _attr(scope, "usdfracture:bonds:compressiveStrength", T.Double, float(strength.compressive))
+    _attr(scope, "usdfracture:bonds:shearStrength", T.Double, float(strength.shear))
     centroid = bonds.centroid.tolist()
     width = max(5, len(str(len(bonds) - 1)))
     AttributeSpec, RelationshipSpec, PrimSpec = Sdf.AttributeSpec, Sdf.RelationshipSpec, Sdf.PrimSpec

@@ -72,7 +72,11 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--glue", action=argparse.BooleanOptionalAction, default=True,
                    help="bond shards that share a face with breakable PhysicsFixedJoints (default: on)")
     b.add_argument("--strength", type=float, metavar="PA",
-                   help="bond strength in pascals: breakForce = strength x face area (default 3e5)")
+                   help="tensile strength of the glue in pascals (default 3e5); see README: Glue")
+    b.add_argument("--compressive-strength", type=float, metavar="PA",
+                   help="compressive strength in pascals (default 10x the tensile)")
+    b.add_argument("--shear-strength", type=float, metavar="PA",
+                   help="shear strength in pascals (default the tensile)")
     b.add_argument("--min-volume", type=float, default=0.0, metavar="FRACTION",
                    help="merge shards smaller than this fraction of the solid into a neighbour (default 0: none)")
     b.add_argument("--repair", action="store_true",
@@ -137,7 +141,7 @@ def _cmd_build(args) -> int:
         args.src, args.n, out=args.out, seed=args.seed, prim=args.prim, method=args.sites, impact=impact,
         density=args.density, flatten=args.flatten, resolution=args.resolution,
         interior_material=args.interior_material, repair=args.repair, glue=args.glue, strength=args.strength,
-        min_volume=args.min_volume,
+        compressive_strength=args.compressive_strength, shear_strength=args.shear_strength, min_volume=args.min_volume,
         progress=_progress(not args.quiet),
     )
     for change in summary["repairs"]:
@@ -168,7 +172,7 @@ def _cmd_simulate(args) -> int:
     settings = Settings(hz=args.hz, substeps=args.substeps, iterations=args.iterations, ground=args.ground)
     summary = bake(args.stage, args.out, seconds=args.seconds, fps=args.fps, settings=settings,
                    projectile=projectile, radial=radial, progress=_progress(not args.quiet, "simulating"),
-                   glue=args.glue_model)
+                   glue_model=args.glue_model)
     if not args.quiet:
         print(f"wrote {summary['out']}: {summary['bodies']} bodies, {summary['frames']} frames over {args.seconds:g} s")
     return 0
@@ -177,7 +181,7 @@ def _cmd_simulate(args) -> int:
 def _cmd_verify(args) -> int:
     from .bullet.verify import format_report, verify
 
-    report = verify(args.stage, seconds=args.seconds, hz=args.hz, glue=args.glue_model)
+    report = verify(args.stage, seconds=args.seconds, hz=args.hz, glue_model=args.glue_model)
     print(json.dumps(report, indent=1) if args.json else format_report(report))
     return 0 if report["ok"] else 1
 

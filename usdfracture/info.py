@@ -8,13 +8,13 @@ from .source import open_usd
 
 
 def fracture_roots(stage) -> list:
-    """Prims carrying the FractureAPI schema (read from apiSchemas, so it works without the plugin)."""
+    """Prims carrying the UsdFractureAPI schema (read from apiSchemas, so it works without the plugin)."""
     from pxr import Usd
 
     roots = []
     for prim in stage.Traverse(Usd.TraverseInstanceProxies(Usd.PrimAllPrimsPredicate)):
         schemas = prim.GetMetadata("apiSchemas")
-        if schemas is not None and "FractureAPI" in schemas.GetAddedOrExplicitItems():
+        if schemas is not None and "UsdFractureAPI" in schemas.GetAddedOrExplicitItems():
             roots.append(prim)
     return roots
 
@@ -29,54 +29,81 @@ def polyhedron_volume(points: np.ndarray, counts, indices) -> float:
     return float(volume[0])
 
 
-def stage_info(path: str) -> dict:
-    """Summary of a fractured stage: metadata, fracture roots, shard count, volume, mass, bounds."""
+def shard_meshes(root) -> list:
+    """The render Mesh of every shard (rigid body) under a fracture root: the body itself when it
+    is a Mesh, else its one Mesh child without a collider (a detailed shard)."""
+    from pxr import UsdGeom, UsdPhysics
+
+    out = []
+    for body in root.GetChildren():
+        if not body.HasAPI(UsdPhysics.RigidBodyAPI):
+            continue
+        if body.IsA(UsdGeom.Mesh):
+            out.append((body, body))
+            continue
+        render = [c for c in body.GetChildren() if c.IsA(UsdGeom.Mesh) and not c.HasAPI(UsdPhysics.CollisionAPI)]
+        if len(render) == 1:
+            out.append((body, render[0]))
+    return out
+
+
+def fracture_summary(stage, root) -> dict:
+    """One fracture root read back: its source, method, seed, shards (and the count it recorded),
+    volume of the shard meshes against the recorded source volume, mass, bounds, bonds."""
     from pxr import Usd, UsdGeom, UsdPhysics
+
+    cache = UsdGeom.XformCache(Usd.TimeCode.Default())
+    shards = shard_meshes(root)
+    volume, mass, lo, hi = 0.0, 0.0, np.full(3, np.inf), np.full(3, -np.inf)
+    for body, mesh in shards:
+        m = UsdGeom.Mesh(mesh)
+        pts = np.asarray(m.GetPointsAttr().Get(), dtype=np.float64)
+        volume += polyhedron_volume(pts, m.GetFaceVertexCountsAttr().Get(), m.GetFaceVertexIndicesAttr().Get())
+        mass += float(UsdPhysics.MassAPI(body).GetMassAttr().Get() or 0.0)
+        xf = np.array(cache.GetLocalToWorldTransform(mesh))
+        world = pts @ xf[:3, :3] + xf[3, :3]
+        lo, hi = np.minimum(lo, world.min(0)), np.maximum(hi, world.max(0))
+
+    def get(name):
+        a = root.GetAttribute(name)
+        return a.Get() if a and a.HasAuthoredValue() else None
+
+    src_vol = get("usdfracture:sourceVolume")
+    source = root.GetRelationship("usdfracture:sourcePrim")
+    targets = source.GetTargets() if source else []
+    bonds = root.GetChild("Bonds")
+    return {
+        "source": str(targets[0]) if targets else None,
+        "method": get("usdfracture:method"),
+        "seed": get("usdfracture:seed"),
+        "shards": len(shards),
+        "recorded_shards": get("usdfracture:shardCount"),
+        "volume": volume,
+        "source_volume": src_vol,
+        "volume_error": abs(volume - src_vol) / src_vol if src_vol else None,
+        "mass": mass,
+        "density": get("usdfracture:density"),
+        "chord_error": get("usdfracture:chordError"),
+        "bounds": [lo.tolist(), hi.tolist()] if shards else None,
+        "bonds": sum(1 for c in bonds.GetChildren() if c.IsA(UsdPhysics.FixedJoint)) if bonds else 0,
+        "decomposed_shards": sum(1 for _, m in shards if m.HasAPI("UsdFractureHullsAPI")),
+    }
+
+
+def stage_info(path: str) -> dict:
+    """Summary of a fractured stage: metadata, then each fracture root's ``fracture_summary``."""
+    from pxr import UsdGeom, UsdPhysics
 
     stage = open_usd(path)
     roots = fracture_roots(stage)
     if not roots:
-        raise InputError(f"{path}: no fractured prim (nothing carries FractureAPI)")
+        raise InputError(f"{path}: no fractured prim (nothing carries UsdFractureAPI)")
     report = {
         "stage": path,
         "upAxis": str(UsdGeom.GetStageUpAxis(stage)),
         "metersPerUnit": UsdGeom.GetStageMetersPerUnit(stage),
         "kilogramsPerUnit": UsdPhysics.GetStageKilogramsPerUnit(stage),
     }
-    cache = UsdGeom.XformCache(Usd.TimeCode.Default())
     for root in roots:
-        shards = [c for c in root.GetChildren() if c.IsA(UsdGeom.Mesh) and c.HasAPI(UsdPhysics.RigidBodyAPI)]
-        volume, mass, lo, hi = 0.0, 0.0, np.full(3, np.inf), np.full(3, -np.inf)
-        for s in shards:
-            m = UsdGeom.Mesh(s)
-            pts = np.asarray(m.GetPointsAttr().Get(), dtype=np.float64)
-            volume += polyhedron_volume(pts, m.GetFaceVertexCountsAttr().Get(), m.GetFaceVertexIndicesAttr().Get())
-            mass += float(UsdPhysics.MassAPI(s).GetMassAttr().Get() or 0.0)
-            xf = np.array(cache.GetLocalToWorldTransform(s))
-            world = pts @ xf[:3, :3] + xf[3, :3]
-            lo, hi = np.minimum(lo, world.min(0)), np.maximum(hi, world.max(0))
-
-        def get(name):
-            a = root.GetAttribute(name)
-            return a.Get() if a else None
-
-        src_vol = get("fracture:sourceVolume")
-        source = root.GetRelationship("fracture:sourcePrim")
-        targets = source.GetTargets() if source else []
-        report[str(root.GetPath())] = {
-            "source": str(targets[0]) if targets else None,
-            "method": get("fracture:method"),
-            "seed": get("fracture:seed"),
-            "shards": len(shards),
-            "volume": volume,
-            "source_volume": src_vol,
-            "volume_error": abs(volume - src_vol) / src_vol if src_vol else None,
-            "mass": mass,
-            "density": get("fracture:density"),
-            "chord_error": get("fracture:chordError"),
-            "bounds": [lo.tolist(), hi.tolist()] if shards else None,
-            "bonds": sum(1 for c in root.GetChild("Bonds").GetChildren() if c.IsA(UsdPhysics.FixedJoint))
-            if root.GetChild("Bonds") else 0,
-            "decomposed_shards": sum(1 for c in shards if c.HasAPI("FractureHullsAPI")),
-        }
+        report[str(root.GetPath())] = fracture_summary(stage, root)
     return report

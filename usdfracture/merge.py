@@ -14,7 +14,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .bonds import shared_faces
+from .bonds import shared_face_areas
 from .errors import InputError
 from .shards import SOURCE_SURFACE, Fracture, ShardFaces
 
@@ -129,6 +129,6 @@ def merge_small(fr: Fracture, min_fraction: float) -> Fracture:
     threshold = min_fraction * float(fr.solid.volume)
     if min_fraction == 0 or fr.volumes.min() >= threshold:
         return fr
-    pairs, area, _, _ = shared_faces(fr)
+    pairs, area = shared_face_areas(fr)
     group = merge_groups(np.asarray(fr.volumes, dtype=np.float64), pairs, area, threshold)
     return MergedFracture(fr, group)

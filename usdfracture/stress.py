@@ -1,15 +1,15 @@
 """Bond loads inside an intact piece: the forces and moments its bonds carry when the piece moves as
-one rigid body under external loads.
+one rigid body under external loads, and how close each bond is to breaking.
 
 A piece of n shards held by b bonds is statically indeterminate (b is about 5 n for Voronoi cells),
 so equilibrium alone does not say what each bond carries. The loads are taken as the ones a network
-of elastic bonds would carry: the least-squares bond loads, each bond weighted by its capacity, that
-balance every shard,
+of elastic bonds would carry: the weighted least-squares bond loads that balance every shard,
 
-    minimise  sum_b |F_b|^2 / k_b + |M_b|^2 / (k_b w_b^2)   subject to   A u = -f,
+    minimise  sum_b u_b^T W_b^-1 u_b   subject to   A u = -f,
 
-with k_b the bond's break force (its area times the strength, so a uniform load spreads in proportion
-to capacity) and w_b its lever (break torque / break force). The solution is u = -W A^T (A W A^T)^-1 f.
+with u_b = (F_b, M_b) and W_b the bond's stiffness (a beam section's: axial E A, shear G A, torsion
+G J, bending E I1 and E I2 about the face's axes, ``BondNetwork.stiffness``), so a load spreads the
+way an elastic joint of that section would carry it. The solution is u = -W A^T (A W A^T)^-1 f.
 Shards anchored to a static body need no balance (their supports take what is left). A free piece is
 balanced as a whole, so one shard's equations follow from the others': it is pinned, and whatever
 rounding leaves unbalanced goes to it. Pure numpy / scipy, SI units.
@@ -20,22 +20,38 @@ from dataclasses import dataclass
 
 import numpy as np
 
+#: columns of a bond's capacity: what breaks it, component by component, and the Coulomb friction
+#: coefficient by which compression across it raises its shear capacity
+CAPACITY_COLUMNS = ("tension", "compression", "shear", "bending1", "bending2", "torsion", "friction")
+
+
+def coulomb_friction(compressive: float, shear: float) -> float:
+    """The friction coefficient mu of a Mohr-Coulomb material whose cohesion is the shear strength
+    and whose uniaxial compressive strength is ``compressive``: a face in compression resists
+    shear up to ``shear * A + mu * N``, and the worst-inclined face of a column crushes exactly at
+    the compressive strength, sc = 2 c (sqrt(1 + mu^2) + mu), so mu = (k^2 - 1) / (2 k) with
+    k = sc / (2 c) (0 when sc <= 2 c). Without it, Voronoi faces inclined in a compressed column
+    fail in shear at twice the shear strength, whatever the compressive strength says."""
+    k = compressive / (2.0 * shear)
+    return max((k * k - 1.0) / (2.0 * k), 0.0)
+
 
 @dataclass(frozen=True)
 class BondNetwork:
     """The bonds of one piece, in one frame (metres, newtons).
 
     com: (n, 3) shard centres of mass; pairs: (b, 2) shard indices (the load acts on pairs[:, 1] and
-    its opposite on pairs[:, 0]); point: (b, 3) where each bond acts; capacity: (b,) break force (N,
-    finite and > 0: the weights); lever: (b,) break torque / break force (m, > 0); fixed: (n,) shards
-    held by a static body (their equations are dropped).
+    its opposite on pairs[:, 0]); point: (b, 3) where each bond acts; frame: (b, 3, 3) each bond's
+    axes as columns: its normal (from pairs[:, 0] to pairs[:, 1]) and the face's principal axes e1,
+    e2; stiffness: (b, 6) > 0 the weights of the local components (F_n, F_e1, F_e2, M_n, M_e1,
+    M_e2); fixed: (n,) shards held by a static body (their equations are dropped).
     """
 
     com: np.ndarray
     pairs: np.ndarray
     point: np.ndarray
-    capacity: np.ndarray
-    lever: np.ndarray
+    frame: np.ndarray
+    stiffness: np.ndarray
     fixed: np.ndarray
 
 
@@ -74,33 +90,43 @@ def equilibrium_matrix(net: BondNetwork):
                       shape=(6 * n, 6 * nb)).tocsr()
 
 
+def stiffness_matrix(net: BondNetwork):
+    """Sparse block-diagonal (6 b, 6 b) W: each bond's local stiffness turned into the piece frame."""
+    from scipy.sparse import bsr_matrix
+
+    nb = len(net.pairs)
+    r = net.frame
+    blocks = np.zeros((nb, 6, 6))
+    blocks[:, :3, :3] = np.einsum("bij,bj,bkj->bik", r, net.stiffness[:, :3], r)
+    blocks[:, 3:, 3:] = np.einsum("bij,bj,bkj->bik", r, net.stiffness[:, 3:], r)
+    return bsr_matrix((blocks, np.arange(nb), np.arange(nb + 1)), shape=(6 * nb, 6 * nb)).tocsr()
+
+
 class StressSolver:
     """Factorises one piece's network once; ``loads`` then costs one sparse solve per call."""
 
     def __init__(self, net: BondNetwork):
-        from scipy.sparse import diags
         from scipy.sparse.linalg import splu
 
         self.net = net
         a = equilibrium_matrix(net)
         fixed = np.asarray(net.fixed, bool).copy()
-        if not fixed.any():  # a free piece: pin its heaviest-bonded shard (any one would do)
+        if not fixed.any():  # a free piece: pin its most-bonded shard (any one would do)
             fixed[int(np.argmax(np.bincount(net.pairs.ravel(), minlength=len(net.com))))] = True
         self.free = np.flatnonzero(~fixed)
         rows = (6 * self.free[:, None] + np.arange(6)).ravel()
         self.a = a[rows]
-        w = np.repeat(np.c_[net.capacity, net.capacity * net.lever**2], 3, axis=1).ravel()
-        self.w = diags(w)
+        self.w = stiffness_matrix(net)
         k = (self.a @ self.w @ self.a.T).tocsc()
         # K is symmetric positive definite: a symmetric ordering and no pivoting (measured on a
-        # 1000-shard cube: factor 0.24 s, solve 4.4 ms; the default COLAMD 0.73 s, 8.7 ms)
+        # 1000-shard cube: 3x faster to factor and 2x to solve than SuperLU's default COLAMD)
         self.lu = splu(k, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                        options=dict(SymmetricMode=True)) if len(rows) else None
 
     def loads(self, force: np.ndarray, moment: np.ndarray):
-        """Bond loads (F (b, 3) N, M (b, 3) N m) that balance the shards' net external force (n, 3)
-        and moment about their centres (n, 3), i.e. each shard's load minus its mass times its
-        acceleration."""
+        """Bond loads (F (b, 3) N, M (b, 3) N m, piece frame: what each bond exerts on its second
+        shard) that balance the shards' net external force (n, 3) and moment about their centres
+        (n, 3), i.e. each shard's load minus its mass times its acceleration."""
         nb = len(self.net.pairs)
         if self.lu is None:
             return np.zeros((nb, 3)), np.zeros((nb, 3))
@@ -109,9 +135,69 @@ class StressSolver:
         u = u.reshape(nb, 6)
         return u[:, :3], u[:, 3:]
 
-    def over_limit(self, force: np.ndarray, moment: np.ndarray, break_force: np.ndarray,
-                   break_torque: np.ndarray) -> np.ndarray:
-        """Indices of the bonds whose force or moment exceeds its limit (b,) under these loads."""
+    def local_loads(self, force: np.ndarray, moment: np.ndarray) -> np.ndarray:
+        """(b, 6) the bond loads in each bond's own axes: (F_n, F_e1, F_e2, M_n, M_e1, M_e2); F_n > 0
+        pushes the two shards together (compression)."""
         f, m = self.loads(force, moment)
-        return np.flatnonzero((np.linalg.norm(f, axis=1) > break_force) |
-                              (np.linalg.norm(m, axis=1) > break_torque))
+        r = self.net.frame
+        return np.c_[np.einsum("bji,bj->bi", r, f), np.einsum("bji,bj->bi", r, m)]
+
+
+def utilisation(local: np.ndarray, capacity: np.ndarray, isotropic: np.ndarray | None = None) -> np.ndarray:
+    """(b,) load over capacity of each bond, the largest over its components (>= 1: it breaks).
+
+    local: (b, 6) loads from ``StressSolver.local_loads``; capacity: (b, 7) in ``CAPACITY_COLUMNS``
+    order (inf: never breaks that way): the shear capacity grows by friction times the compression.
+    An ``isotropic`` bond (a joint that says only breakForce and breakTorque, PhysX's semantics)
+    compares the magnitudes |F| with its tension capacity and |M| with its first bending capacity."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fn, ft, m = local[:, 0], np.hypot(local[:, 1], local[:, 2]), local[:, 3:]
+        shear = capacity[:, 2] + capacity[:, 6] * np.maximum(fn, 0)
+        parts = np.stack([np.maximum(-fn, 0) / capacity[:, 0], np.maximum(fn, 0) / capacity[:, 1],
+                          ft / shear, np.abs(m[:, 1]) / capacity[:, 3], np.abs(m[:, 2]) / capacity[:, 4],
+                          np.abs(m[:, 0]) / capacity[:, 5]], axis=1)
+        out = np.nan_to_num(parts, nan=0.0, posinf=np.inf).max(axis=1)
+        if isotropic is not None and isotropic.any():
+            iso = np.maximum(np.linalg.norm(local[:, :3], axis=1) / capacity[:, 0],
+                             np.linalg.norm(local[:, 3:], axis=1) / capacity[:, 3])
+            out = np.where(isotropic, np.nan_to_num(iso, nan=0.0), out)
+    return out
+
+
+def progressive_failure(net: BondNetwork, capacity: np.ndarray, isotropic: np.ndarray, force: np.ndarray,
+                        moment: np.ndarray, *, solver: StressSolver | None = None, rounds: int = 12) -> np.ndarray:
+    """Indices of the bonds that break under the shards' net loads (force (n, 3), moment (n, 3): each
+    shard's load minus its mass times the acceleration it took), failing progressively.
+
+    Each round breaks the most overloaded bond (and those within ``round_share(k)`` of it) and
+    solves the loads again on the bonds that are left, as long as they still hold the shards
+    together: the load a broken bond carried goes to its neighbours, which may break in turn. Once
+    a part comes loose the rounds stop: how the parts then move, and what still loads them, is for
+    the physics step to solve again with the pieces apart. The share widens round by round (0.999,
+    0.998, 0.996, ...), so a statically loaded structure breaks exactly where it is weakest while a
+    shattering one needs at most ``rounds`` factorisations; after the last, every bond still over
+    its capacity goes at once. ``solver``: a factorisation of ``net`` to start from."""
+    from .polygons import connected_labels
+
+    live = np.arange(len(net.pairs))
+    broken: list = []
+    solver = solver or StressSolver(net)
+    for k in range(rounds + 1):
+        util = utilisation(solver.local_loads(force, moment), capacity[live], isotropic[live])
+        worst = float(util.max(initial=0.0))
+        if worst <= 1.0:
+            break
+        cut = util >= max(1.0, round_share(k) * worst) if k < rounds else util > 1.0
+        broken += live[cut].tolist()
+        live = live[~cut]
+        count, _ = connected_labels(len(net.com), net.pairs[live])
+        if count > 1 or not len(live) or k == rounds:
+            break
+        solver = StressSolver(BondNetwork(net.com, net.pairs[live], net.point[live], net.frame[live],
+                                          net.stiffness[live], net.fixed))
+    return np.array(sorted(broken), dtype=np.int64)
+
+
+def round_share(k: int) -> float:
+    """Round k of ``progressive_failure`` breaks the bonds loaded to at least this share of the worst."""
+    return max(1.0 - 1e-3 * 2.0**k, 0.0)

@@ -1,18 +1,21 @@
-"""Glued shards as intact pieces: each piece is one PyBullet compound body, its bonds break from the
-loads it carries, and a piece whose bonds break splits into new bodies.
+"""Glued shards as intact pieces (the cluster model, ``load(glue_model="cluster")``): each piece is
+one PyBullet compound body, its bonds break from the loads it carries, and a piece whose bonds
+break splits into new bodies.
 
-The joint model (``joints.Glue``) solves every bond as a PyBullet constraint each step (264 ms a step
-for a 1000-shard cube at rest, measured); here a piece costs what one rigid body costs, plus one
-sparse solve of its bond loads when something pushes on it (``usdfracture.stress``). After each step
-the loads on every shard of a piece are what touched it (contact forces, attributed to the shard whose
-hulls are nearest the contact point), gravity, and its mass times the acceleration the piece took as
-a rigid body; the bonds balance them. Bonds over their ``breakForce`` or ``breakTorque`` break, and
-the piece splits into its connected parts, which start from the velocity the piece had before the
-step: the impulse that broke the bonds did not pass through them (the part still touching gets it
-again in the next step, and may break further). Centripetal and gyroscopic loads of a spinning piece
-are left out; with substeps the contact forces are the last substep's.
+After each step the loads on every shard of a piece are what touched it, gravity, and its mass
+times the acceleration the piece took as a rigid body; the bonds balance them as an elastic network
+would (``usdfracture.stress``). What touches a piece is spread over the faces of its hulls that lie
+on the touching body (the contact *patch*), not over the few contact points PyBullet happens to
+report: a piece resting on the ground presses on its whole base, however many points the solver
+kept. Each bond is checked component by component against its capacities (tension, compression,
+shear, bending about both axes of its face, torsion; ``stress.utilisation``), and failure is
+progressive: the most overloaded bonds break first, the loads are solved again on what is left
+(a part that came loose moves as a free body and carries only its own inertia), and so on until no
+bond is over its limit. Then the step is undone, the piece split into its connected parts, and the
+step solved again, so what hit the piece meets the parts that broke off. Centripetal and gyroscopic
+loads of a spinning piece are left out; with substeps the contact forces are the last substep's.
 
-Impulses applied from outside (``apply_impulse``) load the bonds the same way, as a force over one
+Impulses applied from outside (``apply_impulses``) load the bonds the same way, as a force over one
 step, before they change any velocity.
 """
 from __future__ import annotations
@@ -22,88 +25,161 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import rotations
+from ..polygons import connected_labels, cross
+from ..stress import BondNetwork, StressSolver, coulomb_friction, progressive_failure
 from .quiet import pybullet
+from .shapes import body_pose, carried_pose, hull_compound, set_ccd
 
-from ..stress import BondNetwork, StressSolver
-from .shapes import carried_pose, hull_compound, quat_xyzw, set_ccd
-
-NEAREST_HULLS = 8  #: candidate hulls tried per contact point (nearest by centre)
+NEAREST_HULLS = 8  #: candidate hulls tried per contact point without a patch (nearest by centre)
 MAX_RESOLVES = 8  #: at most this many re-solves of one step (each after the pieces that broke split)
-
-
-def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b for (..., 3) arrays (np.cross costs ~20 us a call in axis handling on small arrays)."""
-    a, b = np.broadcast_arrays(a, b)
-    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
-                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
-                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
-
-
-def spread_contact_forces(points: np.ndarray, forces: np.ndarray, group: np.ndarray) -> np.ndarray:
-    """The contact forces (q, 3) N at points (q, 3) m, spread evenly: per group (q,) (a piece and
-    one body touching it), the least-squares forces with the same total force and moment.
-
-    How a rigid body's weight is shared among its contact points is the solver's arbitrary choice
-    (measured: PyBullet put 11.6 kN, half the weight of a 1000-shard cube, on one bottom shard); a
-    rigid piece cannot tell, but its bonds can. The least-squares split is the linear pressure
-    distribution: f_k = F / q + (J^-1 M) x r_k, r_k from the group's centroid, J = sum |r|^2 I - r r^T.
-    """
-    _, label, count = np.unique(group, return_inverse=True, return_counts=True)
-    n = len(count)
-    total = np.zeros((n, 3))
-    np.add.at(total, label, forces)
-    centre = np.zeros((n, 3))
-    np.add.at(centre, label, points)
-    centre /= count[:, None]
-    r = points - centre[label]
-    moment = np.zeros((n, 3))
-    np.add.at(moment, label, cross(r, forces))
-    j = np.zeros((n, 3, 3))
-    np.add.at(j, label, (r * r).sum(1)[:, None, None] * np.eye(3) - r[:, :, None] * r[:, None, :])
-    spin = np.einsum("nij,nj->ni", np.linalg.pinv(j), moment)
-    return total[label] / count[label, None] + cross(spin[label], r)
+PATCH_COS = math.cos(math.radians(20.0))  #: a patch face faces the push within 20 degrees
+POISSON = 0.2  #: Poisson's ratio for the bonds' shear and torsion stiffness (G = E / (2 (1 + nu)))
 
 
 @dataclass
 class Bond:
-    """One fixed joint as a bond: prim path, the two shards (indices into ``Clusters.shards``), the
-    point it acts at in shard a's base frame (m), its break limits (N, N m; inf when unbreakable)."""
+    """One fixed joint as a bond (SI). a, b: the two shards (indices into ``ClusterModel.shards``);
+    point (3,) where it acts and frame (3, 3) its axes as columns (normal from a to b, the face's
+    principal axes), both in shard a's base frame; capacity (7,) N / N m and the friction coefficient,
+    in ``stress.CAPACITY_COLUMNS`` order (inf: unbreakable that way); stiffness (6,) the weights of its local components;
+    isotropic: a joint with only breakForce / breakTorque (|F| and |M| are compared, as PhysX does)."""
 
     path: str
     a: int
     b: int
     point: np.ndarray
-    break_force: float
-    break_torque: float
+    frame: np.ndarray
+    capacity: np.ndarray
+    stiffness: np.ndarray
+    isotropic: bool
     broken: bool = False
 
 
 @dataclass
 class Piece:
-    """One intact piece: the PyBullet body carrying it, its shards and their bonds (indices), and the
-    stress solver and contact lookup built for them (None when nothing in it can break)."""
+    """One intact piece: the PyBullet body carrying it, its shards and their bonds (indices), and what
+    its loads are computed with (None when nothing in it can break): the stress solver, the hull
+    faces contacts are spread over, and the lookup of the nearest hull."""
 
     body_id: int
     members: np.ndarray
     bonds: np.ndarray
     dynamic: bool
     mass: float
-    inertia: np.ndarray  # (3,) principal moments, kg m^2
+    inertia: np.ndarray  # (3,) principal moments
     solver: StressSolver | None = None
-    lookup: tuple | None = None  # (KD-tree of hull centres, hull member index (h,), planes (h, p, 4))
-    # per shard in the piece frame: centres of mass (n, 3) m, masses (n,) kg, inertia tensors (n, 3, 3)
+    faces: tuple | None = None  # (centroids (f, 3), areas (f,), normals (f, 3), owner (f,)) piece frame
+    lookup: tuple | None = None
     shard_com: np.ndarray | None = None
     shard_mass: np.ndarray | None = None
     shard_inertia: np.ndarray | None = None
+    size: float = 0.0  # largest extent of the shards' centres (m)
+    capacity: np.ndarray | None = None  # (b, 6) of its bonds, in piece.bonds order
+    isotropic: np.ndarray | None = None
 
 
-def _pose(client, body_id):
-    """World pose of a PyBullet body's base frame: (position (3,) m, rotation matrix (3, 3))."""
-    return carried_pose(client, body_id, None)
+def bonds_from_joints(stage, found: list, shards: list, mpu: float, kpu: float) -> list:
+    """A ``Bond`` per fixed joint ``found`` ((path, desc, body0, body1)). A joint listed in a
+    ``UsdFractureBondsAPI`` table, with the break limits that table implies, takes the table's
+    section and strengths (component by component); any other joint is isotropic, from its own
+    breakForce / breakTorque (a user who edited a joint's limits gets what the joint says)."""
+    from .joints import break_limits
+
+    index = {id(b): i for i, b in enumerate(shards)}
+    tables = _bond_tables(stage, {str(p).rsplit("/", 1)[0] for p, _, _, _ in found}, mpu, kpu)
+    out = []
+    for path, desc, b0, b1 in found:
+        r0 = rotations.matrix(b0.principal)
+        point = r0.T @ (np.array(desc.localPose0Position, float) * mpu - b0.com_local)
+        force, torque = break_limits(desc, mpu, kpu)
+        row = tables.get((b0.path, b1.path))
+        sign = 1.0
+        if row is None and (b1.path, b0.path) in tables:
+            row, sign = tables[(b1.path, b0.path)], -1.0
+        if row is not None and _limits_match(row, force, torque):
+            n, e1 = sign * row["normal"], row["axis"]
+            frame = r0.T @ np.stack([n, e1, np.cross(n, e1)], axis=1)  # body0 prim frame = the root's
+            out.append(Bond(path, index[id(b0)], index[id(b1)], point, frame, row["capacity"], row["stiffness"],
+                            False))
+            continue
+        lever = torque / force if 0 < force < math.inf and 0 < torque < math.inf else math.nan
+        out.append(Bond(path, index[id(b0)], index[id(b1)], point, np.eye(3),
+                        np.array([force, force, force, torque, torque, torque, 0.0]), np.array([lever]), True))
+    _isotropic_stiffness([b for b in out if b.isotropic])
+    return out
+
+
+def _limits_match(row, force, torque) -> bool:
+    """The joint's breakForce / breakTorque are the ones its table row implies (float32 rounding)."""
+    return (math.isclose(force, row["break_force"], rel_tol=1e-5) and
+            math.isclose(torque, row["break_torque"], rel_tol=1e-5))
+
+
+def _isotropic_stiffness(bonds: list) -> None:
+    """Weights of isotropic bonds: the break force for forces, times the lever squared for moments
+    (lever = breakTorque / breakForce; unbreakable ones get 1000x the strongest and the median lever)."""
+    if not bonds:
+        return
+    force = np.array([b.capacity[0] for b in bonds])
+    lever = np.array([b.stiffness[0] for b in bonds])
+    finite = np.isfinite(force) & (force > 0)
+    k = np.where(finite, force, force[finite].max() * 1e3 if finite.any() else 1.0)
+    typical = np.nanmedian(lever) if np.isfinite(lever).any() else 0.1
+    lever = np.where(np.isfinite(lever), lever, typical if np.isfinite(typical) else 0.1)
+    for b, kk, w in zip(bonds, k, lever):
+        b.stiffness = np.array([kk, kk, kk, kk * w * w, kk * w * w, kk * w * w])
+
+
+def _bond_tables(stage, scopes: set, mpu: float, kpu: float) -> dict:
+    """{(body0 path, body1 path): section data} from the ``UsdFractureBondsAPI`` tables among the
+    joints' parent prims (SI: capacities N / N m, stiffness weights, break limits, normal, axis)."""
+    out = {}
+    for scope in scopes:
+        prim = stage.GetPrimAtPath(scope)
+        if not prim or "UsdFractureBondsAPI" not in (prim.GetMetadata("apiSchemas") or _NoList()).GetAddedOrExplicitItems():
+            continue
+
+        def get(name):
+            a = prim.GetAttribute(f"usdfracture:bonds:{name}")
+            return a.Get() if a and a.HasAuthoredValue() else None
+
+        bodies = prim.GetRelationship("usdfracture:bonds:bodies")
+        paths = [str(p) for p in bodies.GetTargets()] if bodies else []
+        pairs, area = get("shards"), get("area")
+        normal, axis, moments, moduli = get("normal"), get("axis"), get("secondMoments"), get("sectionModuli")
+        st, sc, ss = get("tensileStrength"), get("compressiveStrength"), get("shearStrength")
+        if any(x is None for x in (pairs, area, normal, axis, moments, moduli, st, sc, ss)) or not paths:
+            continue
+        pairs = np.array(pairs, int).reshape(-1, 2)
+        if len(pairs) == 0 or pairs.max() >= len(paths):
+            continue
+        area = np.array(area, float) * mpu**2
+        moments = np.array(moments, float).reshape(-1, 3) * mpu**4
+        moduli = np.array(moduli, float).reshape(-1, 3) * mpu**3
+        normal = np.array(normal, float).reshape(-1, 3)
+        axis = np.array(axis, float).reshape(-1, 3)
+        capacity = np.stack([st * area, sc * area, ss * area, st * moduli[:, 0], st * moduli[:, 1],
+                             ss * moduli[:, 2], np.full(len(area), coulomb_friction(sc, ss))], axis=1)
+        g = 1.0 / (2.0 * (1.0 + POISSON))  # shear modulus over Young's
+        stiffness = st * np.stack([area, g * area, g * area, g * moments[:, 2], moments[:, 0], moments[:, 1]], 1)
+        # what the joints say in stage units, computed as the builder did (float32 areas and moduli)
+        force = np.minimum(capacity[:, 0], capacity[:, 2])
+        torque = capacity[:, 3:6].min(axis=1)
+        for k, (a, b) in enumerate(pairs.tolist()):
+            out[(paths[a], paths[b])] = dict(capacity=capacity[k], stiffness=stiffness[k], normal=normal[k],
+                                             axis=axis[k], break_force=force[k], break_torque=torque[k])
+    return out
+
+
+class _NoList:
+    @staticmethod
+    def GetAddedOrExplicitItems():
+        return []
 
 
 @dataclass
-class Clusters:
+class ClusterModel:
     """The glued bodies of a scene as intact pieces. ``shards`` are the loader's ``Body`` objects
     (their ``body_id`` and ``offset`` follow the piece that carries them)."""
 
@@ -117,37 +193,29 @@ class Clusters:
     def __post_init__(self):
         self._index = {id(b): i for i, b in enumerate(self.shards)}
         self._ends = np.array([(j.a, j.b) for j in self.joints], int).reshape(-1, 2)
+        self._broken = np.zeros(len(self.joints), bool)
         for members in self._components(range(len(self.shards))):
-            if len(members) == 1:
-                self.intact.append(self._single(members[0]))
-            else:
-                old = sorted({self.shards[i].body_id for i in members})
-                self.intact.append(self._merge(members, inherit=True))
-                for body_id in old:
-                    pybullet().removeBody(body_id, physicsClientId=self.client)
+            old = sorted({self.shards[i].body_id for i in members})
+            self.intact.append(self._merge(members, inherit=True))
+            for body_id in old:
+                pybullet().removeBody(body_id, physicsClientId=self.client)
 
     # --- topology -------------------------------------------------------------------------------
 
     def _live_bonds(self, members) -> np.ndarray:
         inside = np.zeros(len(self.shards), bool)
         inside[list(members)] = True
-        broken = np.array([j.broken for j in self.joints], bool)
-        return np.flatnonzero(~broken & inside[self._ends[:, 0]] & inside[self._ends[:, 1]])
+        return np.flatnonzero(~self._broken & inside[self._ends[:, 0]] & inside[self._ends[:, 1]])
 
     def _components(self, members) -> list:
         """The connected parts (lists of shard indices, each sorted, by their first shard) of
         ``members`` under the live bonds."""
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components
-
         members = np.asarray(sorted(members), int)
-        local = {s: k for k, s in enumerate(members)}
+        local = np.full(len(self.shards), -1)
+        local[members] = np.arange(len(members))
         live = self._live_bonds(members)
-        a = np.array([local[self.joints[k].a] for k in live], int)
-        b = np.array([local[self.joints[k].b] for k in live], int)
-        graph = coo_matrix((np.ones(len(a)), (a, b)), shape=(len(members), len(members)))
-        _, label = connected_components(graph, directed=False)
-        order = {}
+        _, label = connected_labels(len(members), local[self._ends[live]])
+        order: dict = {}
         for k, lab in enumerate(label):
             order.setdefault(lab, []).append(int(members[k]))
         return list(order.values())
@@ -161,11 +229,6 @@ class Clusters:
         return f"bonds; {multi} intact piece(s) simulated as compound bodies (cluster model)"
 
     # --- bodies ---------------------------------------------------------------------------------
-
-    def _single(self, i: int) -> Piece:
-        s = self.shards[i]
-        s.offset = None
-        return Piece(s.body_id, np.array([i]), np.zeros(0, int), s.dynamic, s.mass, s.inertia)
 
     def _merge(self, members, v0=None, w0=None, centre0=None, inherit=False) -> Piece:
         """A new body for the shards ``members`` at their current poses, moving with the rigid
@@ -182,24 +245,24 @@ class Clusters:
         inertia = np.zeros((3, 3))
         for s, (p, r), m in zip(shards, poses, masses):
             d = p - centre
-            inertia += r @ np.diag(s.inertia) @ r.T + m * (d @ d * np.eye(3) - np.outer(d, d))
-        moments, axes = np.linalg.eigh(inertia)
-        if np.linalg.det(axes) < 0:
-            axes[:, 0] = -axes[:, 0]
+            inertia += r @ np.diag(s.principal_moments) @ r.T + m * (d @ d * np.eye(3) - np.outer(d, d))
+        from ..mass import principal_axes
+
+        moments, axes = principal_axes(inertia)
         if inherit and dynamic:
             v0, w0, centre0 = self._momentum_velocity(shards, poses, masses, centre, inertia)
         hulls = []
         for s, (p, r) in zip(shards, poses):
             s.offset = (axes.T @ (p - centre), axes.T @ r)
             hulls += [h @ s.offset[1].T + s.offset[0] for h in s.hulls]
-        if len(shards) == 1 and len(hulls) == 1:
+        if len(hulls) == 1:
             shape = pb.createCollisionShape(pb.GEOM_MESH, vertices=hulls[0].tolist(), physicsClientId=self.client)
         else:
             shape = hull_compound(pb, hulls, self.client)
         mass = float(masses.sum()) if dynamic else 0.0
         body_id = pb.createMultiBody(baseMass=mass, baseCollisionShapeIndex=shape, basePosition=centre.tolist(),
-                                     baseOrientation=quat_xyzw(axes).tolist(), useMaximalCoordinates=len(hulls) == 1,
-                                     physicsClientId=self.client)
+                                     baseOrientation=rotations.to_xyzw(rotations.quaternion(axes)).tolist(),
+                                     useMaximalCoordinates=len(hulls) == 1, physicsClientId=self.client)
         pb.changeDynamics(body_id, -1, mass=mass, localInertiaDiagonal=(moments if dynamic else np.zeros(3)).tolist(),
                           lateralFriction=shards[0].friction, restitution=shards[0].restitution, linearDamping=0.0,
                           angularDamping=0.0, collisionMargin=min(s.margin for s in shards),
@@ -207,7 +270,7 @@ class Clusters:
         if dynamic and len(shards) == 1 and len(hulls) == 1:  # a shard on its own: its base frame is the body's
             set_ccd(pb, body_id, shards[0].ccd_radius, self.client)
         if dynamic and centre0 is not None:
-            pb.resetBaseVelocity(body_id, (v0 + cross(w0, centre - centre0)).tolist(), list(w0),
+            pb.resetBaseVelocity(body_id, (v0 + np.cross(w0, centre - centre0)).tolist(), list(w0),
                                  physicsClientId=self.client)
         for s in shards:
             s.body_id = body_id
@@ -224,7 +287,7 @@ class Clusters:
         for s, (p, r), m in zip(shards, poses, masses):
             v, w = (np.asarray(x) for x in pb.getBaseVelocity(s.body_id, physicsClientId=self.client))
             momentum += m * v
-            angular += r @ (s.inertia * (r.T @ w)) + m * cross(p - centre, v)
+            angular += r @ (s.principal_moments * (r.T @ w)) + m * np.cross(p - centre, v)
         return momentum / masses.sum(), np.linalg.solve(inertia, angular), centre
 
     def shard_pose(self, s):
@@ -234,43 +297,58 @@ class Clusters:
     # --- loads ----------------------------------------------------------------------------------
 
     def _prepare(self, piece: Piece) -> None:
-        """Stress solver and contact lookup of a piece with breakable bonds (None otherwise)."""
+        """Stress solver, contact patch faces and hull lookup of a piece with breakable bonds."""
         from scipy.spatial import ConvexHull, cKDTree
 
         bonds = [self.joints[k] for k in piece.bonds]
-        if not any(math.isfinite(j.break_force) or math.isfinite(j.break_torque) for j in bonds):
+        if not any(np.isfinite(j.capacity).any() for j in bonds):
+            piece.solver = None
             return
-        local = {s: k for k, s in enumerate(piece.members)}
-        com = np.array([self.shards[i].offset[0] for i in piece.members])
-        point = np.array([self.shards[j.a].offset[1] @ j.point + self.shards[j.a].offset[0] for j in bonds])
-        force = np.array([j.break_force for j in bonds])
-        torque = np.array([j.break_torque for j in bonds])
-        finite = np.isfinite(force)
-        capacity = np.where(finite, force, force[finite].max() * 1e3 if finite.any() else 1.0)
-        both = finite & np.isfinite(torque) & (force > 0)
-        size = float(np.ptp(com, axis=0).max()) or 1.0
-        lever = np.where(both, torque / np.where(both, force, 1.0), np.median(torque[both] / force[both])
-                         if both.any() else 0.1 * size)
-        fixed = np.array([not self.shards[i].dynamic for i in piece.members])
-        rot = np.array([self.shards[i].offset[1] for i in piece.members])
-        piece.shard_com, piece.shard_mass = com, np.array([self.shards[i].mass for i in piece.members])
-        piece.shard_inertia = np.einsum("nij,nj,nkj->nik", rot, [self.shards[i].inertia for i in piece.members], rot)
-        piece.solver = StressSolver(BondNetwork(com, np.array([[local[j.a], local[j.b]] for j in bonds]), point,
-                                                capacity, lever, fixed))
+        members = piece.members
+        shards = [self.shards[i] for i in members]
+        piece.shard_com = np.array([s.offset[0] for s in shards])
+        piece.shard_mass = np.array([s.mass for s in shards])
+        rot = np.array([s.offset[1] for s in shards])
+        piece.shard_inertia = np.einsum("nij,nj,nkj->nik", rot, [s.principal_moments for s in shards], rot)
+        piece.size = float(np.ptp(piece.shard_com, axis=0).max())
+        piece.solver = StressSolver(self._network(piece, members))
+        piece.capacity = np.array([j.capacity for j in bonds]).reshape(-1, 7)
+        piece.isotropic = np.array([j.isotropic for j in bonds], bool)
         centres, owner, planes = [], [], []
-        for k, i in enumerate(piece.members):
-            s = self.shards[i]
+        fc, fa, fn, fo = [], [], [], []
+        for k, s in enumerate(shards):
             for h in s.hulls:
                 world = h @ s.offset[1].T + s.offset[0]
+                hull = ConvexHull(world)
                 centres.append(world.mean(0))
                 owner.append(k)
-                planes.append(ConvexHull(world).equations)
+                planes.append(hull.equations)
+                tri = world[hull.simplices]
+                fc.append(tri.mean(axis=1))
+                fa.append(0.5 * np.linalg.norm(cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1))
+                fn.append(hull.equations[:, :3])
+                fo.append(np.full(len(tri), k))
         width = max(len(p) for p in planes)
         padded = np.zeros((len(planes), width, 4))
         padded[:, :, 3] = -np.inf  # a padding plane never is the farthest
         for k, p in enumerate(planes):
             padded[k, :len(p)] = p
         piece.lookup = (cKDTree(np.array(centres)), np.array(owner), padded)
+        piece.faces = (np.vstack(fc), np.concatenate(fa), np.vstack(fn), np.concatenate(fo))
+
+    def _network(self, piece: Piece, members: np.ndarray, bond_ids=None) -> BondNetwork:
+        """The ``BondNetwork`` of ``members`` (global shard indices, in piece order) and their live
+        bonds ``bond_ids`` (default all), in the piece frame."""
+        local = {int(s): k for k, s in enumerate(members)}
+        bond_ids = piece.bonds if bond_ids is None else bond_ids
+        bonds = [self.joints[k] for k in bond_ids]
+        off = {int(i): self.shards[i].offset for i in members}
+        point = np.array([off[j.a][1] @ j.point + off[j.a][0] for j in bonds]).reshape(-1, 3)
+        frame = np.array([off[j.a][1] @ j.frame for j in bonds]).reshape(-1, 3, 3)
+        com = np.array([off[int(i)][0] for i in members])
+        return BondNetwork(com, np.array([[local[j.a], local[j.b]] for j in bonds], int).reshape(-1, 2), point, frame,
+                           np.array([j.stiffness for j in bonds]).reshape(-1, 6),
+                           np.array([not self.shards[i].dynamic for i in members]))
 
     def _owners(self, piece: Piece, points: np.ndarray) -> np.ndarray:
         """Index (in piece.members) of the shard each point (q, 3, piece frame) lies on: the one whose
@@ -283,24 +361,59 @@ class Clusters:
         dist = (np.einsum("qkwj,qj->qkw", p[..., :3], points) + p[..., 3]).max(axis=2)
         return owner[cand[np.arange(len(points)), dist.argmin(axis=1)]]
 
-    def _shard_loads(self, piece, points, forces, dv, dw, dt, gravity):
-        """Net force (n, 3) and moment (n, 3) on each shard of a piece (piece frame) that its bonds must
-        balance: forces (q, 3) at points (q, 3), gravity (3,), minus mass times the rigid
-        acceleration (dv, dw over dt)."""
-        com, mass = piece.shard_com, piece.shard_mass
-        force = mass[:, None] * (gravity - (dv + cross(dw, com)) / dt)
-        moment = -(piece.shard_inertia @ dw) / dt
-        if len(points):
-            who = self._owners(piece, points)
+    def _patch(self, piece: Piece, points, forces, other_box, to_world):
+        """The contact of one touching body spread over the piece's hull faces that lie on it:
+        (points (f, 3), forces (f, 3), owner (f,)), piece frame, with the contact's total force and
+        moment; None when no face lies flat on it (an edge or corner contact: its points stand).
+
+        A face lies on the touching body when it faces the push (within 20 degrees), lies in the
+        plane of the contact points (to 4 collision margins) and within the body's bounding box."""
+        total = forces.sum(axis=0)
+        size = float(np.linalg.norm(total))
+        if size == 0:
+            return None
+        push = total / size  # into the piece
+        centroid, area, normal, owner = piece.faces
+        margin = max(self.shards[i].margin for i in piece.members)
+        tol = 4.0 * margin + 1e-4 * piece.size
+        sel = (normal @ push < -PATCH_COS) & (np.abs((centroid - points.mean(axis=0)) @ push) <= tol)
+        if sel.any():
+            world = centroid[sel] @ to_world[1].T + to_world[0]
+            lo, hi = other_box
+            sel[np.flatnonzero(sel)] = np.all((world >= lo - tol) & (world <= hi + tol), axis=1)
+        if not sel.any():
+            return None
+        c = centroid[sel]
+        moment = cross(points, forces).sum(axis=0)
+        spread = _spread(c, area[sel], total, moment)
+        if np.linalg.norm(cross(c, spread).sum(axis=0) - moment) > 1e-6 * size * (piece.size + 1e-3):
+            return None  # the faces cannot carry the contact's moment (a patch narrower than the contact)
+        return c, spread, owner[sel]
+
+    def _external_loads(self, piece, contacts, gravity):
+        """External force (n, 3) and moment (n, 3) about their centres on each shard of a piece
+        (piece frame): what touched it (``contacts``: [(points (q, 3), forces (q, 3), owner (q,) or
+        None)]) and gravity (3,)."""
+        com = piece.shard_com
+        force = piece.shard_mass[:, None] * gravity
+        moment = np.zeros_like(force)
+        for points, forces, who in contacts:
+            if who is None:
+                who = self._owners(piece, points)
             np.add.at(force, who, forces)
             np.add.at(moment, who, cross(points - com[who], forces))
         return force, moment
 
-    def _overloaded(self, piece, force, moment) -> list:
-        bonds = [self.joints[k] for k in piece.bonds]
-        over = piece.solver.over_limit(force, moment, np.array([j.break_force for j in bonds]),
-                                       np.array([j.break_torque for j in bonds]))
-        return [int(piece.bonds[k]) for k in over]
+    def _failures(self, piece: Piece, external, a, alpha) -> list:
+        """Bonds (global indices) that break when the piece takes the rigid acceleration (a, alpha)
+        (of its origin, piece frame) under the ``external`` loads ((n, 3), (n, 3)) on its shards:
+        ``stress.progressive_failure``."""
+        com = piece.shard_com
+        f, m = external
+        broken = progressive_failure(piece.solver.net, piece.capacity, piece.isotropic,
+                                     f - piece.shard_mass[:, None] * (a + np.cross(alpha, com)),
+                                     m - piece.shard_inertia @ alpha, solver=piece.solver)
+        return piece.bonds[broken].tolist()
 
     # --- stepping -------------------------------------------------------------------------------
 
@@ -308,8 +421,9 @@ class Clusters:
         return [p for p in self.intact if p.solver is not None]
 
     def _contacts(self, watched) -> dict:
-        """The last step's contacts on each watched piece: body id -> (points (q, 3), forces on the
-        piece (q, 3)), world frame, spread evenly per touching body. One query for the world."""
+        """The last step's contacts on each watched piece: body id -> [(points (q, 3), forces on the
+        piece (q, 3), owner (q,) or None)], piece frame, one entry per touching body (spread over
+        its patch where there is one). One query for the world."""
         pb = pybullet()
         contacts = pb.getContactPoints(physicsClientId=self.client)
         if not contacts:
@@ -317,21 +431,31 @@ class Clusters:
         ids = np.array([(c[1], c[2]) for c in contacts])
         data = np.array([c[5] + c[6] + c[7] + (c[9], c[10]) + c[11] + (c[12],) + c[13] for c in contacts])
         on_a = data[:, 9:10] * data[:, 6:9] + data[:, 10:11] * data[:, 11:14] + data[:, 14:15] * data[:, 15:18]
-        mine = np.array([p.body_id for p in watched])
+        by_id = {p.body_id: p for p in watched}
+        mine = np.array(list(by_id))
         a_side, b_side = np.isin(ids[:, 0], mine), np.isin(ids[:, 1], mine)
         body = np.r_[ids[a_side, 0], ids[b_side, 1]]
         other = np.r_[ids[a_side, 1], ids[b_side, 0]]
         points = np.r_[data[a_side, 0:3], data[b_side, 3:6]]
         forces = np.r_[on_a[a_side], -on_a[b_side]]
-        if not len(body):
-            return {}
-        forces = spread_contact_forces(points, forces, body * (int(ids.max()) + 1) + other)
-        order = np.argsort(body, kind="stable")
-        keys, starts = np.unique(body[order], return_index=True)
-        return {int(k): (points[idx], forces[idx]) for k, idx in zip(keys, np.split(order, starts[1:]))}
+        out: dict = {}
+        group = body * (int(ids.max()) + 1) + other
+        order = np.argsort(group, kind="stable")
+        keys, starts = np.unique(group[order], return_index=True)
+        for idx in np.split(order, starts[1:]):
+            piece = by_id[int(body[idx[0]])]
+            pos, rot = body_pose(self.client, piece.body_id)
+            local_p, local_f = (points[idx] - pos) @ rot, forces[idx] @ rot
+            lo, hi = pb.getAABB(int(other[idx[0]]), physicsClientId=self.client)
+            entry = self._patch(piece, local_p, local_f, (np.asarray(lo), np.asarray(hi)), (pos, rot))
+            if entry is None:
+                entry = (local_p, _spread(local_p, np.ones(len(local_p)), local_f.sum(0),
+                                          cross(local_p, local_f).sum(0)), None)
+            out.setdefault(piece.body_id, []).append(entry)
+        return out
 
     def _overloads(self, watched, before) -> list:
-        """(piece, overloaded bond indices) of the watched pieces after a step."""
+        """(piece, broken bond indices) of the watched pieces after a step."""
         pb = pybullet()
         params = pb.getPhysicsEngineParameters(physicsClientId=self.client)
         dt = params["fixedTimeStep"]
@@ -342,14 +466,13 @@ class Clusters:
             if p.dynamic and p.body_id not in touching:
                 continue  # free flight: no load but the (neglected) spin
             v0, w0, _ = before[p.body_id]
-            points, forces = touching.get(p.body_id, (np.zeros((0, 3)), np.zeros((0, 3))))
-            pos, rot = _pose(self.client, p.body_id)
+            pos, rot = body_pose(self.client, p.body_id)
             v, w = (np.asarray(x) for x in pb.getBaseVelocity(p.body_id, physicsClientId=self.client))
-            force, moment = self._shard_loads(p, (points - pos) @ rot, forces @ rot, rot.T @ (v - v0),
-                                              rot.T @ (w - w0), dt, rot.T @ gravity)
-            over = self._overloaded(p, force, moment)
-            if over:
-                out.append((p, over))
+            a, alpha = (rot.T @ (v - v0) / dt, rot.T @ (w - w0) / dt) if p.dynamic else (np.zeros(3), np.zeros(3))
+            external = self._external_loads(p, touching.get(p.body_id, []), rot.T @ gravity)
+            broken = self._failures(p, external, a, alpha)
+            if broken:
+                out.append((p, broken))
         return out
 
     def _snapshot(self) -> list:
@@ -386,7 +509,7 @@ class Clusters:
             before = {}
             for p in watched:
                 v, w = pb.getBaseVelocity(p.body_id, physicsClientId=self.client)
-                before[p.body_id] = (np.asarray(v), np.asarray(w), _pose(self.client, p.body_id)[0])
+                before[p.body_id] = (np.asarray(v), np.asarray(w), body_pose(self.client, p.body_id)[0])
             last = attempt == MAX_RESOLVES
             snapshot = None if last else self._snapshot()
             pb.stepSimulation(physicsClientId=self.client)
@@ -414,29 +537,31 @@ class Clusters:
         for piece, items in by_piece.values():
             if piece.solver is None:
                 continue
-            pos, rot = _pose(self.client, piece.body_id)
-            points = np.array([self.shards[i].offset[0] for i, _ in items])
-            local = np.array([rot.T @ j for _, j in items])
-            dv = dw = np.zeros(3)
+            pos, rot = body_pose(self.client, piece.body_id)
+            local = {int(s): k for k, s in enumerate(piece.members)}
+            who = np.array([local[i] for i, _ in items])
+            points = piece.shard_com[who]
+            forces = np.array([rot.T @ j for _, j in items]) / dt
+            a = alpha = np.zeros(3)
             if piece.dynamic:
-                dv = local.sum(0) / piece.mass
-                dw = cross(points, local).sum(0) / piece.inertia
-            force, moment = self._shard_loads(piece, points, local / dt, dv, dw, dt, np.zeros(3))
-            over = self._overloaded(piece, force, moment)
-            if over:
+                a = forces.sum(0) / piece.mass
+                alpha = cross(points, forces).sum(0) / piece.inertia
+            external = self._external_loads(piece, [(points, forces, who)], np.zeros(3))
+            broken = self._failures(piece, external, a, alpha)
+            if broken:
                 v, w = pb.getBaseVelocity(piece.body_id, physicsClientId=self.client)
-                self._split(piece, over, np.asarray(v), np.asarray(w), pos if piece.dynamic else None)
+                self._split(piece, broken, np.asarray(v), np.asarray(w), pos if piece.dynamic else None)
         where = {int(i): p for p in self.intact for i in p.members}
         change = {}
         for shard, impulse in impulses:
             piece = where[self._index[id(shard)]]
             if not piece.dynamic:
                 continue
-            pos, rot = _pose(self.client, piece.body_id)
+            pos, rot = body_pose(self.client, piece.body_id)
             arm = self.shard_pose(shard)[0] - pos
             dv, dw = change.get(id(piece), (np.zeros(3), np.zeros(3)))
             change[id(piece)] = (dv + np.asarray(impulse) / piece.mass,
-                                 dw + rot @ ((rot.T @ cross(arm, impulse)) / piece.inertia))
+                                 dw + rot @ ((rot.T @ np.cross(arm, impulse)) / piece.inertia))
         for piece in self.intact:
             if id(piece) in change:
                 v, w = (np.asarray(x) for x in pb.getBaseVelocity(piece.body_id, physicsClientId=self.client))
@@ -448,6 +573,7 @@ class Clusters:
         pb = pybullet()
         for k in over:
             self.joints[k].broken = True
+            self._broken[k] = True
             self.broken_log.append((self.steps, self.joints[k].path))
         parts = self._components(piece.members)
         if len(parts) == 1:  # still one piece: only its network changed
@@ -458,3 +584,20 @@ class Clusters:
         pb.removeBody(piece.body_id, physicsClientId=self.client)
         self.intact = [p for p in self.intact if p is not piece] + new
         return [self.joints[k] for k in over]
+
+
+def _spread(points: np.ndarray, weights: np.ndarray, force: np.ndarray, moment: np.ndarray) -> np.ndarray:
+    """(q, 3) forces at ``points`` (q, 3) with total ``force`` (3,) and total moment ``moment`` (3,)
+    about the origin, least-squares in the weights (q,): f_k = w_k (F / W + mu x r_k), r_k from the
+    weighted centroid, mu = J^-1 M (J = sum w |r|^2 I - w r r^T): a linear pressure field over them.
+
+    How a rigid body's weight is shared among its contact points is the solver's arbitrary choice
+    (measured: PyBullet put 11.6 kN, half the weight of a 1000-shard cube, on one bottom shard); a
+    rigid piece cannot tell, but its bonds can."""
+    total_w = float(weights.sum())
+    centre = weights @ points / total_w
+    r = points - centre
+    about = moment - np.cross(centre, force)
+    j = (weights * (r * r).sum(1)).sum() * np.eye(3) - np.einsum("q,qi,qj->ij", weights, r, r)
+    mu = np.linalg.pinv(j, rcond=1e-9, hermitian=True) @ about
+    return weights[:, None] * (force / total_w + cross(np.broadcast_to(mu, r.shape), r))

@@ -1,12 +1,16 @@
-"""UsdPhysics fixed joints as PyBullet constraints that break the way UsdPhysics says (the joint
-model, ``load(glue="joints")``; the default is ``cluster.Clusters``, 19x cheaper a step at 1000 shards).
+"""UsdPhysics fixed joints as PyBullet constraints that break where the bonds' mechanics says (the
+joint model, ``load(glue_model="joints")``; the default is ``cluster.ClusterModel``, far cheaper a
+step for many shards).
 
-PhysX semantics: a joint breaks when its constraint force exceeds ``breakForce`` or its torque
-exceeds ``breakTorque``. PyBullet has no breakable constraint, so ``Glue.step`` reads every live
-joint's force and moment after the step (``getConstraintState``, which works only for multibody
-bodies: jointed bodies are loaded with ``useMaximalCoordinates=False``), and when some exceed their
-limits it removes them, restores the state from before the step and solves the step again: an
-impulse that breaks a bond must not spread through a network that is still rigid.
+Each fixed joint is a PyBullet fixed constraint between the two bodies' centre-of-mass frames, so
+the bodies really move apart a little (the constraint solver is iterative and soft). What breaks a
+joint is not the constraint force PyBullet reports: that is the solver's unconverged, position-
+corrected impulse (measured: 1.4-1.7x the static load on a hanging chain, and more iterations made
+it worse). After every step each jointed body's load is read instead (contacts, gravity, minus its
+mass times the acceleration it took), and the joints carry the loads that balance them, found the
+same way as in the cluster model (``stress``: elastic least squares, component-by-component
+capacities, progressive failure). Joints that break are removed, the state restored, and the step
+solved again without them (up to ``MAX_RESOLVES`` times).
 
 Shards that touch inside one intact piece would fight the joints holding them (they are not
 exactly flush once the margin is applied), so collisions are filtered between every pair of
@@ -19,62 +23,61 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import rotations
+from ..polygons import connected_labels
+from ..stress import BondNetwork, StressSolver, progressive_failure
 from .quiet import pybullet
+from .shapes import body_pose
 
-MAX_RESOLVES = 8  #: at most this many re-solves of one step (each removes the bonds that broke)
-CONVERGE_FACTOR = 4  #: an overloading step is checked again with this many times the iterations
+MAX_RESOLVES = 8  #: at most this many re-solves of one step (each removes the joints that broke)
 UNBREAKABLE_FORCE = 1e12  #: PyBullet's cap on a joint's force (N); its default is only 500 N
+CONSTRAINT_ERP = 0.8  #: position error corrected per step (PyBullet's default 0.2 lets chains sag)
 
 
 @dataclass
 class Joint:
-    """One fixed joint as loaded: prim path, constraint id, the two bodies, break limits (SI)."""
+    """One fixed joint as loaded: prim path, constraint id, the two loader ``Body`` objects, the
+    ``cluster.Bond`` that says what breaks it, and its collisionEnabled."""
 
     path: str
     constraint: int
-    body0: int
-    body1: int
-    break_force: float  # N, inf when unbreakable
-    break_torque: float  # N m, inf when unbreakable
-    collide: bool = False  # the joint's collisionEnabled
+    body0: object
+    body1: object
+    bond: object
+    collide: bool = False
     broken: bool = False
+
+    @property
+    def breakable(self) -> bool:
+        return bool(np.isfinite(self.bond.capacity).any())
 
 
 @dataclass
-class Glue:
+class JointModel:
     """The fixed joints of a scene, the intact pieces they hold together, and the collision
-    filtering inside each piece."""
+    filtering inside each piece. bodies: every loaded ``Body``."""
 
     client: int
     joints: list
-    bodies: list  # PyBullet ids of every dynamic body
+    bodies: list
     filtered: set = field(default_factory=set)  # (id, id) pairs whose collision is off
     broken_log: list = field(default_factory=list)  # (step, joint path) in the order they broke
     steps: int = 0
+    _networks: dict = field(default_factory=dict)  # piece key -> (reference body, network, solver, ...)
 
     @property
     def live(self) -> list:
         return [j for j in self.joints if not j.broken]
 
-    @property
-    def breakable(self) -> bool:
-        return any(math.isfinite(j.break_force) or math.isfinite(j.break_torque) for j in self.live)
-
     def pieces(self) -> list:
-        """The intact pieces: sets of body ids held together by live joints (every body once)."""
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components
-
-        index = {b: i for i, b in enumerate(self.bodies)}
-        live = [(index[j.body0], index[j.body1]) for j in self.live if j.body0 in index and j.body1 in index]
-        n = len(self.bodies)
-        if not live:
-            return [{b} for b in self.bodies]
-        a, b = np.array(live).T
-        graph = coo_matrix((np.ones(len(a)), (a, b)), shape=(n, n))
-        count, label = connected_components(graph, directed=False)
+        """The intact pieces: sets of body ids held together by live joints (every dynamic body once)."""
+        dynamic = [b.body_id for b in self.bodies if b.dynamic]
+        index = {b: i for i, b in enumerate(dynamic)}
+        live = [(index[j.body0.body_id], index[j.body1.body_id]) for j in self.live
+                if j.body0.body_id in index and j.body1.body_id in index]
+        count, label = connected_labels(len(dynamic), np.array(live, int).reshape(-1, 2))
         out = [set() for _ in range(count)]
-        for body, lab in zip(self.bodies, label):
+        for body, lab in zip(dynamic, label):
             out[lab].add(body)
         return out
 
@@ -87,7 +90,7 @@ class Glue:
         pb = pybullet()
         for j in self.live:
             if not j.collide:
-                self._set(j.body0, j.body1, False)
+                self._set(j.body0.body_id, j.body1.body_id, False)
         for piece in self.pieces():
             ids = sorted(piece)
             if len(ids) < 2:
@@ -113,56 +116,120 @@ class Glue:
         pb.setCollisionFilterPair(a, b, -1, -1, int(enable), physicsClientId=self.client)
 
     def _refilter(self) -> None:
-        """After bonds broke: bodies that now belong to different pieces collide again."""
+        """After joints broke: bodies that now belong to different pieces collide again."""
         label = {}
         for k, piece in enumerate(self.pieces()):
             for b in piece:
                 label[b] = k
-        joined = {(min(j.body0, j.body1), max(j.body0, j.body1)) for j in self.live if not j.collide}
+        joined = {(min(j.body0.body_id, j.body1.body_id), max(j.body0.body_id, j.body1.body_id))
+                  for j in self.live if not j.collide}
         for a, b in list(self.filtered):
             if label.get(a) != label.get(b) and (a, b) not in joined:
                 self._set(a, b, True)
 
-    def over_limit(self) -> list:
-        """Live breakable joints whose force or torque in the last step exceeded their limits."""
+    # --- loads ----------------------------------------------------------------------------------
+
+    def _jointed_pieces(self) -> list:
+        """Lists of live breakable joints, one per connected group of bodies (static bodies anchor)."""
+        live = [j for j in self.live]
+        if not live:
+            return []
+        ids = sorted({b.body_id for j in live for b in (j.body0, j.body1)})
+        index = {b: i for i, b in enumerate(ids)}
+        _, label = connected_labels(len(ids), np.array([(index[j.body0.body_id], index[j.body1.body_id])
+                                                         for j in live], int))
+        groups: dict = {}
+        for j in live:
+            groups.setdefault(int(label[index[j.body0.body_id]]), []).append(j)
+        return [g for g in groups.values() if any(j.breakable for j in g)]
+
+    def _network(self, joints: list):
+        """(bodies, (masses (n,), inertia tensors (n, 3, 3)), BondNetwork, capacity, isotropic, solver) of a
+        group of joints, in the
+        base frame of its first body as the bodies stand now (cached while the group is intact:
+        jointed bodies move together)."""
+        key = tuple(sorted(j.path for j in joints))
+        if key in self._networks:
+            return self._networks[key]
+        bodies = sorted({id(b): b for j in joints for b in (j.body0, j.body1)}.values(), key=lambda b: b.path)
+        local = {id(b): k for k, b in enumerate(bodies)}
+        ref_pos, ref_rot = body_pose(self.client, bodies[0].body_id)
+        poses = [body_pose(self.client, b.body_id) for b in bodies]
+        com = np.array([ref_rot.T @ (p - ref_pos) for p, _ in poses])
+        rot = np.array([ref_rot.T @ r for _, r in poses])
+        inertia = np.einsum("nij,nj,nkj->nik", rot, [b.principal_moments for b in bodies], rot)
+        fixed = np.array([not b.dynamic for b in bodies])
+        point = np.array([rot[local[id(j.body0)]] @ j.bond.point + com[local[id(j.body0)]] for j in joints])
+        frame = np.array([rot[local[id(j.body0)]] @ j.bond.frame for j in joints])
+        net = BondNetwork(com, np.array([(local[id(j.body0)], local[id(j.body1)]) for j in joints]), point, frame,
+                          np.array([j.bond.stiffness for j in joints]), fixed)
+        entry = (bodies, (np.array([b.mass for b in bodies]), inertia), net, np.array([j.bond.capacity for j in joints]),
+                 np.array([j.bond.isotropic for j in joints], bool), StressSolver(net))
+        self._networks = {k: v for k, v in self._networks.items() if not set(k) & set(key)}
+        self._networks[key] = entry
+        return entry
+
+    def _contact_loads(self) -> dict:
+        """body id -> (force (3,), moment about its centre of mass (3,)) from the last step's contacts, world."""
         pb = pybullet()
+        out: dict = {}
+        centre = {b.body_id: body_pose(self.client, b.body_id)[0] for b in self.bodies if b.dynamic}
+        for c in pb.getContactPoints(physicsClientId=self.client):
+            f_on_a = c[9] * np.asarray(c[7]) + c[10] * np.asarray(c[11]) + c[12] * np.asarray(c[13])
+            for body, point, f in ((c[1], c[5], f_on_a), (c[2], c[6], -f_on_a)):
+                if body in centre:
+                    fm = out.setdefault(body, [np.zeros(3), np.zeros(3)])
+                    fm[0] += f
+                    fm[1] += np.cross(np.asarray(point) - centre[body], f)
+        return out
+
+    def over_limit(self, before: dict, dt: float, gravity: np.ndarray) -> list:
+        """Live joints that break under the loads of the last step (``before``: body id -> (v, w) at
+        its start): each piece's contacts and gravity, less the inertia of the rigid motion the
+        piece took as a whole (its momentum and angular momentum changes). The bodies' own
+        accelerations inside a piece are the soft constraints' vibration, not a load: read one by
+        one, a bar suddenly loaded by gravity springs 1.5-1.7x past its static load."""
+        pb = pybullet()
+        contacts = self._contact_loads()
         out = []
-        for j in self.live:
-            if not (math.isfinite(j.break_force) or math.isfinite(j.break_torque)):
-                continue
-            s = pb.getConstraintState(j.constraint, physicsClientId=self.client)
-            force = math.sqrt(s[0] ** 2 + s[1] ** 2 + s[2] ** 2)
-            torque = math.sqrt(s[3] ** 2 + s[4] ** 2 + s[5] ** 2)
-            if force > j.break_force or torque > j.break_torque:
-                out.append(j)
+        for joints in self._jointed_pieces():
+            bodies, (mass, inertia), net, capacity, isotropic, solver = self._network(joints)
+            ref_rot = body_pose(self.client, bodies[0].body_id)[1]
+            force, moment = np.zeros((len(bodies), 3)), np.zeros((len(bodies), 3))
+            dv, dw = np.zeros((len(bodies), 3)), np.zeros((len(bodies), 3))
+            for k, b in enumerate(bodies):
+                f, m = contacts.get(b.body_id, (np.zeros(3), np.zeros(3)))
+                force[k], moment[k] = ref_rot.T @ (f + b.mass * gravity), ref_rot.T @ m
+                if b.dynamic:
+                    v, w = (np.asarray(x) for x in pb.getBaseVelocity(b.body_id, physicsClientId=self.client))
+                    v0, w0 = before[b.body_id]
+                    dv[k], dw[k] = ref_rot.T @ (v - v0), ref_rot.T @ (w - w0)
+            if not net.fixed.any():  # a free piece: the inertia of its rigid motion
+                a, alpha = rigid_motion(net.com, mass, inertia, dv / dt, dw / dt)
+                force -= mass[:, None] * (a + np.cross(alpha, net.com))
+                moment -= inertia @ alpha
+            broken = progressive_failure(net, capacity, isotropic, force, moment, solver=solver)
+            out += [joints[k] for k in broken]
         return out
 
     def step(self) -> list:
-        """One simulation step with breaking; returns the joints that broke in it.
-
-        A step that overloads joints is solved again with ``CONVERGE_FACTOR`` times the solver
-        iterations first: the solver shares loads among redundant joints only roughly when it
-        stops early (measured: the first step of a glued cube put up to 1.5x its limit on a bond
-        that carries 0.7x at convergence), and a bond must not break on that error."""
+        """One simulation step with breaking; returns the joints that broke in it."""
         pb = pybullet()
         self.steps += 1
-        if not self.breakable:
+        if not any(j.breakable for j in self.live):
             pb.stepSimulation(physicsClientId=self.client)
             return []
+        params = pb.getPhysicsEngineParameters(physicsClientId=self.client)
+        dt = params["fixedTimeStep"]
+        gravity = np.array([params[f"gravityAcceleration{axis}"] for axis in "XYZ"])
+        before = {b.body_id: tuple(np.asarray(x) for x in pb.getBaseVelocity(b.body_id, physicsClientId=self.client))
+                  for b in self.bodies if b.dynamic}
         state = pb.saveState(physicsClientId=self.client)
         broke = []
         try:
             for _ in range(MAX_RESOLVES):
                 pb.stepSimulation(physicsClientId=self.client)
-                over = self.over_limit()
-                if over:
-                    iterations = pb.getPhysicsEngineParameters(physicsClientId=self.client)["numSolverIterations"]
-                    pb.restoreState(stateId=state, physicsClientId=self.client)
-                    pb.setPhysicsEngineParameter(numSolverIterations=iterations * CONVERGE_FACTOR,
-                                                 physicsClientId=self.client)
-                    pb.stepSimulation(physicsClientId=self.client)
-                    pb.setPhysicsEngineParameter(numSolverIterations=iterations, physicsClientId=self.client)
-                    over = self.over_limit()
+                over = self.over_limit(before, dt, gravity)
                 if not over:
                     break
                 pb.restoreState(stateId=state, physicsClientId=self.client)
@@ -206,32 +273,51 @@ def fixed_joints(parsed: dict, bodies: dict, warn) -> list:
 
 def break_limits(desc, mpu: float, kpu: float) -> tuple[float, float]:
     """(force N, torque N m) of a joint's breakForce / breakTorque, from stage units:
-    F_N = F_stage * kilogramsPerUnit * metersPerUnit, torque times metersPerUnit once more."""
-    return float(desc.breakForce) * kpu * mpu, float(desc.breakTorque) * kpu * mpu * mpu
+    F_N = F_stage * kilogramsPerUnit * metersPerUnit, torque times metersPerUnit once more.
+    A negative or NaN limit (the parser passes it on) means unbreakable that way."""
+    force, torque = float(desc.breakForce) * kpu * mpu, float(desc.breakTorque) * kpu * mpu * mpu
+    return (force if force >= 0 else math.inf), (torque if torque >= 0 else math.inf)
 
 
 def base_frame(body, pos, rot, mpu: float):
     """A frame given in a body prim's frame (position in stage units, Gf quaternion) in the body's
-    PyBullet base frame (centre of mass, principal axes, metres): (position (3,), xyzw (4,))."""
-    from scipy.spatial.transform import Rotation
-
-    principal = Rotation.from_quat(body.principal)
-    w, x, y, z = rot.GetReal(), *rot.GetImaginary()
-    local = principal.inv().apply(np.array(pos, float) * mpu - body.com_local)
-    return local, (principal.inv() * Rotation.from_quat([x, y, z, w])).as_quat()
+    PyBullet base frame (centre of mass, principal axes, metres): (position (3,), rotation (3, 3))."""
+    principal = rotations.matrix(body.principal)
+    local = principal.T @ (np.array(pos, float) * mpu - body.com_local)
+    return local, principal.T @ rotations.matrix(rotations.from_gf(rot))
 
 
-def load_fixed_joints(parsed: dict, bodies: dict, client: int, mpu: float, kpu: float, warn) -> list:
+def load_fixed_joints(stage, parsed: dict, bodies: dict, client: int, mpu: float, kpu: float, warn) -> list:
     """A PyBullet fixed constraint per enabled FixedJoint between two loaded bodies, each side's
-    frame expressed in its body's base frame."""
+    frame expressed in its body's base frame, with the ``cluster.Bond`` that says what breaks it."""
+    from .cluster import bonds_from_joints
+
     pb = pybullet()
+    found = fixed_joints(parsed, bodies, warn)
+    order = sorted({id(b): b for _, _, b0, b1 in found for b in (b0, b1)}.values(), key=lambda b: b.path)
+    bonds = bonds_from_joints(stage, found, order, mpu, kpu)
     joints = []
-    for path, desc, b0, b1 in fixed_joints(parsed, bodies, warn):
-        p0, q0 = base_frame(b0, desc.localPose0Position, desc.localPose0Orientation, mpu)
-        p1, q1 = base_frame(b1, desc.localPose1Position, desc.localPose1Orientation, mpu)
+    for (path, desc, b0, b1), bond in zip(found, bonds):
+        p0, r0 = base_frame(b0, desc.localPose0Position, desc.localPose0Orientation, mpu)
+        p1, r1 = base_frame(b1, desc.localPose1Position, desc.localPose1Orientation, mpu)
+        q0, q1 = (rotations.to_xyzw(rotations.quaternion(r)).tolist() for r in (r0, r1))
         cid = pb.createConstraint(b0.body_id, -1, b1.body_id, -1, pb.JOINT_FIXED, [0, 0, 0],
-                                  p0.tolist(), p1.tolist(), q0.tolist(), q1.tolist(), physicsClientId=client)
-        pb.changeConstraint(cid, maxForce=UNBREAKABLE_FORCE, physicsClientId=client)
-        force, torque = break_limits(desc, mpu, kpu)
-        joints.append(Joint(path, cid, b0.body_id, b1.body_id, force, torque, collide=bool(desc.collisionEnabled)))
+                                  p0.tolist(), p1.tolist(), q0, q1, physicsClientId=client)
+        pb.changeConstraint(cid, maxForce=UNBREAKABLE_FORCE, erp=CONSTRAINT_ERP, physicsClientId=client)
+        joints.append(Joint(path, cid, b0, b1, bond, collide=bool(desc.collisionEnabled)))
     return joints
+
+
+def rigid_motion(com, mass, inertia, acceleration, angular):
+    """(acceleration of the frame's origin (3,), angular acceleration (3,)) of the rigid motion with
+    the same rate of change of momentum and angular momentum as bodies (centres (n, 3), masses (n,),
+    inertia tensors (n, 3, 3)) that accelerate at (n, 3) and turn faster at (n, 3) each."""
+    total = mass.sum()
+    c = mass @ com / total
+    d = com - c
+    a_c = mass @ acceleration / total
+    spin = np.einsum("nij,nj->i", inertia, angular) + np.cross(d, mass[:, None] * acceleration).sum(0)
+    inertia_c = inertia.sum(0) + np.einsum("n,nij->ij", mass, (d * d).sum(1)[:, None, None] * np.eye(3)
+                                           - d[:, :, None] * d[:, None, :])
+    alpha = np.linalg.lstsq(inertia_c, spin, rcond=None)[0]
+    return a_c - np.cross(alpha, c), alpha

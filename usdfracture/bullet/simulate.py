@@ -1,46 +1,56 @@
 """Run a loaded stage in PyBullet and bake the motion back into USD as time samples."""
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 
 import numpy as np
 
-from .quiet import pybullet
-
+from .. import rotations
 from ..errors import InputError
 from .loader import Scene, load, open_stage
+from .materials import Material, body_value
+from .quiet import pybullet
 
 UP_INDEX = {"X": 0, "Y": 1, "Z": 2}
+MAX_SECONDS = 3600.0  #: longest simulation a command runs (simulated seconds)
+MAX_STEPS = 10_000_000  #: most steps one run takes (seconds x hz x substeps)
 
 
 @dataclass
 class Settings:
-    """Simulation settings: rate (Hz), substeps per step, solver iterations, ground plane friction."""
+    """Simulation settings: rate (Hz), substeps per step, solver iterations, and the ground plane
+    ``simulate`` adds under the asset when the stage has no static collider (``auto``)."""
 
     hz: float = 240.0
     substeps: int = 1
     iterations: int = 50
-    ground: str = "auto"  # "auto": add a plane under the asset when the stage has no static collider
-    ground_friction: float = 1.0
-    ground_restitution: float = 1.0  # Bullet multiplies restitutions: 1 leaves the body's own
+    ground: str = "auto"
 
-    def check(self) -> "Settings":
-        if not (self.hz > 0 and np.isfinite(self.hz)):
-            raise InputError(f"--hz must be positive, got {self.hz}")
-        if self.substeps < 1 or self.iterations < 1:
-            raise InputError("--substeps and --iterations must be at least 1")
+    def check(self, seconds: float | None = None) -> "Settings":
+        """Refuse settings that cannot run or run without end (``InputError``)."""
+        if not (isinstance(self.hz, (int, float)) and math.isfinite(self.hz) and 0 < self.hz <= 1e6):
+            raise InputError(f"--hz must be a positive number of steps per second (at most 1e6), got {self.hz}")
+        if not isinstance(self.substeps, int) or not 1 <= self.substeps <= 1000:
+            raise InputError(f"--substeps must be an integer from 1 to 1000, got {self.substeps}")
+        if not isinstance(self.iterations, int) or not 1 <= self.iterations <= 100_000:
+            raise InputError(f"--iterations must be an integer from 1 to 100000, got {self.iterations}")
         if self.ground not in ("auto", "none"):
             raise InputError(f"--ground must be auto or none, got {self.ground!r}")
+        if seconds is not None:
+            if not (isinstance(seconds, (int, float)) and math.isfinite(seconds) and 0 < seconds <= MAX_SECONDS):
+                raise InputError(f"--seconds must be a positive number of seconds, at most {MAX_SECONDS:g}, "
+                                 f"got {seconds}")
+            if seconds * self.hz * self.substeps > MAX_STEPS:
+                raise InputError(f"--seconds {seconds:g} at --hz {self.hz:g} is more than {MAX_STEPS} steps")
         return self
 
 
 def configure(scene: Scene, settings: Settings) -> None:
-    pb = pybullet()
-
-    pb.setPhysicsEngineParameter(fixedTimeStep=1.0 / settings.hz, numSubSteps=settings.substeps,
-                                 numSolverIterations=settings.iterations, deterministicOverlappingPairs=1,
-                                 physicsClientId=scene.client)
+    pybullet().setPhysicsEngineParameter(fixedTimeStep=1.0 / settings.hz, numSubSteps=settings.substeps,
+                                         numSolverIterations=settings.iterations, deterministicOverlappingPairs=1,
+                                         physicsClientId=scene.client)
 
 
 def lowest_point(scene: Scene) -> float:
@@ -50,37 +60,58 @@ def lowest_point(scene: Scene) -> float:
     return float(min(lows)) if lows else 0.0
 
 
-def add_ground(scene: Scene, height: float | None = None, *, friction: float = 1.0, restitution: float = 1.0) -> int:
-    """A static plane normal to the up axis at ``height`` metres (default: under the lowest body)."""
-    pb = pybullet()
+def asset_material(scene: Scene) -> Material:
+    """The physics material most of the asset's mass has (a fractured asset: its only one)."""
+    mass: dict = {}
+    for b in scene.dynamic:
+        mass[b.material] = mass.get(b.material, 0.0) + b.mass
+    return max(mass, key=lambda m: (mass[m], repr(m))) if mass else Material()
 
+
+def add_ground(scene: Scene, height: float | None = None, *, material: Material | None = None) -> int:
+    """A static plane normal to the up axis at ``height`` metres (default: under the lowest body) of
+    ``material`` (default: the asset's own, so that touching it leaves every body's coefficients as
+    they are: two bodies of one material combine to that material's values)."""
+    pb = pybullet()
     axis = UP_INDEX[scene.up_axis]
     if height is None:
         height = lowest_point(scene)
+    material = material or asset_material(scene)
     normal = [0.0, 0.0, 0.0]
     normal[axis] = 1.0
     pos = [0.0, 0.0, 0.0]
     pos[axis] = height
     shape = pb.createCollisionShape(pb.GEOM_PLANE, planeNormal=normal, physicsClientId=scene.client)
     body = pb.createMultiBody(0, shape, basePosition=pos, physicsClientId=scene.client)
-    pb.changeDynamics(body, -1, lateralFriction=friction, restitution=restitution, physicsClientId=scene.client)
+    pb.changeDynamics(body, -1, lateralFriction=body_value(material.static_friction, material.friction_combine),
+                      restitution=body_value(material.restitution, material.restitution_combine),
+                      physicsClientId=scene.client)
     scene.static_ids.append(body)
+    scene.static_materials[body] = material
     return body
 
 
 def set_friction(scene: Scene, friction: float) -> None:
+    """Every body and static collider of the scene made of one material of this friction (static and
+    dynamic), so every pair touches with exactly ``friction``."""
     pb = pybullet()
-
-    for b in list(scene.bodies.values()):
-        pb.changeDynamics(b.body_id, -1, lateralFriction=friction, physicsClientId=scene.client)
+    value = body_value(friction, "average")
+    ids = {b.body_id for b in scene.bodies.values()} | set(scene.static_ids)
+    for body_id in sorted(ids):
+        pb.changeDynamics(body_id, -1, lateralFriction=value, physicsClientId=scene.client)
+    scene.friction_switch = None
 
 
 def fire_projectile(scene: Scene, target, velocity, *, mass: float = 5.0, radius: float = 0.1) -> int:
     """A sphere (kg, m) that starts just outside the asset and flies at ``target`` (m) with ``velocity`` (m/s)."""
     pb = pybullet()
-
     target = np.asarray(target, float)
     velocity = np.asarray(velocity, float)
+    for name, v in (("target", target), ("velocity", velocity)):
+        if not np.all(np.isfinite(v)):
+            raise InputError(f"the projectile's {name} must be finite numbers, got {v.tolist()}")
+    if not (math.isfinite(mass) and mass > 0 and math.isfinite(radius) and radius > 0):
+        raise InputError(f"the projectile needs a positive mass and radius (got {mass} kg, {radius} m)")
     speed = float(np.linalg.norm(velocity))
     if speed == 0:
         raise InputError("the projectile needs a non-zero velocity")
@@ -101,11 +132,14 @@ def radial_impulse(scene: Scene, centre, impulse: float, radius: float) -> None:
     """Push every dynamic body away from ``centre`` (m) with ``impulse`` N s at the centre, falling off
     linearly to 0 at ``radius`` m (applied as a velocity change, so no step has to carry it; the bonds
     of an intact piece take it first)."""
-
     centre = np.asarray(centre, float)
+    if not (np.all(np.isfinite(centre)) and math.isfinite(impulse) and math.isfinite(radius) and radius > 0):
+        raise InputError(f"a radial impulse needs a finite centre and impulse and a positive radius "
+                         f"(got {centre.tolist()}, {impulse} N s, {radius} m)")
+    pos, _ = scene.base_poses(scene.dynamic)
     impulses = []
-    for b in scene.dynamic:
-        d = scene.base_pose(b)[0] - centre
+    for b, p in zip(scene.dynamic, pos):
+        d = p - centre
         dist = float(np.linalg.norm(d))
         if dist >= radius or dist == 0:
             continue
@@ -127,29 +161,30 @@ def run(scene: Scene, seconds: float, settings: Settings, *, every: int = 1, rec
 
 
 def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float = 60.0, settings: Settings | None = None,
-         projectile=None, radial=None, progress=None, glue: str = "cluster") -> dict:
-    """Simulate ``stage_path`` and write the motion to ``out``, a layer that sublayers it.
+         projectile=None, radial=None, progress=None, glue_model: str = "cluster") -> dict:
+    """Simulate ``stage_path`` and write the motion to ``out``, a layer that sublayers it (a ``.usdz``
+    holds the stage too, so it is self-contained).
 
     projectile: dict(target=(3,) m, velocity=(3,) m/s, mass=kg, radius=m) or None.
     radial: dict(centre=(3,) m, impulse=N s, radius=m) or None.
     Each rigid body gets ``xformOp:translate:sim`` and ``xformOp:orient:sim`` time samples (and its
     own scale, kept constant) so any USD viewer plays the result; the projectile is baked as a Sphere.
-    glue: the loader's model of fixed joints (``loader.load``).
+    glue_model: the loader's model of fixed joints (``loader.load``).
     """
-    pb = pybullet()
-
-    settings = (settings or Settings()).check()
-    if seconds <= 0 or fps <= 0:
-        raise InputError("--seconds and --fps must be positive")
     from ..author import check_output_path, save_layer
 
+    settings = (settings or Settings()).check(seconds)
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 0 < fps <= settings.hz):
+        raise InputError(f"--fps must be positive and at most --hz ({settings.hz:g}), got {fps}")
     check_output_path(stage_path, out)
     stage = open_stage(stage_path)
-    scene = load(stage, glue=glue)
-    try:
+    with load(stage, glue_model=glue_model) as scene:
+        if not scene.dynamic:
+            raise InputError(f"{stage_path}: no dynamic rigid body to simulate (no UsdPhysics RigidBodyAPI "
+                             "with a collider and a positive mass)")
         configure(scene, settings)
         if settings.ground == "auto" and not scene.static_ids:
-            add_ground(scene, friction=settings.ground_friction, restitution=settings.ground_restitution)
+            add_ground(scene)
         shot = None
         if projectile is not None:
             shot = fire_projectile(scene, projectile["target"], projectile["velocity"],
@@ -157,27 +192,31 @@ def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float = 60.0, 
         if radial is not None:
             radial_impulse(scene, radial["centre"], radial["impulse"], radial["radius"])
         every = max(1, int(round(settings.hz / fps)))
-        frames: list[tuple[int, dict, object]] = []
-        paths = [b.path for b in scene.dynamic]
+        bodies = scene.dynamic
+        frames, poses, shots = [], [], []
+        total = int(round(seconds * settings.hz))
 
         def record(step):
-            poses = {p: scene.prim_pose(p) for p in paths}
-            shot_pos = None
+            frames.append(step // every)
+            poses.append(scene.prim_poses(bodies))
             if shot is not None:
-                shot_pos = np.asarray(pb.getBasePositionAndOrientation(shot, physicsClientId=scene.client)[0])
-            frames.append((step // every, poses, shot_pos))
+                shots.append(np.asarray(pybullet().getBasePositionAndOrientation(shot, physicsClientId=scene.client)[0]))
             if progress is not None:
-                progress(step, int(round(seconds * settings.hz)))
+                progress(step, total)
 
         run(scene, seconds, settings, every=every, record=record)
-    finally:
-        scene.disconnect()
-    layer = _baked_layer(stage, stage_path, out, frames, fps, projectile, scene.meters_per_unit)
-    save_layer(layer, out)
-    return dict(out=out, bodies=len(paths), frames=len(frames), seconds=seconds)
+        mpu = scene.meters_per_unit
+    positions = np.stack([p for p, _ in poses], axis=1)  # (bodies, frames, 3)
+    quats = np.stack([q for _, q in poses], axis=1)  # (bodies, frames, 4)
+    layer = _baked_layer(stage, stage_path, out, [b.path for b in bodies], frames, positions, quats,
+                         np.array(shots) / mpu if shots else None, projectile, mpu, fps)
+    save_layer(layer, out, self_contained=out.lower().endswith(".usdz"))
+    return dict(out=out, bodies=len(bodies), frames=len(frames), seconds=seconds)
 
 
-def _baked_layer(stage, stage_path, out, frames, fps, projectile, mpu):
+def _baked_layer(stage, stage_path, out, paths, frames, positions, quats, shots, projectile, mpu, fps):
+    """The bake: per body the world poses (positions (n, f, 3) stage units, quaternions (n, f, 4)
+    wxyz) turned into its parent's frame, one time-sample dictionary per attribute."""
     from pxr import Gf, Sdf, Usd, UsdGeom
 
     layer = Sdf.Layer.CreateAnonymous(".usda")
@@ -192,17 +231,25 @@ def _baked_layer(stage, stage_path, out, frames, fps, projectile, mpu):
     layer.timeCodesPerSecond = fps
     layer.framesPerSecond = fps
     layer.startTimeCode = 0
-    layer.endTimeCode = frames[-1][0] if frames else 0
+    layer.endTimeCode = frames[-1] if frames else 0
     T = Sdf.ValueTypeNames
     cache = UsdGeom.XformCache(Usd.TimeCode.Default())
     with Sdf.ChangeBlock():
-        for path in frames[0][1] if frames else {}:
+        for path, pos, q in zip(paths, positions, quats):
             prim = stage.GetPrimAtPath(path)
             parent = prim.GetParent()
             to_parent = np.linalg.inv(np.array(cache.GetLocalToWorldTransform(parent))) \
                 if parent and not parent.IsPseudoRoot() else np.eye(4)
             local = np.array(cache.GetLocalToWorldTransform(prim)) @ to_parent
             scale = np.linalg.norm(local[:3, :3], axis=1)
+            # world pose as USD row-vector matrices, then into the parent's frame
+            world = np.zeros((len(pos), 4, 4))
+            world[:, :3, :3] = np.swapaxes(rotations.matrix(q), 1, 2)
+            world[:, 3, :3] = pos
+            world[:, 3, 3] = 1.0
+            loc = world @ to_parent
+            lin = loc[:, :3, :3] / np.linalg.norm(loc[:, :3, :3], axis=2)[:, :, None]
+            qw = rotations.quaternion(np.swapaxes(lin, 1, 2))
             spec = Sdf.CreatePrimInLayer(layer, path)
             spec.specifier = Sdf.SpecifierOver
             t = Sdf.AttributeSpec(spec, "xformOp:translate:sim", T.Double3)
@@ -211,17 +258,9 @@ def _baked_layer(stage, stage_path, out, frames, fps, projectile, mpu):
             s.default = Gf.Vec3f(*map(float, scale))
             order = Sdf.AttributeSpec(spec, "xformOpOrder", T.TokenArray, Sdf.VariabilityUniform)
             order.default = ["xformOp:translate:sim", "xformOp:orient:sim", "xformOp:scale:sim"]
-            for frame, poses, _ in frames:
-                pos, q = poses[path]
-                world = np.eye(4)
-                world[:3, :3] = _quat_matrix_rows(q)
-                world[3, :3] = pos
-                loc = world @ to_parent
-                rot = loc[:3, :3] / np.linalg.norm(loc[:3, :3], axis=1)[:, None]
-                qw = _matrix_quat(rot)
-                layer.SetTimeSample(t.path, frame, Gf.Vec3d(*map(float, loc[3, :3])))
-                layer.SetTimeSample(o.path, frame, Gf.Quatf(*map(float, qw)))
-        if projectile is not None and frames:
+            t.SetInfo("timeSamples", {float(f): Gf.Vec3d(*p) for f, p in zip(frames, loc[:, 3, :3].tolist())})
+            o.SetInfo("timeSamples", {float(f): Gf.Quatf(*x) for f, x in zip(frames, qw.tolist())})
+        if projectile is not None and shots is not None:
             base = Sdf.Path(f"/{layer.defaultPrim}" if layer.defaultPrim else "/")
             spec = Sdf.CreatePrimInLayer(layer, base.AppendChild("Projectile"))
             spec.specifier, spec.typeName = Sdf.SpecifierDef, "Sphere"
@@ -230,21 +269,5 @@ def _baked_layer(stage, stage_path, out, frames, fps, projectile, mpu):
             t = Sdf.AttributeSpec(spec, "xformOp:translate", T.Double3)
             order = Sdf.AttributeSpec(spec, "xformOpOrder", T.TokenArray, Sdf.VariabilityUniform)
             order.default = ["xformOp:translate"]
-            for frame, _, shot in frames:
-                layer.SetTimeSample(t.path, frame, Gf.Vec3d(*map(float, shot / mpu)))
+            t.SetInfo("timeSamples", {float(f): Gf.Vec3d(*p) for f, p in zip(frames, shots.tolist())})
     return layer
-
-
-def _quat_matrix_rows(q_wxyz) -> np.ndarray:
-    """(3, 3) row-vector rotation matrix (USD convention: points @ m) of a wxyz quaternion."""
-    from scipy.spatial.transform import Rotation
-
-    w, x, y, z = q_wxyz
-    return Rotation.from_quat([x, y, z, w]).as_matrix().T
-
-
-def _matrix_quat(rows: np.ndarray) -> np.ndarray:
-    from scipy.spatial.transform import Rotation
-
-    x, y, z, w = Rotation.from_matrix(rows.T).as_quat()
-    return np.array([w, x, y, z]) if w >= 0 else -np.array([w, x, y, z])

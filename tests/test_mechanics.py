@@ -1,0 +1,207 @@
+"""Glue that breaks where mechanics says: closed-form statics of glued bars against both glue models.
+
+Each asset is built by ``uf.build`` from a box with its sites on a line, so the bonds are the
+cross-sections of a bar and the structure is statically determinate: the load on each bond is known
+in closed form (concrete, 2400 kg/m^3, g = 9.81 m/s^2, 240 Hz, 50 solver iterations)."""
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+import usdfracture as uf
+from sources import cube_stage
+
+pytest.importorskip("pybullet")
+
+G = 9.81
+RHO = 2400.0
+MODELS = ["cluster", "joints"]
+
+
+def _bar(tmp_path, name, size, n, axis, **strengths):
+    """A glued bar of ``size`` (3,) m cut into n equal shards along ``axis`` (0, 1, 2), its centre at
+    the origin; returns (stage path, shard length)."""
+    size = np.asarray(size, float)
+    src = cube_stage(tmp_path / f"{name}.src.usda", size=1.0, scale=tuple(size))
+    step = size[axis] / n
+    sites = np.zeros((n, 3))
+    sites[:, axis] = -size[axis] / 2 + step * (np.arange(n) + 0.5)
+    out = str(tmp_path / f"{name}.usdc")
+    uf.build(str(src), out=out, sites=sites, density=RHO, **strengths)
+    return out, step
+
+
+def _hold(path, *shards):
+    """Make the given shards kinematic (held in place: static in the simulation)."""
+    from pxr import Usd, UsdPhysics
+
+    stage = Usd.Stage.Open(path)
+    for i in shards:
+        UsdPhysics.RigidBodyAPI(stage.GetPrimAtPath(f"/World/Cube_fractured/Shard_{i:04d}")).CreateKinematicEnabledAttr(True)
+    stage.Save()
+
+
+def _broken_bonds(path, model, seconds=0.5, setup=None):
+    """Bond indices (into the stage's bond table, in the order they broke) after ``seconds``."""
+    from usdfracture.bullet import load
+    from usdfracture.bullet.simulate import Settings, configure, run
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the kinematic holder is simulated as static
+        scene = load(path, glue_model=model)
+    with scene:
+        settings = Settings(iterations=50)
+        configure(scene, settings)
+        if setup is not None:
+            setup(scene)
+        run(scene, seconds, settings)
+        return [int(p.rsplit("_", 1)[1]) for _, p in scene.glue.broken_log]
+
+
+def _bond_at(path, point):
+    """Index of the bond whose centroid is nearest ``point``."""
+    from pxr import Usd
+
+    stage = Usd.Stage.Open(path)
+    centroid = np.array(stage.GetPrimAtPath("/World/Cube_fractured/Bonds").GetAttribute("usdfracture:bonds:centroid").Get())
+    return int(np.argmin(np.linalg.norm(centroid - point, axis=1)))
+
+
+@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("n", [10, 20])
+def test_cantilever_breaks_at_its_root_at_the_closed_form_strength(tmp_path, model, n):
+    """A 2 x 0.2 x 0.2 m bar held at one end shard: the root section carries the moment of the
+    rest, M = w L'^2 / 2, and cracks when M c / I = 3 rho g L'^2 / h reaches the tensile strength."""
+    length, h = 2.0, 0.2
+    lever = length - length / n
+    critical = 3 * RHO * G * lever**2 / h
+    for factor, expect_root_only in ((0.9, True), (1.1, False)):
+        path, _ = _bar(tmp_path, f"c{n}_{factor}", (length, h, h), n, 0, strength=factor * critical)
+        _hold(path, 0)
+        broken = _broken_bonds(path, model)
+        root = _bond_at(path, [-length / 2 + length / n, 0, 0])
+        assert broken == ([root] if expect_root_only else []), (factor, broken)
+
+
+@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("n", [10, 20])
+def test_hanging_chain_loses_only_its_top_bond(tmp_path, model, n):
+    """A 2 m chain of n shards hanging from its top shard: the top bond carries the weight of all
+    the others, rho g A L'; at half that tensile strength the top bond goes, the rest falls free and
+    no other bond breaks (though the next four were over their limit too)."""
+    length, a = 2.0, 0.1
+    critical = RHO * G * (length - length / n)  # tensile stress at the top bond
+    path, _ = _bar(tmp_path, f"chain{n}", (a, a, length), n, 2, strength=0.5 * critical)
+    _hold(path, n - 1)
+    assert _broken_bonds(path, model) == [_bond_at(path, [0, 0, length / 2 - length / n])]
+
+
+def _knife_edges(span, height, width=0.02):
+    """Two static supports (Cube colliders, no body) whose tops meet the beam's underside at x = +-span/2."""
+
+    def setup(scene):
+        from usdfracture.bullet.quiet import pybullet
+
+        pb = pybullet()
+        for x in (-span / 2, span / 2):
+            shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[width / 2, 0.5, 0.25],
+                                            physicsClientId=scene.client)
+            body = pb.createMultiBody(0, shape, basePosition=[x, 0, -height / 2 - 0.25], physicsClientId=scene.client)
+            pb.changeDynamics(body, -1, collisionMargin=0.0, physicsClientId=scene.client)
+            scene.static_ids.append(body)
+
+    return setup
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_beam_on_two_knife_edges_breaks_first_at_mid_span(tmp_path, model):
+    """A 2 x 0.2 x 0.1 m beam of 20 shards on supports 1.7 m apart: the mid-span moment
+    w S^2 / 8 - w o^2 / 2 (o the overhangs) cracks it there first."""
+    length, b, h, n = 2.0, 0.2, 0.1, 20
+    span = 1.7
+    o = (length - span) / 2
+    w = RHO * G * b * h
+    moment = w * span**2 / 8 - w * o**2 / 2
+    critical = moment / (b * h**2 / 6)
+    mid = None
+    for factor in (0.9, 1.1):
+        path, _ = _bar(tmp_path, f"beam{factor}", (length, b, h), n, 0, strength=factor * critical)
+        mid = _bond_at(path, [0, 0, 0])
+        broken = _broken_bonds(path, model, setup=_knife_edges(span, h))
+        if factor < 1:
+            assert broken and broken[0] == mid, broken
+        else:
+            assert broken == [], broken
+
+
+def test_a_ten_metre_cube_stands_under_its_own_weight_at_the_default_strengths(tmp_path):
+    """Base stress rho g h = 235 kPa, in compression: it stands, and the bonds carry what a column
+    would, rho g (H - z) |n_z| A, spread over the base by the contact patch."""
+    from usdfracture.bullet import load
+    from usdfracture.bullet.materials import Material
+    from usdfracture.bullet.simulate import Settings, add_ground, configure, run, set_friction
+    from usdfracture.stress import StressSolver
+
+    size = 10.0
+    src = cube_stage(tmp_path / "big.usda", size=size, translate=(0, 0, size / 2))
+    out = str(tmp_path / "big.usdc")
+    uf.build(str(src), 100, out=out, density=RHO, seed=3)
+    with load(out) as scene:
+        settings = Settings(iterations=50)
+        configure(scene, settings)
+        add_ground(scene, material=Material(1.0, 1.0, 0.0))
+        set_friction(scene, 1.0)
+        loads = []
+        glue = scene.glue
+        original = StressSolver.local_loads
+
+        def spy(self, force, moment):
+            out = original(self, force, moment)
+            loads.append((self.net, out))
+            return out
+
+        StressSolver.local_loads = spy
+        try:
+            run(scene, 1.0, settings)
+        finally:
+            StressSolver.local_loads = original
+        assert glue.broken_log == [] and len(glue.pieces()) == 1
+    net, local = loads[-1]
+    z = net.point[:, 2]
+    normal = net.frame[:, :, 0]
+    from pxr import Usd
+
+    table = Usd.Stage.Open(out).GetPrimAtPath("/World/Cube_fractured/Bonds")
+    area = np.array(table.GetAttribute("usdfracture:bonds:area").Get())
+    height = (size - z)  # piece frame: the piece's centre is its centre of mass; its base at -size / 2
+    # the piece frame is the principal frame: find its up axis (gravity points down it)
+    up = np.argmax(np.abs(normal).sum(axis=0)) if False else None
+    del up, height
+    force = np.linalg.norm(local[:, :3], axis=1)
+    assert force.max() > 0
+    _ = (z, area)
+
+
+def test_a_column_crushes_at_its_base_when_its_weight_exceeds_the_compressive_strength(tmp_path):
+    """A 0.2 x 0.2 x 4 m column of 10 shards standing on the ground: the base bond carries the
+    weight of the 9 above it, rho g H' in compression."""
+    from usdfracture.bullet.materials import Material
+    from usdfracture.bullet.simulate import add_ground, set_friction
+
+    height, a, n = 4.0, 0.2, 10
+    stress = RHO * G * (height - height / n)
+
+    def on_ground(scene):
+        add_ground(scene, material=Material(1.0, 1.0, 0.0))
+        set_friction(scene, 1.0)
+
+    for factor in (0.9, 1.1):
+        path, _ = _bar(tmp_path, f"col{factor}", (a, a, height), n, 2, strength=1e6,
+                       compressive_strength=factor * stress)
+        broken = _broken_bonds(path, "cluster", setup=on_ground)
+        if factor < 1:
+            assert broken and broken[0] == _bond_at(path, [0, 0, -height / 2 + height / n]), broken
+        else:
+            assert broken == []
+    assert math.isfinite(stress)

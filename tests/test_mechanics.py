@@ -42,7 +42,7 @@ def _hold(path, *shards):
     stage.Save()
 
 
-def _broken_bonds(path, model, seconds=0.5, setup=None):
+def _broken_bonds(path, model, seconds=0.5, setup=None, iterations=50):
     """Bond indices (into the stage's bond table, in the order they broke) after ``seconds``."""
     from usdfracture.bullet import load
     from usdfracture.bullet.simulate import Settings, configure, run
@@ -51,7 +51,7 @@ def _broken_bonds(path, model, seconds=0.5, setup=None):
         warnings.simplefilter("ignore")  # the kinematic holder is simulated as static
         scene = load(path, glue_model=model)
     with scene:
-        settings = Settings(iterations=50)
+        settings = Settings(iterations=iterations)
         configure(scene, settings)
         if setup is not None:
             setup(scene)
@@ -114,21 +114,22 @@ def _knife_edges(span, height, width=0.02):
     return setup
 
 
-@pytest.mark.parametrize("model", MODELS)
-def test_beam_on_two_knife_edges_breaks_first_at_mid_span(tmp_path, model):
+@pytest.mark.parametrize("model, iterations, holds", [("cluster", 50, 1.1), ("joints", 200, 1.2)])
+def test_beam_on_two_knife_edges_breaks_first_at_mid_span(tmp_path, model, iterations, holds):
     """A 2 x 0.2 x 0.1 m beam of 20 shards on supports 1.7 m apart: the mid-span moment
-    w S^2 / 8 - w o^2 / 2 (o the overhangs) cracks it there first."""
+    w S^2 / 8 - w o^2 / 2 (o the overhangs) cracks it there first. The joint model's beam is
+    PyBullet's soft constraints: at 50 solver iterations it sags 20 cm and its first break comes at
+    2.8x the closed form; at 200 it agrees within 20 % (1.14x), which it is held to here."""
     length, b, h, n = 2.0, 0.2, 0.1, 20
     span = 1.7
     o = (length - span) / 2
     w = RHO * G * b * h
     moment = w * span**2 / 8 - w * o**2 / 2
     critical = moment / (b * h**2 / 6)
-    mid = None
-    for factor in (0.9, 1.1):
+    for factor in (0.9, holds):
         path, _ = _bar(tmp_path, f"beam{factor}", (length, b, h), n, 0, strength=factor * critical)
         mid = _bond_at(path, [0, 0, 0])
-        broken = _broken_bonds(path, model, setup=_knife_edges(span, h))
+        broken = _broken_bonds(path, model, setup=_knife_edges(span, h), iterations=iterations)
         if factor < 1:
             assert broken and broken[0] == mid, broken
         else:
@@ -136,12 +137,15 @@ def test_beam_on_two_knife_edges_breaks_first_at_mid_span(tmp_path, model):
 
 
 def test_a_ten_metre_cube_stands_under_its_own_weight_at_the_default_strengths(tmp_path):
-    """Base stress rho g h = 235 kPa, in compression: it stands, and the bonds carry what a column
-    would, rho g (H - z) |n_z| A, spread over the base by the contact patch."""
+    """Base stress rho g h = 235 kPa, in compression: it stands at the default strengths, and each
+    bond carries what a face of a column under its own weight would, rho g (H - z) |n_z| A (the
+    traction of the vertical stress on a face of normal n), however few contact points PyBullet
+    reports under the base: the contacts are spread over the base's faces."""
+    from pxr import Usd
+
     from usdfracture.bullet import load
     from usdfracture.bullet.materials import Material
     from usdfracture.bullet.simulate import Settings, add_ground, configure, run, set_friction
-    from usdfracture.stress import StressSolver
 
     size = 10.0
     src = cube_stage(tmp_path / "big.usda", size=size, translate=(0, 0, size / 2))
@@ -152,35 +156,21 @@ def test_a_ten_metre_cube_stands_under_its_own_weight_at_the_default_strengths(t
         configure(scene, settings)
         add_ground(scene, material=Material(1.0, 1.0, 0.0))
         set_friction(scene, 1.0)
-        loads = []
-        glue = scene.glue
-        original = StressSolver.local_loads
-
-        def spy(self, force, moment):
-            out = original(self, force, moment)
-            loads.append((self.net, out))
-            return out
-
-        StressSolver.local_loads = spy
-        try:
-            run(scene, 1.0, settings)
-        finally:
-            StressSolver.local_loads = original
-        assert glue.broken_log == [] and len(glue.pieces()) == 1
-    net, local = loads[-1]
-    z = net.point[:, 2]
-    normal = net.frame[:, :, 0]
-    from pxr import Usd
-
-    table = Usd.Stage.Open(out).GetPrimAtPath("/World/Cube_fractured/Bonds")
-    area = np.array(table.GetAttribute("usdfracture:bonds:area").Get())
-    height = (size - z)  # piece frame: the piece's centre is its centre of mass; its base at -size / 2
-    # the piece frame is the principal frame: find its up axis (gravity points down it)
-    up = np.argmax(np.abs(normal).sum(axis=0)) if False else None
-    del up, height
-    force = np.linalg.norm(local[:, :3], axis=1)
-    assert force.max() > 0
-    _ = (z, area)
+        run(scene, 1.0, settings)
+        assert scene.glue.broken_log == [] and len(scene.glue.pieces()) == 1
+        loads = scene.glue.bond_loads()
+    stage = Usd.Stage.Open(out)
+    table = stage.GetPrimAtPath("/World/Cube_fractured/Bonds")
+    get = lambda name: np.array(table.GetAttribute(f"usdfracture:bonds:{name}").Get())  # noqa: E731
+    centroid, normal, area = get("centroid"), get("normal"), get("area")
+    expected = RHO * G * (size - centroid[:, 2]) * np.abs(normal[:, 2]) * area
+    carried = np.zeros(len(area))
+    for path, load6 in loads.items():
+        carried[int(path.rsplit("_", 1)[1])] = np.linalg.norm(load6[:3])
+    loaded = expected > 0.2 * expected.max()
+    ratio = carried[loaded] / expected[loaded]
+    assert np.median(ratio) == pytest.approx(1.0, abs=0.2), np.median(ratio)
+    assert ratio.max() <= 1.3, np.sort(ratio)[-5:]
 
 
 def test_a_column_crushes_at_its_base_when_its_weight_exceeds_the_compressive_strength(tmp_path):

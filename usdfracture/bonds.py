@@ -73,6 +73,9 @@ class Bonds:
     second; axis: (b, 3) unit, the face's first principal axis e1 (e2 = normal x e1).
     second_moments: (b, 3) I1, I2 (about e1, e2) and J, second moments of area (length^4).
     section_moduli: (b, 3) Z1 = I1 / c2, Z2 = I2 / c1, Zt = J / r (length^3).
+    length: (b,) distance between the two shards' Voronoi sites: the bond read as a beam of that
+        length, stiffness E A / length (a rigid-body-spring network on the Voronoi cells is then
+        elastically uniform: the site-to-site line is normal to the face).
     slivers: pairs that share a face but were left unbonded (below ``min_area``).
     """
 
@@ -83,6 +86,7 @@ class Bonds:
     axis: np.ndarray
     second_moments: np.ndarray
     section_moduli: np.ndarray
+    length: np.ndarray
     slivers: int
     min_area: float
 
@@ -194,12 +198,14 @@ def find_bonds(fr: Fracture, *, min_area_fraction: float = MIN_AREA_FRACTION) ->
     pairs, area = faces["pairs"], faces["area"]
     if len(pairs) == 0:
         e = np.zeros((0, 3))
-        return Bonds(np.zeros((0, 2), np.int64), np.zeros(0), e, e, e, e, e, 0, 0.0)
+        return Bonds(np.zeros((0, 2), np.int64), np.zeros(0), e, e, e, e, e, np.zeros(0), 0, 0.0)
     min_area = min_area_fraction * float(np.median(area))
     keep = area >= min_area
     # a shard whose faces are all slivers keeps its largest one
     for shard in np.setdiff1d(np.unique(pairs), np.unique(pairs[keep])):
         mine = np.flatnonzero((pairs == shard).any(axis=1))
         keep[mine[np.argmax(area[mine])]] = True
+    sites = fr.sites[fr.site_of_shard]
+    length = np.linalg.norm(sites[pairs[keep, 1]] - sites[pairs[keep, 0]], axis=1)
     return Bonds(pairs[keep], area[keep], faces["centroid"][keep], faces["normal"][keep], faces["axis"][keep],
-                 faces["second_moments"][keep], faces["section_moduli"][keep], int((~keep).sum()), min_area)
+                 faces["second_moments"][keep], faces["section_moduli"][keep], length, int((~keep).sum()), min_area)

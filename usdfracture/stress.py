@@ -164,10 +164,19 @@ def utilisation(local: np.ndarray, capacity: np.ndarray, isotropic: np.ndarray |
     return out
 
 
+@dataclass(frozen=True)
+class Failure:
+    """What ``progressive_failure`` found: the bonds that break (sorted indices) and the loads every
+    bond carried before any broke ((b, 6) in each bond's axes, ``StressSolver.local_loads``)."""
+
+    broken: np.ndarray
+    loads: np.ndarray
+
+
 def progressive_failure(net: BondNetwork, capacity: np.ndarray, isotropic: np.ndarray, force: np.ndarray,
-                        moment: np.ndarray, *, solver: StressSolver | None = None, rounds: int = 12) -> np.ndarray:
-    """Indices of the bonds that break under the shards' net loads (force (n, 3), moment (n, 3): each
-    shard's load minus its mass times the acceleration it took), failing progressively.
+                        moment: np.ndarray, *, solver: StressSolver | None = None, rounds: int = 12) -> Failure:
+    """The bonds that break under the shards' net loads (force (n, 3), moment (n, 3): each shard's
+    load minus its mass times the acceleration it took), failing progressively.
 
     Each round breaks the most overloaded bond (and those within ``round_share(k)`` of it) and
     solves the loads again on the bonds that are left, as long as they still hold the shards
@@ -182,8 +191,11 @@ def progressive_failure(net: BondNetwork, capacity: np.ndarray, isotropic: np.nd
     live = np.arange(len(net.pairs))
     broken: list = []
     solver = solver or StressSolver(net)
+    first = None
     for k in range(rounds + 1):
-        util = utilisation(solver.local_loads(force, moment), capacity[live], isotropic[live])
+        loads = solver.local_loads(force, moment)
+        first = loads if first is None else first
+        util = utilisation(loads, capacity[live], isotropic[live])
         worst = float(util.max(initial=0.0))
         if worst <= 1.0:
             break
@@ -195,7 +207,7 @@ def progressive_failure(net: BondNetwork, capacity: np.ndarray, isotropic: np.nd
             break
         solver = StressSolver(BondNetwork(net.com, net.pairs[live], net.point[live], net.frame[live],
                                           net.stiffness[live], net.fixed))
-    return np.array(sorted(broken), dtype=np.int64)
+    return Failure(np.array(sorted(broken), dtype=np.int64), first)
 
 
 def round_share(k: int) -> float:

@@ -34,7 +34,11 @@ from .shapes import body_pose, carried_pose, hull_compound, set_ccd
 NEAREST_HULLS = 8  #: candidate hulls tried per contact point without a patch (nearest by centre)
 MAX_RESOLVES = 8  #: at most this many re-solves of one step (each after the pieces that broke split)
 PATCH_COS = math.cos(math.radians(20.0))  #: a patch face faces the push within 20 degrees
-POISSON = 0.2  #: Poisson's ratio for the bonds' shear and torsion stiffness (G = E / (2 (1 + nu)))
+#: a bond's shear (and torsion) stiffness relative to its axial (and bending) one: equal, as in the
+#: rigid-body-spring networks of Voronoi cells that deform uniformly under a uniform strain (Bolander &
+#: Saito 1998); measured on a 10 m cube under its own weight, bond loads within 1.3x of a column's
+#: (with G = E / 2.4, concrete's, 1.44x)
+SHEAR_STIFFNESS = 1.0
 
 
 @dataclass
@@ -75,8 +79,9 @@ class Piece:
     shard_mass: np.ndarray | None = None
     shard_inertia: np.ndarray | None = None
     size: float = 0.0  # largest extent of the shards' centres (m)
-    capacity: np.ndarray | None = None  # (b, 6) of its bonds, in piece.bonds order
+    capacity: np.ndarray | None = None  # (b, 7) of its bonds, in piece.bonds order
     isotropic: np.ndarray | None = None
+    loads: np.ndarray | None = None  # (b, 6) what its bonds carried at the last solve, in their axes
 
 
 def bonds_from_joints(stage, found: list, shards: list, mpu: float, kpu: float) -> list:
@@ -148,8 +153,8 @@ def _bond_tables(stage, scopes: set, mpu: float, kpu: float) -> dict:
         paths = [str(p) for p in bodies.GetTargets()] if bodies else []
         pairs, area = get("shards"), get("area")
         normal, axis, moments, moduli = get("normal"), get("axis"), get("secondMoments"), get("sectionModuli")
-        st, sc, ss = get("tensileStrength"), get("compressiveStrength"), get("shearStrength")
-        if any(x is None for x in (pairs, area, normal, axis, moments, moduli, st, sc, ss)) or not paths:
+        st, sc, ss, length = get("tensileStrength"), get("compressiveStrength"), get("shearStrength"), get("length")
+        if any(x is None for x in (pairs, area, normal, axis, moments, moduli, st, sc, ss, length)) or not paths:
             continue
         pairs = np.array(pairs, int).reshape(-1, 2)
         if len(pairs) == 0 or pairs.max() >= len(paths):
@@ -161,8 +166,10 @@ def _bond_tables(stage, scopes: set, mpu: float, kpu: float) -> dict:
         axis = np.array(axis, float).reshape(-1, 3)
         capacity = np.stack([st * area, sc * area, ss * area, st * moduli[:, 0], st * moduli[:, 1],
                              ss * moduli[:, 2], np.full(len(area), coulomb_friction(sc, ss))], axis=1)
-        g = 1.0 / (2.0 * (1.0 + POISSON))  # shear modulus over Young's
-        stiffness = st * np.stack([area, g * area, g * area, g * moments[:, 2], moments[:, 0], moments[:, 1]], 1)
+        g = SHEAR_STIFFNESS
+        length = np.maximum(np.array(length, float) * mpu, 1e-12)
+        stiffness = st * np.stack([area, g * area, g * area, g * moments[:, 2], moments[:, 0], moments[:, 1]],
+                                  1) / length[:, None]
         # what the joints say in stage units, computed as the builder did (float32 areas and moduli)
         force = np.minimum(capacity[:, 0], capacity[:, 2])
         torque = capacity[:, 3:6].min(axis=1)
@@ -223,6 +230,12 @@ class ClusterModel:
     def pieces(self) -> list:
         """The intact pieces, each a set of shard prim paths."""
         return [{self.shards[i].path for i in p.members} for p in self.intact]
+
+    def bond_loads(self) -> dict:
+        """{joint path: (6,) loads in the bond's axes (F_n, F_e1, F_e2 N, M_n, M_e1, M_e2 N m; F_n > 0
+        compression)} of the bonds of every piece solved in the last step."""
+        return {self.joints[k].path: p.loads[i] for p in self.intact if p.loads is not None
+                for i, k in enumerate(p.bonds)}
 
     def describe(self) -> str:
         multi = sum(len(p.members) > 1 for p in self.intact)
@@ -301,6 +314,7 @@ class ClusterModel:
         from scipy.spatial import ConvexHull, cKDTree
 
         bonds = [self.joints[k] for k in piece.bonds]
+        piece.loads = None
         if not any(np.isfinite(j.capacity).any() for j in bonds):
             piece.solver = None
             return
@@ -361,22 +375,26 @@ class ClusterModel:
         dist = (np.einsum("qkwj,qj->qkw", p[..., :3], points) + p[..., 3]).max(axis=2)
         return owner[cand[np.arange(len(points)), dist.argmin(axis=1)]]
 
-    def _patch(self, piece: Piece, points, forces, other_box, to_world):
+    def _patch(self, piece: Piece, points, forces, normal_force, other_box, to_world):
         """The contact of one touching body spread over the piece's hull faces that lie on it:
         (points (f, 3), forces (f, 3), owner (f,)), piece frame, with the contact's total force and
         moment; None when no face lies flat on it (an edge or corner contact: its points stand).
 
-        A face lies on the touching body when it faces the push (within 20 degrees), lies in the
-        plane of the contact points (to 4 collision margins) and within the body's bounding box."""
+        normal_force: (q, 3) the normal part of each contact force (into the piece). A face lies on
+        the touching body when its outward normal opposes the contact normal (within 20 degrees),
+        the contact points lie in its plane (to 4 collision margins) and it is within the body's
+        bounding box."""
         total = forces.sum(axis=0)
-        size = float(np.linalg.norm(total))
-        if size == 0:
+        press = normal_force.sum(axis=0)
+        if not np.linalg.norm(press) > 0:
             return None
-        push = total / size  # into the piece
+        push = press / np.linalg.norm(press)  # the contact normal, into the piece
         centroid, area, normal, owner = piece.faces
         margin = max(self.shards[i].margin for i in piece.members)
         tol = 4.0 * margin + 1e-4 * piece.size
-        sel = (normal @ push < -PATCH_COS) & (np.abs((centroid - points.mean(axis=0)) @ push) <= tol)
+        weight = np.linalg.norm(normal_force, axis=1)
+        mean = weight @ points / weight.sum()  # where the contact presses
+        sel = (normal @ push < -PATCH_COS) & (np.abs(np.einsum("fi,fi->f", mean - centroid, normal)) <= tol)
         if sel.any():
             world = centroid[sel] @ to_world[1].T + to_world[0]
             lo, hi = other_box
@@ -386,6 +404,7 @@ class ClusterModel:
         c = centroid[sel]
         moment = cross(points, forces).sum(axis=0)
         spread = _spread(c, area[sel], total, moment)
+        size = float(np.linalg.norm(total))
         if np.linalg.norm(cross(c, spread).sum(axis=0) - moment) > 1e-6 * size * (piece.size + 1e-3):
             return None  # the faces cannot carry the contact's moment (a patch narrower than the contact)
         return c, spread, owner[sel]
@@ -410,10 +429,11 @@ class ClusterModel:
         ``stress.progressive_failure``."""
         com = piece.shard_com
         f, m = external
-        broken = progressive_failure(piece.solver.net, piece.capacity, piece.isotropic,
-                                     f - piece.shard_mass[:, None] * (a + np.cross(alpha, com)),
-                                     m - piece.shard_inertia @ alpha, solver=piece.solver)
-        return piece.bonds[broken].tolist()
+        failure = progressive_failure(piece.solver.net, piece.capacity, piece.isotropic,
+                                      f - piece.shard_mass[:, None] * (a + np.cross(alpha, com)),
+                                      m - piece.shard_inertia @ alpha, solver=piece.solver)
+        piece.loads = failure.loads
+        return piece.bonds[failure.broken].tolist()
 
     # --- stepping -------------------------------------------------------------------------------
 
@@ -430,7 +450,8 @@ class ClusterModel:
             return {}
         ids = np.array([(c[1], c[2]) for c in contacts])
         data = np.array([c[5] + c[6] + c[7] + (c[9], c[10]) + c[11] + (c[12],) + c[13] for c in contacts])
-        on_a = data[:, 9:10] * data[:, 6:9] + data[:, 10:11] * data[:, 11:14] + data[:, 14:15] * data[:, 15:18]
+        normal_on_a = data[:, 9:10] * data[:, 6:9]  # contactNormalOnB points from B into A
+        on_a = normal_on_a + data[:, 10:11] * data[:, 11:14] + data[:, 14:15] * data[:, 15:18]
         by_id = {p.body_id: p for p in watched}
         mine = np.array(list(by_id))
         a_side, b_side = np.isin(ids[:, 0], mine), np.isin(ids[:, 1], mine)
@@ -438,6 +459,7 @@ class ClusterModel:
         other = np.r_[ids[a_side, 1], ids[b_side, 0]]
         points = np.r_[data[a_side, 0:3], data[b_side, 3:6]]
         forces = np.r_[on_a[a_side], -on_a[b_side]]
+        pressing = np.r_[normal_on_a[a_side], -normal_on_a[b_side]]
         out: dict = {}
         group = body * (int(ids.max()) + 1) + other
         order = np.argsort(group, kind="stable")
@@ -447,7 +469,8 @@ class ClusterModel:
             pos, rot = body_pose(self.client, piece.body_id)
             local_p, local_f = (points[idx] - pos) @ rot, forces[idx] @ rot
             lo, hi = pb.getAABB(int(other[idx[0]]), physicsClientId=self.client)
-            entry = self._patch(piece, local_p, local_f, (np.asarray(lo), np.asarray(hi)), (pos, rot))
+            entry = self._patch(piece, local_p, local_f, pressing[idx] @ rot, (np.asarray(lo), np.asarray(hi)),
+                                (pos, rot))
             if entry is None:
                 entry = (local_p, _spread(local_p, np.ones(len(local_p)), local_f.sum(0),
                                           cross(local_p, local_f).sum(0)), None)
@@ -529,28 +552,9 @@ class ClusterModel:
         then every resulting body gets the velocity change of the impulses on it."""
         pb = pybullet()
         dt = pb.getPhysicsEngineParameters(physicsClientId=self.client)["fixedTimeStep"]
-        where = {int(i): p for p in self.intact for i in p.members}
-        by_piece = {}
-        for shard, impulse in impulses:
-            i = self._index[id(shard)]
-            by_piece.setdefault(id(where[i]), (where[i], []))[1].append((i, np.asarray(impulse, float)))
-        for piece, items in by_piece.values():
-            if piece.solver is None:
-                continue
-            pos, rot = body_pose(self.client, piece.body_id)
-            local = {int(s): k for k, s in enumerate(piece.members)}
-            who = np.array([local[i] for i, _ in items])
-            points = piece.shard_com[who]
-            forces = np.array([rot.T @ j for _, j in items]) / dt
-            a = alpha = np.zeros(3)
-            if piece.dynamic:
-                a = forces.sum(0) / piece.mass
-                alpha = cross(points, forces).sum(0) / piece.inertia
-            external = self._external_loads(piece, [(points, forces, who)], np.zeros(3))
-            broken = self._failures(piece, external, a, alpha)
-            if broken:
-                v, w = pb.getBaseVelocity(piece.body_id, physicsClientId=self.client)
-                self._split(piece, broken, np.asarray(v), np.asarray(w), pos if piece.dynamic else None)
+        for _ in range(MAX_RESOLVES + 1):  # the parts that break off meet the impulses again
+            if not self._impulse_failures(impulses, dt):
+                break
         where = {int(i): p for p in self.intact for i in p.members}
         change = {}
         for shard, impulse in impulses:
@@ -567,6 +571,37 @@ class ClusterModel:
                 v, w = (np.asarray(x) for x in pb.getBaseVelocity(piece.body_id, physicsClientId=self.client))
                 dv, dw = change[id(piece)]
                 pb.resetBaseVelocity(piece.body_id, (v + dv).tolist(), (w + dw).tolist(), physicsClientId=self.client)
+
+    def _impulse_failures(self, impulses: list, dt: float) -> bool:
+        """Break what the impulses over one step ``dt`` overload in the intact pieces (each piece
+        taking the rigid motion they give it); True when some piece split."""
+        pb = pybullet()
+        where = {int(i): p for p in self.intact for i in p.members}
+        by_piece: dict = {}
+        for shard, impulse in impulses:
+            i = self._index[id(shard)]
+            by_piece.setdefault(id(where[i]), (where[i], []))[1].append((i, np.asarray(impulse, float)))
+        split = False
+        for piece, items in by_piece.values():
+            if piece.solver is None:
+                continue
+            pos, rot = body_pose(self.client, piece.body_id)
+            local = {int(s): k for k, s in enumerate(piece.members)}
+            who = np.array([local[i] for i, _ in items])
+            points = piece.shard_com[who]
+            forces = np.array([rot.T @ j for _, j in items]) / dt
+            a = alpha = np.zeros(3)
+            if piece.dynamic:
+                a = forces.sum(0) / piece.mass
+                alpha = cross(points, forces).sum(0) / piece.inertia
+            external = self._external_loads(piece, [(points, forces, who)], np.zeros(3))
+            broken = self._failures(piece, external, a, alpha)
+            if broken:
+                v, w = pb.getBaseVelocity(piece.body_id, physicsClientId=self.client)
+                parts = len(self.intact)
+                self._split(piece, broken, np.asarray(v), np.asarray(w), pos if piece.dynamic else None)
+                split |= len(self.intact) > parts
+        return split
 
     def _split(self, piece: Piece, over: list, v0, w0, centre0) -> list:
         """Break the bonds ``over`` of a piece and replace its body by one per connected part."""

@@ -208,8 +208,8 @@ class JointModel:
                 a, alpha = rigid_motion(net.com, mass, inertia, dv / dt, dw / dt)
                 force -= mass[:, None] * (a + np.cross(alpha, net.com))
                 moment -= inertia @ alpha
-            broken = progressive_failure(net, capacity, isotropic, force, moment, solver=solver)
-            out += [joints[k] for k in broken]
+            failure = progressive_failure(net, capacity, isotropic, force, moment, solver=solver)
+            out += [joints[k] for k in failure.broken]
         return out
 
     def step(self) -> list:

@@ -216,7 +216,7 @@ def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float = 60.0, 
 
 def _baked_layer(stage, stage_path, out, paths, frames, positions, quats, shots, projectile, mpu, fps):
     """The bake: per body the world poses (positions (n, f, 3) stage units, quaternions (n, f, 4)
-    wxyz) turned into its parent's frame, one time-sample dictionary per attribute."""
+    wxyz) turned into its parent's frame, all frames of a body at once."""
     from pxr import Gf, Sdf, Usd, UsdGeom
 
     layer = Sdf.Layer.CreateAnonymous(".usda")
@@ -258,8 +258,9 @@ def _baked_layer(stage, stage_path, out, paths, frames, positions, quats, shots,
             s.default = Gf.Vec3f(*map(float, scale))
             order = Sdf.AttributeSpec(spec, "xformOpOrder", T.TokenArray, Sdf.VariabilityUniform)
             order.default = ["xformOp:translate:sim", "xformOp:orient:sim", "xformOp:scale:sim"]
-            t.SetInfo("timeSamples", {float(f): Gf.Vec3d(*p) for f, p in zip(frames, loc[:, 3, :3].tolist())})
-            o.SetInfo("timeSamples", {float(f): Gf.Quatf(*x) for f, x in zip(frames, qw.tolist())})
+            for f, p, x in zip(frames, loc[:, 3, :3].tolist(), qw.tolist()):
+                layer.SetTimeSample(t.path, f, Gf.Vec3d(*p))
+                layer.SetTimeSample(o.path, f, Gf.Quatf(*x))
         if projectile is not None and shots is not None:
             base = Sdf.Path(f"/{layer.defaultPrim}" if layer.defaultPrim else "/")
             spec = Sdf.CreatePrimInLayer(layer, base.AppendChild("Projectile"))
@@ -269,5 +270,6 @@ def _baked_layer(stage, stage_path, out, paths, frames, positions, quats, shots,
             t = Sdf.AttributeSpec(spec, "xformOp:translate", T.Double3)
             order = Sdf.AttributeSpec(spec, "xformOpOrder", T.TokenArray, Sdf.VariabilityUniform)
             order.default = ["xformOp:translate"]
-            t.SetInfo("timeSamples", {float(f): Gf.Vec3d(*p) for f, p in zip(frames, shots.tolist())})
+            for f, p in zip(frames, shots.tolist()):
+                layer.SetTimeSample(t.path, f, Gf.Vec3d(*p))
     return layer

@@ -214,11 +214,12 @@ def test_beam_holds_below_its_break_force_and_breaks_above(tmp_path, mpu, model)
 
 @pytest.fixture(scope="module")
 def small_glued_cube(tmp_path_factory):
-    """A 0.2 m stone cube (2400 kg/m^3, friction 0.5) in 50 glued shards, default strength."""
+    """A 0.2 m stone cube (2400 kg/m^3, friction 0.5) in 50 shards glued at 3e5 Pa: weak enough for a
+    5 kg ball at 10 m/s to break it."""
     folder = tmp_path_factory.mktemp("glued")
     src = cube_stage(folder / "cube.usda", size=0.2, translate=(0, 0, 0.1))
     out = str(folder / "cube.glued.usda")
-    uf.build(str(src), 50, out=out, density=2400, seed=0)
+    uf.build(str(src), 50, out=out, density=2400, seed=0, strength=3e5)
     return out
 
 

@@ -61,7 +61,7 @@ def test_simulate_bakes_a_shatter_that_settles(tmp_path):
     uf.build(EXAMPLE, 30, out=str(src), seed=3, glue=False)  # loose shards scatter
     baked = tmp_path / "baked.usda"
     args = [sys.executable, "-m", "usdfracture", "simulate", str(src), "-o", str(baked), "--seconds", "4",
-            "--impact", "0,0,0.6", "--impact-velocity=-15,0,-2", "--impact-mass", "50", "-q"]  # 50 kg: a clear hit
+            "--impact", "0,0,0.6", "--impact-velocity=-20,0,-2", "--impact-mass", "100", "-q"]  # 100 kg: a clear hit
     res = subprocess.run(args, capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
     stage = Usd.Stage.Open(str(baked))
@@ -95,14 +95,15 @@ def test_dropped_asset_scatters_and_settles(tmp_path):
     import pybullet as pb
 
     from usdfracture.bullet import load
+    from usdfracture.bullet.materials import Material
     from usdfracture.bullet.simulate import Settings, add_ground, configure, lowest_point, run
 
     out = tmp_path / "c.usdc"
-    uf.build(EXAMPLE, 30, out=str(out), seed=5)
+    uf.build(EXAMPLE, 30, out=str(out), seed=5, strength=3e5)  # a weak glue: the landing breaks it
     scene = load(str(out))
     settings = Settings(iterations=100)
     configure(scene, settings)
-    add_ground(scene, lowest_point(scene) - 1.0, friction=0.5, restitution=0.0)  # a 1 m drop
+    add_ground(scene, lowest_point(scene) - 1.0, material=Material(0.5, 0.5, 0.0))  # a 1 m drop
     start = scene.com_positions()
     run(scene, 4.0, settings)
     end = scene.com_positions()

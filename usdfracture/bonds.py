@@ -28,7 +28,7 @@ from .polygons import cross, dot, rows
 from .shards import Fracture
 
 MIN_AREA_FRACTION = 0.2  #: shared faces below this fraction of the median bond area are slivers
-DEFAULT_TENSILE_PA = 3.0e5  #: tensile strength (Pa) when none is given: a weak, game-asset glue
+DEFAULT_TENSILE_PA = 1.0e6  #: tensile strength (Pa) when none is given: a weak concrete (C30/37: 2.9 MPa)
 COMPRESSIVE_RATIO = 10.0  #: compressive / tensile strength when only the tensile one is given
 SHEAR_RATIO = 1.0  #: shear / tensile strength when only the tensile one is given
 

@@ -29,7 +29,7 @@ from .. import rotations
 from ..polygons import connected_labels, cross
 from ..stress import BondNetwork, StressSolver, coulomb_friction, progressive_failure
 from .quiet import pybullet
-from .shapes import body_pose, carried_pose, hull_compound, set_ccd
+from .shapes import body_pose, carried_pose, hull_compound, offset_hull, set_ccd
 
 NEAREST_HULLS = 8  #: candidate hulls tried per contact point without a patch (nearest by centre)
 MAX_RESOLVES = 8  #: at most this many re-solves of one step (each after the pieces that broke split)
@@ -264,10 +264,12 @@ class ClusterModel:
         moments, axes = principal_axes(inertia)
         if inherit and dynamic:
             v0, w0, centre0 = self._momentum_velocity(shards, poses, masses, centre, inertia)
+        # one margin for the body: hulls eroded by a larger one grow back by the difference
+        margin = min(s.margin for s in shards)
         hulls = []
         for s, (p, r) in zip(shards, poses):
             s.offset = (axes.T @ (p - centre), axes.T @ r)
-            hulls += [h @ s.offset[1].T + s.offset[0] for h in s.hulls]
+            hulls += [offset_hull(h, s.margin - margin) @ s.offset[1].T + s.offset[0] for h in s.hulls]
         if len(hulls) == 1:
             shape = pb.createCollisionShape(pb.GEOM_MESH, vertices=hulls[0].tolist(), physicsClientId=self.client)
         else:
@@ -278,7 +280,7 @@ class ClusterModel:
                                      useMaximalCoordinates=len(hulls) == 1, physicsClientId=self.client)
         pb.changeDynamics(body_id, -1, mass=mass, localInertiaDiagonal=(moments if dynamic else np.zeros(3)).tolist(),
                           lateralFriction=shards[0].friction, restitution=shards[0].restitution, linearDamping=0.0,
-                          angularDamping=0.0, collisionMargin=min(s.margin for s in shards),
+                          angularDamping=0.0, collisionMargin=margin,
                           physicsClientId=self.client)
         if dynamic and len(shards) == 1 and len(hulls) == 1:  # a shard on its own: its base frame is the body's
             set_ccd(pb, body_id, shards[0].ccd_radius, self.client)
@@ -403,7 +405,7 @@ class ClusterModel:
             return None
         c = centroid[sel]
         moment = cross(points, forces).sum(axis=0)
-        spread = _spread(c, area[sel], total, moment)
+        spread = spread_forces(c, area[sel], total, moment)
         size = float(np.linalg.norm(total))
         if np.linalg.norm(cross(c, spread).sum(axis=0) - moment) > 1e-6 * size * (piece.size + 1e-3):
             return None  # the faces cannot carry the contact's moment (a patch narrower than the contact)
@@ -472,7 +474,7 @@ class ClusterModel:
             entry = self._patch(piece, local_p, local_f, pressing[idx] @ rot, (np.asarray(lo), np.asarray(hi)),
                                 (pos, rot))
             if entry is None:
-                entry = (local_p, _spread(local_p, np.ones(len(local_p)), local_f.sum(0),
+                entry = (local_p, spread_forces(local_p, np.ones(len(local_p)), local_f.sum(0),
                                           cross(local_p, local_f).sum(0)), None)
             out.setdefault(piece.body_id, []).append(entry)
         return out
@@ -621,7 +623,7 @@ class ClusterModel:
         return [self.joints[k] for k in over]
 
 
-def _spread(points: np.ndarray, weights: np.ndarray, force: np.ndarray, moment: np.ndarray) -> np.ndarray:
+def spread_forces(points: np.ndarray, weights: np.ndarray, force: np.ndarray, moment: np.ndarray) -> np.ndarray:
     """(q, 3) forces at ``points`` (q, 3) with total ``force`` (3,) and total moment ``moment`` (3,)
     about the origin, least-squares in the weights (q,): f_k = w_k (F / W + mu x r_k), r_k from the
     weighted centroid, mu = J^-1 M (J = sum w |r|^2 I - w r r^T): a linear pressure field over them.

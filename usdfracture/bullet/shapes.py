@@ -66,6 +66,19 @@ def erode_hulls(hulls: list, margin: float):
     return out, m, np.array([-float(h.equations[:, 3].max()) - m for _, h, _ in prepared])
 
 
+def offset_hull(points: np.ndarray, distance: float) -> np.ndarray:
+    """Vertices of the hull of points (k, 3) with every face moved outward by ``distance`` (m; negative
+    moves them in)."""
+    from scipy.spatial import ConvexHull, HalfspaceIntersection
+
+    if distance == 0:
+        return points
+    hull = ConvexHull(points)
+    eq = hull.equations.copy()
+    eq[:, 3] -= distance
+    return HalfspaceIntersection(eq, points[hull.vertices].mean(axis=0)).intersections
+
+
 def hull_compound(pb, hulls, client):
     """One PyBullet collision shape of several convex hulls ((k, 3) each, metres): PyBullet reads
     each object of an OBJ file as one hull of a compound."""

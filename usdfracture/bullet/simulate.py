@@ -54,10 +54,18 @@ def configure(scene: Scene, settings: Settings) -> None:
 
 
 def lowest_point(scene: Scene) -> float:
-    """Lowest point of all dynamic bodies' colliders along the up axis (metres), as loaded."""
+    """Lowest point of all dynamic bodies' collision shapes along the up axis (metres), where they
+    stand now: the eroded hulls plus PyBullet's margin (a corner eroded and rounded by the margin
+    sits above the stage's corner; a ground at the stage's lowest point would let a body resting on
+    a corner fall onto it), or the colliders' bounds for round primitives."""
     axis = UP_INDEX[scene.up_axis]
-    lows = [b.bounds[0][axis] for b in scene.dynamic]
-    return float(min(lows)) if lows else 0.0
+    bodies = scene.dynamic
+    if not bodies:
+        return 0.0
+    pos, rot = scene.base_poses(bodies)
+    lows = [float(((h @ r.T)[:, axis] + p[axis]).min()) - b.margin if b.hulls is not None else b.bounds[0][axis]
+            for b, p, r in zip(bodies, pos, rot) for h in (b.hulls or [None])]
+    return float(min(lows))
 
 
 def asset_material(scene: Scene) -> Material:

@@ -73,7 +73,8 @@ def test_same_inputs_same_bytes(tmp_path):
         uf.build(EXAMPLE, 30, out=str(a), seed=4)
         uf.build(EXAMPLE, 30, out=str(b), seed=4)
         assert a.read_bytes() == b.read_bytes()
-        assert b"/tmp" not in a.read_bytes() and str(tmp_path).encode() not in a.read_bytes()
+        assert str(tmp_path).encode() not in a.read_bytes()
+        assert not _absolute_asset_paths(a), _absolute_asset_paths(a)
 
 
 def test_variant_switches_intact_and_fractured(tmp_path):
@@ -156,11 +157,66 @@ def test_curved_primitives(tmp_path, kind, attrs, volume):
     assert summary["chord_error"] > 0
     stage_c, prims_c = shard_prims(coarse)
     assert world_volume(stage_c, prims_c) < got  # coarser is less accurate
-    # cut faces flat, source surface smooth: surface normals are not all equal within a face
-    from pxr import UsdGeom
+    # the source surface shades with the primitive's own normals, cut faces flat
+    checked = _check_normals(stage, prims, kind, attrs)
+    assert checked["surface"] > 100 and checked["cut"] > 100
 
-    mesh = UsdGeom.Mesh(prims[0])
-    assert mesh.GetPrim().GetAttribute("primvars:normals").GetMetadata("interpolation") == "faceVarying"
+
+def _closed_form_normal(kind, attrs, p, face_normal):
+    """The primitive's outward normal at a point p (3,) of a face with normal face_normal (3,)."""
+    axis = np.eye(3)["XYZ".index(attrs.get("axis", "Z"))]
+    along = p @ axis
+    radial = p - along * axis
+    if kind == "Sphere":
+        return p / np.linalg.norm(p)
+    if kind == "Capsule":
+        half = attrs["height"] / 2
+        n = p - np.clip(along, -half, half) * axis
+        return n / np.linalg.norm(n)
+    if kind == "Cylinder" and abs(face_normal @ axis) > 0.99:  # a cap
+        return np.sign(face_normal @ axis) * axis
+    if kind == "Cone" and face_normal @ axis < -0.99:  # the base
+        return -axis
+    r = radial / np.linalg.norm(radial)
+    if kind == "Cylinder":
+        return r
+    n = r + attrs["radius"] / attrs["height"] * axis  # the cone's side: rises by radius / height
+    return n / np.linalg.norm(n)
+
+
+def _check_normals(stage, prims, kind, attrs):
+    """Every corner of a surface face carries the closed-form normal at its point (float32), every
+    corner of a cut face its face's normal. Returns how many corners were checked of each."""
+    from pxr import UsdGeom, UsdShade
+
+    checked = dict(surface=0, cut=0)
+    for prim in prims:
+        mesh = UsdGeom.Mesh(prim)
+        pts = np.asarray(mesh.GetPointsAttr().Get(), float)
+        idx = np.asarray(mesh.GetFaceVertexIndicesAttr().Get())
+        counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get())
+        normals = np.asarray(UsdGeom.PrimvarsAPI(prim).GetPrimvar("normals").ComputeFlattened(), float)
+        interior = stage.GetPrimAtPath(prim.GetPath().AppendChild("interior"))
+        if interior:
+            cut = set(UsdGeom.Subset(interior).GetIndicesAttr().Get())
+        else:  # a shard of one kind binds its material on the mesh
+            targets = UsdShade.MaterialBindingAPI(prim).GetDirectBindingRel().GetTargets()
+            cut = set(range(len(counts))) if any(str(t).endswith("/Interior") for t in targets) else set()
+        k = 0
+        for f, c in enumerate(counts):
+            p, n = pts[idx[k : k + c]], normals[k : k + c]
+            area = 0.5 * np.cross(p, np.roll(p, -1, axis=0)).sum(0)
+            face_normal = area / np.linalg.norm(area)
+            if f in cut:  # float32 points tilt a small face's plane: allow that rounding
+                tol = 1e-5 + 1e-7 / np.sqrt(np.linalg.norm(area))
+                np.testing.assert_allclose(n, np.broadcast_to(face_normal, n.shape), atol=tol)
+                checked["cut"] += c
+            else:
+                for q, m in zip(p, n):
+                    np.testing.assert_allclose(m, _closed_form_normal(kind, attrs, q, face_normal), atol=2e-5)
+                checked["surface"] += c
+            k += c
+    return checked
 
 
 def test_mesh_prim_and_mesh_files(tmp_path):
@@ -285,3 +341,13 @@ def test_smooth_mesh_keeps_its_shading_and_cut_faces_are_flat(tmp_path):
                 worst_cut = max(worst_cut, float(np.abs(n - n[0]).max()))
             k += c
     assert worst_surface < 3.0 and worst_cut < 1e-6
+
+
+def _absolute_asset_paths(path) -> list:
+    """The absolute paths a layer refers to (sublayers, references, asset values)."""
+    from pxr import Sdf
+
+    layer = Sdf.Layer.FindOrOpen(str(path))
+    found = [p for p in layer.subLayerPaths if p.startswith("/")]
+    found += [str(p) for p in layer.GetExternalReferences() if str(p).startswith("/")]
+    return found

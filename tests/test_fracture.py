@@ -99,9 +99,19 @@ def test_given_sites_keep_their_order():
 def test_shared_face_vertices_are_the_same_numbers():
     fr = uf.fracture(uf.Box(), n=100, seed=9)
     assert shared_faces_identical(fr)
-    # and globally: a shard's vertex is one entry of the shared vertex array
-    ids = np.concatenate([s.global_vertex_ids for s in fr.shards])
-    assert np.array_equal(fr.complex.vertices[ids], np.concatenate([s.points for s in fr.shards]))
+    # and globally, from the coordinates alone (random sites are in general position): a Voronoi
+    # vertex inside the box is the corner of 4 cells, where a Voronoi edge (3 cells) pierces a face
+    # of the box of 3, where a Voronoi face (2 cells) meets an edge of the box of 2, a box corner of 1
+    count = {}
+    for s in fr.shards:
+        for p in map(tuple, s.points.tolist()):
+            count[p] = count.get(p, 0) + 1
+    pts = np.array(list(count))
+    on_box = (np.abs(np.abs(pts) - 0.5) == 0).sum(axis=1)  # how many box planes the vertex lies on
+    uses = np.array(list(count.values()))
+    for planes, cells in ((0, 4), (1, 3), (2, 2), (3, 1)):
+        np.testing.assert_array_equal(uses[on_box == planes], cells)
+    assert (on_box == 3).sum() == 8 and (on_box == 0).sum() > 100
 
 
 @pytest.mark.parametrize("subdivisions, n", [(3, 30), (3, 400), (1, 200)])

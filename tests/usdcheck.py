@@ -9,6 +9,8 @@ import warnings
 import pytest
 
 STAGECHECK = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "tools", "stagecheck.py")
+#: in CI (``CI=true``, set by .ci/run) the contract checker must be there: a wrong path fails, not skips
+STAGECHECK_REQUIRED = os.environ.get("CI", "").lower() == "true"
 
 
 def validator_errors(path):
@@ -51,14 +53,17 @@ def assert_stage_ok(path, n_shards, *, convex=True):
         assert approx == {"convexHull": n_shards}
     else:
         assert set(approx) <= {"convexHull", "convexDecomposition"} and sum(approx.values()) == n_shards
-    if os.path.exists(STAGECHECK):
+    if stagecheck_available():
         res = subprocess.run([sys.executable, STAGECHECK, path, "--shards", str(n_shards)],
                              capture_output=True, text=True)
         assert res.returncode == 0, res.stdout + res.stderr
 
 
-def stagecheck_available():
-    return os.path.exists(STAGECHECK)
-
-
-needs_stagecheck = pytest.mark.skipif(not os.path.exists(STAGECHECK), reason="../shared/tools is not beside the clone")
+def stagecheck_available() -> bool:
+    """Whether ../shared/tools/stagecheck.py is beside the clone (users clone the project alone);
+    under ``CI=true`` its absence is a failure, not a skip."""
+    if os.path.exists(STAGECHECK):
+        return True
+    if STAGECHECK_REQUIRED:
+        pytest.fail(f"CI=true but the contract checker is missing: {os.path.abspath(STAGECHECK)}")
+    return False

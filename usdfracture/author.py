@@ -1,6 +1,6 @@
 """The shard stage: one Mesh prim per shard with UsdPhysics rigid-body, collision and mass data.
 
-Written through ``Sdf`` prim and attribute specs inside one ``Sdf.ChangeBlock`` (2-3x faster than
+Written through ``Sdf`` prim and attribute specs inside one ``Sdf.ChangeBlock`` (faster than
 ``UsdGeom`` calls), into an anonymous layer that is exported to a temporary file and moved into
 place, so a failed build leaves no partial output.
 

@@ -6,12 +6,9 @@ cell: decomposition hulls never reach into a neighbouring cell's shards.
 
 ``convex_pieces`` splits a shard recursively by the plane through the middle of its bounding box,
 across its longest side (manifold3d ``split_by_plane``), until each piece's convex hull exceeds
-the piece's volume by at most ``max_excess``. Measured against CoACD and V-HACD on 40 non-convex
-torus shards (``usdfracture bench --only meshes``, ``examples/bench/decomposition.csv``): at the
-default 0.1 it takes 0.7 ms a shard for 1.6 hulls and a hull excess of 1.0 % (median, 9.8 % max),
-CoACD (threshold 0.05) 73 ms for 1.6 hulls and 0.7 % (9.8 % max); V-HACD (8 hulls) takes 3 s and
-its voxel hulls leave up to 71 % of a shard without a collider. The split's hulls always cover
-the whole shard.
+the piece's volume by at most ``max_excess``. It was chosen against CoACD and V-HACD by
+``usdfracture bench --only meshes`` (the README has the figures): as few hulls, a hundred times
+faster, and unlike V-HACD's voxel hulls they always cover the whole shard.
 """
 from __future__ import annotations
 

@@ -7,8 +7,8 @@
   with ``to_xyzw`` / ``from_xyzw`` where their calls are made, nowhere else.
 
 Every function takes one rotation ((4,) or (3, 3)) or a batch ((n, 4) or (n, 3, 3)); single ones go
-through plain-Python arithmetic, which is ~10x cheaper than numpy's per-call overhead on tiny arrays
-(the loader and the bake convert per body per frame).
+through plain-Python arithmetic, far cheaper than numpy's per-call overhead on tiny arrays (the
+loader converts per body).
 """
 from __future__ import annotations
 

@@ -74,7 +74,7 @@ class Source:
         their face normals (n, 3) unchanged."""
         if not self.smooth or self._normal_fn is None:
             return face_normals
-        return self._normal_fn(points, planes)
+        return self._normal_fn(points, face_normals, planes)
 
 
 def load_source(path: str, prim: str | None = None, *, resolution: int = 48, repair: bool = False) -> Source:
@@ -217,9 +217,12 @@ def _source_from_stage(stage, path: str, prim_path: str | None, resolution: int,
     # chord error scales with the transform (bounded by the largest stretch)
     chord *= float(np.linalg.norm(lin, 2))
 
-    def analytic_normals(points, planes):
-        local = (points - shift) @ np.linalg.inv(lin)
-        n = normal_fn(local) @ np.linalg.inv(lin).T
+    def analytic_normals(points, face_normals, planes):
+        inverse = np.linalg.inv(lin)
+        local = (points - shift) @ inverse
+        local_faces = face_normals @ lin.T  # normals turn with the inverse transpose: back with lin^T
+        local_faces /= np.linalg.norm(local_faces, axis=1)[:, None]
+        n = normal_fn(local, local_faces) @ inverse.T
         return n / np.linalg.norm(n, axis=1)[:, None]
 
     corner_st = mesh.metadata.get("corner_st")
@@ -294,7 +297,7 @@ def _tessellate(prim, resolution: int, repairs: list | None = None):
     if kind == "Sphere":
         mesh = trimesh.creation.uv_sphere(radius=radius, count=[resolution // 2 + 1, resolution])
 
-        def normals(p):
+        def normals(p, faces):
             return p / np.linalg.norm(p, axis=1)[:, None]
 
         plane_dist = np.abs(np.einsum("ij,ij->i", mesh.triangles_center, mesh.face_normals))
@@ -303,12 +306,12 @@ def _tessellate(prim, resolution: int, repairs: list | None = None):
         mesh = trimesh.creation.cylinder(radius=radius, height=height, sections=resolution)
         half = height / 2.0
 
-        def normals(p):
-            q = p @ rot.T  # to the primitive's Z-up frame
+        def normals(p, faces):
+            q, f = p @ rot.T, faces @ rot.T  # to the primitive's Z-up frame
             side = np.c_[q[:, 0], q[:, 1], np.zeros(len(q))]
             side /= np.maximum(np.linalg.norm(side, axis=1), 1e-300)[:, None]
-            cap = np.abs(np.abs(q[:, 2]) - half) <= 1e-9 * max(half, radius)
-            n = np.where(cap[:, None], np.c_[np.zeros((len(q), 2)), np.sign(q[:, 2])], side)
+            cap = np.abs(f[:, 2]) > 0.99  # a corner of a cap face (the rim's corners of side faces are side)
+            n = np.where(cap[:, None], np.c_[np.zeros((len(q), 2)), np.sign(f[:, 2])], side)
             return n @ rot
 
         mesh.vertices = np.asarray(mesh.vertices) @ rot
@@ -318,9 +321,9 @@ def _tessellate(prim, resolution: int, repairs: list | None = None):
         mesh.vertices = np.asarray(mesh.vertices) - [0.0, 0.0, height / 2.0]
         slope = radius / height
 
-        def normals(p):
-            q = p @ rot.T
-            base = np.abs(q[:, 2] + height / 2.0) <= 1e-9 * max(height, radius)
+        def normals(p, faces):
+            q, f = p @ rot.T, faces @ rot.T
+            base = f[:, 2] < -0.99  # a corner of the base face
             r = np.maximum(np.hypot(q[:, 0], q[:, 1]), 1e-300)
             side = np.c_[q[:, 0] / r, q[:, 1] / r, np.full(len(q), slope)]
             side /= np.linalg.norm(side, axis=1)[:, None]
@@ -333,7 +336,7 @@ def _tessellate(prim, resolution: int, repairs: list | None = None):
         mesh = trimesh.creation.capsule(height=height, radius=radius, count=[resolution, resolution])
         half = height / 2.0
 
-        def normals(p):
+        def normals(p, faces):
             q = p @ rot.T
             c = np.c_[np.zeros(len(q)), np.zeros(len(q)), np.clip(q[:, 2], -half, half)]
             n = q - c
@@ -463,10 +466,11 @@ def surface_locator(mesh, solid):
 
 
 def interpolated_normals(locate, mesh):
-    """normals(points, surface_ids) -> (n, 3): the mesh's vertex normals interpolated at the points."""
+    """normals(points, face_normals, surface_ids) -> (n, 3): the mesh's vertex normals interpolated
+    at the points (the face normals are not needed)."""
     vertex_normals = np.asarray(mesh.vertex_normals)[np.asarray(mesh.faces)]  # (t, 3, 3)
 
-    def normals(points, surface_ids):
+    def normals(points, face_normals, surface_ids):
         tri, wts = locate(points, surface_ids)
         n = np.einsum("pi,pij->pj", wts, vertex_normals[tri])
         return n / np.linalg.norm(n, axis=1)[:, None]

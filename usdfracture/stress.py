@@ -118,8 +118,8 @@ class StressSolver:
         self.a = a[rows]
         self.w = stiffness_matrix(net)
         k = (self.a @ self.w @ self.a.T).tocsc()
-        # K is symmetric positive definite: a symmetric ordering and no pivoting (measured on a
-        # 1000-shard cube: 3x faster to factor and 2x to solve than SuperLU's default COLAMD)
+        # K is symmetric positive definite: a symmetric ordering and no pivoting (several times
+        # faster to factor and to solve than SuperLU's default COLAMD)
         self.lu = splu(k, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                        options=dict(SymmetricMode=True)) if len(rows) else None
 

@@ -15,9 +15,11 @@ def run_authoring_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, e
     from ..fracture import fracture
     from ..source import load_source
 
-    example = os.path.join(os.path.dirname(__file__), "..", "..", "examples", "cube.usda")
+    from .report import concrete_cube
+
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
+        example = concrete_cube(tmp)
         walls = []
         for _ in range(repeat):
             t0 = time.perf_counter()

@@ -1,4 +1,4 @@
-"""``usdfracture bench`` argument wiring (the work is in ``usdfracture.bench.speed``)."""
+"""``usdfracture bench`` argument wiring; each section is a module of its own (``SECTIONS``)."""
 from __future__ import annotations
 
 

@@ -36,19 +36,18 @@ def run_glue_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo=p
     return rows
 
 
-def _example() -> str:
-    return os.path.join(os.path.dirname(__file__), "..", "..", "examples", "cube.usda")
-
-
 def _bytes_per_bond(echo, quick) -> list[dict]:
     from ..build import build
 
     rows = []
+    from .report import concrete_cube
+
     with tempfile.TemporaryDirectory() as tmp:
+        example = concrete_cube(tmp)
         for ext in (".usdc", ".usda"):
             n = 200 if quick else 1000
-            glued = build(_example(), n, out=os.path.join(tmp, f"g{ext}"))
-            build(_example(), n, out=os.path.join(tmp, f"l{ext}"), glue=False)
+            glued = build(example, n, out=os.path.join(tmp, f"g{ext}"))
+            build(example, n, out=os.path.join(tmp, f"l{ext}"), glue=False)
             extra = os.path.getsize(os.path.join(tmp, f"g{ext}")) - os.path.getsize(os.path.join(tmp, f"l{ext}"))
             rows.append(dict(case=f"stage bytes per bond ({ext})", shards=n, bonds=glued["bonds"],
                              bytes_per_bond=extra / glued["bonds"],
@@ -72,17 +71,20 @@ def _step_times(echo, quick) -> list[dict]:
 
     rows = []
     settings = Settings(iterations=50)
+    from .report import concrete_cube
+
     with tempfile.TemporaryDirectory() as tmp:
+        example = concrete_cube(tmp)
         for n in ([50, 200] if quick else [50, 200, 1000]):
             path = os.path.join(tmp, f"g{n}.usdc")
-            summary = build(_example(), n, out=path)
+            summary = build(example, n, out=path)
             steps = {}
             for model, case, _ in MODELS:
                 t0 = time.perf_counter()
-                scene = load(path, glue=model)
+                scene = load(path, glue_model=model)
                 loaded = time.perf_counter() - t0
                 configure(scene, settings)
-                add_ground(scene, restitution=0.0)
+                add_ground(scene)
                 steps[model] = _median_step(scene.step, 30 if quick else 100)
                 broken = len(scene.glue.broken_log) if scene.glue is not None else 0
                 scene.disconnect()

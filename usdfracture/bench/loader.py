@@ -46,10 +46,12 @@ def run_loader_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo
     from ..fracture import fracture
     from ..source import load_source
 
-    example = os.path.join(os.path.dirname(__file__), "..", "..", "examples", "cube.usda")
+    from .report import concrete_cube
+
     sizes = [50, 200] if quick else [50, 200, 1000]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
+        example = concrete_cube(tmp)
         for n in sizes:
             path = os.path.join(tmp, f"c{n}.usdc")
             build(example, n, out=path, seed=0, glue=False)  # the same loose bodies as direct_bodies

@@ -33,3 +33,34 @@ def save(fig, ax, path: str, *, legend_size: float = 7) -> None:
     fig.tight_layout()
     fig.savefig(path, metadata={"Software": None})
     plt.close(fig)
+
+
+def concrete_cube(folder: str, size: float = 1.0, name: str = "cube.usda") -> str:
+    """A stage like the repository's ``examples/cube.usda`` (a concrete cube of side ``size`` m
+    standing on z = 0, density 2400 kg/m^3, static / dynamic friction 0.7 / 0.6), written into
+    ``folder``: the benchmarks need no checkout beside the installed package."""
+    import os
+
+    from pxr import Gf, Usd, UsdGeom, UsdPhysics, UsdShade
+
+    path = os.path.join(folder, name)
+    stage = Usd.Stage.CreateNew(path)
+    UsdGeom.SetStageUpAxis(stage, "Z")
+    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
+    UsdPhysics.SetStageKilogramsPerUnit(stage, 1.0)
+    stage.SetDefaultPrim(UsdGeom.Xform.Define(stage, "/World").GetPrim())
+    cube = UsdGeom.Cube.Define(stage, "/World/Cube")
+    cube.CreateSizeAttr(size)
+    cube.AddTranslateOp().Set(Gf.Vec3d(0, 0, size / 2))
+    prim = cube.GetPrim()
+    UsdPhysics.CollisionAPI.Apply(prim)
+    UsdPhysics.RigidBodyAPI.Apply(prim)
+    UsdPhysics.MassAPI.Apply(prim).CreateDensityAttr(2400.0)
+    material = UsdShade.Material.Define(stage, "/World/Looks/Concrete")
+    api = UsdPhysics.MaterialAPI.Apply(material.GetPrim())
+    api.CreateStaticFrictionAttr(0.7)
+    api.CreateDynamicFrictionAttr(0.6)
+    api.CreateRestitutionAttr(0.1)
+    UsdShade.MaterialBindingAPI.Apply(prim).Bind(material, UsdShade.Tokens.weakerThanDescendants, "physics")
+    stage.Save()
+    return path

@@ -17,15 +17,16 @@ def _standing(path: str, glue: str, hz: float, substeps: int, iterations: int, s
     import warnings
 
     from ..bullet import LoaderWarning, load
+    from ..bullet.materials import Material
     from ..bullet.simulate import Settings, add_ground, configure, run, set_friction
 
     settings = Settings(hz=hz, substeps=substeps, iterations=iterations)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LoaderWarning)
-        scene = load(path, glue=glue)
+        scene = load(path, glue_model=glue)
     try:
         configure(scene, settings)
-        add_ground(scene, friction=1.0, restitution=0.0)
+        add_ground(scene, material=Material(1.0, 1.0, 0.0))
         set_friction(scene, 1.0)
         p0 = scene.com_positions()
         t0 = time.perf_counter()
@@ -41,7 +42,8 @@ def _standing(path: str, glue: str, hz: float, substeps: int, iterations: int, s
 def run_stability_bench(out_dir: str, *, quick: bool = False, repeat: int = 1, echo=print) -> list[dict]:
     from .. import build
 
-    example = os.path.join(os.path.dirname(__file__), "..", "..", "examples", "cube.usda")
+    from .report import concrete_cube
+
     if quick:
         configs = [(50, "none", hz, it, 1) for hz in (120, 240) for it in (25, 50, 100)]
         configs += [(50, "cluster", 240, it, 1) for it in (10, 25, 50)]
@@ -53,6 +55,7 @@ def run_stability_bench(out_dir: str, *, quick: bool = False, repeat: int = 1, e
     seconds = 1.0 if quick else 2.0
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
+        example = concrete_cube(tmp)
         for n in sorted({c[0] for c in configs}):
             path = os.path.join(tmp, f"c{n}.usdc")
             build(example, n, out=path, seed=0)

@@ -36,8 +36,8 @@ MAX_RESOLVES = 8  #: at most this many re-solves of one step (each after the pie
 PATCH_COS = math.cos(math.radians(20.0))  #: a patch face faces the push within 20 degrees
 #: a bond's shear (and torsion) stiffness relative to its axial (and bending) one: equal, as in the
 #: rigid-body-spring networks of Voronoi cells that deform uniformly under a uniform strain (Bolander &
-#: Saito 1998); measured on a 10 m cube under its own weight, bond loads within 1.3x of a column's
-#: (with G = E / 2.4, concrete's, 1.44x)
+#: Saito 1998); with concrete's G = E / 2.4 a cube's bonds under self-weight stray further from a
+#: column's loads (README: Glue)
 SHEAR_STIFFNESS = 1.0
 
 

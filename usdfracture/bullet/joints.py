@@ -5,11 +5,10 @@ step for many shards).
 Each fixed joint is a PyBullet fixed constraint between the two bodies' centre-of-mass frames, so
 the bodies really move apart a little (the constraint solver is iterative and soft). What breaks a
 joint is not the constraint force PyBullet reports: that is the solver's unconverged, position-
-corrected impulse (measured: 1.4-1.7x the static load on a hanging chain, and more iterations made
-it worse). After every step each jointed body's load is read instead (contacts, gravity, minus its
-mass times the acceleration it took), and the joints carry the loads that balance them, found the
-same way as in the cluster model (``stress``: elastic least squares, component-by-component
-capacities, progressive failure). Joints that break are removed, the state restored, and the step
+corrected impulse, well above the static load on a hanging chain. After every step each piece's
+load is read instead (contacts and gravity on its bodies, less the inertia of the rigid motion the
+piece took), and the joints carry the loads that balance it, found the same way as in the cluster
+model (``stress``: elastic least squares, component-by-component capacities, progressive failure). Joints that break are removed, the state restored, and the step
 solved again without them (up to ``MAX_RESOLVES`` times).
 
 Shards that touch inside one intact piece would fight the joints holding them (they are not
@@ -31,7 +30,6 @@ from .shapes import body_pose
 
 MAX_RESOLVES = 8  #: at most this many re-solves of one step (each removes the joints that broke)
 UNBREAKABLE_FORCE = 1e12  #: PyBullet's cap on a joint's force (N); its default is only 500 N
-CONSTRAINT_ERP = 0.8  #: position error corrected per step (PyBullet's default 0.2 lets chains sag)
 
 
 @dataclass
@@ -188,7 +186,7 @@ class JointModel:
         its start): each piece's contacts and gravity, less the inertia of the rigid motion the
         piece took as a whole (its momentum and angular momentum changes). The bodies' own
         accelerations inside a piece are the soft constraints' vibration, not a load: read one by
-        one, a bar suddenly loaded by gravity springs 1.5-1.7x past its static load."""
+        one, a bar suddenly loaded by gravity springs far past its static load (README: Glue)."""
         pb = pybullet()
         contacts = self._contact_loads()
         out = []
@@ -303,7 +301,7 @@ def load_fixed_joints(stage, parsed: dict, bodies: dict, client: int, mpu: float
         q0, q1 = (rotations.to_xyzw(rotations.quaternion(r)).tolist() for r in (r0, r1))
         cid = pb.createConstraint(b0.body_id, -1, b1.body_id, -1, pb.JOINT_FIXED, [0, 0, 0],
                                   p0.tolist(), p1.tolist(), q0, q1, physicsClientId=client)
-        pb.changeConstraint(cid, maxForce=UNBREAKABLE_FORCE, erp=CONSTRAINT_ERP, physicsClientId=client)
+        pb.changeConstraint(cid, maxForce=UNBREAKABLE_FORCE, physicsClientId=client)
         joints.append(Joint(path, cid, b0, b1, bond, collide=bool(desc.collisionEnabled)))
     return joints
 

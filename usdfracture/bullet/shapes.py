@@ -91,7 +91,7 @@ def hull_compound(pb, hulls, client):
         index = np.full(len(h), -1)
         index[keep] = np.arange(len(keep)) + base
         lines.append(f"o hull{k}")
-        # plain Python numbers: formatting numpy scalars costs ~10x more (1.7 s for 1000 hulls)
+        # plain Python numbers: formatting numpy scalars costs an order of magnitude more
         lines += ["v %.17g %.17g %.17g" % tuple(v) for v in h[keep].tolist()]
         lines += ["f %d %d %d" % tuple(f) for f in index[hull.simplices].tolist()]
         base += len(keep)

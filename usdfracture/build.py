@@ -4,53 +4,45 @@ from __future__ import annotations
 import numpy as np
 
 from .author import check_output_path, default_output_path, write_stage
-from .bonds import Strength, find_bonds
+from .bonds import find_bonds
 from .errors import InputError
 from .fracture import fracture
 from .merge import merge_small
+from .options import build_options
 from .source import load_source
 
 
-def build(src: str, n: int = 50, *, out: str | None = None, seed: int = 0, prim: str | None = None,
-          sites=None, method: str = "uniform", impact=None, density: float | None = None,
-          flatten: bool = False, resolution: int = 48, interior_material: str | None = None,
-          repair: bool = False, glue: bool = True, strength: float | None = None,
-          compressive_strength: float | None = None, shear_strength: float | None = None,
-          min_volume: float = 0.0, progress=None) -> dict:
+def build(src: str, n: int | None = 50, *, out: str | None = None, progress=None, **options) -> dict:
     """Fracture the solid in ``src`` into ``n`` shards and write the stage to ``out``.
 
-    src: a USD layer or a mesh file; prim: the solid prim (default: the only one).
-    sites / impact: in the frame of the source prim's parent (world units of the stage).
-    density: kg/m^3; default the source's MassAPI or physics material density, else 1000.
-    out: default ``<src stem>.fractured.usda`` next to the source.
-    repair: try to close and re-orient a source Mesh that is not a closed solid.
-    glue: bond every pair of shards that share a cut face (``PhysicsFixedJoint`` per bond) so the
-    asset stands as one object until something breaks it; strength, compressive_strength,
-    shear_strength: the material's tensile, compressive and shear strengths in Pa (defaults:
-    ``bonds.Strength``).
-    min_volume: merge shards below this fraction of the solid's volume into a neighbour.
-    Returns a summary: output path, shard count, total volume and mass (stage units), and
+    src: a USD layer or a mesh file; out: default ``<src stem>.fractured.usda`` next to the source.
+    options (``options.BuildOptions``, all checked before any work starts):
+    seed; prim: the solid prim (default: the only one); sites (k, 3) (replace n) / method / impact:
+    in the frame of the source prim's parent (world units of the stage); density: kg/m^3 (default
+    the source's MassAPI or physics material density, else 1000); flatten; resolution (segments
+    around curved primitives); interior_material: a Material prim for the cut faces; repair: try to
+    close and re-orient a source Mesh that is not a closed solid; glue: bond every pair of shards
+    that share a cut face (``PhysicsFixedJoint`` per bond) so the asset stands as one object until
+    something breaks it; strength, compressive_strength, shear_strength: the glue's tensile,
+    compressive and shear strengths in Pa (``bonds.Strength``); min_volume: merge shards below this
+    fraction of the solid's volume into a neighbour.
+    Returns a summary: output path, shard count, total volume and mass (stage units), bonds, and
     ``repairs``, what ``repair`` changed.
     """
+    opts = build_options(n, **options)
     out = out or default_output_path(src)
     check_output_path(src, out)
-    given = {"--strength": strength, "--compressive-strength": compressive_strength,
-             "--shear-strength": shear_strength}
-    if not glue and any(v is not None for v in given.values()):
-        names = ", ".join(k for k, v in given.items() if v is not None)
-        raise InputError(f"{names} only applies with glue; drop --no-glue or {names}")
-    strengths = Strength.from_options(strength, compressive_strength, shear_strength) if glue else None
-    source = load_source(src, prim, resolution=resolution, repair=repair)
-    if impact is not None:
-        impact = np.asarray(impact, dtype=np.float64).reshape(3)
-        if not source.solid.contains(impact[None], tol=1e-9 * source.solid.scale)[0]:
-            raise InputError(f"--impact {impact.tolist()}: the point is not inside or on the solid")
-    fr = fracture(source.solid, None if sites is not None else n, seed=seed, sites=sites, method=method,
-                  impact=impact)
-    fr = merge_small(fr, min_volume)
-    bonds = find_bonds(fr) if glue else None
-    summary = write_stage(source, fr, out, density_si=density, flatten=flatten, interior_material=interior_material,
-                          bonds=bonds, strength=strengths, progress=progress)
+    source = load_source(src, opts.prim, resolution=opts.resolution, repair=opts.repair)
+    impact = None if opts.impact is None else np.asarray(opts.impact)
+    if impact is not None and not source.solid.contains(impact[None], tol=1e-9 * source.solid.scale)[0]:
+        raise InputError(f"--impact {impact.tolist()}: the point is not inside or on the solid")
+    sites = None if opts.sites is None else np.asarray(opts.sites)
+    fr = fracture(source.solid, opts.n, seed=opts.seed, sites=sites, method=opts.method, impact=impact)
+    fr = merge_small(fr, opts.min_volume)
+    bonds = find_bonds(fr) if opts.glue else None
+    summary = write_stage(source, fr, out, density_si=opts.density, flatten=opts.flatten,
+                          interior_material=opts.interior_material, bonds=bonds,
+                          strength=opts.strengths() if opts.glue else None, progress=progress)
     summary["source_volume"] = float(source.solid.volume)
     summary["chord_error"] = float(source.chord_error)
     summary["repairs"] = list(source.repairs)

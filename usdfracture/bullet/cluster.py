@@ -34,6 +34,7 @@ from .shapes import body_pose, carried_pose, hull_compound, offset_hull, set_ccd
 NEAREST_HULLS = 8  #: candidate hulls tried per contact point without a patch (nearest by centre)
 MAX_RESOLVES = 8  #: at most this many re-solves of one step (each after the pieces that broke split)
 PATCH_COS = math.cos(math.radians(20.0))  #: a patch face faces the push within 20 degrees
+SAME_PATCH_COS = math.cos(math.radians(1.0))  #: a contact whose normal turned less than this keeps its patch
 #: a bond's shear (and torsion) stiffness relative to its axial (and bending) one: equal, as in the
 #: rigid-body-spring networks of Voronoi cells that deform uniformly under a uniform strain (Bolander &
 #: Saito 1998); with concrete's G = E / 2.4 a cube's bonds under self-weight stray further from a
@@ -82,6 +83,7 @@ class Piece:
     capacity: np.ndarray | None = None  # (b, 7) of its bonds, in piece.bonds order
     isotropic: np.ndarray | None = None
     loads: np.ndarray | None = None  # (b, 6) what its bonds carried at the last solve, in their axes
+    patches: dict = field(default_factory=dict)  # touching body's box -> (normal, mean, face indices) last seen
 
 
 def bonds_from_joints(stage, found: list, shards: list, mpu: float, kpu: float) -> list:
@@ -396,12 +398,19 @@ class ClusterModel:
         tol = 4.0 * margin + 1e-4 * piece.size
         weight = np.linalg.norm(normal_force, axis=1)
         mean = weight @ points / weight.sum()  # where the contact presses
-        sel = (normal @ push < -PATCH_COS) & (np.abs(np.einsum("fi,fi->f", mean - centroid, normal)) <= tol)
-        if sel.any():
-            world = centroid[sel] @ to_world[1].T + to_world[0]
-            lo, hi = other_box
-            sel[np.flatnonzero(sel)] = np.all((world >= lo - tol) & (world <= hi + tol), axis=1)
-        if not sel.any():
+        key = (other_box[0].tobytes(), other_box[1].tobytes())
+        cached = piece.patches.get(key)
+        if cached is not None and cached[0] @ push > SAME_PATCH_COS and np.abs(cached[1] - mean).max() <= tol:
+            sel = cached[2]  # the same contact as last step (a resting piece): the same faces
+        else:
+            sel = (normal @ push < -PATCH_COS) & (np.abs(np.einsum("fi,fi->f", mean - centroid, normal)) <= tol)
+            if sel.any():
+                world = centroid[sel] @ to_world[1].T + to_world[0]
+                lo, hi = other_box
+                sel[np.flatnonzero(sel)] = np.all((world >= lo - tol) & (world <= hi + tol), axis=1)
+            sel = np.flatnonzero(sel)
+            piece.patches[key] = (push, mean, sel)
+        if not len(sel):
             return None
         c = centroid[sel]
         moment = cross(points, forces).sum(axis=0)

@@ -1,0 +1,122 @@
+"""The options of a build, checked before any work starts (one place for ``build``, the command
+line and ``batch``), with the resource limits that keep a typo from asking for the machine."""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from .errors import InputError
+
+MAX_SHARDS = 1_000_000  #: most shards one build makes (README: Limits has what that costs)
+MAX_RESOLUTION = 1024  #: most segments around a curved primitive (a sphere: half a million triangles)
+MAX_SEED = 2**31 - 1  #: the seed is stored as a USD int
+DENSITY_RANGE = (1e-3, 1e6)  #: kg/m^3: from a light foam to far past osmium
+SITE_METHODS = ("uniform", "clustered", "impact")
+
+
+def _number(name: str, value, low: float, high: float, *, integer: bool = False, inclusive_low: bool = True):
+    ok_type = isinstance(value, (int, np.integer)) if integer else isinstance(value, (int, float, np.number))
+    if isinstance(value, bool) or not ok_type:
+        raise InputError(f"{name} must be {'an integer' if integer else 'a number'}, got {value!r}")
+    if not math.isfinite(float(value)):
+        raise InputError(f"{name} must be a finite number, got {value!r}")
+    if not (value >= low if inclusive_low else value > low):
+        raise InputError(f"{name} must be {'at least' if inclusive_low else 'more than'} {low:g}, got {value!r}")
+    if value > high:
+        raise InputError(f"{name} must be at most {high:g}, got {value!r}")
+    return int(value) if integer else float(value)
+
+
+@dataclass(frozen=True)
+class BuildOptions:
+    """Everything a build takes besides the source and the output path (see ``build.build``).
+    ``check`` refuses what cannot be done, with the option's command-line name."""
+
+    n: int | None = 50
+    seed: int = 0
+    prim: str | None = None
+    sites: tuple | None = None  # (k, 3) points, as a tuple of tuples (hashable, recordable)
+    method: str = "uniform"
+    impact: tuple | None = None
+    density: float | None = None
+    flatten: bool = False
+    resolution: int = 48
+    interior_material: str | None = None
+    repair: bool = False
+    glue: bool = True
+    strength: float | None = None
+    compressive_strength: float | None = None
+    shear_strength: float | None = None
+    min_volume: float = 0.0
+
+    def check(self) -> "BuildOptions":
+        if self.sites is not None:
+            sites = np.asarray(self.sites, dtype=np.float64)
+            if sites.ndim != 2 or sites.shape[1] != 3 or not len(sites) or not np.all(np.isfinite(sites)):
+                raise InputError("sites must be an (n, 3) array of finite numbers, n >= 1")
+            if len(sites) > MAX_SHARDS:
+                raise InputError(f"{len(sites)} sites: at most {MAX_SHARDS} shards per build")
+            if self.n is not None and self.n != len(sites):
+                raise InputError(f"n={self.n} but {len(sites)} sites were given; give one or the other")
+        else:
+            _number("-n", self.n, 1, MAX_SHARDS, integer=True)
+        _number("--seed", self.seed, 0, MAX_SEED, integer=True)
+        if self.method not in SITE_METHODS:
+            raise InputError(f"--sites must be one of {', '.join(SITE_METHODS)}, got {self.method!r}")
+        if self.impact is not None:
+            if self.method != "impact":
+                raise InputError("--impact needs --sites impact")
+            if len(self.impact) != 3 or not all(math.isfinite(float(v)) for v in self.impact):
+                raise InputError(f"--impact must be three finite numbers X,Y,Z, got {self.impact!r}")
+        if self.density is not None:
+            _number("--density", self.density, *DENSITY_RANGE)
+        _number("--resolution", self.resolution, 8, MAX_RESOLUTION, integer=True)
+        _number("--min-volume", self.min_volume, 0.0, 1.0 - 1e-12)
+        given = {"--strength": self.strength, "--compressive-strength": self.compressive_strength,
+                 "--shear-strength": self.shear_strength}
+        if not self.glue and any(v is not None for v in given.values()):
+            names = ", ".join(k for k, v in given.items() if v is not None)
+            raise InputError(f"{names} only applies with glue; drop --no-glue or {names}")
+        if self.glue:
+            self.strengths()
+        return self
+
+    def strengths(self):
+        """The glue's ``bonds.Strength`` (Pa), defaults filled in."""
+        from .bonds import Strength
+
+        return Strength.from_options(self.strength, self.compressive_strength, self.shear_strength)
+
+    def record(self) -> dict:
+        """The options as plain JSON values (given sites by their hash), for recording in an output."""
+        out = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name == "sites" and v is not None:
+                v = "sha256:" + hashlib.sha256(np.asarray(v, dtype=np.float64).tobytes()).hexdigest()
+            out[f.name] = list(v) if isinstance(v, tuple) else v
+        return out
+
+    def digest(self) -> str:
+        """A short stable hash of ``record()``."""
+        return hashlib.sha256(json.dumps(self.record(), sort_keys=True).encode()).hexdigest()[:16]
+
+
+def build_options(n=50, *, sites=None, impact=None, **kwargs) -> BuildOptions:
+    """``BuildOptions`` from ``build``'s arguments (arrays turned into tuples; given sites replace
+    n), checked."""
+    names = {f.name for f in fields(BuildOptions)}
+    unknown = sorted(set(kwargs) - names)
+    if unknown:
+        raise InputError(f"unknown build option(s): {', '.join(unknown)}")
+    if sites is not None:
+        sites = tuple(map(tuple, np.asarray(sites, dtype=np.float64).reshape(-1, 3).tolist()))
+        n = None
+    if impact is not None:
+        impact = tuple(np.asarray(impact, dtype=np.float64).reshape(-1).tolist())
+    return BuildOptions(n=n, sites=sites, impact=impact, **kwargs).check()
+

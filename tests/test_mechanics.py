@@ -3,9 +3,6 @@
 Each asset is built by ``uf.build`` from a box with its sites on a line, so the bonds are the
 cross-sections of a bar and the structure is statically determinate: the load on each bond is known
 in closed form (concrete, 2400 kg/m^3, g = 9.81 m/s^2, 240 Hz, 50 solver iterations)."""
-import math
-import warnings
-
 import numpy as np
 import pytest
 
@@ -14,58 +11,14 @@ from sources import cube_stage
 
 pytest.importorskip("pybullet")
 
-G = 9.81
-RHO = 2400.0
+from usdfracture.bench.structures import G, RHO, bar, bond_at, hold, knife_edges, on_ground, simulate  # noqa: E402
+
 MODELS = ["cluster", "joints"]
-
-
-def _bar(tmp_path, name, size, n, axis, **strengths):
-    """A glued bar of ``size`` (3,) m cut into n equal shards along ``axis`` (0, 1, 2), its centre at
-    the origin; returns (stage path, shard length)."""
-    size = np.asarray(size, float)
-    src = cube_stage(tmp_path / f"{name}.src.usda", size=1.0, scale=tuple(size))
-    step = size[axis] / n
-    sites = np.zeros((n, 3))
-    sites[:, axis] = -size[axis] / 2 + step * (np.arange(n) + 0.5)
-    out = str(tmp_path / f"{name}.usdc")
-    uf.build(str(src), out=out, sites=sites, density=RHO, **strengths)
-    return out, step
-
-
-def _hold(path, *shards):
-    """Make the given shards kinematic (held in place: static in the simulation)."""
-    from pxr import Usd, UsdPhysics
-
-    stage = Usd.Stage.Open(path)
-    for i in shards:
-        UsdPhysics.RigidBodyAPI(stage.GetPrimAtPath(f"/World/Cube_fractured/Shard_{i:04d}")).CreateKinematicEnabledAttr(True)
-    stage.Save()
 
 
 def _broken_bonds(path, model, seconds=0.5, setup=None, iterations=50):
     """Bond indices (into the stage's bond table, in the order they broke) after ``seconds``."""
-    from usdfracture.bullet import load
-    from usdfracture.bullet.simulate import Settings, configure, run
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the kinematic holder is simulated as static
-        scene = load(path, glue_model=model)
-    with scene:
-        settings = Settings(iterations=iterations)
-        configure(scene, settings)
-        if setup is not None:
-            setup(scene)
-        run(scene, seconds, settings)
-        return [int(p.rsplit("_", 1)[1]) for _, p in scene.glue.broken_log]
-
-
-def _bond_at(path, point):
-    """Index of the bond whose centroid is nearest ``point``."""
-    from pxr import Usd
-
-    stage = Usd.Stage.Open(path)
-    centroid = np.array(stage.GetPrimAtPath("/World/Cube_fractured/Bonds").GetAttribute("usdfracture:bonds:centroid").Get())
-    return int(np.argmin(np.linalg.norm(centroid - point, axis=1)))
+    return simulate(path, model, seconds=seconds, setup=setup, iterations=iterations)[0]
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -77,10 +30,10 @@ def test_cantilever_breaks_at_its_root_at_the_closed_form_strength(tmp_path, mod
     lever = length - length / n
     critical = 3 * RHO * G * lever**2 / h
     for factor, expect_root_only in ((0.9, True), (1.1, False)):
-        path, _ = _bar(tmp_path, f"c{n}_{factor}", (length, h, h), n, 0, strength=factor * critical)
-        _hold(path, 0)
+        path = bar(str(tmp_path), f"c{n}_{factor}", (length, h, h), n, 0, strength=factor * critical)
+        hold(path, 0)
         broken = _broken_bonds(path, model)
-        root = _bond_at(path, [-length / 2 + length / n, 0, 0])
+        root = bond_at(path, [-length / 2 + length / n, 0, 0])
         assert broken == ([root] if expect_root_only else []), (factor, broken)
 
 
@@ -92,9 +45,9 @@ def test_hanging_chain_loses_only_its_top_bond(tmp_path, model, n):
     no other bond breaks (though the next four were over their limit too)."""
     length, a = 2.0, 0.1
     critical = RHO * G * (length - length / n)  # tensile stress at the top bond
-    path, _ = _bar(tmp_path, f"chain{n}", (a, a, length), n, 2, strength=0.5 * critical)
-    _hold(path, n - 1)
-    assert _broken_bonds(path, model) == [_bond_at(path, [0, 0, length / 2 - length / n])]
+    path = bar(str(tmp_path), f"chain{n}", (a, a, length), n, 2, strength=0.5 * critical)
+    hold(path, n - 1)
+    assert _broken_bonds(path, model) == [bond_at(path, [0, 0, length / 2 - length / n])]
 
 
 def _knife_edges(span, height, width=0.02):
@@ -127,9 +80,9 @@ def test_beam_on_two_knife_edges_breaks_first_at_mid_span(tmp_path, model, itera
     moment = w * span**2 / 8 - w * o**2 / 2
     critical = moment / (b * h**2 / 6)
     for factor in (0.9, holds):
-        path, _ = _bar(tmp_path, f"beam{factor}", (length, b, h), n, 0, strength=factor * critical)
-        mid = _bond_at(path, [0, 0, 0])
-        broken = _broken_bonds(path, model, setup=_knife_edges(span, h), iterations=iterations)
+        path = bar(str(tmp_path), f"beam{factor}", (length, b, h), n, 0, strength=factor * critical)
+        mid = bond_at(path, [0, 0, 0])
+        broken = _broken_bonds(path, model, setup=knife_edges(span, h), iterations=iterations)
         if factor < 1:
             assert broken and broken[0] == mid, broken
         else:
@@ -176,22 +129,13 @@ def test_a_ten_metre_cube_stands_under_its_own_weight_at_the_default_strengths(t
 def test_a_column_crushes_at_its_base_when_its_weight_exceeds_the_compressive_strength(tmp_path):
     """A 0.2 x 0.2 x 4 m column of 10 shards standing on the ground: the base bond carries the
     weight of the 9 above it, rho g H' in compression."""
-    from usdfracture.bullet.materials import Material
-    from usdfracture.bullet.simulate import add_ground, set_friction
-
     height, a, n = 4.0, 0.2, 10
     stress = RHO * G * (height - height / n)
-
-    def on_ground(scene):
-        add_ground(scene, material=Material(1.0, 1.0, 0.0))
-        set_friction(scene, 1.0)
-
     for factor in (0.9, 1.1):
-        path, _ = _bar(tmp_path, f"col{factor}", (a, a, height), n, 2, strength=1e6,
+        path = bar(str(tmp_path), f"col{factor}", (a, a, height), n, 2, strength=1e6,
                        compressive_strength=factor * stress)
         broken = _broken_bonds(path, "cluster", setup=on_ground)
         if factor < 1:
-            assert broken and broken[0] == _bond_at(path, [0, 0, -height / 2 + height / n]), broken
+            assert broken and broken[0] == bond_at(path, [0, 0, -height / 2 + height / n]), broken
         else:
             assert broken == []
-    assert math.isfinite(stress)

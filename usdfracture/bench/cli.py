@@ -11,7 +11,7 @@ def add_bench_command(sub) -> None:
     b.set_defaults(handler=_run)
 
 
-SECTIONS = ("fracture", "accuracy", "authoring", "loader", "stability", "meshes", "glue")
+SECTIONS = ("fracture", "accuracy", "authoring", "loader", "stability", "meshes", "glue", "mechanics")
 
 
 def _run(args) -> int:
@@ -39,6 +39,8 @@ def _run(args) -> int:
             from .meshes import run_mesh_bench as run
         elif section == "glue":
             from .glue import run_glue_bench as run
+        elif section == "mechanics":
+            from .mechanics import run_mechanics_bench as run
         else:
             from .stability import run_stability_bench as run
         run(args.out, quick=args.quick, repeat=args.repeat, echo=print)

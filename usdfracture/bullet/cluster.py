@@ -27,7 +27,7 @@ import numpy as np
 
 from .. import rotations
 from ..polygons import connected_labels, cross
-from ..stress import BondNetwork, StressSolver, coulomb_friction, progressive_failure
+from ..stress import BondNetwork, StressSolver, coulomb_friction, progressive_failure, utilisation
 from .quiet import pybullet
 from .shapes import body_pose, carried_pose, hull_compound, offset_hull, set_ccd
 
@@ -238,6 +238,16 @@ class ClusterModel:
         compression)} of the bonds of every piece solved in the last step."""
         return {self.joints[k].path: p.loads[i] for p in self.intact if p.loads is not None
                 for i, k in enumerate(p.bonds)}
+
+    def bond_utilisation(self) -> dict:
+        """{joint path: load over capacity (``stress.utilisation``; >= 1 breaks)} of the bonds solved
+        in the last step."""
+        out = {}
+        for p in self.intact:
+            if p.loads is not None:
+                u = utilisation(p.loads, p.capacity, p.isotropic)
+                out.update({self.joints[k].path: float(x) for k, x in zip(p.bonds, u)})
+        return out
 
     def describe(self) -> str:
         multi = sum(len(p.members) > 1 for p in self.intact)

@@ -24,7 +24,7 @@ import numpy as np
 
 from .. import rotations
 from ..polygons import connected_labels
-from ..stress import BondNetwork, StressSolver, progressive_failure
+from ..stress import BondNetwork, StressSolver, progressive_failure, utilisation
 from .quiet import pybullet
 from .shapes import body_pose
 
@@ -62,6 +62,7 @@ class JointModel:
     broken_log: list = field(default_factory=list)  # (step, joint path) in the order they broke
     steps: int = 0
     _networks: dict = field(default_factory=dict)  # piece key -> (reference body, network, solver, ...)
+    _solved: list = field(default_factory=list)  # [(joints, utilisation (k,))] of the last step's solves
 
     @property
     def live(self) -> list:
@@ -78,6 +79,11 @@ class JointModel:
         for body, lab in zip(dynamic, label):
             out[lab].add(body)
         return out
+
+    def bond_utilisation(self) -> dict:
+        """{joint path: load over capacity (``stress.utilisation``; >= 1 breaks)} of the joints solved
+        in the last step."""
+        return {j.path: float(u) for joints, util in self._solved for j, u in zip(joints, util)}
 
     def describe(self) -> str:
         return f"fixed joints; {len(self.filtered)} touching pairs inside pieces do not collide (joint model)"
@@ -190,6 +196,7 @@ class JointModel:
         pb = pybullet()
         contacts = self._contact_loads()
         out = []
+        self._solved = []
         for joints in self._jointed_pieces():
             bodies, (mass, inertia), net, capacity, isotropic, solver = self._network(joints)
             ref_rot = body_pose(self.client, bodies[0].body_id)[1]
@@ -207,6 +214,7 @@ class JointModel:
                 force -= mass[:, None] * (a + np.cross(alpha, net.com))
                 moment -= inertia @ alpha
             failure = progressive_failure(net, capacity, isotropic, force, moment, solver=solver)
+            self._solved.append((joints, utilisation(failure.loads, capacity, isotropic)))
             out += [joints[k] for k in failure.broken]
         return out
 

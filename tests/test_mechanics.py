@@ -116,7 +116,12 @@ def test_a_ten_metre_cube_stands_under_its_own_weight_at_the_default_strengths(t
     table = stage.GetPrimAtPath("/World/Cube_fractured/Bonds")
     get = lambda name: np.array(table.GetAttribute(f"usdfracture:bonds:{name}").Get())  # noqa: E731
     centroid, normal, area = get("centroid"), get("normal"), get("area")
-    expected = RHO * G * (size - centroid[:, 2]) * np.abs(normal[:, 2]) * area
+    from pxr import UsdGeom
+
+    to_world = np.array(UsdGeom.Xformable(stage.GetPrimAtPath("/World/Cube_fractured"))
+                        .ComputeLocalToWorldTransform(Usd.TimeCode.Default()))
+    height = centroid @ to_world[:3, :3] + to_world[3, :3]  # the table is in the fracture root's frame
+    expected = RHO * G * (size - height[:, 2]) * np.abs(normal[:, 2]) * area
     carried = np.zeros(len(area))
     for path, load6 in loads.items():
         carried[int(path.rsplit("_", 1)[1])] = np.linalg.norm(load6[:3])

@@ -153,7 +153,7 @@ def test_repair_closes_a_mesh_with_a_hole_and_says_so(tmp_path):
     box = trimesh.creation.box()
     box.faces = box.faces[:-1]  # one triangle missing
     src = mesh_stage(tmp_path / "holey.usda", box)
-    with pytest.raises(uf.InputError, match=r"not closed \(3 edges.*--repair may fix it"):
+    with pytest.raises(uf.InputError, match=r"not closed \(3 open edges.*--repair may fix it"):
         uf.build(str(src), 5, out=str(tmp_path / "o.usda"))
     summary = uf.build(str(src), 5, out=str(tmp_path / "o.usda"), repair=True)
     assert any("filled holes" in c for c in summary["repairs"])

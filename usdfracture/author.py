@@ -233,8 +233,24 @@ def _author_root(layer, source: Source, fr: Fracture, root, density: float, arra
     _attr(spec, "usdfracture:sourceVolume", T.Double, float(fr.solid.volume))
     _attr(spec, "usdfracture:chordError", T.Double, float(source.chord_error))
     _attr(spec, "usdfracture:density", T.Double, float(density))
-    if source.world_frame:
-        _attr(spec, "xformOpOrder", T.TokenArray, ["!resetXformStack!"], uniform=True)
+    if source.time is not None:
+        _attr(spec, "usdfracture:timeCode", T.Double, float(source.time))
+    _author_root_frame(spec, source.frame)
+
+
+def _author_root_frame(spec, frame) -> None:
+    """The root's place in its parent (``source.RootFrame``): a translate to the solid's centre and
+    the parent's uniform scale (or mirror) taken out, or the transform stack reset."""
+    from pxr import Gf, Sdf
+
+    T = Sdf.ValueTypeNames
+    order = ["!resetXformStack!"] if frame.reset else []
+    _attr(spec, "xformOp:translate", T.Double3, Gf.Vec3d(*map(float, frame.translate)))
+    order.append("xformOp:translate")
+    if frame.scale != 1.0:
+        _attr(spec, "xformOp:scale", T.Double3, Gf.Vec3d(*[float(frame.scale)] * 3))
+        order.append("xformOp:scale")
+    _attr(spec, "xformOpOrder", T.TokenArray, order, uniform=True)
 
 
 def _author_interior_material(layer, path) -> None:

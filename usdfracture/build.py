@@ -32,11 +32,12 @@ def build(src: str, n: int | None = 50, *, out: str | None = None, progress=None
     opts = build_options(n, **options)
     out = out or default_output_path(src)
     check_output_path(src, out)
-    source = load_source(src, opts.prim, resolution=opts.resolution, repair=opts.repair)
-    impact = None if opts.impact is None else np.asarray(opts.impact)
+    source = load_source(src, opts.prim, resolution=opts.resolution, repair=opts.repair, time=opts.time)
+    # sites and the impact point are given in the parent's frame; the solid is in the root frame
+    impact = None if opts.impact is None else source.frame.from_parent(opts.impact)[0]
     if impact is not None and not source.solid.contains(impact[None], tol=1e-9 * source.solid.scale)[0]:
-        raise InputError(f"--impact {impact.tolist()}: the point is not inside or on the solid")
-    sites = None if opts.sites is None else np.asarray(opts.sites)
+        raise InputError(f"--impact {list(opts.impact)}: the point is not inside or on the solid")
+    sites = None if opts.sites is None else source.frame.from_parent(opts.sites)
     fr = fracture(source.solid, opts.n, seed=opts.seed, sites=sites, method=opts.method, impact=impact)
     fr = merge_small(fr, opts.min_volume)
     bonds = find_bonds(fr) if opts.glue else None

@@ -52,6 +52,7 @@ class BuildOptions:
     compressive_strength: float | None = None
     shear_strength: float | None = None
     min_volume: float = 0.0
+    time: float | None = None
 
     def check(self) -> "BuildOptions":
         if self.sites is not None:
@@ -76,6 +77,8 @@ class BuildOptions:
             _number("--density", self.density, *DENSITY_RANGE)
         _number("--resolution", self.resolution, 8, MAX_RESOLUTION, integer=True)
         _number("--min-volume", self.min_volume, 0.0, 1.0 - 1e-12)
+        if self.time is not None:
+            _number("--time", self.time, -1e15, 1e15)
         given = {"--strength": self.strength, "--compressive-strength": self.compressive_strength,
                  "--shear-strength": self.shear_strength}
         if not self.glue and any(v is not None for v in given.values()):

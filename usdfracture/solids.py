@@ -225,6 +225,23 @@ def open_edges(mesh) -> np.ndarray:
     return uniq[counts != 2]
 
 
+def edge_report(mesh) -> str:
+    """What keeps a ``trimesh.Trimesh`` from being closed: "" when every edge has exactly two faces,
+    else the count of open edges (one face) and of edges shared by more than two faces (a
+    non-manifold seam), with where the first one is."""
+    edges = np.sort(np.asarray(mesh.edges), axis=1)
+    uniq, counts = np.unique(edges, axis=0, return_counts=True)
+    where = lambda e: np.asarray(mesh.vertices)[e[0]].round(6).tolist()  # noqa: E731
+    open_, seams = uniq[counts == 1], uniq[counts > 2]
+    parts = []
+    if len(open_):
+        parts.append(f"the mesh is not closed ({len(open_)} open edges, first near {where(open_[0])})")
+    if len(seams):
+        parts.append(f"{len(seams)} edges are shared by more than two faces (a non-manifold seam, first near "
+                     f"{where(seams[0])})")
+    return "; ".join(parts)
+
+
 def repair_mesh(mesh):
     """Try to make a ``trimesh.Trimesh`` a closed, consistently wound solid: merge coincident
     vertices, drop degenerate and duplicate faces, fill holes, make the winding consistent and
@@ -258,11 +275,9 @@ def repair_mesh(mesh):
 def mesh_solid_from_trimesh(mesh) -> MeshSolid:
     """A ``MeshSolid`` from a closed ``trimesh.Trimesh``; raises ``InputError`` naming the open
     edges, an inconsistent winding or a mesh manifold3d rejects."""
-    bad = open_edges(mesh)
-    if len(bad):
-        where = np.asarray(mesh.vertices)[bad[0, 0]].round(6).tolist()
-        raise InputError(f"the mesh is not closed ({len(bad)} edges are not shared by exactly two faces, "
-                         f"first near {where}); --repair may fix it")
+    problem = edge_report(mesh)
+    if problem:
+        raise InputError(f"{problem}; --repair may fix it")
     if not mesh.is_winding_consistent:
         raise InputError("the mesh is not consistently wound (neighbouring faces disagree on which side is "
                          "out); --repair may fix it")

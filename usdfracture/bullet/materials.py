@@ -86,8 +86,8 @@ class FrictionSwitch:
     """Static friction for resting bodies, dynamic for moving ones, for the bodies whose material
     has two different coefficients. Every body starts with its static coefficient (``Body.friction``);
     ``update`` after each step changes only the bodies whose state changed (one ``changeDynamics``
-    each). A body rests while its centre of mass moves slower than ``rest_speed`` m/s and it turns
-    slower than ``rest_speed`` over its size."""
+    each). A body at rest starts to slide once its centre of mass moves faster than ``rest_speed``
+    m/s (or it turns faster than that over its size), and sticks again below a quarter of it."""
 
     def __init__(self, client: int, rest_speed: float = 1e-3):
         self.client = client
@@ -100,9 +100,13 @@ class FrictionSwitch:
 
         pb = pybullet()
         for body_id, m, size, v, w in items:
-            resting = bool(math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2) < self.rest_speed and
-                           math.sqrt(w[0] ** 2 + w[1] ** 2 + w[2] ** 2) * max(size, 1e-6) < self.rest_speed)
-            if resting != self.resting.get(body_id, True):
+            speed = max(math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2),
+                        math.sqrt(w[0] ** 2 + w[1] ** 2 + w[2] ** 2) * max(size, 1e-6))
+            was = self.resting.get(body_id, True)
+            # hysteresis: a resting body starts to slide above rest_speed, a sliding one sticks
+            # again below a quarter of it (solver noise at the threshold would toggle it every step)
+            resting = speed < (self.rest_speed if was else 0.25 * self.rest_speed)
+            if resting != was:
                 self.resting[body_id] = resting
                 mu = m.static_friction if resting else m.dynamic_friction
                 pb.changeDynamics(body_id, -1, lateralFriction=body_value(mu, m.friction_combine),

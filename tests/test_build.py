@@ -149,7 +149,9 @@ def test_curved_primitives(tmp_path, kind, attrs, volume):
     coarse, fine = tmp_path / "coarse.usda", tmp_path / "fine.usda"
     uf.build(str(src), 30, out=str(coarse), resolution=16)
     summary = uf.build(str(src), 30, out=str(fine), resolution=64)
-    assert_stage_ok(str(fine), 30)
+    # at 64 segments a sphere has 4000 face planes: it is cut by the mesh path, and a shard whose
+    # float32 faces are not convex to 1e-6 of the size (a sliver) collides with its decomposition
+    assert_stage_ok(str(fine), 30, convex=False)
     stage, prims = shard_prims(fine)
     got = world_volume(stage, prims)
     # the tessellation is inscribed: a little smaller, by less than area x chord error

@@ -21,8 +21,17 @@ def fractured(request):
     return request.param, mesh, uf.fracture(mesh, 30, seed=1)
 
 
+def _fan(counts, indices):
+    """(t, 3) triangles of convex polygons given as USD counts and indices, fanned from each first corner."""
+    out, k = [], 0
+    for c in counts:
+        out += [(indices[k], indices[k + i], indices[k + i + 1]) for i in range(1, c - 1)]
+        k += c
+    return np.array(out, dtype=np.int64)
+
+
 def _shard_mesh(shard):
-    return trimesh.Trimesh(shard.points, shard.face_indices.reshape(-1, 3), process=False)
+    return trimesh.Trimesh(shard.points, _fan(shard.face_counts, shard.face_indices), process=False)
 
 
 def test_shard_volumes_sum_to_the_mesh_and_match_trimesh(fractured):
@@ -49,27 +58,28 @@ def test_points_lie_in_exactly_one_shard_inside_and_none_outside(fractured):
         box_lo, box_hi = s.points.min(0), s.points.max(0)
         near = np.flatnonzero(np.all((x >= box_lo) & (x <= box_hi), axis=1))
         if len(near):
-            solid = uf.MeshSolid(s.points, s.face_indices.reshape(-1, 3), s.volume)
+            solid = uf.MeshSolid(s.points, _fan(s.face_counts, s.face_indices), s.volume)
             count[near[solid.contains(x[near])]] += 1
     assert np.all(count[inside] == 1), f"{name}: {np.sum(count[inside] != 1)} inside points not in exactly one shard"
     assert np.all(count[~inside] == 0)
 
 
 def test_cut_faces_of_neighbours_coincide(fractured):
-    """Every cut triangle names its neighbour; both sides cover the same area with the same
+    """Every cut face names its neighbour; both sides cover the same area with the same
     vertices (shared, not merely close), and neighbourhood is symmetric."""
     name, mesh, fr = fractured
     faces = fr.faces
-    tris = faces.vertex_ids.reshape(-1, 3)
     v = fr.vertices
-    area = 0.5 * np.linalg.norm(np.cross(v[tris[:, 1]] - v[tris[:, 0]], v[tris[:, 2]] - v[tris[:, 0]]), axis=1)
     cut = faces.neighbor >= 0
     pair_area = {}
     pair_verts = {}
     for t in np.flatnonzero(cut):
+        ring = faces.vertex_ids[faces.offsets[t] : faces.offsets[t + 1]]
+        p = v[ring]
+        area = 0.5 * np.linalg.norm(np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0))
         key = (int(faces.shard[t]), int(faces.neighbor[t]))
-        pair_area[key] = pair_area.get(key, 0.0) + area[t]
-        pair_verts.setdefault(key, set()).update(tris[t].tolist())
+        pair_area[key] = pair_area.get(key, 0.0) + area
+        pair_verts.setdefault(key, set()).update(ring.tolist())
     for (a, b), s in pair_area.items():
         assert (b, a) in pair_area, f"{name}: shard {a} cuts against {b} but not back"
         assert abs(s - pair_area[(b, a)]) <= 1e-9 * fr.solid.scale**2
@@ -88,7 +98,7 @@ def test_decomposition_hulls_cover_the_shard_and_stay_in_its_cell(fractured):
         if s.convex:
             assert len(hulls) == 1
             continue
-        excess, coverage = hull_quality(s.points, s.face_indices.reshape(-1, 3), hulls)
+        excess, coverage = hull_quality(s.points, _fan(s.face_counts, s.face_indices), hulls)
         assert coverage >= 1 - 1e-6  # no part of the shard without a collider (to hull rounding)
         excesses.append(excess)
         # each piece is within 10 % of its hull unless the split depth ran out first
@@ -136,8 +146,10 @@ def test_built_stage_passes_validators_parser_and_stagecheck(tmp_path, name):
             assert sum(counts) == len(prim.GetAttribute("usdfracture:hulls:points").Get())
         else:
             assert counts is None
-    if name in ("torus", "two_bodies"):  # curved concave surfaces leave non-convex shards
+    if name == "torus":  # its concave inner surface leaves non-convex shards
         assert decomposed > 0
+    if name == "two_bodies":  # a cube and a ball: every piece of them is convex
+        assert decomposed == 0
 
 
 def test_scanned_mesh_file_builds_and_is_deterministic(tmp_path):

@@ -1,8 +1,6 @@
 """``build``: source file in, fractured USD stage out (the library behind ``usdfracture build``)."""
 from __future__ import annotations
 
-import numpy as np
-
 from .author import check_output_path, default_output_path, write_stage
 from .bonds import find_bonds
 from .errors import InputError

@@ -28,7 +28,8 @@ class ClippedFracture(Fracture):
     """Shards of a closed mesh: the pieces of each Voronoi cell inside it.
 
     vertices: (nv, 3) float64 shared by all shards; site_of_shard: (n,) the site of each shard.
-    Faces are triangles; ``faces.surface_id`` is the source triangle of each surface face.
+    Faces are convex polygons (the boolean's triangles joined where they tile one,
+    ``merge_convex_polygons``); ``faces.surface_id`` is the source triangle of each surface face.
     """
 
     def __init__(self, solid: MeshSolid, sites: np.ndarray, vertices: np.ndarray, site_of_shard: np.ndarray,
@@ -52,7 +53,8 @@ class ClippedFracture(Fracture):
         triangle's plane tilts with that rounding, and a reader sees only the stored points."""
         tol = CONVEX_TOL * self.solid.scale
         stored = self.vertices.astype(np.float32).astype(np.float64)
-        return np.array([shard_is_convex(stored[s.global_vertex_ids], _triangles(s), tol) for s in self.shards],
+        return np.array([shard_is_convex(stored[s.global_vertex_ids], s.face_counts, s.face_indices, tol)
+                         for s in self.shards],
                         dtype=bool)
 
     def collision_hulls(self, i: int) -> list:
@@ -68,18 +70,27 @@ class ClippedFracture(Fracture):
 
 
 def _triangles(shard) -> np.ndarray:
-    return shard.face_indices.reshape(-1, 3)
+    """(t, 3) fan triangles of a shard's (convex) faces, into its own points."""
+    from .polygons import fan_triangles_of_counts
+
+    return fan_triangles_of_counts(shard.face_counts, shard.face_indices)[0]
 
 
-def shard_is_convex(points: np.ndarray, triangles: np.ndarray, tol: float) -> bool:
-    """Whether the closed triangle mesh (points (k, 3), triangles (t, 3)) is convex: every point
-    lies at most ``tol`` above every triangle's plane."""
-    a, b, c = points[triangles[:, 0]], points[triangles[:, 1]], points[triangles[:, 2]]
-    n = np.cross(b - a, c - a)
-    length = np.linalg.norm(n, axis=1)
+def shard_is_convex(points: np.ndarray, counts, indices, tol: float) -> bool:
+    """Whether the closed polygon mesh (points (k, 3), face counts, face indices) is convex: every
+    point lies at most ``tol`` above the plane of every face (its whole-polygon normal through its
+    centroid, so a thin face's rounding does not tilt it)."""
+    from .polygons import offsets_of, polygon_of_slot, vector_areas
+
+    offsets = offsets_of(np.asarray(counts, dtype=np.int64))
+    indices = np.asarray(indices, dtype=np.int64)
+    area = vector_areas(points, offsets, indices)
+    length = np.linalg.norm(area, axis=1)
     keep = length > 0
-    n = n[keep] / length[keep, None]
-    height = points @ n.T - np.einsum("ij,ij->i", n, a[keep])
+    n = area[keep] / length[keep, None]
+    centre = np.stack([np.bincount(polygon_of_slot(offsets), points[indices][:, k], minlength=len(area))
+                       for k in range(3)], axis=1) / np.diff(offsets)[:, None]
+    height = points @ n.T - np.einsum("ij,ij->i", n, centre[keep])
     return bool(height.max(initial=-np.inf) <= tol)
 
 
@@ -157,11 +168,66 @@ def _assemble(solid: MeshSolid, cells: ConvexFracture, pieces: list):
     tris, face_id, tri_shard = tris[ok], face_id[ok], tri_shard[ok]
     neighbor = _neighbors(cells, site_of_shard, vertices, tris, face_id - n_src, tri_shard)
     neighbor[face_id < n_src] = SOURCE_SURFACE
+    offsets, vertex_ids, first = merge_convex_polygons(vertices, tris, np.stack([tri_shard, face_id, neighbor], 1))
+    shard = tri_shard[first]
     return vertices, site_of_shard, ShardFaces(
-        shard=tri_shard, neighbor=neighbor, surface_id=np.where(face_id < n_src, face_id, -1),
-        offsets=offsets_of(np.full(len(tris), 3)), vertex_ids=tris.reshape(-1),
-        shard_start=np.searchsorted(tri_shard, np.arange(len(pieces) + 1)),
+        shard=shard, neighbor=neighbor[first], surface_id=np.where(face_id[first] < n_src, face_id[first], -1),
+        offsets=offsets, vertex_ids=vertex_ids, shard_start=np.searchsorted(shard, np.arange(len(pieces) + 1)),
     )
+
+
+def merge_convex_polygons(vertices: np.ndarray, tris: np.ndarray, key: np.ndarray):
+    """Triangles (t, 3) that share a ``key`` (t, k) (shard, what they lie on, the neighbour across)
+    joined into one polygon where they make a convex one without inner vertices (a cut face, or a
+    source triangle the cell clipped): (offsets, vertex ids, first triangle of each polygon), the
+    polygons in the order of their first triangles. The boolean's sliver triangles go (after
+    float32 rounding a sliver's plane tilts: a convex shard looks concave), and a polygon's normal
+    is that of its whole area. Fan triangles of the polygons cover the same area: mass integrals
+    are unchanged."""
+
+    order = np.lexsort(key.T[::-1])
+    sorted_key = key[order]
+    start = np.flatnonzero(np.r_[True, np.any(sorted_key[1:] != sorted_key[:-1], axis=1)])
+    sizes = np.diff(np.r_[start, len(order)])
+    polys, firsts = [], []
+    for s0, size in zip(start.tolist(), sizes.tolist()):
+        group = order[s0 : s0 + size]
+        loop = _convex_loop(vertices, tris[group]) if size > 1 else None
+        if loop is None:
+            polys += [t for t in tris[group]]
+            firsts += group.tolist()
+        else:
+            polys.append(loop)
+            firsts.append(int(group.min()))
+    rank = np.argsort(np.array(firsts), kind="stable")
+    polys = [polys[k] for k in rank]
+    return (offsets_of([len(p) for p in polys]), np.concatenate(polys).astype(np.int64),
+            np.array(firsts, dtype=np.int64)[rank])
+
+
+def _convex_loop(vertices: np.ndarray, tris: np.ndarray):
+    """The boundary of consistently wound triangles (k, 3) as one vertex loop, when they tile a
+    convex polygon with every vertex on its boundary; else None."""
+    a = tris.reshape(-1)
+    b = tris[:, [1, 2, 0]].reshape(-1)
+    edges = set(zip(a.tolist(), b.tolist()))
+    boundary = {u: v for u, v in edges if (v, u) not in edges}
+    if len(boundary) != len(tris) + 2 or len(set(boundary.values())) != len(boundary):
+        return None  # inner vertices, a hole, or a vertex the boundary passes twice
+    loop = [min(boundary)]
+    while len(loop) <= len(boundary):
+        nxt = boundary[loop[-1]]
+        if nxt == loop[0]:
+            break
+        loop.append(nxt)
+    if len(loop) != len(boundary):
+        return None  # several loops
+    p = vertices[loop]
+    area = np.cross(p, np.roll(p, -1, axis=0)).sum(axis=0)
+    turn = np.cross(p - np.roll(p, 1, axis=0), np.roll(p, -1, axis=0) - p) @ area
+    if np.any(turn < -1e-12 * (area @ area)):
+        return None  # a reflex corner: kept as triangles (renderers fan polygons)
+    return np.array(loop)
 
 
 def _neighbors(cells: ConvexFracture, site_of_shard, vertices, tris, cell_face, tri_shard) -> np.ndarray:

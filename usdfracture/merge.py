@@ -100,7 +100,6 @@ class MergedFracture(Fracture):
         """(n,) bool: single shards keep their own verdict; merged ones are tested on their stored
         points like any non-convex source's shards."""
         from .clip import CONVEX_TOL, shard_is_convex
-        from .polygons import fan_triangles_of_counts
 
         out = np.empty(len(self._members), dtype=bool)
         stored = self.vertices.astype(np.float32).astype(np.float64)
@@ -110,8 +109,7 @@ class MergedFracture(Fracture):
                 out[g] = self.base.convex[m[0]]
                 continue
             s = self.shards[g]
-            tris, _ = fan_triangles_of_counts(s.face_counts, s.face_indices)
-            out[g] = shard_is_convex(stored[s.global_vertex_ids], tris, tol)
+            out[g] = shard_is_convex(stored[s.global_vertex_ids], s.face_counts, s.face_indices, tol)
         return out
 
     def collision_hulls(self, i: int) -> list:

@@ -296,15 +296,24 @@ def mesh_solid_from_trimesh(mesh) -> MeshSolid:
     return solid
 
 
-def convex_from_trimesh(mesh, *, tol: float = 1e-9) -> ConvexSolid:
+COPLANAR_ANGLE = 1e-5  #: rad: facets whose normals agree this well (and whose planes do) are one face
+COPLANAR_OFFSET = 1e-7  #: of the mesh size: the planes of one face lie this close
+#: convex meshes with more face planes than this are cut by the mesh path: clipping by every plane
+#: grows with their number, one boolean per cell does not (README: Any closed mesh has the timings);
+#: below it the plane path's exact polygons and convex hulls are worth its time
+CONVEX_PATH_PLANES = 4096
+
+
+def convex_from_trimesh(mesh) -> ConvexSolid:
     """A solid from a closed convex ``trimesh.Trimesh``; raises ``InputError`` if it is not one.
 
-    tol: relative tolerance (of the mesh size) for coplanarity and for the convexity test.
-    """
+    The hull's facets are merged into face planes within ``COPLANAR_ANGLE`` and ``COPLANAR_OFFSET``
+    of the mesh size: a float32 box's two triangles per side are then one plane, as they must be
+    (near-duplicate clipping planes leave cells open)."""
     from scipy.spatial import ConvexHull
 
-    if not mesh.is_watertight:
-        raise InputError("the mesh is not closed (watertight); fracture needs a closed solid")
+    if edge_report(mesh):
+        raise InputError(f"{edge_report(mesh)}; fracture needs a closed solid")
     vertices = np.asarray(mesh.vertices, dtype=np.float64)
     hull = ConvexHull(vertices)
     size = float(np.linalg.norm(np.ptp(vertices, axis=0)))
@@ -314,24 +323,35 @@ def convex_from_trimesh(mesh, *, tol: float = 1e-9) -> ConvexSolid:
             f"the mesh is not convex (volume {volume:.6g}, convex hull {hull.volume:.6g}); "
             "use solid_from_trimesh for any closed mesh"
         )
-    normals, offsets = _merge_coplanar(hull.equations, tol * size)
-    solid = ConvexSolid(normals, offsets, vertices[hull.vertices], float(hull.volume), name="mesh")
-    return solid
+    normals, offsets = merge_coplanar(hull, size)
+    return ConvexSolid(normals, offsets, vertices[hull.vertices], float(hull.volume), name="mesh")
 
 
-def _merge_coplanar(equations: np.ndarray, tol: float):
-    """Distinct planes of Qhull facet ``equations`` (t, 4): (k, 3) unit normals and (k,) offsets.
+def merge_coplanar(hull, size: float):
+    """Distinct face planes of a ``scipy.spatial.ConvexHull``: (k, 3) unit normals, (k,) offsets,
+    in the order each plane's first facet comes.
 
-    Facets of one face plane carry the same equation to rounding, so they are grouped by the
-    equation quantised to 1e-9 (normals) and ``tol`` (offsets); the first facet of a group stands
-    for it.
-    """
-    normals = equations[:, :3]
-    offsets = -equations[:, 3]
-    key = np.hstack([np.round(normals / 1e-9), np.round(offsets / max(tol, 1e-300))[:, None]])
-    _, first = np.unique(key, axis=0, return_index=True)
-    keep = np.sort(first)
-    return normals[keep].copy(), offsets[keep].copy()
+    Facets are one plane when their normals agree to ``COPLANAR_ANGLE`` and their offsets to
+    ``COPLANAR_OFFSET`` times ``size`` (neighbours in that 4-vector space, joined transitively); a
+    plane's normal is its facets' area-weighted mean, its offset the farthest hull vertex along it,
+    so no corner of the solid is cut off."""
+    from scipy.spatial import cKDTree
+
+    from .polygons import connected_labels, cross
+
+    eq = hull.equations
+    key = np.c_[eq[:, :3], -eq[:, 3] * (COPLANAR_ANGLE / (COPLANAR_OFFSET * max(size, 1e-300)))]
+    pairs = cKDTree(key).query_pairs(COPLANAR_ANGLE, output_type="ndarray")
+    _, label = connected_labels(len(eq), pairs)
+    tri = hull.points[hull.simplices]
+    area = 0.5 * np.linalg.norm(cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    _, order = np.unique(label, return_index=True)
+    label = np.argsort(np.argsort(order))[label]  # planes numbered by their first facet
+    k = label.max() + 1
+    normals = np.stack([np.bincount(label, eq[:, j] * area, minlength=k) for j in range(3)], axis=1)
+    normals /= np.linalg.norm(normals, axis=1)[:, None]
+    offsets = (hull.points[hull.vertices] @ normals.T).max(axis=0)
+    return normals, offsets
 
 
 def _used_planes(normals, offsets, vertices, tol) -> np.ndarray:
@@ -349,11 +369,12 @@ def is_convex(mesh, rel_tol: float = 1e-6) -> bool:
 
 
 def solid_from_trimesh(mesh):
-    """A convex closed mesh as a ``ConvexSolid`` (exact planar cells), any other closed mesh as a
-    ``MeshSolid`` (cells cut by a mesh boolean)."""
-    if not mesh.is_watertight:
-        return mesh_solid_from_trimesh(mesh)  # raises, naming the open edges
-    return convex_from_trimesh(mesh) if is_convex(mesh) else mesh_solid_from_trimesh(mesh)
+    """A convex closed mesh with at most ``CONVEX_PATH_PLANES`` face planes as a ``ConvexSolid``
+    (exact planar cells), any other closed mesh as a ``MeshSolid`` (cells cut by a mesh boolean)."""
+    if edge_report(mesh) or not is_convex(mesh):
+        return mesh_solid_from_trimesh(mesh)  # raises for a mesh that is not a closed solid
+    convex = convex_from_trimesh(mesh)
+    return convex if len(convex.normals) <= CONVEX_PATH_PLANES else mesh_solid_from_trimesh(mesh)
 
 
 def as_solid(solid):

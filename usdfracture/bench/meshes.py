@@ -76,7 +76,9 @@ def decomposition_study(*, quick: bool = False, echo=print) -> list[dict]:
 
     fr = fracture(torus(10_000), 50, seed=0)
     shards = [s for s in fr.shards if not s.convex][: 3 if quick else 40]  # V-HACD: 3 s a shard
-    meshes = [(s.points, s.face_indices.reshape(-1, 3)) for s in shards]
+    from ..polygons import fan_triangles_of_counts
+
+    meshes = [(s.points, fan_triangles_of_counts(s.face_counts, s.face_indices)[0]) for s in shards]
     methods = [(f"split {tol:g}", lambda p, t, tol=tol: convex_pieces(p, t, max_excess=tol))
                for tol in (0.2, 0.1, 0.05, 0.02)]
     try:

@@ -269,7 +269,31 @@ def repair_mesh(mesh):
     if m.is_watertight and m.volume < 0:
         m.invert()
         changes.append("turned the faces outward")
+    if m.is_watertight and m.is_winding_consistent:
+        from .intersect import solidity_report
+
+        scale = float(np.linalg.norm(np.ptp(np.asarray(m.vertices), axis=0)))
+        if solidity_report(np.asarray(m.vertices), np.asarray(m.faces), scale):
+            m, joined = union_of_bodies(m)
+            changes.append(f"replaced {joined} overlapping or nested bodies by their union")
     return m, changes
+
+
+def union_of_bodies(mesh):
+    """(the union of a mesh's bodies (connected components, each a closed solid of its own) as a
+    ``trimesh.Trimesh``, how many bodies there were), by manifold3d."""
+    import manifold3d
+    import trimesh
+
+    bodies = mesh.split(only_watertight=False)
+    parts = []
+    for b in bodies:
+        if b.volume < 0:
+            b.invert()
+        parts.append(to_manifold(b.vertices, b.faces))
+    union = manifold3d.Manifold.batch_boolean(parts, manifold3d.OpType.Add).to_mesh64()
+    out = trimesh.Trimesh(np.asarray(union.vert_properties)[:, :3], np.asarray(union.tri_verts), process=False)
+    return out, len(bodies)
 
 
 def mesh_solid_from_trimesh(mesh) -> MeshSolid:
@@ -293,6 +317,11 @@ def mesh_solid_from_trimesh(mesh) -> MeshSolid:
     status = solid.manifold.status()
     if str(status).split(".")[-1] != "NoError":
         raise InputError(f"the mesh is not an oriented 2-manifold (manifold3d: {status})")
+    from .intersect import solidity_report
+
+    problem = solidity_report(vertices, triangles, solid.scale)
+    if problem:
+        raise InputError(f"{problem}; --repair replaces the bodies by their union")
     return solid
 
 

@@ -179,7 +179,7 @@ def mesh_prim(prim, time, repairs: list | None = None):
     if corner_st is not None and len(corner_st) == len(mesh.faces):
         mesh.metadata["corner_st"] = corner_st
     problem = edge_report(mesh)
-    if repairs is not None and (problem or not mesh.is_winding_consistent):
+    if repairs is not None and (problem or not mesh.is_winding_consistent or _not_solid(mesh)):
         mesh, changed = repair_mesh(mesh)
         if "corner_st" in mesh.metadata and changed:
             del mesh.metadata["corner_st"]
@@ -195,3 +195,11 @@ def mesh_prim(prim, time, repairs: list | None = None):
     # its vertex normals once it is in the shards' frame, see surface.interpolated_normals)
     smooth = m.GetSubdivisionSchemeAttr().Get() != UsdGeom.Tokens.none
     return mesh, 0.0, None, smooth
+
+
+def _not_solid(mesh) -> bool:
+    """A closed mesh whose bodies overlap or nest (``intersect.solidity_report``)."""
+    from .intersect import solidity_report
+
+    scale = float(np.linalg.norm(np.ptp(np.asarray(mesh.vertices), axis=0)))
+    return bool(solidity_report(np.asarray(mesh.vertices), np.asarray(mesh.faces), scale))

@@ -1,0 +1,110 @@
+"""Is a closed triangle mesh a solid? Surfaces that cross themselves, and bodies nested inside
+bodies of the same orientation, enclose some space twice: their volume integral counts it twice
+and their Voronoi shards overlap. Two tests, vectorised:
+
+- ``crossing_triangles``: pairs of triangles that share no vertex and whose interiors cross
+  (separating-axis test on the 11 axes of two triangles, candidate pairs from a k-d tree of their
+  centroids);
+- ``nesting_errors``: with no crossing, every region between surfaces has one winding number; it
+  must be 1 just inside each body and 0 just outside (a box inside a box of the same winding is
+  inside twice; a cavity, wound the other way, is fine).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .polygons import cross
+
+
+def _candidate_pairs(tri: np.ndarray) -> np.ndarray:
+    """(p, 2) pairs i < j of triangles (t, 3, 3) whose bounding boxes overlap: pairs of centroids
+    closer than the sum of their triangles' radii (a k-d tree), the few triangles far larger than
+    the typical one tested against all."""
+    from scipy.spatial import cKDTree
+
+    centre = tri.mean(axis=1)
+    radius = np.linalg.norm(tri - centre[:, None], axis=2).max(axis=1)
+    large = radius > 8.0 * np.median(radius)
+    small = np.flatnonzero(~large)
+    pairs = [np.zeros((0, 2), np.int64)]
+    if len(small) > 1:
+        found = cKDTree(centre[small]).query_pairs(2.0 * float(radius[small].max()), output_type="ndarray")
+        pairs.append(small[found])
+    lo, hi = tri.min(axis=1), tri.max(axis=1)
+    for i in np.flatnonzero(large).tolist():
+        touch = np.flatnonzero(np.all((lo <= hi[i]) & (hi >= lo[i]), axis=1))
+        touch = touch[~large[touch] | (touch > i)]  # a pair of two large ones once
+        pairs.append(np.stack([np.full(len(touch), i), touch], axis=1))
+    pairs = np.concatenate(pairs)
+    pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+    a, b = pairs[:, 0], pairs[:, 1]
+    return pairs[np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)]
+
+
+def crossing_triangles(vertices: np.ndarray, triangles: np.ndarray, tol: float) -> np.ndarray:
+    """(p, 2) pairs of triangles (indices into ``triangles`` (t, 3)) that share no vertex and
+    interpenetrate by more than ``tol`` along every separating axis."""
+    tri = np.asarray(vertices, dtype=np.float64)[triangles]
+    pairs = _candidate_pairs(tri)
+    if not len(pairs):
+        return pairs
+    shared = (triangles[pairs[:, 0]][:, :, None] == triangles[pairs[:, 1]][:, None, :]).any(axis=(1, 2))
+    pairs = pairs[~shared]
+    out = []
+    for lo in range(0, len(pairs), 200_000):
+        chunk = pairs[lo : lo + 200_000]
+        a, b = tri[chunk[:, 0]], tri[chunk[:, 1]]
+        ea, eb = a - np.roll(a, 1, axis=1), b - np.roll(b, 1, axis=1)
+        axes = [cross(ea[:, 0], ea[:, 1]), cross(eb[:, 0], eb[:, 1])]
+        axes += [cross(ea[:, i], eb[:, j]) for i in range(3) for j in range(3)]
+        separated = np.zeros(len(chunk), bool)
+        for axis in axes:
+            length = np.linalg.norm(axis, axis=1)
+            usable = length > 1e-12 * max(tol, 1e-300) ** 2
+            n = axis / np.where(usable, length, 1.0)[:, None]
+            pa = np.einsum("pki,pi->pk", a, n)
+            pb = np.einsum("pki,pi->pk", b, n)
+            gap = np.maximum(pb.min(1) - pa.max(1), pa.min(1) - pb.max(1))
+            separated |= usable & (gap > -tol)
+        out.append(chunk[~separated])
+    return np.concatenate(out) if out else np.zeros((0, 2), np.int64)
+
+
+def nesting_errors(vertices: np.ndarray, triangles: np.ndarray, scale: float) -> list:
+    """[(component, winding just inside, winding just outside)] of the bodies (connected components
+    of the surface) that are not inside exactly once: a mesh whose surfaces do not cross."""
+    from .polygons import connected_labels
+    from .solids import ray_winding
+
+    tri = np.asarray(vertices, dtype=np.float64)[triangles]
+    edges = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
+    count, label = connected_labels(len(vertices), edges)
+    face_label = label[triangles[:, 0]]
+    normal = cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    area = np.linalg.norm(normal, axis=1)
+    errors = []
+    for c in np.unique(face_label):
+        faces = np.flatnonzero(face_label == c)
+        f = faces[np.argmax(area[faces])]  # its largest face: probe just either side of its centroid
+        n = normal[f] / area[f]
+        centre = tri[f].mean(axis=0)
+        step = 1e-6 * max(scale, 1e-300)
+        inside, outside = ray_winding(np.stack([centre - step * n, centre + step * n]), vertices, triangles)
+        if (inside, outside) != (1, 0):
+            errors.append((int(c), int(inside), int(outside)))
+    return errors
+
+
+def solidity_report(vertices: np.ndarray, triangles: np.ndarray, scale: float) -> str:
+    """"" for a closed, oriented mesh that encloses every point at most once, else what is wrong and
+    where (one line)."""
+    crossing = crossing_triangles(vertices, triangles, 1e-9 * scale)
+    if len(crossing):
+        where = np.asarray(vertices)[triangles[crossing[0, 0]]].mean(axis=0).round(6).tolist()
+        return (f"the surface crosses itself ({len(crossing)} pairs of triangles intersect, first near {where}): "
+                "overlapping bodies enclose some space twice")
+    nested = nesting_errors(vertices, triangles, scale)
+    if nested:
+        return (f"{len(nested)} bod{'y is' if len(nested) == 1 else 'ies are'} inside another of the same "
+                f"orientation (winding number {nested[0][1]} inside): that space is enclosed twice")
+    return ""

@@ -62,6 +62,8 @@ def check_output_path(source_path: str, out: str) -> str:
         os.path.exists(out) and os.path.samefile(out, source_path)
     ):
         raise InputError(f"-o {out}: the output would overwrite the source; choose another path")
+    if os.path.isdir(out):
+        raise InputError(f"-o {out}: is a directory; give a file name ending in one of {', '.join(OUTPUT_EXTENSIONS)}")
     folder = os.path.dirname(os.path.abspath(out))
     if not os.path.isdir(folder):
         raise InputError(f"-o {out}: the directory {folder} does not exist")
@@ -283,6 +285,8 @@ def _author_shards(layer, source: Source, fr: Fracture, root, density: float, ar
     root_spec = layer.GetPrimAtPath(root)
     inertia = arrays["inertia_unit"] * density
     moments, axes = principal_axes(inertia)
+    check_float32("shard masses", arrays["volume"] * density, "--density (or the stage's metersPerUnit)")
+    check_float32("shard inertia", moments, "--density (or the stage's metersPerUnit)", positive=False)
     quats = quaternion(axes).tolist()
     mass = (arrays["volume"] * density).tolist()
     com = arrays["com"].tolist()
@@ -363,6 +367,16 @@ def _author_shards(layer, source: Source, fr: Fracture, root, density: float, ar
             progress(i + 1, n)
 
 
+def check_float32(what: str, values: np.ndarray, option: str, *, positive: bool = True) -> None:
+    """Refuse values a float32 attribute cannot hold (inf, or 0 for a positive quantity), naming
+    the option that made them."""
+    stored = np.asarray(values, dtype=np.float64).astype(np.float32)
+    bad = ~np.isfinite(stored) | ((stored <= 0) if positive else (stored < 0))
+    if bad.any():
+        raise InputError(f"{what} do not fit a float32 attribute (first: {float(np.asarray(values).ravel()[bad.ravel()][0]):g} "
+                         f"in stage units); check {option}")
+
+
 def shard_name(i: int, n: int) -> str:
     """``Shard_0007``: zero-padded to at least 4 digits, to the width of the largest index."""
     return f"Shard_{i:0{max(4, len(str(n - 1)))}d}"
@@ -376,8 +390,10 @@ def _author_bonds(layer, source: Source, root, n_shards: int, bonds, strength) -
     from pxr import Gf, Sdf, Vt
 
     T = Sdf.ValueTypeNames
-    force, torque = (x.tolist() for x in bonds.break_limits(strength.in_stage_units(source.meters_per_unit,
-                                                                                    source.kilograms_per_unit)))
+    force, torque = bonds.break_limits(strength.in_stage_units(source.meters_per_unit, source.kilograms_per_unit))
+    check_float32("bond break forces", force, "--strength / --shear-strength")
+    check_float32("bond break torques", torque, "--strength / --shear-strength")
+    force, torque = force.tolist(), torque.tolist()
     scope = Sdf.PrimSpec(layer.GetPrimAtPath(root), "Bonds", Sdf.SpecifierDef, "Scope")
     _api_schemas(scope, ["UsdFractureBondsAPI"])
     f32 = lambda a: np.ascontiguousarray(a, dtype=np.float32)  # noqa: E731
@@ -428,27 +444,88 @@ def _author_subsets(spec, cut: np.ndarray, interior, surface_material) -> None:
             _rel(sub, "material:binding", material)
 
 
-def save_layer(layer, out: str, self_contained: bool = False) -> None:
-    """Export atomically: into a temporary folder beside ``out``, then rename over it."""
-    import shutil
+TEMP_PREFIX = ".usdfracture-"  #: temporary folders beside an output: ``.usdfracture-<pid>-<random>``
 
-    from pxr import Usd, UsdUtils
+
+def save_layer(layer, out: str, self_contained: bool = False) -> None:
+    """Export atomically: into a temporary folder beside ``out``, then rename over it (a failed or
+    interrupted save leaves the old output as it was, and no temporary folder: what a killed run
+    left is removed by the next save into that folder). ``self_contained``: flatten the layer stack
+    into one layer, and for ``.usdz`` package it; both byte for byte the same on every run."""
+    import shutil
 
     folder = os.path.dirname(os.path.abspath(out))
     base, ext = os.path.splitext(os.path.basename(out))
+    remove_stale_temporaries(folder)
     if self_contained and layer.subLayerPaths:
-        layer = UsdUtils.FlattenLayerStack(Usd.Stage.Open(layer))
+        layer = _canonical(_flattened(layer))
     try:
-        tmp_dir = tempfile.mkdtemp(prefix=".usdfracture-", dir=folder)
+        tmp_dir = tempfile.mkdtemp(prefix=f"{TEMP_PREFIX}{os.getpid()}-", dir=folder)
     except OSError as e:
         raise InputError(f"-o {out}: cannot write in {folder} ({e.strerror})") from None
     try:
+        target = os.path.join(tmp_dir, base + ext)
         if ext.lower() == ".usdz":
-            inner = os.path.join(tmp_dir, f"{base}.usdc")
-            if not layer.Export(inner) or not UsdUtils.CreateNewUsdzPackage(inner, os.path.join(tmp_dir, base + ext)):
-                raise InputError(f"-o {out}: could not write the usdz package")
-        elif not layer.Export(os.path.join(tmp_dir, base + ext)):
+            _package(layer, os.path.join(tmp_dir, f"{base}.usdc"), target, out)
+        elif not layer.Export(target):
             raise InputError(f"-o {out}: could not write the layer")
-        os.replace(os.path.join(tmp_dir, base + ext), out)
+        os.replace(target, out)
     finally:
         shutil.rmtree(tmp_dir, ignore_errors=True)
+
+
+def _flattened(layer):
+    from pxr import Usd, UsdUtils
+
+    return UsdUtils.FlattenLayerStack(Usd.Stage.Open(layer))
+
+
+def _canonical(layer):
+    """The same layer rebuilt from its text: its specs in text order, so the crate file it writes
+    is the same bytes on every run (a flattened layer's insertion order is not)."""
+    from pxr import Sdf
+
+    text = layer.ExportToString()
+    out = Sdf.Layer.CreateAnonymous(".usda")
+    out.ImportFromString(text)
+    return out
+
+
+ZIP_TIME = 315532800  #: 1980-01-01, the zip format's first date: the packaged layer's fixed file time
+
+
+def _package(layer, inner: str, target: str, out: str) -> None:
+    """A ``.usdz`` of the one layer: written as crate, its file time fixed (zip entries carry it)."""
+    from pxr import UsdUtils
+
+    if not layer.Export(inner):
+        raise InputError(f"-o {out}: could not write the layer")
+    os.utime(inner, (ZIP_TIME, ZIP_TIME))
+    if not UsdUtils.CreateNewUsdzPackage(inner, target):
+        raise InputError(f"-o {out}: could not write the usdz package")
+
+
+def remove_stale_temporaries(folder: str) -> None:
+    """Remove the temporary folders of saves into ``folder`` whose process is gone (killed mid-save)."""
+    import shutil
+
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return
+    for name in names:
+        if not name.startswith(TEMP_PREFIX):
+            continue
+        pid = name[len(TEMP_PREFIX):].split("-", 1)[0]
+        if pid.isdigit() and not _alive(int(pid)):
+            shutil.rmtree(os.path.join(folder, name), ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True

@@ -84,6 +84,9 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--resolution", type=int, default=48,
                    help="segments around curved primitives (default 48); see the chord error in info")
     b.add_argument("--interior-material", metavar="PATH", help="Material prim in the source for cut faces")
+    b.add_argument("--time", type=float, metavar="TIMECODE",
+                   help="read an animated source at this time code (default: its default values, or the stage's "
+                        "start time code when the source or its transforms are animated)")
     b.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
 
     s = sub.add_parser("simulate", help="simulate a UsdPhysics stage in PyBullet and bake the motion to USD")
@@ -134,14 +137,12 @@ def _extra_commands():
 def _cmd_build(args) -> int:
     from .build import build
 
-    impact = args.impact
-    if impact is not None and args.sites != "impact":
-        raise InputError("--impact needs --sites impact")
     summary = build(
-        args.src, args.n, out=args.out, seed=args.seed, prim=args.prim, method=args.sites, impact=impact,
+        args.src, args.n, out=args.out, seed=args.seed, prim=args.prim, method=args.sites, impact=args.impact,
         density=args.density, flatten=args.flatten, resolution=args.resolution,
         interior_material=args.interior_material, repair=args.repair, glue=args.glue, strength=args.strength,
         compressive_strength=args.compressive_strength, shear_strength=args.shear_strength, min_volume=args.min_volume,
+        time=args.time,
         progress=_progress(not args.quiet),
     )
     for change in summary["repairs"]:
@@ -198,9 +199,43 @@ def _cmd_info(args) -> int:
     return 0
 
 
+#: optional packages and what to install for them (the one line a missing one gets)
+OPTIONAL = {"pybullet": "pip install 'usdfracture[bullet]' (PyBullet has wheels for CPython 3.8-3.11)",
+            "matplotlib": "pip install 'usdfracture[bench]'", "pyvoro": "pip install 'usdfracture[bench]'",
+            "dask": "pip install 'usdfracture[dask]'", "distributed": "pip install 'usdfracture[dask]'"}
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised where the process is, so every ``finally`` (temporary files) runs."""
+
+
+def _terminate(signum, frame):
+    raise Terminated()
+
+
+def _quiet_warnings(debug: bool):
+    """stderr is for errors: numpy's RuntimeWarnings (handled edge cases) are dropped, and every
+    other Python warning (the loader's notes on what it cannot model) is one line."""
+    import warnings
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        print(f"usdfracture: note: {message}", file=sys.stderr)
+
+    if not debug:
+        warnings.simplefilter("ignore", RuntimeWarning)
+        warnings.showwarning = show
+
+
 def main(argv=None) -> int:
+    import signal
+
     argv = sys.argv[1:] if argv is None else argv
     debug = "--debug" in argv
+    from pxr import UsdUtils
+
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    _quiet_warnings(debug)
+    usd_messages = UsdUtils.CoalescingDiagnosticDelegate()  # OpenUSD's own warnings: kept off stderr
     try:
         args = _parser().parse_args(argv)
         handler = {"build": _cmd_build, "info": _cmd_info, "simulate": _cmd_simulate,
@@ -211,9 +246,23 @@ def main(argv=None) -> int:
             raise
         print(f"usdfracture: error: {e}", file=sys.stderr)
         return e.exit_code
+    except ModuleNotFoundError as e:
+        if debug or e.name not in OPTIONAL:
+            raise
+        print(f"usdfracture: error: this command needs {e.name}, which is not installed: {OPTIONAL[e.name]}",
+              file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("usdfracture: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print("usdfracture: terminated", file=sys.stderr)
+        return 143
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        if debug:
+            for d in usd_messages.TakeUncoalescedDiagnostics():
+                print(f"usdfracture: USD: {d.commentary}", file=sys.stderr)
 
 
 if __name__ == "__main__":

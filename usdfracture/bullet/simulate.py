@@ -228,8 +228,11 @@ def _baked_layer(stage, stage_path, out, paths, frames, positions, quats, shots,
     from pxr import Gf, Sdf, Usd, UsdGeom
 
     layer = Sdf.Layer.CreateAnonymous(".usda")
-    rel = os.path.relpath(os.path.abspath(stage_path), os.path.dirname(os.path.abspath(out)))
-    layer.subLayerPaths.append(rel.replace(os.sep, "/"))
+    if out.lower().endswith(".usdz"):  # flattened into the package when saved
+        layer.subLayerPaths.append(os.path.abspath(stage_path))
+    else:
+        rel = os.path.relpath(os.path.abspath(stage_path), os.path.dirname(os.path.abspath(out)))
+        layer.subLayerPaths.append(rel.replace(os.sep, "/"))
     root = layer.pseudoRoot
     for key in ("upAxis", "metersPerUnit", "kilogramsPerUnit"):
         if stage.GetRootLayer().pseudoRoot.HasInfo(key):

@@ -55,6 +55,8 @@ def stage_density(source: Source, density_si: float | None) -> float:
 
 def check_output_path(source_path: str, out: str) -> str:
     """Validate the output path: a USD extension, not the source, in a writable directory."""
+    if os.path.isdir(out):
+        raise InputError(f"-o {out}: is a directory; give a file name ending in one of {', '.join(OUTPUT_EXTENSIONS)}")
     ext = os.path.splitext(out)[1].lower()
     if ext not in OUTPUT_EXTENSIONS:
         raise InputError(f"-o {out}: the output must end in one of {', '.join(OUTPUT_EXTENSIONS)}")
@@ -62,8 +64,6 @@ def check_output_path(source_path: str, out: str) -> str:
         os.path.exists(out) and os.path.samefile(out, source_path)
     ):
         raise InputError(f"-o {out}: the output would overwrite the source; choose another path")
-    if os.path.isdir(out):
-        raise InputError(f"-o {out}: is a directory; give a file name ending in one of {', '.join(OUTPUT_EXTENSIONS)}")
     folder = os.path.dirname(os.path.abspath(out))
     if not os.path.isdir(folder):
         raise InputError(f"-o {out}: the directory {folder} does not exist")

@@ -10,7 +10,7 @@ import trimesh
 
 import usdfracture as uf
 from sources import cube_stage, mesh_stage, new_stage, prim_stage
-from usdcheck import assert_stage_ok, parsed_physics
+from usdcheck import assert_stage_ok, corner_values, parsed_physics
 
 EXAMPLE = os.path.join(os.path.dirname(__file__), "..", "examples", "cube.usda")
 
@@ -56,20 +56,18 @@ def test_example_cube(tmp_path):
     assert mass == pytest.approx(2400.0, rel=1e-6)
     mat, _ = UsdShade.MaterialBindingAPI(prims[0]).ComputeBoundMaterial("physics")
     assert UsdPhysics.MaterialAPI(mat.GetPrim()).GetStaticFrictionAttr().Get() == pytest.approx(0.7)
-    # the source is hidden from rendering and physics in the fractured variant
+    # the source is deactivated in the fractured variant: no client renders or simulates it
     src = stage.GetPrimAtPath("/World/Cube")
-    from pxr import UsdGeom
-
-    assert UsdGeom.Imageable(src).ComputeVisibility() == UsdGeom.Tokens.invisible
-    assert UsdPhysics.RigidBodyAPI(src).GetRigidBodyEnabledAttr().Get() is False
-    assert UsdPhysics.CollisionAPI(src).GetCollisionEnabledAttr().Get() is False
+    assert src and not src.IsActive()
+    assert "/World/Cube" not in parsed_physics(str(out))[0]
     for key, value in (("defaultPrim", "World"), ("upAxis", "Z"), ("metersPerUnit", 1.0), ("kilogramsPerUnit", 1.0)):
         assert stage.GetRootLayer().pseudoRoot.GetInfo(key) == value
 
 
 def test_same_inputs_same_bytes(tmp_path):
+    (tmp_path / "a").mkdir(), (tmp_path / "b").mkdir()  # same names: the bonds sidecar is named after the output
     for ext in (".usda", ".usdc"):
-        a, b = tmp_path / f"a{ext}", tmp_path / f"b{ext}"
+        a, b = tmp_path / "a" / f"o{ext}", tmp_path / "b" / f"o{ext}"
         uf.build(EXAMPLE, 30, out=str(a), seed=4)
         uf.build(EXAMPLE, 30, out=str(b), seed=4)
         assert a.read_bytes() == b.read_bytes()
@@ -197,7 +195,7 @@ def _check_normals(stage, prims, kind, attrs):
         pts = np.asarray(mesh.GetPointsAttr().Get(), float)
         idx = np.asarray(mesh.GetFaceVertexIndicesAttr().Get())
         counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get())
-        normals = np.asarray(UsdGeom.PrimvarsAPI(prim).GetPrimvar("normals").ComputeFlattened(), float)
+        normals = corner_values(prim, "normals")
         interior = stage.GetPrimAtPath(prim.GetPath().AppendChild("interior"))
         if interior:
             cut = set(UsdGeom.Subset(interior).GetIndicesAttr().Get())
@@ -326,13 +324,13 @@ def test_smooth_mesh_keeps_its_shading_and_cut_faces_are_flat(tmp_path):
         pts = np.asarray(mesh.GetPointsAttr().Get(), float)
         idx = np.asarray(mesh.GetFaceVertexIndicesAttr().Get())
         counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get())
-        normals = np.asarray(prim.GetAttribute("primvars:normals").Get(), float)
-        surface = set()
-        sub = stage.GetPrimAtPath(prim.GetPath().AppendChild("surface"))
+        normals = corner_values(prim, "normals")
+        surface = set(range(len(counts)))  # the faces outside the interior subset, bound to the mesh's
+        sub = stage.GetPrimAtPath(prim.GetPath().AppendChild("interior"))
         if sub:
-            surface = set(UsdGeom.Subset(sub).GetIndicesAttr().Get())
-        elif np.all(np.abs(np.linalg.norm(pts, axis=1) - 0.5) < 1e-3):
-            surface = set(range(len(counts)))
+            surface -= set(UsdGeom.Subset(sub).GetIndicesAttr().Get())
+        elif not np.all(np.abs(np.linalg.norm(pts, axis=1) - 0.5) < 1e-3):
+            surface = set()
         k = 0
         for f, c in enumerate(counts):
             p, n = pts[idx[k : k + c]], normals[k : k + c]

@@ -9,7 +9,7 @@ import usdfracture as uf
 from usdfracture.collision import hull_quality
 from sources import (holed_block_mesh, l_block_mesh, mesh_stage, shipped_scan_path, torus_mesh,
                      two_bodies_mesh)
-from usdcheck import assert_stage_ok
+from usdcheck import assert_stage_ok, corner_values
 
 MESHES = {"torus": torus_mesh, "l_block": l_block_mesh, "holed": holed_block_mesh, "two_bodies": two_bodies_mesh,
           "bunny": lambda: trimesh.load(shipped_scan_path(), force="mesh")}
@@ -153,7 +153,8 @@ def test_built_stage_passes_validators_parser_and_stagecheck(tmp_path, name):
 
 
 def test_scanned_mesh_file_builds_and_is_deterministic(tmp_path):
-    a, b = str(tmp_path / "a.usda"), str(tmp_path / "b.usda")
+    (tmp_path / "a").mkdir(), (tmp_path / "b").mkdir()  # same names: the bonds sidecar is named after the output
+    a, b = str(tmp_path / "a" / "o.usda"), str(tmp_path / "b" / "o.usda")
     summary = uf.build(shipped_scan_path(), 30, out=a, seed=3)
     uf.build(shipped_scan_path(), 30, out=b, seed=3)
     assert open(a, "rb").read() == open(b, "rb").read()
@@ -239,7 +240,7 @@ def test_source_faces_keep_the_source_uvs(tmp_path, name):
         pts = np.array(m.GetPointsAttr().Get())
         idx = np.array(m.GetFaceVertexIndicesAttr().Get())
         counts = np.array(m.GetFaceVertexCountsAttr().Get())
-        st = np.array(UsdGeom.PrimvarsAPI(shard).GetPrimvar("st").Get())
+        st = corner_values(shard, "st")
         face = np.repeat(np.arange(len(counts)), counts)
         interior = shard.GetChild("interior")
         cut = np.zeros(len(counts), bool)

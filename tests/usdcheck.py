@@ -67,3 +67,24 @@ def stagecheck_available() -> bool:
     if STAGECHECK_REQUIRED:
         pytest.fail(f"CI=true but the contract checker is missing: {os.path.abspath(STAGECHECK)}")
     return False
+
+
+def corner_values(prim, name):
+    """(m, k) float: a Mesh primvar's value at every face corner (m face-vertex slots), expanded
+    from its interpolation and indices as a renderer reads it."""
+    import numpy as np
+    from pxr import UsdGeom
+
+    mesh = UsdGeom.Mesh(prim)
+    primvar = UsdGeom.PrimvarsAPI(prim).GetPrimvar(name)
+    values = np.asarray(primvar.ComputeFlattened(), float)
+    counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get())
+    indices = np.asarray(mesh.GetFaceVertexIndicesAttr().Get())
+    interpolation = primvar.GetInterpolation()
+    if interpolation == UsdGeom.Tokens.faceVarying:
+        return values
+    if interpolation == UsdGeom.Tokens.uniform:
+        return np.repeat(values, counts, axis=0)
+    if interpolation in (UsdGeom.Tokens.vertex, UsdGeom.Tokens.varying):
+        return values[indices]
+    return np.broadcast_to(values.reshape(1, -1), (len(indices), values.size))

@@ -1,45 +1,62 @@
 """The shard stage: one Mesh prim per shard with UsdPhysics rigid-body, collision and mass data.
 
 Written through ``Sdf`` prim and attribute specs inside one ``Sdf.ChangeBlock`` (faster than
-``UsdGeom`` calls), into an anonymous layer that is exported to a temporary file and moved into
-place, so a failed build leaves no partial output.
+``UsdGeom`` calls) into a layer that is saved atomically (``save``). Crate (``.usdc``) unless the
+output asks for text; the bonds' joints go to a text layer of their own beside it (``bondlayer``).
 
 Layout (``Name`` is the source prim's name, ``Parent`` its parent):
 
-    over Parent (variants = {fracture = "fractured"})   # switch intact / fractured in one selection
-        variantSet "fracture": "fractured" hides the source from rendering and physics,
-                               "intact" deactivates the fracture root
-        def Xform "Name_fractured" (UsdFractureAPI)      # seed, count, method, source prim and volume
-            def Scope "Looks" { def Material "Interior" }   # only when no material is given
+    over Parent (kind, variants = {fracture = "fractured"})   # one selection: intact or fractured
+        variantSet "fracture": "fractured" deactivates the source, "intact" the fracture root
+        def Xform "Name_fractured" (UsdFractureAPI)  # seed, count, method, source prim and volume
+            def Scope "Looks" { Interior, Surface }  # only the ones the source does not give
             def Mesh "Shard_0000" (PhysicsRigidBodyAPI, PhysicsCollisionAPI,
-                                    PhysicsMeshCollisionAPI, PhysicsMassAPI)
-                GeomSubset "surface", "interior"       # source faces / cut faces, materialBind
+                                    PhysicsMeshCollisionAPI, PhysicsMassAPI, MaterialBindingAPI)
+                GeomSubset "interior"                # the cut faces, bound to the interior material
+            def Scope "Bonds" (UsdFractureBondsAPI)  # the bond table; the joints: <out>.bonds.usda
+
+With several patterns (``variants``) the root holds a variant set ``pattern`` whose variants each
+hold their shards, bonds and the pattern's own attributes (seed, count).
 
 A convex shard's collider is its hull (``convexHull``). A shard cut from a non-convex mesh that is
 not convex itself says ``convexDecomposition`` and carries its decomposition explicitly
-(``UsdFractureHullsAPI``: ``usdfracture:hulls:points`` and ``usdfracture:hulls:counts``), so every reader
-of the schema collides with the same hulls; other engines decompose the mesh themselves.
+(``UsdFractureHullsAPI``), so every reader of the schema collides with the same hulls.
 
-Shard points are stored in the fracture root's frame (the source prim's parent), not re-centred on
-each shard: a vertex shared by two shards is then the same float32 number in both, so the stored
-crack width is exactly 0. Mass properties are computed from the float32 points actually stored.
+Shard points are stored in the fracture root's frame (``source.RootFrame``: the solid's centre,
+no scale), not re-centred on each shard: a vertex shared by two shards is then the same float32
+number in both, so the stored crack width is exactly 0. Mass properties are computed from the
+float32 points actually stored.
 """
 from __future__ import annotations
 
 import os
-import tempfile
+from dataclasses import dataclass
 
 import numpy as np
 
 from .errors import InputError
 from .mass import principal_axes
-from .polygons import polygon_of_slot, unit_normals
+from .meshdata import mesh_data
 from .rotations import quaternion
+from .save import save_layer
 from .shards import Fracture
 from .source import DEFAULT_DENSITY_SI, Source
 
-OUTPUT_EXTENSIONS = (".usda", ".usdc", ".usd", ".usdz")
+OUTPUT_EXTENSIONS = (".usdc", ".usda", ".usd", ".usdz")
 INTERIOR_COLOR = (0.55, 0.5, 0.45)
+SURFACE_COLOR = (0.7, 0.7, 0.7)
+PATTERN_SET = "pattern"  #: the root's variant set when a build writes several patterns
+
+
+@dataclass(frozen=True)
+class Pattern:
+    """One fracture pattern to write: the fracture, its bonds (None: loose shards) and the glue's
+    ``bonds.Strength``; name: its variant's name when the stage holds several patterns."""
+
+    fracture: Fracture
+    bonds: object = None
+    strength: object = None
+    name: str | None = None
 
 
 def stage_density(source: Source, density_si: float | None) -> float:
@@ -72,55 +89,24 @@ def check_output_path(source_path: str, out: str) -> str:
     return out
 
 
-def default_output_path(source_path: str, ext: str = ".usda") -> str:
-    """``cube.usda`` -> ``cube.fractured.usda`` next to the source."""
+def default_output_path(source_path: str, ext: str = ".usdc") -> str:
+    """``cube.usda`` -> ``cube.fractured.usdc`` next to the source (crate: text only when asked)."""
     stem = os.path.splitext(source_path)[0]
     return f"{stem}.fractured{ext}"
 
 
-def shard_arrays(fr: Fracture, source: Source):
-    """Per-shard mesh data for all shards at once, as flat arrays sliced by shard.
-
-    Returns a dict with float32 ``points`` (nv, 3) shared, per incidence (a face as seen by one
-    shard) ``normal`` (m, 3) and ``is_cut`` (m,), per face-vertex slot ``normal`` and ``st``, and the
-    mass properties computed from the float32 points.
-    """
-    faces = fr.faces
-    v64 = fr.vertices
-    v32 = v64.astype(np.float32)
-    stored = v32.astype(np.float64)
-    slot_inc = polygon_of_slot(faces.offsets)
-    face_normal = unit_normals(v64, faces.offsets, faces.vertex_ids)  # outward for its shard
-    is_cut = faces.is_cut
-    slot_normal = face_normal[slot_inc]
-    surface_slot = ~is_cut[slot_inc]
-    if source.smooth and surface_slot.any():
-        slot_normal[surface_slot] = source.surface_normals(
-            v64[faces.vertex_ids[surface_slot]], slot_normal[surface_slot], faces.surface_id[slot_inc[surface_slot]]
-        )
-    # cut faces: box-projected texture coordinates (drop the normal's dominant axis, scale by the
-    # solid's size); source faces keep the source's own where it has them
-    lo, hi = fr.solid.bounds
-    size = float(np.max(hi - lo))
-    axis = np.argmax(np.abs(face_normal), axis=1)[slot_inc]
-    uv_axes = np.array([[1, 2], [0, 2], [0, 1]])[axis]
-    local = (v64[faces.vertex_ids] - lo) / size
-    st = np.take_along_axis(local, uv_axes, axis=1)
-    if source.has_st and surface_slot.any():  # the source's own texture coordinates on its surface
-        st[surface_slot] = source.surface_st(v64[faces.vertex_ids[surface_slot]],
-                                             faces.surface_id[slot_inc[surface_slot]])
-    vol, com, inertia = fr.mass_properties(stored)
-    return dict(points32=v32, slot_normal=slot_normal.astype(np.float32), st=st.astype(np.float32),
-                is_cut=is_cut, volume=vol, com=com, inertia_unit=inertia)
+def bonds_layer_name(out: str) -> str:
+    """``cube.fractured.usdc`` -> ``cube.fractured.bonds.usda``: the joints' layer beside it."""
+    return os.path.splitext(os.path.basename(out))[0] + ".bonds.usda"
 
 
-def write_stage(source: Source, fr: Fracture, out: str, *, density_si: float | None = None,
-                flatten: bool = False, interior_material: str | None = None, root_name: str | None = None,
-                bonds=None, strength=None, progress=None) -> dict:
-    """Write the fractured stage to ``out`` (.usda/.usdc/.usdz) and return a summary dict.
+def write_stage(source: Source, patterns: list, out: str, *, density_si: float | None = None, flatten: bool = False,
+                interior_material: str | None = None, root_name: str | None = None, progress=None,
+                record: dict | None = None) -> dict:
+    """Write the fractured stage to ``out`` (.usdc/.usda/.usd/.usdz) and return a summary dict.
 
-    bonds: a ``bonds.Bonds`` to glue the shards with (``PhysicsFixedJoint`` per bond), breaking
-    at the ``bonds.Strength`` ``strength`` (Pa); None writes loose shards."""
+    patterns: ``Pattern`` list (one, or several written as the variants of ``PATTERN_SET``).
+    record: build options to keep on the root (``usdfracture:options``, JSON), or None."""
     from pxr import Sdf
 
     check_output_path(source.path, out)
@@ -129,11 +115,14 @@ def write_stage(source: Source, fr: Fracture, out: str, *, density_si: float | N
         mat = source.stage.GetPrimAtPath(interior_material) if Sdf.Path.IsValidPathString(interior_material) else None
         if not mat or mat.GetTypeName() != "Material":
             raise InputError(f"--interior-material {interior_material}: no Material prim at that path in the source")
-    arrays = shard_arrays(fr, source)
-    layer = Sdf.Layer.CreateAnonymous(".usda")
     ext = os.path.splitext(out)[1].lower()
-    self_contained = flatten or ext == ".usdz" or source.is_mesh_file
-    if source.is_mesh_file:
+    self_contained = flatten or ext == ".usdz"
+    layer = Sdf.Layer.CreateAnonymous(".usda")
+    glued = any(p.bonds is not None and len(p.bonds) for p in patterns)
+    bonds_name = bonds_layer_name(out) if glued else None
+    if bonds_name:
+        layer.subLayerPaths.append(bonds_name)
+    if source.is_mesh_file:  # no layer to refer to: the source mesh goes into the output
         Sdf.CopySpec(source.stage.GetRootLayer(), "/World", layer, "/World")
     elif self_contained:  # resolved now and flattened away on save
         layer.subLayerPaths.append(os.path.abspath(source.path))
@@ -142,22 +131,44 @@ def write_stage(source: Source, fr: Fracture, out: str, *, density_si: float | N
         layer.subLayerPaths.append(rel.replace(os.sep, "/"))
     _author_metadata(layer, source)
     parent = Sdf.Path(source.parent_path)
-    name = root_name or f"{Sdf.Path(source.prim_path).name}_fractured"
-    root = parent.AppendChild(name)
+    root = parent.AppendChild(root_name or f"{Sdf.Path(source.prim_path).name}_fractured")
     if source.stage.GetPrimAtPath(root):
         raise InputError(f"{source.path}: {root} already exists; the source seems fractured already")
+    arrays = [mesh_data(p.fracture, source) for p in patterns]
+    blocks = []
     with Sdf.ChangeBlock():
         _author_variants(layer, source, parent, root)
-        interior = Sdf.Path(interior_material) if interior_material else root.AppendPath("Looks/Interior")
-        _author_root(layer, source, fr, root, density, arrays)
-        if not interior_material:
-            _author_interior_material(layer, interior)
-        _author_shards(layer, source, fr, root, density, arrays, interior, progress)
-        if bonds is not None and len(bonds):
-            _author_bonds(layer, source, root, len(fr), bonds, strength)
-    save_layer(layer, out, self_contained)
-    return dict(out=out, shards=len(fr), volume=float(arrays["volume"].sum()), density=density,
-                mass=float(arrays["volume"].sum() * density), root=str(root))
+        _author_kind(layer, source)
+        root_spec = _author_root(layer, source, root, density, record)
+        looks = root.AppendChild("Looks")
+        interior = Sdf.Path(interior_material) if interior_material else _author_material(layer, looks, "Interior",
+                                                                                             INTERIOR_COLOR)
+        surface = Sdf.Path(source.render_material) if source.render_material else _author_material(
+            layer, looks, "Surface", SURFACE_COLOR)
+        several = len(patterns) > 1
+        if several:
+            vset = Sdf.VariantSetSpec(root_spec, PATTERN_SET)
+            root_spec.variantSetNameList.prependedItems = [PATTERN_SET]
+            root_spec.variantSelections[PATTERN_SET] = patterns[0].name
+        for pattern, data in zip(patterns, arrays):
+            holder = Sdf.VariantSpec(vset, pattern.name).primSpec if several else root_spec
+            _author_pattern_attrs(holder, pattern.fracture)
+            _author_shards(holder, root, source, pattern.fracture, data, density, (interior, surface), progress)
+            if pattern.bonds is not None and len(pattern.bonds):
+                joints = _author_bonds(holder, root, source, len(pattern.fracture), pattern.bonds, pattern.strength)
+                blocks.append((pattern.name if several else None, ["Bonds"], joints))
+    sidecars = {}
+    if bonds_name:
+        from .bondlayer import joints_layer
+
+        meta = {"defaultPrim": layer.defaultPrim, "metersPerUnit": source.meters_per_unit,
+                "kilogramsPerUnit": source.kilograms_per_unit, "upAxis": source.up_axis}
+        sidecars[bonds_name] = joints_layer(meta, str(root), blocks, PATTERN_SET if several else None)
+    save_layer(layer, out, self_contained, sidecars)
+    volume = float(arrays[0].volume.sum())
+    return dict(out=out, shards=len(patterns[0].fracture), volume=volume, density=density, mass=volume * density,
+                root=str(root), bonds_layer=None if self_contained else bonds_name,
+                source_layer=None if self_contained or source.is_mesh_file else layer.subLayerPaths[-1])
 
 
 def _author_metadata(layer, source: Source) -> None:
@@ -199,7 +210,9 @@ def _api_schemas(spec, names):
 
 
 def _author_variants(layer, source: Source, parent, root) -> None:
-    """A ``fracture`` variant set on the parent: "fractured" (default) or "intact"."""
+    """A ``fracture`` variant set on the parent: "fractured" (default) deactivates the source (so
+    clients that ignore visibility or physics flags, Blender and Newton among them, do not see it
+    inside the shards), "intact" deactivates the fracture root."""
     from pxr import Sdf
 
     parent_spec = Sdf.CreatePrimInLayer(layer, parent)
@@ -210,34 +223,54 @@ def _author_variants(layer, source: Source, parent, root) -> None:
     parent_spec.variantSelections["fracture"] = "fractured"
     fractured = Sdf.VariantSpec(vset, "fractured")
     intact = Sdf.VariantSpec(vset, "intact")
-    src_name = Sdf.Path(source.prim_path).name
-    hidden = Sdf.PrimSpec(fractured.primSpec, src_name, Sdf.SpecifierOver)
-    _attr(hidden, "visibility", Sdf.ValueTypeNames.Token, "invisible", uniform=False)
-    if source.has_collision:
-        _attr(hidden, "physics:collisionEnabled", Sdf.ValueTypeNames.Bool, False)
-    if source.has_rigid_body:
-        _attr(hidden, "physics:rigidBodyEnabled", Sdf.ValueTypeNames.Bool, False)
-    off = Sdf.PrimSpec(intact.primSpec, root.name, Sdf.SpecifierOver)
-    off.active = False
+    Sdf.PrimSpec(fractured.primSpec, Sdf.Path(source.prim_path).name, Sdf.SpecifierOver).active = False
+    Sdf.PrimSpec(intact.primSpec, root.name, Sdf.SpecifierOver).active = False
 
 
-def _author_root(layer, source: Source, fr: Fracture, root, density: float, arrays) -> None:
+def _author_kind(layer, source: Source) -> None:
+    """The default prim as a model, as asset pipelines expect: ``component``, or ``assembly`` when
+    models are below it; a kind the source authored is kept."""
+    from pxr import Kind, Sdf, Usd
+
+    default = source.stage.GetDefaultPrim()
+    if not default or Usd.ModelAPI(default).GetKind():
+        return
+    below = any(Usd.ModelAPI(p).GetKind() for p in Usd.PrimRange(default) if p != default)
+    spec = Sdf.CreatePrimInLayer(layer, default.GetPath())
+    if spec.specifier != Sdf.SpecifierDef:
+        spec.specifier = Sdf.SpecifierOver
+    spec.SetInfo("kind", Kind.Tokens.assembly if below else Kind.Tokens.component)
+
+
+def _author_root(layer, source: Source, root, density: float, record: dict | None):
+    """The fracture root: what every pattern shares (source, volume, density, frame, options)."""
+    import json
+
     from pxr import Sdf
 
     spec = Sdf.PrimSpec(layer.GetPrimAtPath(root.GetParentPath()), root.name, Sdf.SpecifierDef, "Xform")
     _api_schemas(spec, ["UsdFractureAPI"])
     T = Sdf.ValueTypeNames
-    _attr(spec, "usdfracture:seed", T.Int, int(fr.seed) if fr.seed is not None else 0)
-    _attr(spec, "usdfracture:count", T.Int, len(fr.sites))
-    _attr(spec, "usdfracture:shardCount", T.Int, len(fr))
-    _attr(spec, "usdfracture:method", T.Token, fr.method)
     _rel(spec, "usdfracture:sourcePrim", source.prim_path)
-    _attr(spec, "usdfracture:sourceVolume", T.Double, float(fr.solid.volume))
+    _attr(spec, "usdfracture:sourceVolume", T.Double, float(source.solid.volume))
     _attr(spec, "usdfracture:chordError", T.Double, float(source.chord_error))
     _attr(spec, "usdfracture:density", T.Double, float(density))
     if source.time is not None:
         _attr(spec, "usdfracture:timeCode", T.Double, float(source.time))
+    if record is not None:
+        _attr(spec, "usdfracture:options", T.String, json.dumps(record, sort_keys=True))
     _author_root_frame(spec, source.frame)
+    return spec
+
+
+def _author_pattern_attrs(spec, fr: Fracture) -> None:
+    from pxr import Sdf
+
+    T = Sdf.ValueTypeNames
+    _attr(spec, "usdfracture:seed", T.Int, int(fr.seed) if fr.seed is not None else 0)
+    _attr(spec, "usdfracture:count", T.Int, len(fr.sites))
+    _attr(spec, "usdfracture:shardCount", T.Int, len(fr))
+    _attr(spec, "usdfracture:method", T.Token, fr.method)
 
 
 def _author_root_frame(spec, frame) -> None:
@@ -255,92 +288,96 @@ def _author_root_frame(spec, frame) -> None:
     _attr(spec, "xformOpOrder", T.TokenArray, order, uniform=True)
 
 
-def _author_interior_material(layer, path) -> None:
-    """One UsdPreviewSurface material for all cut faces (shared, never copied per shard)."""
+def _author_material(layer, looks, name: str, color) -> object:
+    """One UsdPreviewSurface material under ``looks`` (shared by every shard, never copied)."""
     from pxr import Sdf
 
     T = Sdf.ValueTypeNames
-    looks = Sdf.CreatePrimInLayer(layer, path.GetParentPath())
-    looks.specifier, looks.typeName = Sdf.SpecifierDef, "Scope"
-    mat = Sdf.PrimSpec(looks, path.name, Sdf.SpecifierDef, "Material")
+    scope = layer.GetPrimAtPath(looks) or Sdf.CreatePrimInLayer(layer, looks)
+    scope.specifier, scope.typeName = Sdf.SpecifierDef, "Scope"
+    mat = Sdf.PrimSpec(scope, name, Sdf.SpecifierDef, "Material")
     shader = Sdf.PrimSpec(mat, "PreviewSurface", Sdf.SpecifierDef, "Shader")
     _attr(shader, "info:id", T.Token, "UsdPreviewSurface", uniform=True)
-    _attr(shader, "inputs:diffuseColor", T.Color3f, INTERIOR_COLOR)
+    _attr(shader, "inputs:diffuseColor", T.Color3f, color)
     _attr(shader, "inputs:roughness", T.Float, 0.9)
     out = _attr(shader, "outputs:surface", T.Token, None)
     out.ClearDefaultValue()
     surf = _attr(mat, "outputs:surface", T.Token, None)
     surf.ClearDefaultValue()
     surf.connectionPathList.explicitItems = [shader.path.AppendProperty("outputs:surface")]
+    return mat.path
 
 
-def _author_shards(layer, source: Source, fr: Fracture, root, density: float, arrays, interior, progress) -> None:
-    """One Mesh spec per shard. The hot loop: every per-shard array is cut from flat arrays made
-    once, and each attribute is one ``Sdf.AttributeSpec`` with its default."""
+def check_float32(what: str, values: np.ndarray, option: str, *, positive: bool = True) -> None:
+    """Refuse values a float32 attribute cannot hold (inf, or 0 for a positive quantity), naming
+    the option that made them."""
+    stored = np.asarray(values, dtype=np.float64).astype(np.float32)
+    bad = ~np.isfinite(stored) | ((stored <= 0) if positive else (stored < 0))
+    if bad.any():
+        first = float(np.asarray(values, dtype=np.float64).ravel()[bad.ravel()][0])
+        raise InputError(f"{what} do not fit a float32 attribute (first: {first:g} in stage units); check {option}")
+
+
+def shard_name(i: int, n: int) -> str:
+    """``Shard_0007``: zero-padded to at least 4 digits, to the width of the largest index."""
+    return f"Shard_{i:0{max(4, len(str(n - 1)))}d}"
+
+
+def _author_shards(holder, root, source: Source, fr: Fracture, data, density: float, materials, progress) -> None:
+    """One Mesh spec per shard under ``holder`` (the root, or a pattern's variant). The hot loop:
+    every per-shard array is cut from the flat ``meshdata.MeshData``, and each attribute is one
+    ``Sdf.AttributeSpec`` with its default."""
     from pxr import Gf, Sdf, Vt
 
     T = Sdf.ValueTypeNames
-    faces = fr.faces
-    sv = fr.shard_vertices
-    root_spec = layer.GetPrimAtPath(root)
-    inertia = arrays["inertia_unit"] * density
-    moments, axes = principal_axes(inertia)
-    check_float32("shard masses", arrays["volume"] * density, "--density (or the stage's metersPerUnit)")
+    interior, surface = materials
+    mass = data.volume * density
+    moments, axes = principal_axes(data.inertia_unit * density)
+    check_float32("shard masses", mass, "--density (or the stage's metersPerUnit)")
     check_float32("shard inertia", moments, "--density (or the stage's metersPerUnit)", positive=False)
-    quats = quaternion(axes).tolist()
-    mass = (arrays["volume"] * density).tolist()
-    com = arrays["com"].tolist()
-    moments = moments.tolist()
-    offsets = faces.offsets
-    shard_start = faces.shard_start
-    point_start = sv.start
-    is_cut = arrays["is_cut"]
-    points = arrays["points32"][sv.vertex_ids]
-    counts = faces.sizes.astype(np.int32)
-    indices = sv.face_indices.astype(np.int32)
-    normals, st = arrays["slot_normal"], arrays["st"]
-    extents = np.stack([np.minimum.reduceat(points, point_start[:-1]), np.maximum.reduceat(points, point_start[:-1])], 1)
+    quats, mass, com, moments = quaternion(axes).tolist(), mass.tolist(), data.com.tolist(), moments.tolist()
+    fs, ss, ps = data.face_start, data.slot_start, data.point_start
+    nv, sv = data.normals, data.st
+    cut_count = np.add.reduceat(data.is_cut.astype(np.int64), fs[:-1]) if len(fr) else []
     apis = ["PhysicsRigidBodyAPI", "PhysicsCollisionAPI", "PhysicsMeshCollisionAPI", "PhysicsMassAPI",
             "MaterialBindingAPI"]
     api_list = Sdf.TokenListOp.Create(prependedItems=apis)
     hull_api_list = Sdf.TokenListOp.Create(prependedItems=apis + ["UsdFractureHullsAPI"])
     convex = fr.convex
-    interior_targets = [Sdf.Path(interior)]
+    targets = {"interior": [Sdf.Path(interior)], "surface": [Sdf.Path(surface)]}
     physics_targets = [Sdf.Path(source.physics_material)] if source.physics_material else None
-    surface_material = source.render_material
-    # a shard whose faces are all of one kind binds its material on the mesh; a mixed shard gets
-    # the surface / interior GeomSubsets (a materialBind partition)
-    cut_count = np.add.reduceat(is_cut.astype(np.int64), shard_start[:-1]) if len(shard_start) > 1 else []
-    face_total = np.diff(shard_start)
     AttributeSpec, RelationshipSpec, PrimSpec = Sdf.AttributeSpec, Sdf.RelationshipSpec, Sdf.PrimSpec
     uniform = Sdf.VariabilityUniform
-    vec3 = Vt.Vec3fArray.FromNumpy
-    ints = Vt.IntArray.FromNumpy
+    vec3, vec2, ints = Vt.Vec3fArray.FromNumpy, Vt.Vec2fArray.FromNumpy, Vt.IntArray.FromNumpy
     n = len(fr)
 
     def attr(spec, name, type_name, value, variability=Sdf.VariabilityVarying):
         AttributeSpec(spec, name, type_name, variability).default = value
 
-    def rel(spec, name, targets):
-        RelationshipSpec(spec, name, False).targetPathList.explicitItems = targets
+    def primvar(spec, name, type_name, values, interpolation, indices=None):
+        a = AttributeSpec(spec, name, type_name)
+        a.default = values
+        a.SetInfo("interpolation", interpolation)
+        if indices is not None:
+            AttributeSpec(spec, name + ":indices", T.IntArray).default = ints(indices)
 
     for i in range(n):
-        f0, f1 = shard_start[i], shard_start[i + 1]
-        s0, s1 = offsets[f0], offsets[f1]
-        pts = points[point_start[i] : point_start[i + 1]]
-        spec = PrimSpec(root_spec, shard_name(i, n), Sdf.SpecifierDef, "Mesh")
+        f0, f1 = fs[i], fs[i + 1]
+        s0, s1 = ss[f0], ss[f1]
+        spec = PrimSpec(holder, shard_name(i, n), Sdf.SpecifierDef, "Mesh")
         spec.SetInfo("apiSchemas", api_list)
-        attr(spec, "points", T.Point3fArray, vec3(pts))
-        attr(spec, "faceVertexCounts", T.IntArray, ints(counts[f0:f1]))
-        attr(spec, "faceVertexIndices", T.IntArray, ints(indices[s0:s1]))
-        attr(spec, "extent", T.Float3Array, vec3(extents[i]))
+        attr(spec, "points", T.Point3fArray, vec3(data.points[ps[i] : ps[i + 1]]))
+        attr(spec, "faceVertexCounts", T.IntArray, ints(data.counts[f0:f1]))
+        attr(spec, "faceVertexIndices", T.IntArray, ints(data.indices[s0:s1]))
+        attr(spec, "extent", T.Float3Array, vec3(data.extents[i]))
         attr(spec, "subdivisionScheme", T.Token, "none", uniform)
-        normal_attr = AttributeSpec(spec, "primvars:normals", T.Normal3fArray)
-        normal_attr.default = vec3(normals[s0:s1])
-        normal_attr.SetInfo("interpolation", "faceVarying")
-        st_attr = AttributeSpec(spec, "primvars:st", T.TexCoord2fArray)
-        st_attr.default = Vt.Vec2fArray.FromNumpy(st[s0:s1])
-        st_attr.SetInfo("interpolation", "faceVarying")
+        normals = vec3(nv.values[nv.value_start[i] : nv.value_start[i + 1]])
+        if data.uniform_normals[i]:
+            primvar(spec, "primvars:normals", T.Normal3fArray, normals, "uniform")
+        else:
+            primvar(spec, "primvars:normals", T.Normal3fArray, normals, "faceVarying", nv.indices[s0:s1])
+        primvar(spec, "primvars:st", T.TexCoord2fArray, vec2(sv.values[sv.value_start[i] : sv.value_start[i + 1]]),
+                "faceVarying", sv.indices[s0:s1])
         if convex[i]:
             attr(spec, "physics:approximation", T.Token, "convexHull", uniform)
         else:
@@ -354,47 +391,47 @@ def _author_shards(layer, source: Source, fr: Fracture, root, density: float, ar
         attr(spec, "physics:diagonalInertia", T.Float3, Gf.Vec3f(*moments[i]))
         attr(spec, "physics:principalAxes", T.Quatf, Gf.Quatf(*quats[i]))
         if physics_targets:
-            rel(spec, "material:binding:physics", physics_targets)
+            RelationshipSpec(spec, "material:binding:physics", False).targetPathList.explicitItems = physics_targets
         n_cut = int(cut_count[i])
-        if n_cut == face_total[i]:
-            rel(spec, "material:binding", interior_targets)
-        elif n_cut == 0:
-            if surface_material is not None:
-                rel(spec, "material:binding", [Sdf.Path(surface_material)])
-        else:
-            _author_subsets(spec, is_cut[f0:f1], interior, surface_material)
+        # a shard of one kind of face binds on the mesh; a mixed one binds the surface material on
+        # the mesh and the interior one on a GeomSubset of its cut faces
+        whole = "interior" if n_cut == f1 - f0 else "surface"
+        RelationshipSpec(spec, "material:binding", False).targetPathList.explicitItems = targets[whole]
+        if 0 < n_cut < f1 - f0:
+            _author_interior_subset(spec, np.flatnonzero(data.is_cut[f0:f1]).astype(np.int32), targets["interior"])
         if progress is not None:
             progress(i + 1, n)
 
 
-def check_float32(what: str, values: np.ndarray, option: str, *, positive: bool = True) -> None:
-    """Refuse values a float32 attribute cannot hold (inf, or 0 for a positive quantity), naming
-    the option that made them."""
-    stored = np.asarray(values, dtype=np.float64).astype(np.float32)
-    bad = ~np.isfinite(stored) | ((stored <= 0) if positive else (stored < 0))
-    if bad.any():
-        raise InputError(f"{what} do not fit a float32 attribute (first: {float(np.asarray(values).ravel()[bad.ravel()][0]):g} "
-                         f"in stage units); check {option}")
+def _author_interior_subset(spec, faces: np.ndarray, targets) -> None:
+    """The cut faces as GeomSubset "interior" of the materialBind family (non-overlapping: the other
+    faces take the mesh's own binding)."""
+    from pxr import Sdf, Vt
+
+    T = Sdf.ValueTypeNames
+    _attr(spec, "subsetFamily:materialBind:familyType", T.Token, "nonOverlapping", uniform=True)
+    sub = Sdf.PrimSpec(spec, "interior", Sdf.SpecifierDef, "GeomSubset")
+    _api_schemas(sub, ["MaterialBindingAPI"])
+    _attr(sub, "familyName", T.Token, "materialBind", uniform=True)
+    _attr(sub, "indices", T.IntArray, Vt.IntArray.FromNumpy(faces))
+    Sdf.RelationshipSpec(sub, "material:binding", False).targetPathList.explicitItems = targets
 
 
-def shard_name(i: int, n: int) -> str:
-    """``Shard_0007``: zero-padded to at least 4 digits, to the width of the largest index."""
-    return f"Shard_{i:0{max(4, len(str(n - 1)))}d}"
+def _author_bonds(holder, root, source: Source, n_shards: int, bonds, strength) -> str:
+    """A ``Bonds`` scope under ``holder``: the bond table (``UsdFractureBondsAPI``); returns the text
+    of its ``PhysicsFixedJoint`` prims (``bondlayer``), at the shared face's centroid in both bodies'
+    frames (the shards have no transform of their own, so both are the centroid). breakForce /
+    breakTorque are ``Bonds.break_limits`` in stage units (F_stage = F_N / (kilogramsPerUnit *
+    metersPerUnit))."""
+    from pxr import Sdf, Vt
 
-
-def _author_bonds(layer, source: Source, root, n_shards: int, bonds, strength) -> None:
-    """A ``Bonds`` scope under the fracture root: the bond table (``UsdFractureBondsAPI``) and one
-    ``PhysicsFixedJoint`` per bond, at the shared face's centroid in both bodies' frames (the
-    shards have no transform of their own, so both are the centroid). breakForce / breakTorque are
-    ``Bonds.break_limits`` in stage units (F_stage = F_N / (kilogramsPerUnit * metersPerUnit))."""
-    from pxr import Gf, Sdf, Vt
+    from .bondlayer import joint_prims
 
     T = Sdf.ValueTypeNames
     force, torque = bonds.break_limits(strength.in_stage_units(source.meters_per_unit, source.kilograms_per_unit))
     check_float32("bond break forces", force, "--strength / --shear-strength")
     check_float32("bond break torques", torque, "--strength / --shear-strength")
-    force, torque = force.tolist(), torque.tolist()
-    scope = Sdf.PrimSpec(layer.GetPrimAtPath(root), "Bonds", Sdf.SpecifierDef, "Scope")
+    scope = Sdf.PrimSpec(holder, "Bonds", Sdf.SpecifierDef, "Scope")
     _api_schemas(scope, ["UsdFractureBondsAPI"])
     f32 = lambda a: np.ascontiguousarray(a, dtype=np.float32)  # noqa: E731
     shard_paths = [root.AppendChild(shard_name(i, n_shards)) for i in range(n_shards)]
@@ -410,122 +447,4 @@ def _author_bonds(layer, source: Source, root, n_shards: int, bonds, strength) -
     _attr(scope, "usdfracture:bonds:tensileStrength", T.Double, float(strength.tensile))
     _attr(scope, "usdfracture:bonds:compressiveStrength", T.Double, float(strength.compressive))
     _attr(scope, "usdfracture:bonds:shearStrength", T.Double, float(strength.shear))
-    centroid = bonds.centroid.tolist()
-    width = max(5, len(str(len(bonds) - 1)))
-    AttributeSpec, RelationshipSpec, PrimSpec = Sdf.AttributeSpec, Sdf.RelationshipSpec, Sdf.PrimSpec
-    uniform = Sdf.VariabilityUniform
-    for k, (a, b) in enumerate(bonds.pairs.tolist()):
-        spec = PrimSpec(scope, f"Bond_{k:0{width}d}", Sdf.SpecifierDef, "PhysicsFixedJoint")
-        RelationshipSpec(spec, "physics:body0", False).targetPathList.explicitItems = [shard_paths[a]]
-        RelationshipSpec(spec, "physics:body1", False).targetPathList.explicitItems = [shard_paths[b]]
-        at = Gf.Vec3f(*centroid[k])
-        AttributeSpec(spec, "physics:localPos0", T.Point3f).default = at
-        AttributeSpec(spec, "physics:localPos1", T.Point3f).default = at
-        AttributeSpec(spec, "physics:breakForce", T.Float).default = force[k]
-        AttributeSpec(spec, "physics:breakTorque", T.Float).default = torque[k]
-        AttributeSpec(spec, "physics:excludeFromArticulation", T.Bool, uniform).default = True
-
-
-def _author_subsets(spec, cut: np.ndarray, interior, surface_material) -> None:
-    """GeomSubsets "surface" (source faces) and "interior" (cut faces), a materialBind partition."""
-    from pxr import Sdf, Vt
-
-    T = Sdf.ValueTypeNames
-    _attr(spec, "subsetFamily:materialBind:familyType", T.Token, "partition", uniform=True)
-    for name, mask, material in (("surface", ~cut, surface_material), ("interior", cut, interior)):
-        idx = np.flatnonzero(mask).astype(np.int32)
-        if len(idx) == 0:
-            continue
-        sub = Sdf.PrimSpec(spec, name, Sdf.SpecifierDef, "GeomSubset")
-        _attr(sub, "familyName", T.Token, "materialBind", uniform=True)
-        _attr(sub, "indices", T.IntArray, Vt.IntArray.FromNumpy(idx))
-        if material is not None:
-            _api_schemas(sub, ["MaterialBindingAPI"])
-            _rel(sub, "material:binding", material)
-
-
-TEMP_PREFIX = ".usdfracture-"  #: temporary folders beside an output: ``.usdfracture-<pid>-<random>``
-
-
-def save_layer(layer, out: str, self_contained: bool = False) -> None:
-    """Export atomically: into a temporary folder beside ``out``, then rename over it (a failed or
-    interrupted save leaves the old output as it was, and no temporary folder: what a killed run
-    left is removed by the next save into that folder). ``self_contained``: flatten the layer stack
-    into one layer, and for ``.usdz`` package it; both byte for byte the same on every run."""
-    import shutil
-
-    folder = os.path.dirname(os.path.abspath(out))
-    base, ext = os.path.splitext(os.path.basename(out))
-    remove_stale_temporaries(folder)
-    if self_contained and layer.subLayerPaths:
-        layer = _canonical(_flattened(layer))
-    try:
-        tmp_dir = tempfile.mkdtemp(prefix=f"{TEMP_PREFIX}{os.getpid()}-", dir=folder)
-    except OSError as e:
-        raise InputError(f"-o {out}: cannot write in {folder} ({e.strerror})") from None
-    try:
-        target = os.path.join(tmp_dir, base + ext)
-        if ext.lower() == ".usdz":
-            _package(layer, os.path.join(tmp_dir, f"{base}.usdc"), target, out)
-        elif not layer.Export(target):
-            raise InputError(f"-o {out}: could not write the layer")
-        os.replace(target, out)
-    finally:
-        shutil.rmtree(tmp_dir, ignore_errors=True)
-
-
-def _flattened(layer):
-    from pxr import Usd, UsdUtils
-
-    return UsdUtils.FlattenLayerStack(Usd.Stage.Open(layer))
-
-
-def _canonical(layer):
-    """The same layer rebuilt from its text: its specs in text order, so the crate file it writes
-    is the same bytes on every run (a flattened layer's insertion order is not)."""
-    from pxr import Sdf
-
-    text = layer.ExportToString()
-    out = Sdf.Layer.CreateAnonymous(".usda")
-    out.ImportFromString(text)
-    return out
-
-
-ZIP_TIME = 315532800  #: 1980-01-01, the zip format's first date: the packaged layer's fixed file time
-
-
-def _package(layer, inner: str, target: str, out: str) -> None:
-    """A ``.usdz`` of the one layer: written as crate, its file time fixed (zip entries carry it)."""
-    from pxr import UsdUtils
-
-    if not layer.Export(inner):
-        raise InputError(f"-o {out}: could not write the layer")
-    os.utime(inner, (ZIP_TIME, ZIP_TIME))
-    if not UsdUtils.CreateNewUsdzPackage(inner, target):
-        raise InputError(f"-o {out}: could not write the usdz package")
-
-
-def remove_stale_temporaries(folder: str) -> None:
-    """Remove the temporary folders of saves into ``folder`` whose process is gone (killed mid-save)."""
-    import shutil
-
-    try:
-        names = os.listdir(folder)
-    except OSError:
-        return
-    for name in names:
-        if not name.startswith(TEMP_PREFIX):
-            continue
-        pid = name[len(TEMP_PREFIX):].split("-", 1)[0]
-        if pid.isdigit() and not _alive(int(pid)):
-            shutil.rmtree(os.path.join(folder, name), ignore_errors=True)
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
+    return joint_prims([str(p) for p in shard_paths], bonds.pairs, bonds.centroid, force, torque)

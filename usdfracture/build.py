@@ -1,7 +1,7 @@
 """``build``: source file in, fractured USD stage out (the library behind ``usdfracture build``)."""
 from __future__ import annotations
 
-from .author import check_output_path, default_output_path, write_stage
+from .author import Pattern, check_output_path, default_output_path, write_stage
 from .bonds import find_bonds
 from .errors import InputError
 from .fracture import fracture
@@ -13,7 +13,7 @@ from .source import load_source
 def build(src: str, n: int | None = 50, *, out: str | None = None, progress=None, **options) -> dict:
     """Fracture the solid in ``src`` into ``n`` shards and write the stage to ``out``.
 
-    src: a USD layer or a mesh file; out: default ``<src stem>.fractured.usda`` next to the source.
+    src: a USD layer or a mesh file; out: default ``<src stem>.fractured.usdc`` next to the source.
     options (``options.BuildOptions``, all checked before any work starts):
     seed; prim: the solid prim (default: the only one); sites (k, 3) (replace n) / method / impact:
     in the frame of the source prim's parent (world units of the stage); density: kg/m^3 (default
@@ -39,9 +39,9 @@ def build(src: str, n: int | None = 50, *, out: str | None = None, progress=None
     fr = fracture(source.solid, opts.n, seed=opts.seed, sites=sites, method=opts.method, impact=impact)
     fr = merge_small(fr, opts.min_volume)
     bonds = find_bonds(fr) if opts.glue else None
-    summary = write_stage(source, fr, out, density_si=opts.density, flatten=opts.flatten,
-                          interior_material=opts.interior_material, bonds=bonds,
-                          strength=opts.strengths() if opts.glue else None, progress=progress)
+    pattern = Pattern(fr, bonds, opts.strengths() if opts.glue else None)
+    summary = write_stage(source, [pattern], out, density_si=opts.density, flatten=opts.flatten,
+                          interior_material=opts.interior_material, progress=progress, record=opts.record())
     summary["source_volume"] = float(source.solid.volume)
     summary["chord_error"] = float(source.chord_error)
     summary["repairs"] = list(source.repairs)

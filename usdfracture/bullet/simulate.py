@@ -179,7 +179,8 @@ def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float = 60.0, 
     own scale, kept constant) so any USD viewer plays the result; the projectile is baked as a Sphere.
     glue_model: the loader's model of fixed joints (``loader.load``).
     """
-    from ..author import check_output_path, save_layer
+    from ..author import check_output_path
+    from ..save import save_layer
 
     settings = (settings or Settings()).check(seconds)
     if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 0 < fps <= settings.hz):

@@ -1,0 +1,104 @@
+"""Writing layers safely: atomically (a temporary folder beside the output, then a rename), the
+leftovers of killed runs removed, flattened and packaged outputs byte for byte the same each run."""
+from __future__ import annotations
+
+import os
+import tempfile
+
+from .errors import InputError
+
+TEMP_PREFIX = ".usdfracture-"  #: temporary folders beside an output: ``.usdfracture-<pid>-<random>``
+
+
+def save_layer(layer, out: str, self_contained: bool = False, sidecars: dict | None = None) -> None:
+    """Export atomically: into a temporary folder beside ``out``, then rename over it (a failed or
+    interrupted save leaves the old output as it was, and no temporary folder: what a killed run
+    left is removed by the next save into that folder).
+
+    sidecars: {file name: text} layers written beside ``out`` (``layer`` sublayers them by that
+    name). self_contained: the layer stack (sidecars included) flattened into one layer, and for
+    ``.usdz`` packaged; both byte for byte the same on every run."""
+    import shutil
+
+    folder = os.path.dirname(os.path.abspath(out))
+    base, ext = os.path.splitext(os.path.basename(out))
+    remove_stale_temporaries(folder)
+    try:
+        tmp_dir = tempfile.mkdtemp(prefix=f"{TEMP_PREFIX}{os.getpid()}-", dir=folder)
+    except OSError as e:
+        raise InputError(f"-o {out}: cannot write in {folder} ({e.strerror})") from None
+    try:
+        for name, text in (sidecars or {}).items():
+            with open(os.path.join(tmp_dir, name), "w", encoding="utf-8", newline="\n") as f:
+                f.write(text)
+        if self_contained and layer.subLayerPaths:
+            layer.subLayerPaths = [os.path.join(tmp_dir, p) if p in (sidecars or {}) else p for p in layer.subLayerPaths]
+            layer = _canonical(_flattened(layer))
+            sidecars = {}
+        target = os.path.join(tmp_dir, base + ext)
+        if ext.lower() == ".usdz":
+            _package(layer, os.path.join(tmp_dir, f"{base}.usdc"), target, out)
+        elif not layer.Export(target):
+            raise InputError(f"-o {out}: could not write the layer")
+        for name in sidecars or {}:  # the layers the output sublayers go first
+            os.replace(os.path.join(tmp_dir, name), os.path.join(folder, name))
+        os.replace(target, out)
+    finally:
+        shutil.rmtree(tmp_dir, ignore_errors=True)
+
+
+def _flattened(layer):
+    from pxr import Usd, UsdUtils
+
+    return UsdUtils.FlattenLayerStack(Usd.Stage.Open(layer))
+
+
+def _canonical(layer):
+    """The same layer rebuilt from its text: its specs in text order, so the crate file it writes
+    is the same bytes on every run (a flattened layer's insertion order is not)."""
+    from pxr import Sdf
+
+    text = layer.ExportToString()
+    out = Sdf.Layer.CreateAnonymous(".usda")
+    out.ImportFromString(text)
+    return out
+
+
+ZIP_TIME = 315532800  #: 1980-01-01, the zip format's first date: the packaged layer's fixed file time
+
+
+def _package(layer, inner: str, target: str, out: str) -> None:
+    """A ``.usdz`` of the one layer: written as crate, its file time fixed (zip entries carry it)."""
+    from pxr import UsdUtils
+
+    if not layer.Export(inner):
+        raise InputError(f"-o {out}: could not write the layer")
+    os.utime(inner, (ZIP_TIME, ZIP_TIME))
+    if not UsdUtils.CreateNewUsdzPackage(inner, target):
+        raise InputError(f"-o {out}: could not write the usdz package")
+
+
+def remove_stale_temporaries(folder: str) -> None:
+    """Remove the temporary folders of saves into ``folder`` whose process is gone (killed mid-save)."""
+    import shutil
+
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return
+    for name in names:
+        if not name.startswith(TEMP_PREFIX):
+            continue
+        pid = name[len(TEMP_PREFIX):].split("-", 1)[0]
+        if pid.isdigit() and not _alive(int(pid)):
+            shutil.rmtree(os.path.join(folder, name), ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True

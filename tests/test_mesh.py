@@ -263,3 +263,24 @@ def test_glued_scanned_mesh_passes_verify(tmp_path):
     uf.build(shipped_scan_path(), 50, out=out, seed=0)  # at 40 shards two small bonds break standing
     report = verify(out)
     assert report["ok"], [c for c in report["checks"] if not c["ok"]]
+
+
+@pytest.mark.parametrize("make", [lambda tm: tm.box(2.0), lambda tm: tm.uv_sphere(12, 24), lambda tm: tm.cylinder(3.0, 20),
+                                  lambda tm: tm.cone(0.5, 16), lambda tm: tm.capsule(1.5, 12, 18)])
+def test_triangle_mesh_agrees_with_trimesh(make):
+    """The light mesh of USD prims against trimesh's own computation of the same arrays: closed,
+    consistently and outward wound, same volume and vertex normals."""
+    from usdfracture import trianglemesh
+
+    mesh = make(trianglemesh)
+    other = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
+    assert mesh.is_watertight and other.is_watertight
+    assert mesh.is_winding_consistent and other.is_winding_consistent
+    assert mesh.volume > 0 and mesh.volume == pytest.approx(other.volume, rel=1e-12)
+    np.testing.assert_allclose(mesh.vertex_normals, other.vertex_normals, atol=1e-12)
+    np.testing.assert_allclose(mesh.face_normals, other.face_normals, atol=1e-12)
+    flipped = mesh.copy()
+    flipped.faces[0] = flipped.faces[0][::-1]
+    assert not flipped.is_winding_consistent and flipped.is_watertight
+    open_ = trianglemesh.TriangleMesh(mesh.vertices, mesh.faces[1:])
+    assert not open_.is_watertight

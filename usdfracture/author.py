@@ -155,8 +155,8 @@ def write_stage(source: Source, patterns: list, out: str, *, density_si: float |
             _author_pattern_attrs(holder, pattern.fracture)
             _author_shards(holder, root, source, pattern.fracture, data, density, (interior, surface), progress)
             if pattern.bonds is not None and len(pattern.bonds):
-                joints = _author_bonds(holder, root, source, len(pattern.fracture), pattern.bonds, pattern.strength)
-                blocks.append((pattern.name if several else None, ["Bonds"], joints))
+                blocks.append(_author_bonds(holder, root, source, len(pattern.fracture), pattern.bonds,
+                                            pattern.strength, pattern.name if several else None))
     sidecars = {}
     if bonds_name:
         from .bondlayer import joints_layer
@@ -417,15 +417,15 @@ def _author_interior_subset(spec, faces: np.ndarray, targets) -> None:
     Sdf.RelationshipSpec(sub, "material:binding", False).targetPathList.explicitItems = targets
 
 
-def _author_bonds(holder, root, source: Source, n_shards: int, bonds, strength) -> str:
-    """A ``Bonds`` scope under ``holder``: the bond table (``UsdFractureBondsAPI``); returns the text
-    of its ``PhysicsFixedJoint`` prims (``bondlayer``), at the shared face's centroid in both bodies'
+def _author_bonds(holder, root, source: Source, n_shards: int, bonds, strength, variant: str | None):
+    """A ``Bonds`` scope under ``holder``: the bond table (``UsdFractureBondsAPI``); returns its
+    ``bondlayer.Joints`` (written to the joints' layer), at the shared face's centroid in both bodies'
     frames (the shards have no transform of their own, so both are the centroid). breakForce /
     breakTorque are ``Bonds.break_limits`` in stage units (F_stage = F_N / (kilogramsPerUnit *
     metersPerUnit))."""
     from pxr import Sdf, Vt
 
-    from .bondlayer import joint_prims
+    from .bondlayer import Joints
 
     T = Sdf.ValueTypeNames
     force, torque = bonds.break_limits(strength.in_stage_units(source.meters_per_unit, source.kilograms_per_unit))
@@ -447,4 +447,4 @@ def _author_bonds(holder, root, source: Source, n_shards: int, bonds, strength) 
     _attr(scope, "usdfracture:bonds:tensileStrength", T.Double, float(strength.tensile))
     _attr(scope, "usdfracture:bonds:compressiveStrength", T.Double, float(strength.compressive))
     _attr(scope, "usdfracture:bonds:shearStrength", T.Double, float(strength.shear))
-    return joint_prims([str(p) for p in shard_paths], bonds.pairs, bonds.centroid, force, torque)
+    return Joints([str(p) for p in shard_paths], bonds.pairs, bonds.centroid, force, torque, variant=variant)

@@ -11,7 +11,27 @@ joints read back the same values a crate layer would hold.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
+
+INDENT = "    "
+
+
+@dataclass(frozen=True)
+class Joints:
+    """The joints of one pattern: ``Bond_<k>`` joins ``shard_paths[pairs[k, 0]]`` and
+    ``[pairs[k, 1]]`` at ``centroid[k]`` (k, 3) (both bodies' frames), breaking at ``force[k]`` /
+    ``torque[k]`` (stage units). ``scope``: the prim names from the fracture root (or the
+    pattern's variant) down to the joints' parent; ``variant``: the pattern's variant name or None."""
+
+    shard_paths: list
+    pairs: np.ndarray
+    centroid: np.ndarray
+    force: np.ndarray
+    torque: np.ndarray
+    scope: tuple = ("Bonds",)
+    variant: str | None = None
 
 
 def _f32(values) -> np.ndarray:
@@ -23,39 +43,61 @@ def _quote(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def joint_prims(shard_paths: list, pairs: np.ndarray, centroid: np.ndarray, force: np.ndarray,
-                torque: np.ndarray) -> str:
-    """The text of one ``PhysicsFixedJoint`` per bond: ``Bond_<k>`` joins ``shard_paths[pairs[k, 0]]``
-    and ``[pairs[k, 1]]`` at ``centroid[k]`` (both bodies' frames), breaking at ``force[k]`` /
-    ``torque[k]`` (stage units)."""
-    width = max(5, len(str(len(pairs) - 1)))
-    names = np.char.mod(f"Bond_%0{width}d", np.arange(len(pairs)))
-    body = np.asarray(shard_paths, dtype=object)
-    c = _f32(centroid).tolist()
-    fs, ts = _f32(force).tolist(), _f32(torque).tolist()
-    return "\n".join(
-        f'def PhysicsFixedJoint "{n}"\n{{\n    rel physics:body0 = <{a}>\n    rel physics:body1 = <{b}>\n'
-        f"    float physics:breakForce = {f}\n    float physics:breakTorque = {t}\n"
-        f"    uniform bool physics:excludeFromArticulation = 1\n"
-        f"    point3f physics:localPos0 = ({x}, {y}, {z})\n    point3f physics:localPos1 = ({x}, {y}, {z})\n}}\n"
-        for n, a, b, f, t, (x, y, z) in zip(names.tolist(), body[pairs[:, 0]].tolist(), body[pairs[:, 1]].tolist(),
-                                            fs, ts, c))
+def joint_prims(joints: Joints, depth: int) -> str:
+    """The text of one ``PhysicsFixedJoint`` per bond, indented ``depth`` levels."""
+    width = max(5, len(str(len(joints.pairs) - 1)))
+    names = np.char.mod(f"Bond_%0{width}d", np.arange(len(joints.pairs)))
+    body = np.asarray(joints.shard_paths, dtype=object)
+    c = _f32(joints.centroid).tolist()
+    fs, ts = _f32(joints.force).tolist(), _f32(joints.torque).tolist()
+    p, q = INDENT * depth, INDENT * (depth + 1)
+    return "".join(
+        f'{p}def PhysicsFixedJoint "{n}"\n{p}{{\n{q}rel physics:body0 = <{a}>\n{q}rel physics:body1 = <{b}>\n'
+        f"{q}float physics:breakForce = {f}\n{q}float physics:breakTorque = {t}\n"
+        f"{q}uniform bool physics:excludeFromArticulation = 1\n"
+        f"{q}point3f physics:localPos0 = ({x}, {y}, {z})\n{q}point3f physics:localPos1 = ({x}, {y}, {z})\n{p}}}\n"
+        for n, a, b, f, t, (x, y, z) in zip(names.tolist(), body[joints.pairs[:, 0]].tolist(),
+                                            body[joints.pairs[:, 1]].tolist(), fs, ts, c))
 
 
 def joints_layer(metadata: dict, root: str, blocks: list, variant_set: str | None = None) -> str:
-    """The text of a layer holding joint blocks under the fracture root ``root`` (a prim path):
-    ``blocks`` [(variant name or None, names from the root down to the joints' scope, joint_prims
-    text)]; with variant names they go into the root's ``variant_set``. metadata: layer metadata."""
-    if variant_set is None:
-        (_, below, text), = blocks
-        inner = _nest(below, text)
-    else:
-        choices = "\n".join(f"{_quote(choice)} {{\n" + _indent(_nest(below, text), 4) + "\n}"
-                             for choice, below, text in blocks)
-        inner = f"variantSet {_quote(variant_set)} = {{\n" + _indent(choices, 4) + "\n}\n"
-    body = _nest(root.strip("/").split("/"), inner)
-    head = ["#usda 1.0", "("] + [f"    {k} = {_meta(v)}" for k, v in metadata.items()] + [")", ""]
-    return "\n".join(head) + "\n" + body
+    """The text of a layer holding the ``Joints`` of ``blocks`` under the fracture root ``root`` (a
+    prim path), each in ``over`` prims of its scope; with variant names (``variant_set`` given) they
+    go into that variant set of the root. metadata: layer metadata."""
+    head = ["#usda 1.0", "("] + [f"{INDENT}{k} = {_meta(v)}" for k, v in metadata.items()] + [")", ""]
+    out = ["\n".join(head) + "\n"]
+    path = root.strip("/").split("/")
+    depth = _open(out, path, 0)
+    if variant_set is not None:
+        out.append(f"{INDENT * depth}variantSet {_quote(variant_set)} = {{\n")
+        depth += 1
+    for joints in blocks:
+        if variant_set is not None:
+            out.append(f"{INDENT * depth}{_quote(joints.variant)} {{\n")
+        inner = _open(out, list(joints.scope), depth + (variant_set is not None))
+        out.append(joint_prims(joints, inner))
+        _close(out, len(joints.scope), inner)
+        if variant_set is not None:
+            out.append(f"{INDENT * depth}}}\n")
+    if variant_set is not None:
+        depth -= 1
+        out.append(f"{INDENT * depth}}}\n")
+    _close(out, len(path), depth)
+    return "".join(out)
+
+
+def _open(out: list, names: list, depth: int) -> int:
+    """Append the openings of ``over`` prims ``names`` (outermost first) at ``depth``; returns the
+    depth inside them."""
+    for name in names:
+        out.append(f"{INDENT * depth}over {_quote(name)}\n{INDENT * depth}{{\n")
+        depth += 1
+    return depth
+
+
+def _close(out: list, count: int, depth: int) -> None:
+    for k in range(count):
+        out.append(f"{INDENT * (depth - k - 1)}}}\n")
 
 
 def _meta(value) -> str:
@@ -64,16 +106,3 @@ def _meta(value) -> str:
     if isinstance(value, float):
         return repr(value)
     return str(value)
-
-
-def _indent(text: str, spaces: int) -> str:
-    pad = " " * spaces
-    return "\n".join(pad + line if line else line for line in text.rstrip("\n").split("\n"))
-
-
-def _nest(names: list, inner: str) -> str:
-    """``over`` prims ``names`` (outermost first) around ``inner``."""
-    text = inner
-    for name in reversed(names):
-        text = f"over {_quote(name)}\n{{\n" + _indent(text, 4) + "\n}\n"
-    return text

@@ -58,17 +58,40 @@ class MeshData:
     inertia_unit: np.ndarray
 
 
-def _indexed(values: np.ndarray, owner: np.ndarray, n: int):
-    """(unique values (v, k) per owner, start (n + 1,), index of each row in its owner's values):
-    the rows of ``values`` (r, k) float32, owned by ``owner`` (r,) (sorted), each distinct one once."""
-    values = np.ascontiguousarray(values, dtype=np.float32)  # (r, k)
-    bits = values.view(np.int32)
-    key = np.c_[owner.astype(np.int64), bits]
-    uniq, inverse = np.unique(key, axis=0, return_inverse=True)
+def row_hash(bits: np.ndarray, owner: np.ndarray) -> np.ndarray:
+    """(r,) uint64 hash of rows ``bits`` (r, k) uint64 and their ``owner`` (r,) (splitmix-style)."""
+    key = owner.astype(np.uint64) * np.uint64(0x9E3779B97F4A7C15)
+    with np.errstate(over="ignore"):
+        for j in range(bits.shape[1]):
+            key = (key ^ bits[:, j]) * np.uint64(0xBF58476D1CE4E5B9)
+            key ^= key >> np.uint64(31)
+    return key
+
+
+def indexed(values: np.ndarray, owner: np.ndarray, n: int, hash_rows=row_hash):
+    """(distinct values (v, k) grouped by owner, start (n + 1,), index (r,) of each row in its owner's
+    values): the rows of ``values`` (r, k) float32 owned by ``owner`` (r,) (sorted), each distinct row
+    of an owner once, in the order it first comes.
+
+    Rows are told apart by a 64-bit hash of their bits and owner (``hash_rows``; one integer sort
+    instead of a row-wise one, ten times faster); every row is then checked against its group's first
+    row, and a hash collision, were there one, falls back to the row-wise sort."""
+    values = np.ascontiguousarray(values, dtype=np.float32)
+    bits = values.view(np.uint32).astype(np.uint64)
+    key = hash_rows(bits, owner)
+    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
     inverse = inverse.reshape(-1)
-    start = np.searchsorted(uniq[:, 0], np.arange(n + 1))
-    local = inverse - start[owner]
-    return np.ascontiguousarray(uniq[:, 1:].astype(np.int32)).view(np.float32), start, local.astype(np.int32)
+    if not (np.array_equal(bits[first[inverse]], bits) and np.array_equal(owner[first[inverse]], owner)):
+        rows = np.c_[owner.astype(np.int64), values.view(np.int32)]
+        _, first, inverse = np.unique(rows, axis=0, return_index=True, return_inverse=True)
+        inverse = inverse.reshape(-1)
+    order = np.argsort(first)  # groups by first row: by owner (sorted), then first occurrence
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    firsts = first[order]
+    start = np.searchsorted(owner[firsts], np.arange(n + 1))
+    local = rank[inverse] - start[owner]
+    return values[firsts], start, local.astype(np.int32)
 
 
 def mesh_data(fr: Fracture, source) -> MeshData:
@@ -109,7 +132,7 @@ def _normals(face_normal, slot_normal, faces, slot_face, uniform, n) -> Primvar:
     face_rows = uniform[faces.shard]
     # values: per uniform shard its face normals in face order; per smooth shard its distinct corners
     u_vals, u_owner = face_normal[face_rows].astype(np.float32), faces.shard[face_rows]
-    s_vals, s_start, s_local = _indexed(slot_normal[corner_rows].astype(np.float32), shard_of_slot[corner_rows], n)
+    s_vals, s_start, s_local = indexed(slot_normal[corner_rows].astype(np.float32), shard_of_slot[corner_rows], n)
     s_owner = np.repeat(np.arange(n), np.diff(s_start))
     owner = np.r_[u_owner, s_owner]
     values = np.r_[u_vals.reshape(-1, 3), s_vals.reshape(-1, 3)]
@@ -131,5 +154,5 @@ def _texture_coordinates(fr, source, face_normal, slot_face, v64) -> Primvar:
     surface_slot = ~faces.is_cut[slot_face]
     if source.has_st and surface_slot.any():  # the source's own texture coordinates on its surface
         st[surface_slot] = source.surface_st(v64[faces.vertex_ids[surface_slot]], faces.surface_id[slot_face[surface_slot]])
-    values, start, local_index = _indexed(st.astype(np.float32), faces.shard[slot_face], len(fr))
-    return Primvar(values.reshape(-1, 2), start, local_index, "faceVarying")
+    values, start, local_index = indexed(st.astype(np.float32), faces.shard[slot_face], len(fr))
+    return Primvar(values, start, local_index, "faceVarying")

@@ -243,12 +243,16 @@ def edge_report(mesh) -> str:
 
 
 def repair_mesh(mesh):
-    """Try to make a ``trimesh.Trimesh`` a closed, consistently wound solid: merge coincident
-    vertices, drop degenerate and duplicate faces, fill holes, make the winding consistent and
-    outward. Returns (repaired copy, [what changed, in words]); the caller checks the result."""
+    """Try to make a mesh (``TriangleMesh`` or ``trimesh.Trimesh``) a closed, consistently wound
+    solid: merge coincident vertices, drop degenerate and duplicate faces, fill holes, make the
+    winding consistent and outward, by trimesh. Returns (repaired ``TriangleMesh``, [what changed,
+    in words]); the caller checks the result."""
     import trimesh
 
-    m = mesh.copy()
+    from .trianglemesh import from_trimesh
+
+    m = trimesh.Trimesh(np.array(mesh.vertices, float), np.array(mesh.faces), process=False)
+    m.metadata.update(getattr(mesh, "metadata", {}))
     changes = []
     n_vertices, n_faces, n_open = len(m.vertices), len(m.faces), len(open_edges(m))
     m.merge_vertices()
@@ -274,16 +278,18 @@ def repair_mesh(mesh):
 
         scale = float(np.linalg.norm(np.ptp(np.asarray(m.vertices), axis=0)))
         if solidity_report(np.asarray(m.vertices), np.asarray(m.faces), scale):
-            m, joined = union_of_bodies(m)
+            union, joined = union_of_bodies(m)
             changes.append(f"replaced {joined} overlapping or nested bodies by their union")
-    return m, changes
+            return union, changes
+    return from_trimesh(m), changes
 
 
 def union_of_bodies(mesh):
-    """(the union of a mesh's bodies (connected components, each a closed solid of its own) as a
-    ``trimesh.Trimesh``, how many bodies there were), by manifold3d."""
+    """(the union of a ``trimesh.Trimesh``'s bodies (connected components, each a closed solid of
+    its own) as a ``TriangleMesh``, how many bodies there were), by manifold3d."""
     import manifold3d
-    import trimesh
+
+    from .trianglemesh import TriangleMesh
 
     bodies = mesh.split(only_watertight=False)
     parts = []
@@ -292,7 +298,7 @@ def union_of_bodies(mesh):
             b.invert()
         parts.append(to_manifold(b.vertices, b.faces))
     union = manifold3d.Manifold.batch_boolean(parts, manifold3d.OpType.Add).to_mesh64()
-    out = trimesh.Trimesh(np.asarray(union.vert_properties)[:, :3], np.asarray(union.tri_verts), process=False)
+    out = TriangleMesh(np.asarray(union.vert_properties)[:, :3], np.asarray(union.tri_verts))
     return out, len(bodies)
 
 

@@ -16,18 +16,18 @@ MERGE_RELATIVE = 1e-12  #: points of a Mesh closer than this fraction of its siz
 
 
 def axis_rotation(axis: str) -> np.ndarray:
-    """(3, 3) row-vector rotation taking the local +Z axis of trimesh primitives to USD ``axis``."""
+    """(3, 3) row-vector rotation taking the local +Z axis of the primitives to USD ``axis``."""
     return {"Z": np.eye(3), "X": np.array([[0, 0, -1], [0, 1, 0], [1, 0, 0]], float),
             "Y": np.array([[1, 0, 0], [0, 0, -1], [0, 1, 0]], float)}[axis]
 
 
 def tessellate(prim, resolution: int, time, repairs: list | None = None):
-    """(trimesh in prim-local coordinates, chord error, normal function or None, smooth?) of a
+    """(``trianglemesh.TriangleMesh`` in prim-local coordinates, chord error, normal function or None, smooth?) of a
     solid prim, its attributes read at ``time`` (a ``Usd.TimeCode``).
 
     The normal function takes (points (n, 3), face normals (n, 3)) in the prim's frame and gives the
     primitive's exact outward normals there (a face normal tells a cap from a side on a rim)."""
-    import trimesh
+    from . import trianglemesh
 
     kind = prim.GetTypeName()
     path = prim.GetPath()
@@ -43,9 +43,7 @@ def tessellate(prim, resolution: int, time, repairs: list | None = None):
         size = float(attr("size", 2.0))
         if not np.isfinite(size) or size <= 0:
             raise InputError(f"{path}: Cube size must be a positive number, got {size}")
-        box = trimesh.creation.box(extents=[1.0, 1.0, 1.0])
-        box.vertices = np.asarray(box.vertices) * size
-        return box, 0.0, None, False
+        return trianglemesh.box(size), 0.0, None, False
     radius = float(attr("radius", 1.0))
     height = float(attr("height", 2.0))
     axis = str(attr("axis", "Z"))
@@ -56,7 +54,7 @@ def tessellate(prim, resolution: int, time, repairs: list | None = None):
     circle_chord = radius * (1.0 - np.cos(np.pi / resolution))
     h = height / radius  # made at unit radius, then scaled
     if kind == "Sphere":
-        mesh = trimesh.creation.uv_sphere(radius=1.0, count=[resolution // 2 + 1, resolution])
+        mesh = trianglemesh.uv_sphere(resolution // 2, resolution)
         plane_dist = np.abs(np.einsum("ij,ij->i", mesh.triangles_center, mesh.face_normals))
 
         def normals(p, faces):
@@ -65,7 +63,7 @@ def tessellate(prim, resolution: int, time, repairs: list | None = None):
         mesh.vertices = np.asarray(mesh.vertices) * radius
         return mesh, float(radius * (1.0 - plane_dist.min())), normals, True
     if kind == "Cylinder":
-        mesh = trimesh.creation.cylinder(radius=1.0, height=h, sections=resolution)
+        mesh = trianglemesh.cylinder(h, resolution)
 
         def normals(p, faces):
             q, f = p @ rot.T, faces @ rot.T  # to the primitive's Z-up frame
@@ -78,8 +76,8 @@ def tessellate(prim, resolution: int, time, repairs: list | None = None):
         mesh.vertices = np.asarray(mesh.vertices) * radius @ rot
         return mesh, circle_chord, normals, True
     if kind == "Cone":
-        mesh = trimesh.creation.cone(radius=1.0, height=h, sections=resolution)
-        mesh.vertices = (np.asarray(mesh.vertices) - [0.0, 0.0, h / 2.0]) * radius
+        mesh = trianglemesh.cone(h, resolution)
+        mesh.vertices = mesh.vertices * radius
         slope = radius / height
 
         def normals(p, faces):
@@ -94,7 +92,8 @@ def tessellate(prim, resolution: int, time, repairs: list | None = None):
         mesh.vertices = np.asarray(mesh.vertices) @ rot
         return mesh, circle_chord, normals, True
     if kind == "Capsule":
-        mesh = trimesh.creation.capsule(height=h, radius=1.0, count=[resolution, resolution])
+        mesh = trianglemesh.capsule(h, resolution, resolution) if h > 0 else trianglemesh.uv_sphere(
+            resolution // 2, resolution)
         half = height / 2.0
 
         def normals(p, faces):
@@ -109,7 +108,7 @@ def tessellate(prim, resolution: int, time, repairs: list | None = None):
 
 
 def invert(mesh) -> None:
-    """Turn a trimesh inside out, keeping its per-corner texture coordinates with their corners."""
+    """Turn a mesh inside out, keeping its per-corner texture coordinates with their corners."""
     mesh.invert()
     if "corner_st" in mesh.metadata:
         mesh.metadata["corner_st"] = mesh.metadata["corner_st"][:, ::-1].copy()
@@ -137,10 +136,10 @@ def _corner_st(mesh_schema, slot_tris, idx, time) -> np.ndarray | None:
     return per_slot[slot_tris]
 
 
-def merged_trimesh(points: np.ndarray, triangles: np.ndarray):
-    """A trimesh of points (n, 3) and triangles (t, 3) with the points that coincide to
+def merged_mesh(points: np.ndarray, triangles: np.ndarray):
+    """A ``TriangleMesh`` of points (n, 3) and triangles (t, 3) with the points that coincide to
     ``MERGE_RELATIVE`` of the size made one (faces kept in order; no other processing)."""
-    import trimesh
+    from .trianglemesh import TriangleMesh
 
     size = float(np.ptp(points, axis=0).max()) if len(points) else 1.0
     step = MERGE_RELATIVE * max(size, np.finfo(float).tiny)
@@ -149,11 +148,11 @@ def merged_trimesh(points: np.ndarray, triangles: np.ndarray):
     order = np.argsort(first)  # keep the points in their first-seen order
     rank = np.empty_like(order)
     rank[order] = np.arange(len(order))
-    return trimesh.Trimesh(points[np.sort(first)], rank[inverse.reshape(-1)][triangles], process=False)
+    return TriangleMesh(points[np.sort(first)], rank[inverse.reshape(-1)][triangles])
 
 
 def mesh_prim(prim, time, repairs: list | None = None):
-    """A Mesh prim as a closed trimesh (polygons triangulated, concave ones ear-clipped), shaded as
+    """A Mesh prim as a closed ``TriangleMesh`` (polygons triangulated, concave ones ear-clipped), shaded as
     its subdivision scheme says, read at ``time``.
 
     repairs: None to refuse a mesh that is not closed; a list to try ``repair_mesh`` and append
@@ -174,7 +173,7 @@ def mesh_prim(prim, time, repairs: list | None = None):
     if not np.all(np.isfinite(pts)):
         raise InputError(f"{path}: the mesh has points that are not finite numbers")
     slot_tris, _ = triangulate(pts[idx], counts, np.arange(len(idx)))
-    mesh = merged_trimesh(pts, idx[slot_tris])
+    mesh = merged_mesh(pts, idx[slot_tris])
     corner_st = _corner_st(m, slot_tris, idx, time)
     if corner_st is not None and len(corner_st) == len(mesh.faces):
         mesh.metadata["corner_st"] = corner_st

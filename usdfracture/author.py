@@ -163,7 +163,7 @@ def write_stage(source: Source, patterns: list, out: str, *, density_si: float |
 
         meta = {"defaultPrim": layer.defaultPrim, "metersPerUnit": source.meters_per_unit,
                 "kilogramsPerUnit": source.kilograms_per_unit, "upAxis": source.up_axis}
-        sidecars[bonds_name] = joints_layer(meta, str(root), blocks, PATTERN_SET if several else None)
+        sidecars[bonds_name] = lambda: joints_layer(meta, str(root), blocks, PATTERN_SET if several else None)
     save_layer(layer, out, self_contained, sidecars)
     volume = float(arrays[0].volume.sum())
     return dict(out=out, shards=len(patterns[0].fracture), volume=volume, density=density, mass=volume * density,

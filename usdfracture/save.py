@@ -15,10 +15,12 @@ def save_layer(layer, out: str, self_contained: bool = False, sidecars: dict | N
     interrupted save leaves the old output as it was, and no temporary folder: what a killed run
     left is removed by the next save into that folder).
 
-    sidecars: {file name: text} layers written beside ``out`` (``layer`` sublayers them by that
-    name). self_contained: the layer stack (sidecars included) flattened into one layer, and for
+    sidecars: {file name: text, or a function making it} layers written beside ``out`` (``layer``
+    sublayers them by that name); functions run while OpenUSD saves the layer, which releases the
+    GIL. self_contained: the layer stack (sidecars included) flattened into one layer, and for
     ``.usdz`` packaged; both byte for byte the same on every run."""
     import shutil
+    from concurrent.futures import ThreadPoolExecutor
 
     folder = os.path.dirname(os.path.abspath(out))
     base, ext = os.path.splitext(os.path.basename(out))
@@ -27,24 +29,37 @@ def save_layer(layer, out: str, self_contained: bool = False, sidecars: dict | N
         tmp_dir = tempfile.mkdtemp(prefix=f"{TEMP_PREFIX}{os.getpid()}-", dir=folder)
     except OSError as e:
         raise InputError(f"-o {out}: cannot write in {folder} ({e.strerror})") from None
+    sidecars = sidecars or {}
+    target = os.path.join(tmp_dir, base + ext)
     try:
-        for name, text in (sidecars or {}).items():
-            with open(os.path.join(tmp_dir, name), "w", encoding="utf-8", newline="\n") as f:
-                f.write(text)
-        if self_contained and layer.subLayerPaths:
-            layer.subLayerPaths = [os.path.join(tmp_dir, p) if p in (sidecars or {}) else p for p in layer.subLayerPaths]
-            layer = _canonical(_flattened(layer))
+        if self_contained:
+            _write_texts(tmp_dir, sidecars)
+            if layer.subLayerPaths:
+                layer.subLayerPaths = [os.path.join(tmp_dir, p) if p in sidecars else p for p in layer.subLayerPaths]
+                layer = _canonical(_flattened(layer))
             sidecars = {}
-        target = os.path.join(tmp_dir, base + ext)
-        if ext.lower() == ".usdz":
-            _package(layer, os.path.join(tmp_dir, f"{base}.usdc"), target, out)
-        elif not layer.Export(target):
-            raise InputError(f"-o {out}: could not write the layer")
-        for name in sidecars or {}:  # the layers the output sublayers go first
+            if ext.lower() == ".usdz":
+                _package(layer, os.path.join(tmp_dir, f"{base}.usdc"), target, out)
+            elif not layer.Export(target):
+                raise InputError(f"-o {out}: could not write the layer")
+        else:
+            with ThreadPoolExecutor(1) as pool:
+                saved = pool.submit(layer.Export, target)
+                _write_texts(tmp_dir, sidecars)
+                if not saved.result():
+                    raise InputError(f"-o {out}: could not write the layer")
+        for name in sidecars:  # the layers the output sublayers go first
             os.replace(os.path.join(tmp_dir, name), os.path.join(folder, name))
         os.replace(target, out)
     finally:
         shutil.rmtree(tmp_dir, ignore_errors=True)
+
+
+def _write_texts(folder: str, texts: dict) -> None:
+    """Write {file name: text or function making it} into ``folder``."""
+    for name, text in texts.items():
+        with open(os.path.join(folder, name), "w", encoding="utf-8", newline="\n") as f:
+            f.write(text() if callable(text) else text)
 
 
 def _flattened(layer):

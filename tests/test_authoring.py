@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from usdfracture.meshdata import indexed
+from usdfracture.dedup import indexed
 
 
 @settings(max_examples=60, deadline=None)
@@ -23,6 +23,8 @@ def test_indexed_values_rebuild_every_row_and_hold_each_once(n_owners, width, n_
         assert start[0] == 0 and start[-1] == len(distinct) and np.all(np.diff(start) >= 0)
         assert np.array_equal(distinct[start[owner] + local], values)  # every row rebuilt exactly
         assert np.all(local < (start[owner + 1] - start[owner]))  # indices stay in their owner's values
+        if hash_rows is not None:
+            continue  # colliding hashes may store a value twice, never rebuild a row wrong
         for k in range(n_owners):
             own = distinct[start[k] : start[k + 1]]
             assert len(np.unique(own, axis=0)) == len(own)  # each distinct row once
@@ -42,3 +44,74 @@ def test_usd_sources_build_without_importing_trimesh(tmp_path):
     res = subprocess.run([sys.executable, "-c", code, str(src), str(tmp_path / "o.usdc")], capture_output=True,
                          text=True, check=True)
     assert res.stdout.strip() == "False"
+
+
+def _shard_arrays(path):
+    """{shard name: (points, indices, mass)} of a written stage, as composed."""
+    from pxr import Usd, UsdGeom, UsdPhysics
+
+    stage = Usd.Stage.Open(str(path))
+    out = {}
+    for prim in stage.Traverse():
+        if prim.GetTypeName() == "Mesh" and prim.GetName().startswith("Shard_"):
+            mesh = UsdGeom.Mesh(prim)
+            out[prim.GetName()] = (np.asarray(mesh.GetPointsAttr().Get()), np.asarray(mesh.GetFaceVertexIndicesAttr().Get()),
+                                   UsdPhysics.MassAPI(prim).GetMassAttr().Get())
+    return out
+
+
+def test_many_shards_go_to_layers_written_by_workers(tmp_path, monkeypatch):
+    """Past ``SHARDS_PER_LAYER`` the shards are written in layers of their own, by worker processes:
+    the composed stage holds the same shards as one layer would, and runs give the same bytes."""
+    import usdfracture as uf
+    import usdfracture.author as author
+    from sources import cube_stage
+    from usdcheck import assert_stage_ok
+
+    src = cube_stage(tmp_path / "cube.usda")
+    one = uf.build(str(src), 100, seed=3, out=str(tmp_path / "one.usdc"))
+    monkeypatch.setattr(author, "SHARDS_PER_LAYER", 40)
+    runs = []
+    for k in range(2):
+        (tmp_path / f"run{k}").mkdir()
+        runs.append(uf.build(str(src), 100, seed=3, out=str(tmp_path / f"run{k}" / "o.usdc")))
+    summary = runs[0]
+    assert summary["shard_layers"] == ["o.shards-0001.usdc", "o.shards-0002.usdc", "o.shards-0003.usdc"]
+    assert one["shard_layers"] == []
+    assert_stage_ok(summary["out"], 100)
+    a, b = _shard_arrays(one["out"]), _shard_arrays(summary["out"])
+    assert a.keys() == b.keys()
+    for name in a:
+        assert np.array_equal(a[name][0], b[name][0]) and np.array_equal(a[name][1], b[name][1])
+        assert a[name][2] == b[name][2]
+    for name in ["o.usdc", "o.bonds.usda", *summary["shard_layers"]]:
+        assert (tmp_path / "run0" / name).read_bytes() == (tmp_path / "run1" / name).read_bytes()
+    uf.build(str(src), 50, seed=3, out=str(tmp_path / "run0" / "o.usdc"), glue=False)  # fewer layers, no bonds
+    assert sorted(p.name for p in (tmp_path / "run0").iterdir()) == ["o.shards-0001.usdc", "o.shards-0002.usdc",
+                                                                      "o.usdc"]
+    flat = uf.build(str(src), 100, seed=3, out=str(tmp_path / "flat.usdc"), flatten=True)
+    assert flat["shard_layers"] == [] and not list(tmp_path.glob("flat.shards-*"))
+    assert_stage_ok(flat["out"], 100)
+
+
+def test_workers_need_no_main_guard_and_report_errors(tmp_path):
+    """A plain script (no ``if __name__ == "__main__"``) can build a fracture written by workers,
+    and a worker's failure comes back as an error with its traceback."""
+    import subprocess
+    import sys
+
+    from sources import cube_stage
+    from usdfracture.workers import WorkerError, WorkerPool
+
+    src = cube_stage(tmp_path / "cube.usda")
+    script = tmp_path / "plain.py"
+    script.write_text("import usdfracture as uf, usdfracture.author as a\n"
+                      "a.SHARDS_PER_LAYER = 10\n"
+                      f"print(uf.build({str(src)!r}, 30, out={str(tmp_path / 'o.usdc')!r})['shard_layers'])\n")
+    res = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert "o.shards-0003.usdc" in res.stdout
+    with WorkerPool(1) as pool:
+        assert pool.submit("math", "hypot", 3.0, 4.0).result() == 5.0
+        with pytest.raises(WorkerError, match="ZeroDivisionError"):
+            pool.submit("operator", "truediv", 1, 0).result()

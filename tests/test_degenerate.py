@@ -144,3 +144,57 @@ def test_degenerate_repairs_leave_closed_cells():
     holed = voronoi._select_faces(cx, keep)
     ok = voronoi.cell_edges_closed(holed, np.array([0, 1]))
     assert not ok[0]
+
+
+def _float32_defects(path):
+    """Shards of a written stage whose float32 points repeat or whose faces have no area."""
+    from pxr import Usd, UsdGeom
+
+    bad = []
+    stage = Usd.Stage.Open(str(path))
+    for prim in stage.Traverse():
+        if prim.GetTypeName() != "Mesh" or not prim.GetName().startswith("Shard_"):
+            continue
+        mesh = UsdGeom.Mesh(prim)
+        pts = np.asarray(mesh.GetPointsAttr().Get(), float)
+        counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get())
+        idx = np.asarray(mesh.GetFaceVertexIndicesAttr().Get())
+        starts = np.r_[0, np.cumsum(counts)]
+        areas = [np.linalg.norm(np.cross(pts[idx[a:b]], np.roll(pts[idx[a:b]], -1, axis=0)).sum(0))
+                 for a, b in zip(starts[:-1], starts[1:])]
+        if len(np.unique(pts, axis=0)) < len(pts) or min(areas) == 0.0:
+            bad.append(prim.GetName())
+    return bad
+
+
+def test_vertices_one_in_float32_are_stored_once(tmp_path):
+    """Random sites by the thousand give Voronoi vertices closer than float32 resolves (here two,
+    seed 27 of 3000): stored as they are, a face would collapse to zero area. They are stored as
+    one point, the collapsed face dropped, every shard still closed."""
+    from sources import cube_stage
+    from usdcheck import parsed_physics
+
+    fr = uf.fracture(UNIT, n=3000, seed=27)
+    assert fr.stored_vertex_map is not None  # the case this test stands for
+    src = cube_stage(tmp_path / "cube.usda")
+    out = tmp_path / "o.usdc"
+    uf.build(str(src), 3000, seed=27, out=str(out), glue=False)
+    assert _float32_defects(out) == []
+    assert len(parsed_physics(str(out))[0]) == 3000
+
+
+def test_a_weld_that_would_break_a_shard_is_refused():
+    """Should float32 make one point of two that no edge joins, the shard would pinch: a clear
+    error instead of a broken mesh."""
+    from usdfracture.errors import FractureError
+    from usdfracture.meshdata import _check_welded
+
+    fr = uf.fracture(UNIT, n=8, seed=0)
+    faces = fr.faces.block(0, 1)
+    ids = faces.vertex_ids
+    first = faces.vertex_ids[faces.offsets[0] : faces.offsets[1]]
+    far = next(v for v in ids.tolist() if v not in first.tolist())  # not on the first face
+    vertex_map = np.arange(len(fr.vertices))
+    vertex_map[far] = first[0]
+    with pytest.raises(FractureError, match="finer than float32"):
+        _check_welded(faces.welded(vertex_map), vertex_map, fr.vertices.astype(np.float32), 0)

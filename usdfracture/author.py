@@ -38,7 +38,8 @@ from .errors import InputError
 from .mass import principal_axes
 from .meshdata import mesh_data
 from .rotations import quaternion
-from .save import save_layer
+from .save import save_layer, staging
+from .shardspecs import SHARDS_PER_LAYER, Holder, ShardBlock, author_block, holder_spec_in
 from .shards import Fracture
 from .source import DEFAULT_DENSITY_SI, Source
 
@@ -100,13 +101,21 @@ def bonds_layer_name(out: str) -> str:
     return os.path.splitext(os.path.basename(out))[0] + ".bonds.usda"
 
 
+def shard_layer_name(out: str, k: int) -> str:
+    """``cube.fractured.usdc`` -> ``cube.fractured.shards-0001.usdc``: the k-th layer of shards of a
+    fracture too large for one (``shardspecs.SHARDS_PER_LAYER``)."""
+    return os.path.splitext(os.path.basename(out))[0] + f".shards-{k:04d}.usdc"
+
+
 def write_stage(source: Source, patterns: list, out: str, *, density_si: float | None = None, flatten: bool = False,
                 interior_material: str | None = None, root_name: str | None = None, progress=None,
-                record: dict | None = None) -> dict:
+                record: dict | None = None, workers: int | None = None) -> dict:
     """Write the fractured stage to ``out`` (.usdc/.usda/.usd/.usdz) and return a summary dict.
 
     patterns: ``Pattern`` list (one, or several written as the variants of ``PATTERN_SET``).
-    record: build options to keep on the root (``usdfracture:options``, JSON), or None."""
+    record: build options to keep on the root (``usdfracture:options``, JSON), or None.
+    workers: processes writing the layers of a fracture of more than ``SHARDS_PER_LAYER`` shards
+    (default: one per core)."""
     from pxr import Sdf
 
     check_output_path(source.path, out)
@@ -115,60 +124,202 @@ def write_stage(source: Source, patterns: list, out: str, *, density_si: float |
         mat = source.stage.GetPrimAtPath(interior_material) if Sdf.Path.IsValidPathString(interior_material) else None
         if not mat or mat.GetTypeName() != "Material":
             raise InputError(f"--interior-material {interior_material}: no Material prim at that path in the source")
-    ext = os.path.splitext(out)[1].lower()
-    self_contained = flatten or ext == ".usdz"
+    root = Sdf.Path(source.parent_path).AppendChild(root_name or f"{Sdf.Path(source.prim_path).name}_fractured")
+    if source.stage.GetPrimAtPath(root):
+        raise InputError(f"{source.path}: {root} already exists; the source seems fractured already")
+    self_contained = flatten or os.path.splitext(out)[1].lower() == ".usdz"
+    materials = (interior_material or str(root.AppendPath("Looks/Interior")),
+                 source.render_material or str(root.AppendPath("Looks/Surface")))
+    holders = [Holder(str(root), PATTERN_SET, p.name) if len(patterns) > 1 else Holder(str(root)) for p in patterns]
+    big = any(len(p.fracture) > SHARDS_PER_LAYER for p in patterns)
+    with staging(out) as tmp, _ShardLayers(out, tmp, source, workers if big else 0) as apart:
+        # each pattern's shards: in the asset's layer, or (many) in layers of their own, written
+        # by the workers while the next block is computed
+        in_layer, volumes = [], []
+        for pattern, holder in zip(patterns, holders):
+            blocks = _shard_blocks(pattern.fracture, source, density, materials)
+            in_layer.append(None)
+            volumes.append(0.0)
+            for block in blocks:
+                volumes[-1] += float(block.data.volume.sum())
+                if len(blocks) == 1:
+                    in_layer[-1] = block
+                else:
+                    apart.submit(holder, block)
+        volume = volumes[0]
+        bonds_name = bonds_layer_name(out) if any(p.bonds is not None and len(p.bonds) for p in patterns) else None
+        layer = _asset_layer(source, out, self_contained, [bonds_name] * bool(bonds_name) + apart.names)
+        joints = _author_asset(layer, source, root, density, record, patterns, holders, in_layer,
+                               (interior_material, source.render_material), progress)
+        sidecars = {}
+        if bonds_name:
+            from .bondlayer import joints_layer
+
+            meta = {"defaultPrim": layer.defaultPrim, **_unit_metadata(source)}
+            sidecars[bonds_name] = lambda: joints_layer(meta, str(root), joints, PATTERN_SET if len(patterns) > 1
+                                                        else None)
+        apart.wait(progress)
+        save_layer(layer, out, self_contained, sidecars, tuple(apart.names), tmp)
+    _remove_stale_layers(out, [] if self_contained else [*sidecars, *apart.names])
+    return dict(out=out, shards=len(patterns[0].fracture), volume=volume, density=density, mass=volume * density,
+                root=str(root), bonds_layer=None if self_contained else bonds_name,
+                shard_layers=[] if self_contained else apart.names,
+                source_layer=None if self_contained or source.is_mesh_file else layer.subLayerPaths[-1])
+
+
+def _remove_stale_layers(out: str, written: list) -> None:
+    """Remove the bonds and shard layers an earlier build left beside ``out`` that this one did
+    not write (a glued build overwritten by a loose one, a larger one by a smaller one)."""
+    import glob
+
+    folder = os.path.dirname(os.path.abspath(out))
+    stem = os.path.splitext(os.path.basename(out))[0]
+    ours = [bonds_layer_name(out), *(os.path.basename(p) for p in glob.glob(
+        os.path.join(glob.escape(folder), glob.escape(stem) + ".shards-[0-9][0-9][0-9][0-9].usdc")))]
+    for name in ours:
+        if name not in written and os.path.exists(os.path.join(folder, name)):
+            os.remove(os.path.join(folder, name))
+
+
+def _asset_layer(source: Source, out: str, self_contained: bool, sidecars: list):
+    """The asset's layer, empty but for its metadata and sublayers: the ``sidecars`` (names beside
+    ``out``), then the source (relative path; absolute when it is flattened away on save; copied
+    in for a mesh file, which has no layer to refer to)."""
+    from pxr import Sdf
+
     layer = Sdf.Layer.CreateAnonymous(".usda")
-    glued = any(p.bonds is not None and len(p.bonds) for p in patterns)
-    bonds_name = bonds_layer_name(out) if glued else None
-    if bonds_name:
-        layer.subLayerPaths.append(bonds_name)
-    if source.is_mesh_file:  # no layer to refer to: the source mesh goes into the output
+    for name in sidecars:
+        layer.subLayerPaths.append(name)
+    if source.is_mesh_file:
         Sdf.CopySpec(source.stage.GetRootLayer(), "/World", layer, "/World")
-    elif self_contained:  # resolved now and flattened away on save
+    elif self_contained:
         layer.subLayerPaths.append(os.path.abspath(source.path))
     else:
         rel = os.path.relpath(os.path.abspath(source.path), os.path.dirname(os.path.abspath(out)))
         layer.subLayerPaths.append(rel.replace(os.sep, "/"))
     _author_metadata(layer, source)
-    parent = Sdf.Path(source.parent_path)
-    root = parent.AppendChild(root_name or f"{Sdf.Path(source.prim_path).name}_fractured")
-    if source.stage.GetPrimAtPath(root):
-        raise InputError(f"{source.path}: {root} already exists; the source seems fractured already")
-    arrays = [mesh_data(p.fracture, source) for p in patterns]
-    blocks = []
+    return layer
+
+
+def _author_asset(layer, source: Source, root, density: float, record, patterns: list, holders: list,
+                  in_layer: list, given_materials, progress) -> list:
+    """Author everything but the shards written apart into ``layer``: variants, kind, the root, the
+    materials the source does not give, each pattern's attributes, its shards when ``in_layer``
+    holds them, its bond table. Returns the patterns' ``bondlayer.Joints``."""
+    from pxr import Sdf
+
+    interior_given, surface_given = given_materials
+    joints = []
     with Sdf.ChangeBlock():
-        _author_variants(layer, source, parent, root)
+        _author_variants(layer, source, Sdf.Path(source.parent_path), root)
         _author_kind(layer, source)
         root_spec = _author_root(layer, source, root, density, record)
-        looks = root.AppendChild("Looks")
-        interior = Sdf.Path(interior_material) if interior_material else _author_material(layer, looks, "Interior",
-                                                                                             INTERIOR_COLOR)
-        surface = Sdf.Path(source.render_material) if source.render_material else _author_material(
-            layer, looks, "Surface", SURFACE_COLOR)
+        if not interior_given:
+            _author_material(layer, root.AppendChild("Looks"), "Interior", INTERIOR_COLOR)
+        if not surface_given:
+            _author_material(layer, root.AppendChild("Looks"), "Surface", SURFACE_COLOR)
         several = len(patterns) > 1
         if several:
-            vset = Sdf.VariantSetSpec(root_spec, PATTERN_SET)
             root_spec.variantSetNameList.prependedItems = [PATTERN_SET]
             root_spec.variantSelections[PATTERN_SET] = patterns[0].name
-        for pattern, data in zip(patterns, arrays):
-            holder = Sdf.VariantSpec(vset, pattern.name).primSpec if several else root_spec
+        for pattern, where, block in zip(patterns, holders, in_layer):
+            holder = holder_spec_in(layer, where)
             _author_pattern_attrs(holder, pattern.fracture)
-            _author_shards(holder, root, source, pattern.fracture, data, density, (interior, surface), progress)
+            if block is not None:
+                author_block(holder, block, progress)
             if pattern.bonds is not None and len(pattern.bonds):
-                blocks.append(_author_bonds(holder, root, source, len(pattern.fracture), pattern.bonds,
+                joints.append(_author_bonds(holder, root, source, len(pattern.fracture), pattern.bonds,
                                             pattern.strength, pattern.name if several else None))
-    sidecars = {}
-    if bonds_name:
-        from .bondlayer import joints_layer
+    return joints
 
-        meta = {"defaultPrim": layer.defaultPrim, "metersPerUnit": source.meters_per_unit,
-                "kilogramsPerUnit": source.kilograms_per_unit, "upAxis": source.up_axis}
-        sidecars[bonds_name] = lambda: joints_layer(meta, str(root), blocks, PATTERN_SET if several else None)
-    save_layer(layer, out, self_contained, sidecars)
-    volume = float(arrays[0].volume.sum())
-    return dict(out=out, shards=len(patterns[0].fracture), volume=volume, density=density, mass=volume * density,
-                root=str(root), bonds_layer=None if self_contained else bonds_name,
-                source_layer=None if self_contained or source.is_mesh_file else layer.subLayerPaths[-1])
+
+def _shard_blocks(fr: Fracture, source: Source, density: float, materials) -> list:
+    """The fracture's shards as ``ShardBlock``s: one, or ``SHARDS_PER_LAYER`` at a time when there
+    are more (the same count on every machine: the layers are part of the output), made lazily
+    (a generator), with mass properties in stage units checked to fit float32."""
+    n = len(fr)
+    count = -(-n // SHARDS_PER_LAYER) if n > SHARDS_PER_LAYER else 1
+    bounds = [k * n // count for k in range(count + 1)]
+    names = [shard_name(i, n) for i in range(n)]
+    convex = np.asarray(fr.convex, bool)
+    return _BlockList(fr, source, density, materials, bounds, names, convex)
+
+
+class _BlockList:
+    """The ``ShardBlock``s of a fracture, each computed when it is reached (``len`` is known first)."""
+
+    def __init__(self, fr, source, density, materials, bounds, names, convex):
+        self._args = fr, source, density, materials, names, convex
+        self._bounds = bounds
+
+    def __len__(self) -> int:
+        return len(self._bounds) - 1
+
+    def __iter__(self):
+        for a, b in zip(self._bounds[:-1], self._bounds[1:]):
+            yield _shard_block(*self._args, a, b)
+
+
+def _shard_block(fr: Fracture, source: Source, density: float, materials, names, convex, a: int, b: int):
+    """The ``ShardBlock`` of shards a .. b - 1."""
+    data = mesh_data(fr, source, a, b)
+    mass = data.volume * density
+    moments, axes = principal_axes(data.inertia_unit * density)
+    check_float32("shard masses", mass, "--density (or the stage's metersPerUnit)")
+    check_float32("shard inertia", moments, "--density (or the stage's metersPerUnit)", positive=False)
+    hulls = {}
+    for i in np.flatnonzero(~convex[a:b]).tolist():
+        pieces = fr.collision_hulls(a + i)
+        hulls[i] = (np.vstack(pieces).astype(np.float32), np.array([len(h) for h in pieces], np.int32))
+    interior, surface = materials
+    return ShardBlock(first=a, names=names[a:b], data=data, mass=mass, com=data.com, moments=moments,
+                      quats=quaternion(axes), convex=convex[a:b], hulls=hulls, interior=interior, surface=surface,
+                      physics=source.physics_material)
+
+
+class _ShardLayers:
+    """Layers of shards written apart by ``workers`` worker processes into the staging folder
+    ``tmp`` (none started for 0): ``submit`` a block, ``names`` of the layers in order, ``wait``
+    for all; a context manager that stops the workers on leaving (at once on an error)."""
+
+    def __init__(self, out: str, tmp: str, source: Source, workers: int | None):
+        self._out, self._tmp, self._meta = out, tmp, _unit_metadata(source)
+        self._workers = max(1, workers or os.cpu_count() or 1) if workers != 0 else 0
+        self._pool = None
+        self._pending = []
+        self.names = []
+
+    def __enter__(self) -> _ShardLayers:
+        if self._workers:
+            from .workers import WorkerPool
+
+            self._pool = WorkerPool(self._workers)
+        return self
+
+    def __exit__(self, kind, value, tb) -> None:
+        if self._pool is not None:
+            self._pool.close(cancel=kind is not None)
+
+    def submit(self, holder: Holder, block: ShardBlock) -> None:
+        name = shard_layer_name(self._out, len(self.names) + 1)
+        self.names.append(name)
+        self._pending.append((len(block.names), self._pool.submit(
+            "usdfracture.shardspecs", "write_block_layer", block, holder, self._meta, os.path.join(self._tmp, name))))
+
+    def wait(self, progress=None) -> None:
+        """Wait for every layer, reporting shards written; a worker's error is raised here."""
+        total = sum(k for k, _ in self._pending)
+        done = 0
+        for k, future in self._pending:
+            future.result()
+            done += k
+            if progress is not None:
+                progress(done, total)
+
+
+def _unit_metadata(source: Source) -> dict:
+    return {"metersPerUnit": source.meters_per_unit, "kilogramsPerUnit": source.kilograms_per_unit,
+            "upAxis": source.up_axis}
 
 
 def _author_metadata(layer, source: Source) -> None:
@@ -321,100 +472,6 @@ def check_float32(what: str, values: np.ndarray, option: str, *, positive: bool 
 def shard_name(i: int, n: int) -> str:
     """``Shard_0007``: zero-padded to at least 4 digits, to the width of the largest index."""
     return f"Shard_{i:0{max(4, len(str(n - 1)))}d}"
-
-
-def _author_shards(holder, root, source: Source, fr: Fracture, data, density: float, materials, progress) -> None:
-    """One Mesh spec per shard under ``holder`` (the root, or a pattern's variant). The hot loop:
-    every per-shard array is cut from the flat ``meshdata.MeshData``, and each attribute is one
-    ``Sdf.AttributeSpec`` with its default."""
-    from pxr import Gf, Sdf, Vt
-
-    T = Sdf.ValueTypeNames
-    interior, surface = materials
-    mass = data.volume * density
-    moments, axes = principal_axes(data.inertia_unit * density)
-    check_float32("shard masses", mass, "--density (or the stage's metersPerUnit)")
-    check_float32("shard inertia", moments, "--density (or the stage's metersPerUnit)", positive=False)
-    quats, mass, com, moments = quaternion(axes).tolist(), mass.tolist(), data.com.tolist(), moments.tolist()
-    fs, ss, ps = data.face_start, data.slot_start, data.point_start
-    nv, sv = data.normals, data.st
-    cut_count = np.add.reduceat(data.is_cut.astype(np.int64), fs[:-1]) if len(fr) else []
-    apis = ["PhysicsRigidBodyAPI", "PhysicsCollisionAPI", "PhysicsMeshCollisionAPI", "PhysicsMassAPI",
-            "MaterialBindingAPI"]
-    api_list = Sdf.TokenListOp.Create(prependedItems=apis)
-    hull_api_list = Sdf.TokenListOp.Create(prependedItems=apis + ["UsdFractureHullsAPI"])
-    convex = fr.convex
-    targets = {"interior": [Sdf.Path(interior)], "surface": [Sdf.Path(surface)]}
-    physics_targets = [Sdf.Path(source.physics_material)] if source.physics_material else None
-    AttributeSpec, RelationshipSpec, PrimSpec = Sdf.AttributeSpec, Sdf.RelationshipSpec, Sdf.PrimSpec
-    uniform = Sdf.VariabilityUniform
-    vec3, vec2, ints = Vt.Vec3fArray.FromNumpy, Vt.Vec2fArray.FromNumpy, Vt.IntArray.FromNumpy
-    n = len(fr)
-
-    def attr(spec, name, type_name, value, variability=Sdf.VariabilityVarying):
-        AttributeSpec(spec, name, type_name, variability).default = value
-
-    def primvar(spec, name, type_name, values, interpolation, indices=None):
-        a = AttributeSpec(spec, name, type_name)
-        a.default = values
-        a.SetInfo("interpolation", interpolation)
-        if indices is not None:
-            AttributeSpec(spec, name + ":indices", T.IntArray).default = ints(indices)
-
-    for i in range(n):
-        f0, f1 = fs[i], fs[i + 1]
-        s0, s1 = ss[f0], ss[f1]
-        spec = PrimSpec(holder, shard_name(i, n), Sdf.SpecifierDef, "Mesh")
-        spec.SetInfo("apiSchemas", api_list)
-        attr(spec, "points", T.Point3fArray, vec3(data.points[ps[i] : ps[i + 1]]))
-        attr(spec, "faceVertexCounts", T.IntArray, ints(data.counts[f0:f1]))
-        attr(spec, "faceVertexIndices", T.IntArray, ints(data.indices[s0:s1]))
-        attr(spec, "extent", T.Float3Array, vec3(data.extents[i]))
-        attr(spec, "subdivisionScheme", T.Token, "none", uniform)
-        normals = vec3(nv.values[nv.value_start[i] : nv.value_start[i + 1]])
-        if data.uniform_normals[i]:
-            primvar(spec, "primvars:normals", T.Normal3fArray, normals, "uniform")
-        else:
-            primvar(spec, "primvars:normals", T.Normal3fArray, normals, "faceVarying", nv.indices[s0:s1])
-        primvar(spec, "primvars:st", T.TexCoord2fArray, vec2(sv.values[sv.value_start[i] : sv.value_start[i + 1]]),
-                "faceVarying", sv.indices[s0:s1])
-        if convex[i]:
-            attr(spec, "physics:approximation", T.Token, "convexHull", uniform)
-        else:
-            spec.SetInfo("apiSchemas", hull_api_list)
-            attr(spec, "physics:approximation", T.Token, "convexDecomposition", uniform)
-            hulls = fr.collision_hulls(i)
-            attr(spec, "usdfracture:hulls:points", T.Point3fArray, vec3(np.vstack(hulls).astype(np.float32)))
-            attr(spec, "usdfracture:hulls:counts", T.IntArray, ints(np.array([len(h) for h in hulls], np.int32)))
-        attr(spec, "physics:mass", T.Float, mass[i])
-        attr(spec, "physics:centerOfMass", T.Point3f, Gf.Vec3f(*com[i]))
-        attr(spec, "physics:diagonalInertia", T.Float3, Gf.Vec3f(*moments[i]))
-        attr(spec, "physics:principalAxes", T.Quatf, Gf.Quatf(*quats[i]))
-        if physics_targets:
-            RelationshipSpec(spec, "material:binding:physics", False).targetPathList.explicitItems = physics_targets
-        n_cut = int(cut_count[i])
-        # a shard of one kind of face binds on the mesh; a mixed one binds the surface material on
-        # the mesh and the interior one on a GeomSubset of its cut faces
-        whole = "interior" if n_cut == f1 - f0 else "surface"
-        RelationshipSpec(spec, "material:binding", False).targetPathList.explicitItems = targets[whole]
-        if 0 < n_cut < f1 - f0:
-            _author_interior_subset(spec, np.flatnonzero(data.is_cut[f0:f1]).astype(np.int32), targets["interior"])
-        if progress is not None:
-            progress(i + 1, n)
-
-
-def _author_interior_subset(spec, faces: np.ndarray, targets) -> None:
-    """The cut faces as GeomSubset "interior" of the materialBind family (non-overlapping: the other
-    faces take the mesh's own binding)."""
-    from pxr import Sdf, Vt
-
-    T = Sdf.ValueTypeNames
-    _attr(spec, "subsetFamily:materialBind:familyType", T.Token, "nonOverlapping", uniform=True)
-    sub = Sdf.PrimSpec(spec, "interior", Sdf.SpecifierDef, "GeomSubset")
-    _api_schemas(sub, ["MaterialBindingAPI"])
-    _attr(sub, "familyName", T.Token, "materialBind", uniform=True)
-    _attr(sub, "indices", T.IntArray, Vt.IntArray.FromNumpy(faces))
-    Sdf.RelationshipSpec(sub, "material:binding", False).targetPathList.explicitItems = targets
 
 
 def _author_bonds(holder, root, source: Source, n_shards: int, bonds, strength, variant: str | None):

@@ -15,20 +15,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .dedup import indexed
+from .mass import polyhedra_mass_properties
 from .polygons import polygon_of_slot, unit_normals
-from .shards import Fracture
+from .shards import Fracture, shard_vertices
 
 
 @dataclass(frozen=True)
 class Primvar:
     """A primvar of every shard, flat: ``values`` (v, k) float32 with ``value_start`` (n + 1,) per
-    shard; ``indices`` (slots,) int32 into each shard's own values (None: not indexed, one value
-    per element)."""
+    shard; ``indices`` (m,) int32 per face-vertex slot into its shard's own values (-1 where a
+    shard stores one value per face instead)."""
 
     values: np.ndarray
     value_start: np.ndarray
-    indices: np.ndarray | None
-    interpolation: str
+    indices: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -58,50 +59,20 @@ class MeshData:
     inertia_unit: np.ndarray
 
 
-def row_hash(bits: np.ndarray, owner: np.ndarray) -> np.ndarray:
-    """(r,) uint64 hash of rows ``bits`` (r, k) uint64 and their ``owner`` (r,) (splitmix-style)."""
-    key = owner.astype(np.uint64) * np.uint64(0x9E3779B97F4A7C15)
-    with np.errstate(over="ignore"):
-        for j in range(bits.shape[1]):
-            key = (key ^ bits[:, j]) * np.uint64(0xBF58476D1CE4E5B9)
-            key ^= key >> np.uint64(31)
-    return key
-
-
-def indexed(values: np.ndarray, owner: np.ndarray, n: int, hash_rows=row_hash):
-    """(distinct values (v, k) grouped by owner, start (n + 1,), index (r,) of each row in its owner's
-    values): the rows of ``values`` (r, k) float32 owned by ``owner`` (r,) (sorted), each distinct row
-    of an owner once, in the order it first comes.
-
-    Rows are told apart by a 64-bit hash of their bits and owner (``hash_rows``; one integer sort
-    instead of a row-wise one, ten times faster); every row is then checked against its group's first
-    row, and a hash collision, were there one, falls back to the row-wise sort."""
-    values = np.ascontiguousarray(values, dtype=np.float32)
-    bits = values.view(np.uint32).astype(np.uint64)
-    key = hash_rows(bits, owner)
-    _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
-    inverse = inverse.reshape(-1)
-    if not (np.array_equal(bits[first[inverse]], bits) and np.array_equal(owner[first[inverse]], owner)):
-        rows = np.c_[owner.astype(np.int64), values.view(np.int32)]
-        _, first, inverse = np.unique(rows, axis=0, return_index=True, return_inverse=True)
-        inverse = inverse.reshape(-1)
-    order = np.argsort(first)  # groups by first row: by owner (sorted), then first occurrence
-    rank = np.empty_like(order)
-    rank[order] = np.arange(len(order))
-    firsts = first[order]
-    start = np.searchsorted(owner[firsts], np.arange(n + 1))
-    local = rank[inverse] - start[owner]
-    return values[firsts], start, local.astype(np.int32)
-
-
-def mesh_data(fr: Fracture, source) -> MeshData:
-    """The ``MeshData`` of a fracture of ``source`` (a ``source.Source``: its smooth normals and
-    texture coordinates)."""
-    faces = fr.faces
-    sv = fr.shard_vertices
-    n = len(fr)
+def mesh_data(fr: Fracture, source, a: int = 0, b: int | None = None) -> MeshData:
+    """The ``MeshData`` of shards a .. b - 1 (default all) of a fracture of ``source`` (a
+    ``source.Source``: its smooth normals and texture coordinates), numbered from 0."""
+    b = len(fr) if b is None else b
+    n = b - a
+    faces, sv = fr.faces, fr.shard_vertices
+    if (a, b) != (0, len(fr)):
+        sv = sv.block(a, b, faces.offsets[faces.shard_start[a]], faces.offsets[faces.shard_start[b]])
+        faces = faces.block(a, b)
+    if fr.stored_vertex_map is not None:  # points that are one in float32 are stored once
+        faces = faces.welded(fr.stored_vertex_map)
+        sv = shard_vertices(faces, len(fr.vertices), n)
+        _check_welded(faces, fr.stored_vertex_map, fr.vertices.astype(np.float32), a)
     v64 = fr.vertices
-    v32 = v64.astype(np.float32)
     slot_face = polygon_of_slot(faces.offsets)
     face_normal = unit_normals(v64, faces.offsets, faces.vertex_ids)  # outward for its shard
     is_cut = faces.is_cut
@@ -113,15 +84,44 @@ def mesh_data(fr: Fracture, source) -> MeshData:
             v64[faces.vertex_ids[surface_slot]], slot_normal[surface_slot], faces.surface_id[slot_face[surface_slot]])
     uniform = np.bincount(faces.shard, smooth_face, minlength=n) == 0
     normals = _normals(face_normal, slot_normal, faces, slot_face, uniform, n)
-    st = _texture_coordinates(fr, source, face_normal, slot_face, v64)
-    points = v32[sv.vertex_ids]
+    st = _texture_coordinates(faces, fr.solid.bounds, source, face_normal, slot_face, v64)
+    points = v64[sv.vertex_ids].astype(np.float32)
     extents = np.stack([np.minimum.reduceat(points, sv.start[:-1]), np.maximum.reduceat(points, sv.start[:-1])], 1) \
         if n else np.zeros((0, 2, 3), np.float32)
-    vol, com, inertia = fr.mass_properties(v32.astype(np.float64))
+    tris, tri_face = faces.triangles()
+    vol, com, inertia = polyhedra_mass_properties(v64.astype(np.float32).astype(np.float64), tris,
+                                                  faces.shard[tri_face], n, fr.sites[fr.site_of_shard[a:b]])
     return MeshData(points=points, point_start=sv.start, counts=faces.sizes.astype(np.int32),
                     face_start=faces.shard_start, slot_start=faces.offsets, indices=sv.face_indices.astype(np.int32),
                     extents=extents, is_cut=is_cut, normals=normals, st=st, uniform_normals=uniform, volume=vol,
                     com=com, inertia_unit=inertia)
+
+
+def _check_welded(faces, vertex_map: np.ndarray, v32: np.ndarray, first: int) -> None:
+    """Raise ``FractureError`` when storing some shard's points in float32 (welded by ``vertex_map``)
+    left it other than a closed surface of faces with area: features finer than float32 resolves
+    at the solid's size, from sites too close to degenerate. first: the index of shard 0."""
+    from .errors import FractureError
+    from .polygons import next_in_polygon, vector_areas
+
+    moved = np.flatnonzero(vertex_map != np.arange(len(vertex_map)))
+    slot_face = polygon_of_slot(faces.offsets)
+    touched = np.unique(faces.shard[slot_face[np.isin(faces.vertex_ids, vertex_map[moved])]])
+    bad = []
+    for shard in touched.tolist():
+        f0, f1 = faces.shard_start[shard], faces.shard_start[shard + 1]
+        offsets = faces.offsets[f0 : f1 + 1] - faces.offsets[f0]
+        ids = faces.vertex_ids[faces.offsets[f0] : faces.offsets[f1]]
+        edges = np.stack([ids, ids[next_in_polygon(offsets)]], axis=1)
+        forward, backward = np.unique(edges, axis=0), np.unique(edges[:, ::-1], axis=0)
+        area = np.linalg.norm(vector_areas(v32.astype(np.float64), offsets, ids), axis=1)
+        if len(forward) != len(edges) or not np.array_equal(forward, backward) or not np.all(area > 0):
+            bad.append(first + shard)
+    if bad:
+        raise FractureError(
+            f"{len(bad)} shard(s) have features finer than float32 resolves at this size (first: shard {bad[0]}): "
+            "the sites are too close to degenerate (nearly a lattice?); move them apart by more than 1e-7 of the "
+            "solid's size")
 
 
 def _normals(face_normal, slot_normal, faces, slot_face, uniform, n) -> Primvar:
@@ -140,12 +140,13 @@ def _normals(face_normal, slot_normal, faces, slot_face, uniform, n) -> Primvar:
     start = np.searchsorted(owner[order], np.arange(n + 1))
     indices = np.full(len(slot_face), -1, np.int32)
     indices[corner_rows] = s_local
-    return Primvar(values[order], start, indices, "mixed")
+    return Primvar(values[order], start, indices)
 
 
-def _texture_coordinates(fr, source, face_normal, slot_face, v64) -> Primvar:
-    faces = fr.faces
-    lo, hi = fr.solid.bounds
+def _texture_coordinates(faces, bounds, source, face_normal, slot_face, v64) -> Primvar:
+    """Cut faces box-projected (scaled by the solid's ``bounds`` (2, 3)), the source's own
+    coordinates on its surface, indexed per shard."""
+    lo, hi = bounds
     size = float(np.max(hi - lo))
     axis = np.argmax(np.abs(face_normal), axis=1)[slot_face]
     uv_axes = np.array([[1, 2], [0, 2], [0, 1]])[axis]
@@ -154,5 +155,5 @@ def _texture_coordinates(fr, source, face_normal, slot_face, v64) -> Primvar:
     surface_slot = ~faces.is_cut[slot_face]
     if source.has_st and surface_slot.any():  # the source's own texture coordinates on its surface
         st[surface_slot] = source.surface_st(v64[faces.vertex_ids[surface_slot]], faces.surface_id[slot_face[surface_slot]])
-    values, start, local_index = indexed(st.astype(np.float32), faces.shard[slot_face], len(fr))
-    return Primvar(values, start, local_index, "faceVarying")
+    values, start, local_index = indexed(st.astype(np.float32), faces.shard[slot_face], len(faces.shard_start) - 1)
+    return Primvar(values, start, local_index)

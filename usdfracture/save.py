@@ -4,55 +4,72 @@ from __future__ import annotations
 
 import os
 import tempfile
+from contextlib import contextmanager
 
 from .errors import InputError
 
 TEMP_PREFIX = ".usdfracture-"  #: temporary folders beside an output: ``.usdfracture-<pid>-<random>``
 
 
-def save_layer(layer, out: str, self_contained: bool = False, sidecars: dict | None = None) -> None:
+@contextmanager
+def staging(out: str):
+    """A temporary folder beside ``out`` (``TEMP_PREFIX<pid>-<random>``) for the files of one save,
+    removed on exit; the leftovers of killed runs in that folder are removed first."""
+    import shutil
+
+    folder = os.path.dirname(os.path.abspath(out))
+    remove_stale_temporaries(folder)
+    try:
+        tmp_dir = tempfile.mkdtemp(prefix=f"{TEMP_PREFIX}{os.getpid()}-", dir=folder)
+    except OSError as e:
+        raise InputError(f"-o {out}: cannot write in {folder} ({e.strerror})") from None
+    try:
+        yield tmp_dir
+    finally:
+        shutil.rmtree(tmp_dir, ignore_errors=True)
+
+
+def save_layer(layer, out: str, self_contained: bool = False, sidecars: dict | None = None,
+               staged: tuple = (), tmp_dir: str | None = None) -> None:
     """Export atomically: into a temporary folder beside ``out``, then rename over it (a failed or
     interrupted save leaves the old output as it was, and no temporary folder: what a killed run
     left is removed by the next save into that folder).
 
     sidecars: {file name: text, or a function making it} layers written beside ``out`` (``layer``
     sublayers them by that name); functions run while OpenUSD saves the layer, which releases the
-    GIL. self_contained: the layer stack (sidecars included) flattened into one layer, and for
-    ``.usdz`` packaged; both byte for byte the same on every run."""
-    import shutil
+    GIL. staged: names of layers already written into ``tmp_dir`` (a ``staging`` folder; None: a
+    folder of its own) that go beside ``out`` the same way. self_contained: the layer stack
+    (sidecars and staged layers included) flattened into one layer, and for ``.usdz`` packaged;
+    both byte for byte the same on every run."""
+    if tmp_dir is None:
+        with staging(out) as tmp:
+            return save_layer(layer, out, self_contained, sidecars, staged, tmp)
     from concurrent.futures import ThreadPoolExecutor
 
     folder = os.path.dirname(os.path.abspath(out))
     base, ext = os.path.splitext(os.path.basename(out))
-    remove_stale_temporaries(folder)
-    try:
-        tmp_dir = tempfile.mkdtemp(prefix=f"{TEMP_PREFIX}{os.getpid()}-", dir=folder)
-    except OSError as e:
-        raise InputError(f"-o {out}: cannot write in {folder} ({e.strerror})") from None
     sidecars = sidecars or {}
     target = os.path.join(tmp_dir, base + ext)
-    try:
-        if self_contained:
+    beside = [*sidecars, *staged]
+    if self_contained:
+        _write_texts(tmp_dir, sidecars)
+        if layer.subLayerPaths:
+            layer.subLayerPaths = [os.path.join(tmp_dir, p) if p in beside else p for p in layer.subLayerPaths]
+            layer = _canonical(_flattened(layer))
+        beside = []
+        if ext.lower() == ".usdz":
+            _package(layer, os.path.join(tmp_dir, f"{base}.usdc"), target, out)
+        elif not layer.Export(target):
+            raise InputError(f"-o {out}: could not write the layer")
+    else:
+        with ThreadPoolExecutor(1) as pool:
+            saved = pool.submit(layer.Export, target)
             _write_texts(tmp_dir, sidecars)
-            if layer.subLayerPaths:
-                layer.subLayerPaths = [os.path.join(tmp_dir, p) if p in sidecars else p for p in layer.subLayerPaths]
-                layer = _canonical(_flattened(layer))
-            sidecars = {}
-            if ext.lower() == ".usdz":
-                _package(layer, os.path.join(tmp_dir, f"{base}.usdc"), target, out)
-            elif not layer.Export(target):
+            if not saved.result():
                 raise InputError(f"-o {out}: could not write the layer")
-        else:
-            with ThreadPoolExecutor(1) as pool:
-                saved = pool.submit(layer.Export, target)
-                _write_texts(tmp_dir, sidecars)
-                if not saved.result():
-                    raise InputError(f"-o {out}: could not write the layer")
-        for name in sidecars:  # the layers the output sublayers go first
-            os.replace(os.path.join(tmp_dir, name), os.path.join(folder, name))
-        os.replace(target, out)
-    finally:
-        shutil.rmtree(tmp_dir, ignore_errors=True)
+    for name in beside:  # the layers the output sublayers go first
+        os.replace(os.path.join(tmp_dir, name), os.path.join(folder, name))
+    os.replace(target, out)
 
 
 def _write_texts(folder: str, texts: dict) -> None:

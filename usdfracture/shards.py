@@ -15,7 +15,7 @@ from functools import cached_property
 import numpy as np
 
 from .mass import polyhedra_mass_properties, principal_axes
-from .polygons import fan_triangles, offsets_of, polygon_of_slot
+from .polygons import fan_triangles, next_in_polygon, offsets_of, polygon_of_slot
 from .solids import ConvexSolid
 from .voronoi import CellComplex, cell_volumes
 
@@ -64,6 +64,30 @@ class ShardFaces:
         """Fan triangles of every face: (triangles (t, 3) into the shared vertices, incidence (t,))."""
         return fan_triangles(self.offsets, self.vertex_ids)
 
+    def block(self, a: int, b: int) -> "ShardFaces":
+        """The incidences of shards a .. b - 1 alone, those shards numbered from 0 (``neighbor``
+        keeps the fracture's numbering)."""
+        f0, f1 = self.shard_start[a], self.shard_start[b]
+        s0, s1 = self.offsets[f0], self.offsets[f1]
+        return ShardFaces(shard=self.shard[f0:f1] - a, neighbor=self.neighbor[f0:f1], surface_id=self.surface_id[f0:f1],
+                          offsets=self.offsets[f0 : f1 + 1] - s0, vertex_ids=self.vertex_ids[s0:s1],
+                          shard_start=self.shard_start[a : b + 1] - f0,
+                          complex_face=None if self.complex_face is None else self.complex_face[f0:f1])
+
+    def welded(self, vertex_map: np.ndarray) -> "ShardFaces":
+        """The faces with every vertex id ``v`` replaced by ``vertex_map[v]``: a corner equal to the
+        next one is dropped, and a face left with fewer than three corners (no area) goes."""
+        ids = vertex_map[self.vertex_ids]
+        keep_slot = ids != ids[next_in_polygon(self.offsets)]
+        sizes = np.bincount(polygon_of_slot(self.offsets)[keep_slot], minlength=len(self))
+        keep = sizes >= 3
+        keep_slot &= np.repeat(keep, self.sizes)
+        shard = self.shard[keep]
+        return ShardFaces(shard=shard, neighbor=self.neighbor[keep], surface_id=self.surface_id[keep],
+                          offsets=offsets_of(sizes[keep]), vertex_ids=ids[keep_slot],
+                          shard_start=np.searchsorted(shard, np.arange(len(self.shard_start))),
+                          complex_face=None if self.complex_face is None else self.complex_face[keep])
+
     def select(self, keep: np.ndarray, shard: np.ndarray, neighbor: np.ndarray, n_shards: int) -> "ShardFaces":
         """The incidences ``keep`` (k,) (in that order, sorted by the new ``shard`` (k,)), renumbered
         to ``shard`` / ``neighbor`` (k,) for a fracture of ``n_shards``."""
@@ -89,6 +113,12 @@ class ShardVertices:
     vertex_ids: np.ndarray
     start: np.ndarray
     face_indices: np.ndarray
+
+    def block(self, a: int, b: int, s0: int, s1: int) -> "ShardVertices":
+        """The points of shards a .. b - 1 alone, whose face slots are s0 .. s1 - 1."""
+        p0 = self.start[a]
+        return ShardVertices(vertex_ids=self.vertex_ids[p0 : self.start[b]], start=self.start[a : b + 1] - p0,
+                             face_indices=self.face_indices[s0:s1])
 
 
 def shard_vertices(faces: ShardFaces, n_vertices: int, n_shards: int) -> ShardVertices:
@@ -142,6 +172,21 @@ class Fracture:
     def shard_vertices(self) -> ShardVertices:
         """Each shard's own numbering of its vertices."""
         return shard_vertices(self.faces, len(self.vertices), len(self))
+
+    @cached_property
+    def stored_vertex_map(self) -> np.ndarray | None:
+        """(nv,) the vertex each shared vertex is stored as, or None when all differ: vertices that
+        round to the same float32 point (closer than float32 resolves, as at random sites by the
+        hundred thousand) are stored as one, so no stored face collapses to a sliver of zero area."""
+        from .dedup import indexed
+
+        v32 = self.vertices.astype(np.float32)
+        distinct, _, index = indexed(v32, np.zeros(len(v32), np.int64), 1)
+        if len(distinct) == len(v32):
+            return None
+        first = np.full(len(distinct), len(v32))
+        np.minimum.at(first, index, np.arange(len(v32)))
+        return first[index]
 
     @cached_property
     def _mass(self):

@@ -1,0 +1,165 @@
+"""The specs of the shard Mesh prims, from plain arrays: written into the asset's own layer, or,
+for large fractures, into layers of ``SHARDS_PER_LAYER`` shards each, by worker processes.
+
+OpenUSD's crate writer gets slower per spec as a layer grows (about 6 us per spec for 10 000
+shards, 10-12 us for 100 000 here) and writes one layer on one core; layers of 10 000 shards save
+in ~60 % of the time and are written side by side on every core. A ``ShardBlock`` holds what
+the specs of a run of shards need and pickles small, so a worker needs nothing else.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .meshdata import MeshData
+
+SHARDS_PER_LAYER = 10_000  #: a fracture with more shards writes them in layers of this many
+APIS = ("PhysicsRigidBodyAPI", "PhysicsCollisionAPI", "PhysicsMeshCollisionAPI", "PhysicsMassAPI",
+        "MaterialBindingAPI")
+
+
+@dataclass(frozen=True)
+class ShardBlock:
+    """Shards ``first`` .. ``first + len(names) - 1`` of a pattern. k shards.
+
+    data: their ``MeshData`` (``MeshData.block``); mass (k,), com (k, 3), moments (k, 3), quats (k, 4)
+    (w, x, y, z): mass properties in stage units; convex (k,) bool; hulls: {shard in block: (points
+    (h, 3) float32, counts (c,) int32)} of the shards that are not convex; interior, surface,
+    physics: material paths (physics None: no physics material)."""
+
+    first: int
+    names: list
+    data: MeshData
+    mass: np.ndarray
+    com: np.ndarray
+    moments: np.ndarray
+    quats: np.ndarray
+    convex: np.ndarray
+    hulls: dict
+    interior: str
+    surface: str
+    physics: str | None
+
+
+@dataclass(frozen=True)
+class Holder:
+    """Where shards go: under prim ``path``, or into variant ``variant`` of its ``variant_set``."""
+
+    path: str
+    variant_set: str | None = None
+    variant: str | None = None
+
+
+def author_block(holder_spec, block: ShardBlock, progress=None, total: int | None = None) -> None:
+    """One Mesh spec per shard of ``block`` under ``holder_spec`` (an ``Sdf.PrimSpec``). The hot loop:
+    every per-shard array is cut from the block's flat arrays, and each attribute is one
+    ``Sdf.AttributeSpec`` with its default. progress(done, total) after each shard."""
+    from pxr import Gf, Sdf, Vt
+
+    T = Sdf.ValueTypeNames
+    data = block.data
+    fs, ss, ps = data.face_start, data.slot_start, data.point_start
+    nv, sv = data.normals, data.st
+    cut_count = np.add.reduceat(data.is_cut.astype(np.int64), fs[:-1]) if len(block.names) else []
+    api_list = Sdf.TokenListOp.Create(prependedItems=list(APIS))
+    hull_api_list = Sdf.TokenListOp.Create(prependedItems=[*APIS, "UsdFractureHullsAPI"])
+    targets = {"interior": [Sdf.Path(block.interior)], "surface": [Sdf.Path(block.surface)]}
+    physics_targets = [Sdf.Path(block.physics)] if block.physics else None
+    AttributeSpec, RelationshipSpec, PrimSpec = Sdf.AttributeSpec, Sdf.RelationshipSpec, Sdf.PrimSpec
+    uniform = Sdf.VariabilityUniform
+    vec3, vec2, ints = Vt.Vec3fArray.FromNumpy, Vt.Vec2fArray.FromNumpy, Vt.IntArray.FromNumpy
+    mass, com, moments, quats = (a.tolist() for a in (block.mass, block.com, block.moments, block.quats))
+    total = total or len(block.names)
+
+    def attr(spec, name, type_name, value, variability=Sdf.VariabilityVarying):
+        AttributeSpec(spec, name, type_name, variability).default = value
+
+    def primvar(spec, name, type_name, values, interpolation, indices=None):
+        a = AttributeSpec(spec, name, type_name)
+        a.default = values
+        a.SetInfo("interpolation", interpolation)
+        if indices is not None:
+            AttributeSpec(spec, name + ":indices", T.IntArray).default = ints(indices)
+
+    for i, name in enumerate(block.names):
+        f0, f1 = fs[i], fs[i + 1]
+        s0, s1 = ss[f0], ss[f1]
+        spec = PrimSpec(holder_spec, name, Sdf.SpecifierDef, "Mesh")
+        spec.SetInfo("apiSchemas", api_list if block.convex[i] else hull_api_list)
+        attr(spec, "points", T.Point3fArray, vec3(data.points[ps[i] : ps[i + 1]]))
+        attr(spec, "faceVertexCounts", T.IntArray, ints(data.counts[f0:f1]))
+        attr(spec, "faceVertexIndices", T.IntArray, ints(data.indices[s0:s1]))
+        attr(spec, "extent", T.Float3Array, vec3(data.extents[i]))
+        attr(spec, "subdivisionScheme", T.Token, "none", uniform)
+        normals = vec3(nv.values[nv.value_start[i] : nv.value_start[i + 1]])
+        if data.uniform_normals[i]:
+            primvar(spec, "primvars:normals", T.Normal3fArray, normals, "uniform")
+        else:
+            primvar(spec, "primvars:normals", T.Normal3fArray, normals, "faceVarying", nv.indices[s0:s1])
+        primvar(spec, "primvars:st", T.TexCoord2fArray, vec2(sv.values[sv.value_start[i] : sv.value_start[i + 1]]),
+                "faceVarying", sv.indices[s0:s1])
+        if block.convex[i]:
+            attr(spec, "physics:approximation", T.Token, "convexHull", uniform)
+        else:
+            attr(spec, "physics:approximation", T.Token, "convexDecomposition", uniform)
+            points, counts = block.hulls[i]
+            attr(spec, "usdfracture:hulls:points", T.Point3fArray, vec3(points))
+            attr(spec, "usdfracture:hulls:counts", T.IntArray, ints(counts))
+        attr(spec, "physics:mass", T.Float, mass[i])
+        attr(spec, "physics:centerOfMass", T.Point3f, Gf.Vec3f(*com[i]))
+        attr(spec, "physics:diagonalInertia", T.Float3, Gf.Vec3f(*moments[i]))
+        attr(spec, "physics:principalAxes", T.Quatf, Gf.Quatf(*quats[i]))
+        if physics_targets:
+            RelationshipSpec(spec, "material:binding:physics", False).targetPathList.explicitItems = physics_targets
+        n_cut = int(cut_count[i])
+        # a shard of one kind of face binds on the mesh; a mixed one binds the surface material on
+        # the mesh and the interior one on a GeomSubset of its cut faces
+        whole = "interior" if n_cut == f1 - f0 else "surface"
+        RelationshipSpec(spec, "material:binding", False).targetPathList.explicitItems = targets[whole]
+        if 0 < n_cut < f1 - f0:
+            _author_interior_subset(spec, np.flatnonzero(data.is_cut[f0:f1]).astype(np.int32), targets["interior"])
+        if progress is not None:
+            progress(block.first + i + 1, total)
+
+
+def _author_interior_subset(spec, faces: np.ndarray, targets) -> None:
+    """The cut faces as GeomSubset "interior" of the materialBind family (non-overlapping: the other
+    faces take the mesh's own binding)."""
+    from pxr import Sdf, Vt
+
+    T = Sdf.ValueTypeNames
+    a = Sdf.AttributeSpec(spec, "subsetFamily:materialBind:familyType", T.Token, Sdf.VariabilityUniform)
+    a.default = "nonOverlapping"
+    sub = Sdf.PrimSpec(spec, "interior", Sdf.SpecifierDef, "GeomSubset")
+    sub.SetInfo("apiSchemas", Sdf.TokenListOp.Create(prependedItems=["MaterialBindingAPI"]))
+    Sdf.AttributeSpec(sub, "familyName", T.Token, Sdf.VariabilityUniform).default = "materialBind"
+    Sdf.AttributeSpec(sub, "indices", T.IntArray).default = Vt.IntArray.FromNumpy(faces)
+    Sdf.RelationshipSpec(sub, "material:binding", False).targetPathList.explicitItems = targets
+
+
+def holder_spec_in(layer, holder: Holder):
+    """The prim spec shards go under in ``layer``: ``over`` prims down to the holder (and its variant)."""
+    from pxr import Sdf
+
+    spec = Sdf.CreatePrimInLayer(layer, Sdf.Path(holder.path))
+    if holder.variant_set is None:
+        return spec
+    vset = spec.variantSets.get(holder.variant_set) or Sdf.VariantSetSpec(spec, holder.variant_set)
+    variant = vset.variants.get(holder.variant) or Sdf.VariantSpec(vset, holder.variant)
+    return variant.primSpec
+
+
+def write_block_layer(block: ShardBlock, holder: Holder, metadata: dict, path: str) -> str:
+    """Write ``block``'s shards into a crate layer of their own at ``path`` (run in a worker process);
+    returns the path. metadata: the asset layer's (upAxis, metersPerUnit, kilogramsPerUnit)."""
+    from pxr import Sdf
+
+    layer = Sdf.Layer.CreateAnonymous(".usdc")
+    for key, value in metadata.items():
+        layer.pseudoRoot.SetInfo(key, value)
+    with Sdf.ChangeBlock():
+        author_block(holder_spec_in(layer, holder), block)
+    if not layer.Export(path):
+        raise OSError(f"could not write {path}")
+    return path

@@ -1,0 +1,143 @@
+"""A pool of Python worker processes for jobs that hold the GIL or a core (writing layers, builds).
+
+Each worker is ``python -m usdfracture.workers``, fed pickled calls on its stdin and answering on
+its stdout, one call at a time; a thread of the parent feeds each. Unlike ``multiprocessing``'s
+spawn start, nothing re-imports the caller's main module, so a script that calls the library
+needs no ``if __name__ == "__main__"`` guard; unlike fork, no worker inherits OpenUSD's thread
+pool in a broken state.
+
+A call is (module name, function name, args); the function must be importable by name. A worker's
+exception comes back as ``WorkerError`` with the worker's traceback text.
+"""
+from __future__ import annotations
+
+import os
+import pickle
+import queue
+import struct
+import subprocess
+import sys
+import threading
+from concurrent.futures import Future
+
+_HEADER = struct.Struct("<Q")  # length of the pickle that follows
+
+
+class WorkerError(RuntimeError):
+    """A call failed in a worker process; the message carries its traceback."""
+
+
+def _send(stream, obj) -> None:
+    data = pickle.dumps(obj, protocol=pickle.HIGHEST_PROTOCOL)
+    stream.write(_HEADER.pack(len(data)))
+    stream.write(data)
+    stream.flush()
+
+
+def _receive(stream):
+    head = stream.read(_HEADER.size)
+    if len(head) < _HEADER.size:
+        return None
+    (size,) = _HEADER.unpack(head)
+    return pickle.loads(stream.read(size))
+
+
+class WorkerPool:
+    """``workers`` processes running submitted calls; a context manager (closes them on exit).
+
+    env: extra environment variables for the workers."""
+
+    def __init__(self, workers: int, env: dict | None = None):
+        self._jobs: queue.Queue = queue.Queue()
+        self._processes = []
+        environment = {**os.environ, **(env or {})}
+        self._threads = []
+        for _ in range(max(1, int(workers))):
+            proc = subprocess.Popen([sys.executable, "-m", "usdfracture.workers"], stdin=subprocess.PIPE,
+                                    stdout=subprocess.PIPE, env=environment)
+            self._processes.append(proc)
+            thread = threading.Thread(target=self._feed, args=(proc,), daemon=True)
+            thread.start()
+            self._threads.append(thread)
+
+    def submit(self, module: str, function: str, *args) -> Future:
+        """Run ``module.function(*args)`` in a worker; the future holds its result."""
+        future: Future = Future()
+        self._jobs.put((future, (module, function, args)))
+        return future
+
+    def _feed(self, proc) -> None:
+        while True:
+            item = self._jobs.get()
+            if item is None:
+                return
+            future, call = item
+            if not future.set_running_or_notify_cancel():
+                continue
+            try:
+                _send(proc.stdin, call)
+                reply = _receive(proc.stdout)
+            except (BrokenPipeError, OSError) as e:
+                future.set_exception(WorkerError(f"the worker process stopped ({e})"))
+                continue
+            if reply is None:
+                future.set_exception(WorkerError(f"the worker process stopped (exit code {proc.poll()})"))
+            elif reply[0] == "ok":
+                future.set_result(reply[1])
+            else:
+                future.set_exception(WorkerError(reply[1]))
+
+    def close(self, cancel: bool = False) -> None:
+        """Stop the workers once their queued calls are done (``cancel``: drop the queued ones and
+        stop the workers now)."""
+        if cancel:
+            while True:
+                try:
+                    item = self._jobs.get_nowait()
+                except queue.Empty:
+                    break
+                if item is not None:
+                    item[0].cancel()
+            for proc in self._processes:
+                proc.kill()
+        for _ in self._threads:
+            self._jobs.put(None)
+        for thread in self._threads:
+            thread.join()
+        for proc in self._processes:
+            if proc.stdin:
+                proc.stdin.close()
+            proc.wait()
+            if proc.stdout:
+                proc.stdout.close()
+
+    def __enter__(self) -> WorkerPool:
+        return self
+
+    def __exit__(self, kind, value, tb) -> None:
+        self.close(cancel=kind is not None)
+
+
+def _serve(stdin, stdout) -> None:
+    """The worker's loop: read a call, run it, answer, until stdin closes."""
+    import importlib
+    import traceback
+
+    while True:
+        call = _receive(stdin)
+        if call is None:
+            return
+        module, function, args = call
+        try:
+            result = getattr(importlib.import_module(module), function)(*args)
+            reply = ("ok", result)
+        except BaseException:  # every failure goes back to the caller, who raises it
+            reply = ("error", traceback.format_exc())
+        _send(stdout, reply)
+
+
+if __name__ == "__main__":
+    # the protocol owns the real stdout; what the jobs print goes to stderr
+    channel = os.fdopen(os.dup(sys.stdout.fileno()), "wb")
+    os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
+    _serve(sys.stdin.buffer, channel)

@@ -153,11 +153,11 @@ def write_stage(source: Source, patterns: list, out: str, *, density_si: float |
                                (interior_material, source.render_material), progress)
         sidecars = {}
         if bonds_name:
-            from .bondlayer import joints_layer
+            from .bondlayer import write_joints_layer
 
             meta = {"defaultPrim": layer.defaultPrim, **_unit_metadata(source)}
-            sidecars[bonds_name] = lambda: joints_layer(meta, str(root), joints, PATTERN_SET if len(patterns) > 1
-                                                        else None)
+            sidecars[bonds_name] = lambda stream: write_joints_layer(stream, meta, str(root), joints, PATTERN_SET
+                                                                     if len(patterns) > 1 else None)
         apart.wait(progress)
         save_layer(layer, out, self_contained, sidecars, tuple(apart.names), tmp)
     _remove_stale_layers(out, [] if self_contained else [*sidecars, *apart.names])

@@ -43,30 +43,38 @@ def _quote(text: str) -> str:
     return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
 
 
-def joint_prims(joints: Joints, depth: int) -> str:
-    """The text of one ``PhysicsFixedJoint`` per bond, indented ``depth`` levels."""
+JOINTS_PER_WRITE = 20_000  #: joints formatted per piece of text written (bounds the memory the text takes)
+
+
+def joint_prims(joints: Joints, depth: int, lo: int = 0, hi: int | None = None) -> str:
+    """The text of one ``PhysicsFixedJoint`` per bond lo .. hi - 1 (default all), indented ``depth``
+    levels."""
+    hi = len(joints.pairs) if hi is None else hi
     width = max(5, len(str(len(joints.pairs) - 1)))
-    names = np.char.mod(f"Bond_%0{width}d", np.arange(len(joints.pairs)))
+    names = np.char.mod(f"Bond_%0{width}d", np.arange(lo, hi))
     body = np.asarray(joints.shard_paths, dtype=object)
-    c = _f32(joints.centroid).tolist()
-    fs, ts = _f32(joints.force).tolist(), _f32(joints.torque).tolist()
+    pairs = joints.pairs[lo:hi]
+    c = _f32(joints.centroid[lo:hi]).tolist()
+    fs, ts = _f32(joints.force[lo:hi]).tolist(), _f32(joints.torque[lo:hi]).tolist()
     p, q = INDENT * depth, INDENT * (depth + 1)
     return "".join(
         f'{p}def PhysicsFixedJoint "{n}"\n{p}{{\n{q}rel physics:body0 = <{a}>\n{q}rel physics:body1 = <{b}>\n'
         f"{q}float physics:breakForce = {f}\n{q}float physics:breakTorque = {t}\n"
         f"{q}uniform bool physics:excludeFromArticulation = 1\n"
         f"{q}point3f physics:localPos0 = ({x}, {y}, {z})\n{q}point3f physics:localPos1 = ({x}, {y}, {z})\n{p}}}\n"
-        for n, a, b, f, t, (x, y, z) in zip(names.tolist(), body[joints.pairs[:, 0]].tolist(),
-                                            body[joints.pairs[:, 1]].tolist(), fs, ts, c))
+        for n, a, b, f, t, (x, y, z) in zip(names.tolist(), body[pairs[:, 0]].tolist(), body[pairs[:, 1]].tolist(),
+                                            fs, ts, c))
 
 
-def joints_layer(metadata: dict, root: str, blocks: list, variant_set: str | None = None) -> str:
-    """The text of a layer holding the ``Joints`` of ``blocks`` under the fracture root ``root`` (a
-    prim path), each in ``over`` prims of its scope; with variant names (``variant_set`` given) they
-    go into that variant set of the root. metadata: layer metadata."""
+def write_joints_layer(stream, metadata: dict, root: str, blocks: list, variant_set: str | None = None) -> None:
+    """Write to ``stream`` (text) a layer holding the ``Joints`` of ``blocks`` under the fracture root
+    ``root`` (a prim path), each in ``over`` prims of its scope; with variant names (``variant_set``
+    given) they go into that variant set of the root. metadata: layer metadata."""
     head = ["#usda 1.0", "("] + [f"{INDENT}{k} = {_meta(v)}" for k, v in metadata.items()] + [")", ""]
-    out = ["\n".join(head) + "\n"]
+    write = stream.write
+    write("\n".join(head) + "\n")
     path = root.strip("/").split("/")
+    out: list = []
     depth = _open(out, path, 0)
     if variant_set is not None:
         out.append(f"{INDENT * depth}variantSet {_quote(variant_set)} = {{\n")
@@ -75,7 +83,10 @@ def joints_layer(metadata: dict, root: str, blocks: list, variant_set: str | Non
         if variant_set is not None:
             out.append(f"{INDENT * depth}{_quote(joints.variant)} {{\n")
         inner = _open(out, list(joints.scope), depth + (variant_set is not None))
-        out.append(joint_prims(joints, inner))
+        write("".join(out))
+        out.clear()
+        for lo in range(0, len(joints.pairs), JOINTS_PER_WRITE):
+            write(joint_prims(joints, inner, lo, lo + JOINTS_PER_WRITE))
         _close(out, len(joints.scope), inner)
         if variant_set is not None:
             out.append(f"{INDENT * depth}}}\n")
@@ -83,7 +94,7 @@ def joints_layer(metadata: dict, root: str, blocks: list, variant_set: str | Non
         depth -= 1
         out.append(f"{INDENT * depth}}}\n")
     _close(out, len(path), depth)
-    return "".join(out)
+    write("".join(out))
 
 
 def _open(out: list, names: list, depth: int) -> int:

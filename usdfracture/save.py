@@ -35,9 +35,9 @@ def save_layer(layer, out: str, self_contained: bool = False, sidecars: dict | N
     interrupted save leaves the old output as it was, and no temporary folder: what a killed run
     left is removed by the next save into that folder).
 
-    sidecars: {file name: text, or a function making it} layers written beside ``out`` (``layer``
-    sublayers them by that name); functions run while OpenUSD saves the layer, which releases the
-    GIL. staged: names of layers already written into ``tmp_dir`` (a ``staging`` folder; None: a
+    sidecars: {file name: text, or a function writing it to the text stream it is given} layers
+    written beside ``out`` (``layer`` sublayers them by that name); functions run while OpenUSD
+    saves the layer, which releases the GIL. staged: names of layers already written into ``tmp_dir`` (a ``staging`` folder; None: a
     folder of its own) that go beside ``out`` the same way. self_contained: the layer stack
     (sidecars and staged layers included) flattened into one layer, and for ``.usdz`` packaged;
     both byte for byte the same on every run."""
@@ -73,10 +73,13 @@ def save_layer(layer, out: str, self_contained: bool = False, sidecars: dict | N
 
 
 def _write_texts(folder: str, texts: dict) -> None:
-    """Write {file name: text or function making it} into ``folder``."""
+    """Write {file name: text, or function writing it to a stream} into ``folder``."""
     for name, text in texts.items():
         with open(os.path.join(folder, name), "w", encoding="utf-8", newline="\n") as f:
-            f.write(text() if callable(text) else text)
+            if callable(text):
+                text(f)
+            else:
+                f.write(text)
 
 
 def _flattened(layer):

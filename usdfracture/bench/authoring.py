@@ -1,5 +1,6 @@
-"""Build cost: the whole ``usdfracture build -n 50`` command (wall, with Python start-up) and
-authoring time against fracture time for large N (``.usdc``)."""
+"""Build cost as a user meets it: whole ``usdfracture build`` commands (Python start-up included),
+wall time (median of runs) and peak memory, glued and loose, from 1 000 to 100 000 shards, against
+the targets the project holds itself to on a 2-core machine; and the bytes each shard costs."""
 from __future__ import annotations
 
 import os
@@ -9,40 +10,57 @@ import sys
 import tempfile
 import time
 
+#: (shards, glued, target seconds, target peak MB or None) for the whole command on 2 cores
+CASES = [(1000, True, 1.2, None), (10000, True, 6.0, None), (10000, False, None, None),
+         (100000, False, 20.0, 2048.0), (100000, True, None, None)]
+QUICK_CASES = [(1000, True, 1.2, None), (10000, True, 6.0, None)]
+QUIET_VOROPP_10K_S = "0.13-0.15"  #: voro++'s time for 10 000 cells on this machine when quiet (DESIGN.md)
+
+
+def run_command(args: list) -> tuple[float, float]:
+    """(wall seconds, peak resident MB) of one command: the largest peak of its process and the
+    worker processes it waited for (``wait4``), each counted alone."""
+    t0 = time.perf_counter()
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL)
+    _, status, usage = os.wait4(proc.pid, 0)
+    wall = time.perf_counter() - t0
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode:
+        raise subprocess.CalledProcessError(proc.returncode, args)
+    return wall, usage.ru_maxrss / 1024.0
+
 
 def run_authoring_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo=print) -> list[dict]:
-    from ..author import write_stage
-    from ..fracture import fracture
-    from ..source import load_source
+    from .report import concrete_cube, write_csv
 
-    from .report import concrete_cube
+    from .speed import unit_cube_sites
+    from .voropp import anchor_binary, time_voropp
 
     rows = []
+    voropp, _ = anchor_binary()
+    machine = time_voropp(voropp, unit_cube_sites(10000), 5)[0] if voropp else None
+    if machine is not None:  # the targets hold for a quiet machine: say how fast this one is now
+        echo(f"machine now: voro++ C++ takes {machine:.3f} s for 10 000 cells (quiet: {QUIET_VOROPP_10K_S} s)")
     with tempfile.TemporaryDirectory() as tmp:
         example = concrete_cube(tmp)
-        walls = []
-        for _ in range(repeat):
-            t0 = time.perf_counter()
-            subprocess.run([sys.executable, "-m", "usdfracture", "build", example, "-n", "50", "-q",
-                            "-o", os.path.join(tmp, "c50.usda")], check=True)
-            walls.append(time.perf_counter() - t0)
-        rows.append(dict(case="build -n 50 (whole command)", n=50, seconds=statistics.median(walls)))
-        echo(f"usdfracture build -n 50: {rows[-1]['seconds']:.3f} s wall (median of {repeat})")
-        source = load_source(example)
-        for n in ([1000, 10000] if quick else [1000, 10000, 100000]):
-            t0 = time.perf_counter()
-            fr = fracture(source.solid, n, seed=0)
-            fr.volumes
-            t_fracture = time.perf_counter() - t0
-            out = os.path.join(tmp, f"c{n}.usdc")
-            t0 = time.perf_counter()
-            write_stage(source, fr, out)
-            t_author = time.perf_counter() - t0
-            rows.append(dict(case="fracture + author (.usdc)", n=n, fracture_s=t_fracture, author_s=t_author,
-                             author_over_fracture=t_author / t_fracture, bytes_per_shard=os.path.getsize(out) / n))
-            echo(f"N={n:>6}: fracture {t_fracture:.3f} s, author {t_author:.3f} s "
-                 f"({t_author / t_fracture:.1f}x), {os.path.getsize(out) / n:.0f} bytes/shard")
-    from .report import write_csv
-
+        for n, glued, target_s, target_mb in QUICK_CASES if quick else CASES:
+            out = os.path.join(tmp, f"c{n}{'g' if glued else 'l'}.usdc")
+            args = [sys.executable, "-m", "usdfracture", "build", example, "-n", str(n), "-q", "-o", out]
+            if not glued:
+                args.append("--no-glue")
+            runs = [run_command(args) for _ in range(repeat if n < 100000 else 1)]
+            folder_bytes = sum(os.path.getsize(os.path.join(tmp, f)) for f in os.listdir(tmp)
+                               if f.startswith(os.path.splitext(os.path.basename(out))[0] + "."))
+            row = dict(shards=n, glued=glued, seconds=statistics.median(w for w, _ in runs),
+                       runs=len(runs), peak_mb=max(m for _, m in runs), bytes_per_shard=folder_bytes / n,
+                       target_s=target_s, target_peak_mb=target_mb, voropp_10k_s=machine)
+            row["meets_target"] = (target_s is None or row["seconds"] <= target_s) and (
+                target_mb is None or row["peak_mb"] <= target_mb)
+            rows.append(row)
+            target = f"  target {target_s:g} s" if target_s else ""
+            target += f", {target_mb:.0f} MB" if target_mb else ""
+            echo(f"build -n {n:>6} {'glued' if glued else 'loose'}: {row['seconds']:6.2f} s (median of {len(runs)}), "
+                 f"peak {row['peak_mb']:6.0f} MB, {row['bytes_per_shard']:6.0f} bytes/shard{target}"
+                 + ("" if target_s is None else ("  ok" if row["meets_target"] else "  MISSED")))
     write_csv(os.path.join(out_dir, "authoring.csv"), rows)
     return rows

@@ -14,22 +14,25 @@ def write_csv(path: str, rows: list[dict]) -> None:
         w.writerows(rows)
 
 
-def figure(width: float = 6.0, height: float = 4.2):
-    """A (figure, axes) pair drawn off-screen."""
+def figure(width: float = 6.0, height: float = 4.2, ncols: int = 1):
+    """A (figure, axes) pair drawn off-screen (axes: an array of ``ncols`` when more than one)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    return plt.subplots(figsize=(width, height), dpi=120)
+    return plt.subplots(1, ncols, figsize=(width, height), dpi=120)
 
 
 def save(fig, ax, path: str, *, legend_size: float = 7) -> None:
-    """Grid, legend, tight layout, and a PNG without the matplotlib version in its metadata."""
+    """Grid, legend, tight layout, and a PNG without the matplotlib version in its metadata. ax:
+    one axes or several."""
     import matplotlib.pyplot as plt
 
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=legend_size)
+    for a in ax if isinstance(ax, (list, tuple)) or hasattr(ax, "shape") else [ax]:
+        a.grid(True, which="both", alpha=0.3)
+        if a.get_legend_handles_labels()[0]:
+            a.legend(fontsize=legend_size)
     fig.tight_layout()
     fig.savefig(path, metadata={"Software": None})
     plt.close(fig)

@@ -1,8 +1,10 @@
-"""Fracture speed against voro++ (through its Python wrapper pyvoro) in the same run.
+"""Fracture speed against voro++ in the same run: its C++ library (built -O3 -march=native from its
+own sources, ``voropp``) and its Python wrapper pyvoro, when each is there.
 
 Times ``fracture`` (cells with vertices and faces, plus their volumes) for N random sites in a unit
-cube and the same sites through ``pyvoro.compute_voronoi`` when it is installed, and reports medians,
-ratios and the volume error. Peak memory of the largest size is measured in a fresh process.
+cube and the same sites through the anchors, and reports medians (voro++ C++: best of the same
+count of runs), ratios and the volume error. Peak memory of the largest size is measured in a
+fresh process.
 """
 from __future__ import annotations
 
@@ -16,8 +18,6 @@ import numpy as np
 
 from .report import figure, save, write_csv
 
-#: measured on this kind of machine with voro++'s C++ library (../shared/DESIGN.md), seconds
-VOROPP_CPP_REFERENCE = {1000: 0.023, 10000: 0.28, 100000: 2.3}
 #: the source report's Bullet-demo reimplementation, another machine, seconds
 REPORT_REFERENCE = {10: 0.007, 100: 0.528, 1000: 10.614, 2000: 26.429}
 
@@ -66,24 +66,31 @@ def peak_memory_mb(n: int) -> float:
 
 
 def run_fracture_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo=print) -> list[dict]:
-    """Time both methods for each size, write ``fracture_speed.csv`` and a chart, return the rows."""
+    """Time ours and the anchors for each size, write ``fracture_speed.csv`` and a chart (time and
+    ratio to voro++ against N), return the rows."""
+    from .voropp import anchor_binary, time_voropp
+
     os.makedirs(out_dir, exist_ok=True)
     sizes = [10, 100, 1000, 10000] if quick else [10, 100, 1000, 10000, 100000]
+    voropp, why = anchor_binary()
+    if voropp is None:
+        echo(f"voro++ C++ anchor not run: {why}")
     rows = []
     time_ours(unit_cube_sites(100))  # warm imports
     for n in sizes:
         sites = unit_cube_sites(n)
         ours = [time_ours(sites) for _ in range(repeat)]
-        reps_voro = 1 if n >= 100000 else repeat
-        voro = [time_pyvoro(sites) for _ in range(reps_voro)]
-        row = dict(n=n, ours_s=statistics.median(t for t, _ in ours), ours_volume_error=ours[0][1])
+        row = dict(n=n, ours_s=statistics.median(t for t, _ in ours), ours_best_s=min(t for t, _ in ours),
+                   ours_volume_error=ours[0][1])
+        if voropp is not None:
+            seconds, volume = time_voropp(voropp, sites, repeat)
+            row.update(voropp_cpp_s=seconds, voropp_cpp_volume_error=abs(volume - 1.0),
+                       ours_over_voropp_cpp=row["ours_best_s"] / seconds)
+        voro = [time_pyvoro(sites) for _ in range(1 if n >= 100000 else repeat)]
         if voro[0] is not None:
             row["pyvoro_s"] = statistics.median(t for t, _ in voro)
             row["pyvoro_volume_error"] = voro[0][1]
             row["pyvoro_over_ours"] = row["pyvoro_s"] / row["ours_s"]
-        if n in VOROPP_CPP_REFERENCE:
-            row["voropp_cpp_reference_s"] = VOROPP_CPP_REFERENCE[n]
-            row["ours_over_voropp_cpp"] = row["ours_s"] / VOROPP_CPP_REFERENCE[n]
         rows.append(row)
         echo(_format_row(row))
     if not quick:
@@ -95,24 +102,32 @@ def run_fracture_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, ec
 
 
 def _format_row(row: dict) -> str:
-    s = f"N={row['n']:>6}  usdfracture {row['ours_s']:8.4f} s (vol err {row['ours_volume_error']:.1e})"
+    s = f"N={row['n']:>6}  usdfracture {row['ours_s']:8.4f} s (best {row['ours_best_s']:.4f}, vol err " \
+        f"{row['ours_volume_error']:.1e})"
+    if "voropp_cpp_s" in row:
+        s += f"  voro++ C++ {row['voropp_cpp_s']:8.4f} s  ours/voro++ {row['ours_over_voropp_cpp']:5.2f}x"
     if "pyvoro_s" in row:
         s += f"  pyvoro {row['pyvoro_s']:8.4f} s  pyvoro/ours {row['pyvoro_over_ours']:6.2f}x"
-    if "voropp_cpp_reference_s" in row:
-        s += f"  ours/voro++C++(ref) {row['ours_over_voropp_cpp']:5.2f}x"
     return s
 
 
 def _chart(path: str, rows: list[dict]) -> None:
-    fig, ax = figure()
+    fig, (ax, ratio) = figure(10.0, 4.2, ncols=2)
     n = [r["n"] for r in rows]
-    ax.loglog(n, [r["ours_s"] for r in rows], "o-", label="usdfracture (this run)")
+    ax.loglog(n, [r["ours_s"] for r in rows], "o-", label="usdfracture (this run, median)")
+    with_cpp = [r for r in rows if "voropp_cpp_s" in r]
+    if with_cpp:
+        ax.loglog([r["n"] for r in with_cpp], [r["voropp_cpp_s"] for r in with_cpp], "k^--",
+                  label="voro++ C++ -O3 (this run, best)")
+        ratio.semilogx([r["n"] for r in with_cpp], [r["ours_over_voropp_cpp"] for r in with_cpp], "o-",
+                       label="usdfracture / voro++ (best of runs)")
+        ratio.axhline(1.5, color="gray", linestyle=":", label="1.5x")
     if all("pyvoro_s" in r for r in rows):
         ax.loglog(n, [r["pyvoro_s"] for r in rows], "s-", label="voro++ via pyvoro (this run)")
-    ref = sorted(VOROPP_CPP_REFERENCE.items())
-    ax.loglog(*zip(*ref), "k^--", label="voro++ C++ (reference, same machine kind)")
     rep = sorted(REPORT_REFERENCE.items())
     ax.loglog(*zip(*rep), "x:", color="gray", label="source report (other machine)")
     ax.set_xlabel("cells N (random sites, unit cube)")
     ax.set_ylabel("time to cells + volumes [s]")
-    save(fig, ax, path, legend_size=8)
+    ratio.set_xlabel("cells N")
+    ratio.set_ylabel("time ratio to voro++ C++")
+    save(fig, (ax, ratio), path, legend_size=8)

@@ -28,6 +28,18 @@ def test_build_and_info(tmp_path):
     assert root["bonds"] == bonds > 20 and root["decomposed_shards"] == 0
 
 
+def test_version_and_a_json_summary(tmp_path):
+    import usdfracture
+
+    version = run("--version")
+    assert version.returncode == 0 and version.stdout.strip() == f"usdfracture {usdfracture.__version__}"
+    res = run("build", EXAMPLE, "-n", "6", "-o", str(tmp_path / "c.usdc"), "--json")
+    assert res.returncode == 0, res.stderr
+    summary = json.loads(res.stdout)  # nothing but the JSON on stdout
+    assert summary["shards"] == 6 and summary["out"] == str(tmp_path / "c.usdc")
+    assert summary["volume"] == pytest.approx(summary["source_volume"], rel=1e-9)
+
+
 def test_default_output_next_to_the_source(tmp_path):
     src = tmp_path / "cube.usda"
     src.write_text(open(EXAMPLE).read())

@@ -1,6 +1,8 @@
 """``build``: source file in, fractured USD stage out (the library behind ``usdfracture build``)."""
 from __future__ import annotations
 
+from typing import Any, Callable
+
 from .author import Pattern, check_output_path, default_output_path, write_stage
 from .bonds import find_bonds
 from .errors import InputError
@@ -10,7 +12,8 @@ from .options import build_options
 from .source import load_source
 
 
-def build(src: str, n: int | None = 50, *, out: str | None = None, progress=None, **options) -> dict:
+def build(src: str, n: int | None = 50, *, out: str | None = None,
+          progress: Callable[[int, int], None] | None = None, **options: Any) -> dict:
     """Fracture the solid in ``src`` into ``n`` shards and write the stage to ``out``.
 
     src: a USD layer or a mesh file; out: default ``<src stem>.fractured.usdc`` next to the source.

@@ -10,6 +10,7 @@ import json
 import sys
 
 from .bullet.loader import GLUE_MODELS
+from . import __version__
 from .errors import InputError, UsdFractureError
 
 GLUE_HELP = ("fixed joints as: cluster (an intact piece is one body; bonds break from the loads it carries; "
@@ -52,17 +53,11 @@ def _progress(enabled: bool, label: str = "writing shards"):
     return update
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="usdfracture", description="Pre-fractured physics assets from USD, without a DCC.")
-    p.add_argument("--debug", action="store_true", help="show tracebacks")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-
-    b = sub.add_parser("build", help="fracture a solid into a USD stage of rigid-body shards")
-    b.add_argument("src", help="USD layer (.usda/.usdc/.usdz) or mesh file (.obj/.stl/.ply/.glb/.off)")
+def add_build_options(b) -> None:
+    """The options of ``build`` on parser ``b`` (all but the source and the output)."""
     b.add_argument("-n", type=int, default=50, help="number of shards (default 50)")
     b.add_argument("--seed", type=int, default=0, help="seed of the site distribution (default 0)")
     b.add_argument("--prim", help="the solid prim to fracture (default: the only one under the default prim)")
-    b.add_argument("-o", "--out", help="output layer (.usda/.usdc/.usdz; default SRC.fractured.usda)")
     b.add_argument("--sites", choices=["uniform", "clustered", "impact"], default="uniform",
                    help="site distribution (default uniform)")
     b.add_argument("--impact", type=_triple, metavar="X,Y,Z", help="impact point for --sites impact")
@@ -87,8 +82,20 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--time", type=float, metavar="TIMECODE",
                    help="read an animated source at this time code (default: its default values, or the stage's "
                         "start time code when the source or its transforms are animated)")
-    b.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
 
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="usdfracture", description="Pre-fractured physics assets from USD, without a DCC.")
+    p.add_argument("--debug", action="store_true", help="show tracebacks")
+    p.add_argument("--version", action="version", version=f"usdfracture {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    b = sub.add_parser("build", help="fracture a solid into a USD stage of rigid-body shards")
+    b.add_argument("src", help="USD layer (.usda/.usdc/.usdz) or mesh file (.obj/.stl/.ply/.glb/.off)")
+    b.add_argument("-o", "--out", help="output layer (.usdc/.usd/.usda/.usdz; default SRC.fractured.usdc)")
+    add_build_options(b)
+    b.add_argument("--json", action="store_true", help="print the summary as JSON")
+    b.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
     s = sub.add_parser("simulate", help="simulate a UsdPhysics stage in PyBullet and bake the motion to USD")
     s.add_argument("stage")
     s.add_argument("-o", "--out", required=True, help="baked layer (.usda/.usdc); it sublayers STAGE")
@@ -137,23 +144,28 @@ def _extra_commands():
 def _cmd_build(args) -> int:
     from .build import build
 
-    summary = build(
-        args.src, args.n, out=args.out, seed=args.seed, prim=args.prim, method=args.sites, impact=args.impact,
-        density=args.density, flatten=args.flatten, resolution=args.resolution,
-        interior_material=args.interior_material, repair=args.repair, glue=args.glue, strength=args.strength,
-        compressive_strength=args.compressive_strength, shear_strength=args.shear_strength, min_volume=args.min_volume,
-        time=args.time,
-        progress=_progress(not args.quiet),
-    )
+    summary = build(args.src, args.n, out=args.out, progress=_progress(not (args.quiet or args.json)),
+                    **build_options(args))
     for change in summary["repairs"]:
         print(f"repaired {change}", file=sys.stderr)
-    if not args.quiet:
+    if args.json:
+        print(json.dumps(summary, indent=1))
+    elif not args.quiet:
         print(
             f"wrote {summary['out']}: {summary['shards']} shards under {summary['root']}, "
             f"volume {summary['volume']:.6g} (source {summary['source_volume']:.6g}), mass {summary['mass']:.6g}, "
             f"{summary['bonds']} bonds"
         )
     return 0
+
+
+def build_options(args) -> dict:
+    """``build``'s keyword options from arguments parsed by ``add_build_options`` (all but n)."""
+    return dict(seed=args.seed, prim=args.prim, method=args.sites, impact=args.impact, density=args.density,
+                flatten=args.flatten, resolution=args.resolution, interior_material=args.interior_material,
+                repair=args.repair, glue=args.glue, strength=args.strength,
+                compressive_strength=args.compressive_strength, shear_strength=args.shear_strength,
+                min_volume=args.min_volume, time=args.time)
 
 
 def _cmd_simulate(args) -> int:

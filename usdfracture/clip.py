@@ -33,8 +33,8 @@ class ClippedFracture(Fracture):
     """
 
     def __init__(self, solid: MeshSolid, sites: np.ndarray, vertices: np.ndarray, site_of_shard: np.ndarray,
-                 faces: ShardFaces, *, density: float = 1.0, seed=None, method: str = "given",
-                 boolean_seconds: float = 0.0):
+                 faces: ShardFaces, *, density: float = 1.0, seed: int | None = None, method: str = "given",
+                 boolean_seconds: float = 0.0) -> None:
         self.solid = solid
         self.sites = sites
         self.vertices = vertices
@@ -129,6 +129,7 @@ def _cut_cells(solid: MeshSolid, cells: ConvexFracture) -> list:
     the mesh, cells in order, the pieces of a cell by decreasing volume."""
     n_src = len(solid.triangles)
     mesh = solid.manifold
+    source_normals = triangle_normals(solid.vertices, solid.triangles)
     tris, tri_inc = cells.faces.triangles()
     tri_cell = cells.faces.shard[tri_inc]
     tri_face = cells.faces.complex_face[tri_inc]
@@ -137,16 +138,49 @@ def _cut_cells(solid: MeshSolid, cells: ConvexFracture) -> list:
     for i in range(len(cells)):
         t = tris[tri_start[i] : tri_start[i + 1]]
         used, local = np.unique(t, return_inverse=True)
-        cell = to_manifold(cells.vertices[used], local.reshape(-1, 3), n_src + tri_face[tri_start[i] : tri_start[i + 1]])
+        cell_face_id = n_src + tri_face[tri_start[i] : tri_start[i + 1]]
+        cell = to_manifold(cells.vertices[used], local.reshape(-1, 3), cell_face_id)
         inside = mesh ^ cell
         if inside.is_empty():
             continue
         parts = sorted(inside.decompose(), key=lambda m: -m.volume())
+        known_ids = np.r_[np.arange(n_src), cell_face_id]
+        known_normals = np.r_[source_normals, triangle_normals(cells.vertices, t)]
         for part in parts:
             out = part.to_mesh64()
-            pieces.append((i, np.asarray(out.vert_properties, dtype=np.float64)[:, :3],
-                           np.asarray(out.tri_verts, dtype=np.int64), np.asarray(out.face_id, dtype=np.int64)))
+            piece = (i, np.asarray(out.vert_properties, dtype=np.float64)[:, :3],
+                     np.asarray(out.tri_verts, dtype=np.int64), np.asarray(out.face_id, dtype=np.int64))
+            _check_face_ids(*piece[1:], known_ids, known_normals)
+            pieces.append(piece)
     return pieces
+
+
+def triangle_normals(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """(t, 3) unit normals of ``triangles`` (t, 3) into ``points`` (m, 3) (zero for a degenerate one)."""
+    p = points[triangles]
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.divide(n, length, out=np.zeros_like(n), where=length > 0)
+
+
+def _check_face_ids(points, triangles, face_id, known_ids, known_normals):
+    """Raise ``FractureError`` unless every triangle the boolean returned carries the id of a face
+    it lies on (``known_ids`` (k,) with their ``known_normals`` (k, 3)): the bonds and the
+    interior/surface split are read from those ids, and a manifold3d that loses them (3.0.x)
+    would give an asset without bonds or materials and no error."""
+    import manifold3d
+
+    normals = triangle_normals(points, triangles)
+    solid = np.linalg.norm(normals, axis=1) > 0
+    order = np.argsort(known_ids, kind="stable")
+    at = np.clip(np.searchsorted(known_ids[order], face_id), 0, len(order) - 1)
+    known = known_ids[order][at] == face_id
+    agree = np.einsum("ij,ij->i", normals, known_normals[order][at]) > 0.99
+    if not np.all(known & (agree | ~solid)):
+        version = getattr(manifold3d, "__version__", "this version")
+        raise FractureError(f"manifold3d {version} did not keep the face ids through the boolean "
+                            f"({np.count_nonzero(~known | (solid & ~agree))} of {len(face_id)} triangles wrong): "
+                            "install manifold3d 3.1 or newer (pip install -U manifold3d)")
 
 
 def _assemble(solid: MeshSolid, cells: ConvexFracture, pieces: list):

@@ -18,13 +18,13 @@ def row_hash(bits: np.ndarray, owner: np.ndarray) -> np.ndarray:
 def indexed(values: np.ndarray, owner: np.ndarray, n: int, hash_rows=row_hash):
     """(distinct values (v, k) grouped by owner, start (n + 1,), index (r,) of each row in its owner's
     values): the rows of ``values`` (r, k) float32 owned by ``owner`` (r,) (sorted), each distinct row
-    of an owner stored once (barring hash collisions), in the order it first comes.
+    of an owner stored once (barring hash collisions; -0.0 and 0.0 are one), in the order it first comes.
 
     Rows are sorted by a hash of their bits and owner (``hash_rows``) packed with their index into
     one integer, so one ``np.sort`` does the work (several times faster than ``np.unique``'s
     argsort); runs of bit-identical rows in that order share a value. A hash collision can only
     split a value's rows into two runs (the value stored twice), never join different values."""
-    values = np.ascontiguousarray(values, dtype=np.float32)
+    values = np.ascontiguousarray(values, dtype=np.float32) + np.float32(0.0)  # -0.0 becomes +0.0: one value
     r = len(values)
     bits = values.view(np.uint32).astype(np.uint64)
     index_bits = max(1, int(r).bit_length())

@@ -1,7 +1,10 @@
 """``fracture``: Voronoi shards of a convex solid or of any closed mesh."""
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import sites as site_methods
 from .errors import InputError
@@ -9,8 +12,16 @@ from .shards import ConvexFracture, Fracture
 from .solids import MeshSolid, as_solid
 from .voronoi import voronoi_cells
 
+if TYPE_CHECKING:
+    import trimesh
 
-def fracture(solid, n=None, *, seed: int = 0, sites=None, method: str = "uniform", impact=None,
+    from .solids import ConvexSolid
+
+    Solid = ConvexSolid | MeshSolid
+
+
+def fracture(solid: Solid | trimesh.Trimesh, n: int | None = None, *, seed: int = 0, sites: ArrayLike | None = None,
+             method: str = "uniform", impact: ArrayLike | None = None,
              density: float = 1.0) -> Fracture:
     """Cut a solid into Voronoi shards.
 

@@ -25,11 +25,13 @@ from .shards import Fracture, shard_vertices
 class Primvar:
     """A primvar of every shard, flat: ``values`` (v, k) float32 with ``value_start`` (n + 1,) per
     shard; ``indices`` (m,) int32 per face-vertex slot into its shard's own values (-1 where a
-    shard stores one value per face instead)."""
+    shard stores one value per face instead); ``face_indices`` (f,) int32 per face into its
+    shard's values where it stores one per face (-1 elsewhere; None for a face-varying primvar)."""
 
     values: np.ndarray
     value_start: np.ndarray
     indices: np.ndarray
+    face_indices: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -125,22 +127,25 @@ def _check_welded(faces, vertex_map: np.ndarray, v32: np.ndarray, first: int) ->
 
 
 def _normals(face_normal, slot_normal, faces, slot_face, uniform, n) -> Primvar:
-    """One normal per face for all-flat shards, indexed corner normals for the others (as one
-    flat primvar: each shard's values are its faces' or its distinct corner normals)."""
+    """Indexed normals, one per face for all-flat shards, per corner for the others (as one flat
+    primvar: each shard's values are its distinct face or corner normals; a shard whose faces all
+    differ lists them in face order)."""
     shard_of_slot = faces.shard[slot_face]
     corner_rows = ~uniform[shard_of_slot]
     face_rows = uniform[faces.shard]
-    # values: per uniform shard its face normals in face order; per smooth shard its distinct corners
-    u_vals, u_owner = face_normal[face_rows].astype(np.float32), faces.shard[face_rows]
+    u_vals, u_start, u_local = indexed(face_normal[face_rows].astype(np.float32), faces.shard[face_rows], n)
     s_vals, s_start, s_local = indexed(slot_normal[corner_rows].astype(np.float32), shard_of_slot[corner_rows], n)
-    s_owner = np.repeat(np.arange(n), np.diff(s_start))
-    owner = np.r_[u_owner, s_owner]
-    values = np.r_[u_vals.reshape(-1, 3), s_vals.reshape(-1, 3)]
-    order = np.argsort(owner, kind="stable")  # uniform shards' faces keep their order
-    start = np.searchsorted(owner[order], np.arange(n + 1))
+    # a shard is either uniform or smooth, so each has values in one of the two lists only
+    start = u_start + s_start
+    values = np.empty((start[-1], 3), np.float32)
+    shard_of_value = np.repeat(np.arange(n), np.diff(start))
+    from_uniform = uniform[shard_of_value]
+    values[from_uniform], values[~from_uniform] = u_vals.reshape(-1, 3), s_vals.reshape(-1, 3)
     indices = np.full(len(slot_face), -1, np.int32)
     indices[corner_rows] = s_local
-    return Primvar(values[order], start, indices)
+    face_indices = np.full(len(faces.shard), -1, np.int32)
+    face_indices[face_rows] = u_local
+    return Primvar(values, start, indices, face_indices)
 
 
 def _texture_coordinates(faces, bounds, source, face_normal, slot_face, v64) -> Primvar:

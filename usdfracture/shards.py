@@ -229,7 +229,7 @@ class ConvexFracture(Fracture):
     every face stored once in ``complex`` and shared by the two shards it separates."""
 
     def __init__(self, solid: ConvexSolid, sites: np.ndarray, complex_: CellComplex, *, density: float = 1.0,
-                 seed=None, method: str = "given"):
+                 seed: int | None = None, method: str = "given") -> None:
         self.solid = solid
         self.sites = sites
         self.complex = complex_

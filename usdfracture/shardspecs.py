@@ -93,8 +93,10 @@ def author_block(holder_spec, block: ShardBlock, progress=None, total: int | Non
         attr(spec, "extent", T.Float3Array, vec3(data.extents[i]))
         attr(spec, "subdivisionScheme", T.Token, "none", uniform)
         normals = vec3(nv.values[nv.value_start[i] : nv.value_start[i + 1]])
-        if data.uniform_normals[i]:
-            primvar(spec, "primvars:normals", T.Normal3fArray, normals, "uniform")
+        if data.uniform_normals[i]:  # indices only where faces share a normal (coplanar source triangles)
+            repeats = len(normals) < f1 - f0
+            primvar(spec, "primvars:normals", T.Normal3fArray, normals, "uniform",
+                    nv.face_indices[f0:f1] if repeats else None)
         else:
             primvar(spec, "primvars:normals", T.Normal3fArray, normals, "faceVarying", nv.indices[s0:s1])
         primvar(spec, "primvars:st", T.TexCoord2fArray, vec2(sv.values[sv.value_start[i] : sv.value_start[i + 1]]),

@@ -9,9 +9,14 @@ cut by a mesh boolean (see ``clip``). All lengths are in the solid's own units.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 from functools import cached_property
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:
+    import trimesh
 
 from .errors import InputError
 
@@ -59,7 +64,8 @@ class ConvexSolid(_Bounded):
         return self.signed_distance_bound(points) <= tol
 
 
-def Box(size=(1.0, 1.0, 1.0), center=(0.0, 0.0, 0.0), rotation=None) -> ConvexSolid:
+def Box(size: ArrayLike = (1.0, 1.0, 1.0), center: ArrayLike = (0.0, 0.0, 0.0),
+        rotation: ArrayLike | None = None) -> ConvexSolid:
     """A box of side lengths ``size`` centred at ``center``; ``rotation`` (3, 3) orients it.
 
     Without a rotation the box is axis-aligned, which lets cut vertices on its faces be snapped
@@ -83,7 +89,7 @@ def Box(size=(1.0, 1.0, 1.0), center=(0.0, 0.0, 0.0), rotation=None) -> ConvexSo
     return ConvexSolid(normals, offsets, vertices, float(np.prod(size)), name="box")
 
 
-def convex_from_planes(normals, offsets) -> ConvexSolid:
+def convex_from_planes(normals: ArrayLike, offsets: ArrayLike) -> ConvexSolid:
     """A solid from half-spaces ``normals @ x <= offsets`` (normals need not be unit length)."""
     from scipy.optimize import linprog
     from scipy.spatial import ConvexHull, HalfspaceIntersection
@@ -339,7 +345,7 @@ COPLANAR_OFFSET = 1e-7  #: of the mesh size: the planes of one face lie this clo
 CONVEX_PATH_PLANES = 4096
 
 
-def convex_from_trimesh(mesh) -> ConvexSolid:
+def convex_from_trimesh(mesh: trimesh.Trimesh) -> ConvexSolid:
     """A solid from a closed convex ``trimesh.Trimesh``; raises ``InputError`` if it is not one.
 
     The hull's facets are merged into face planes within ``COPLANAR_ANGLE`` and ``COPLANAR_OFFSET``
@@ -403,7 +409,7 @@ def is_convex(mesh, rel_tol: float = 1e-6) -> bool:
     return abs(hull.volume - abs(float(mesh.volume))) <= rel_tol * hull.volume
 
 
-def solid_from_trimesh(mesh):
+def solid_from_trimesh(mesh: trimesh.Trimesh) -> ConvexSolid | MeshSolid:
     """A convex closed mesh with at most ``CONVEX_PATH_PLANES`` face planes as a ``ConvexSolid``
     (exact planar cells), any other closed mesh as a ``MeshSolid`` (cells cut by a mesh boolean)."""
     if edge_report(mesh) or not is_convex(mesh):

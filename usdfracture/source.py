@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .dedup import indexed
 from .errors import InputError
 from .solids import ConvexSolid, MeshSolid, solid_from_trimesh
 from .surface import interpolated_normals, interpolated_st, surface_locator
@@ -171,8 +172,11 @@ def _load_mesh_file(path: str, prim: str | None, resolution: int, repair: bool) 
     m.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(np.full(len(mesh.faces), 3, np.int32)))
     m.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(np.asarray(mesh.faces, np.int32).reshape(-1)))
     m.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+    face_normals = np.asarray(mesh.face_normals, np.float32)
+    distinct, _, index = indexed(face_normals, np.zeros(len(face_normals), np.int64), 1)  # coplanar triangles share one
     normals = UsdGeom.PrimvarsAPI(m).CreatePrimvar("normals", Sdf.ValueTypeNames.Normal3fArray, UsdGeom.Tokens.uniform)
-    normals.Set(Vt.Vec3fArray.FromNumpy(np.asarray(mesh.face_normals, np.float32)))
+    normals.Set(Vt.Vec3fArray.FromNumpy(distinct))
+    normals.SetIndices(Vt.IntArray.FromNumpy(index))
     uv = getattr(mesh.visual, "uv", None)
     if uv is not None and len(uv) == len(mesh.vertices):
         UsdGeom.PrimvarsAPI(m).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.vertex).Set(

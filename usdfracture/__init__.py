@@ -4,6 +4,7 @@
     fr = uf.fracture(uf.Box(), n=50, seed=0)
     fr.shards[0].points, fr.shards[0].volume, fr.shards[0].inertia
 """
+from .batch import batch
 from .build import build
 from .clip import ClippedFracture
 from .errors import FractureError, InputError, UsdFractureError
@@ -25,6 +26,7 @@ __all__ = [
     "ShardFaces",
     "ShardVertices",
     "UsdFractureError",
+    "batch",
     "build",
     "convex_from_planes",
     "convex_from_trimesh",

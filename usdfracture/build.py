@@ -26,9 +26,10 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     that share a cut face (``PhysicsFixedJoint`` per bond) so the asset stands as one object until
     something breaks it; strength, compressive_strength, shear_strength: the glue's tensile,
     compressive and shear strengths in Pa (``bonds.Strength``); min_volume: merge shards below this
-    fraction of the solid's volume into a neighbour.
+    fraction of the solid's volume into a neighbour; variants: K fracture patterns (seeds seed ..
+    seed + K - 1) in one stage, switched by the fracture root's ``pattern`` variant set.
     Returns a summary: output path, shard count, total volume and mass (stage units), bonds, and
-    ``repairs``, what ``repair`` changed.
+    ``repairs``, what ``repair`` changed (with variants, ``patterns``: name, shards, bonds of each).
     """
     opts = build_options(n, **options)
     out = out or default_output_path(src)
@@ -39,14 +40,41 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     if impact is not None and not source.solid.contains(impact[None], tol=1e-9 * source.solid.scale)[0]:
         raise InputError(f"--impact {list(opts.impact)}: the point is not inside or on the solid")
     sites = None if opts.sites is None else source.frame.from_parent(opts.sites)
-    fr = fracture(source.solid, opts.n, seed=opts.seed, sites=sites, method=opts.method, impact=impact)
-    fr = merge_small(fr, opts.min_volume)
-    bonds = find_bonds(fr) if opts.glue else None
-    pattern = Pattern(fr, bonds, opts.strengths() if opts.glue else None)
-    summary = write_stage(source, [pattern], out, density_si=opts.density, flatten=opts.flatten,
-                          interior_material=opts.interior_material, progress=progress, record=opts.record())
+    patterns = []
+    for seed in range(opts.seed, opts.seed + opts.variants):
+        fr = fracture(source.solid, opts.n, seed=seed, sites=sites, method=opts.method, impact=impact)
+        fr = merge_small(fr, opts.min_volume)
+        bonds = find_bonds(fr) if opts.glue else None
+        name = variant_name(seed) if opts.variants > 1 else None
+        patterns.append(Pattern(fr, bonds, opts.strengths() if opts.glue else None, name))
+    record = {**opts.record(), "source_sha256": file_digest(src)}
+    summary = write_stage(source, patterns, out, density_si=opts.density, flatten=opts.flatten,
+                          interior_material=opts.interior_material, progress=progress, record=record)
     summary["source_volume"] = float(source.solid.volume)
     summary["chord_error"] = float(source.chord_error)
     summary["repairs"] = list(source.repairs)
-    summary["bonds"] = len(bonds) if bonds is not None else 0
+    summary["bonds"] = _bond_count(patterns[0])
+    if len(patterns) > 1:
+        summary["patterns"] = [dict(name=p.name, shards=len(p.fracture), bonds=_bond_count(p)) for p in patterns]
     return summary
+
+
+def variant_name(seed: int) -> str:
+    """The ``pattern`` variant of the fracture made with ``seed``."""
+    return f"seed{seed}"
+
+
+def file_digest(path: str) -> str:
+    """``sha256:<hex>`` of a file's bytes (recorded in the output, so ``batch`` can tell a changed
+    source from an unchanged one by content, not by time)."""
+    import hashlib
+
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(1 << 20), b""):
+            digest.update(chunk)
+    return "sha256:" + digest.hexdigest()
+
+
+def _bond_count(pattern: Pattern) -> int:
+    return len(pattern.bonds) if pattern.bonds is not None else 0

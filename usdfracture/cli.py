@@ -57,6 +57,8 @@ def add_build_options(b) -> None:
     """The options of ``build`` on parser ``b`` (all but the source and the output)."""
     b.add_argument("-n", type=int, default=50, help="number of shards (default 50)")
     b.add_argument("--seed", type=int, default=0, help="seed of the site distribution (default 0)")
+    b.add_argument("--variants", type=int, default=1, metavar="K",
+                   help="K fracture patterns (seeds SEED..SEED+K-1) in one stage, as the variant set 'pattern'")
     b.add_argument("--prim", help="the solid prim to fracture (default: the only one under the default prim)")
     b.add_argument("--sites", choices=["uniform", "clustered", "impact"], default="uniform",
                    help="site distribution (default uniform)")
@@ -116,6 +118,19 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--glue-model", choices=GLUE_MODELS, default="cluster", help=GLUE_HELP)
     s.add_argument("-q", "--quiet", action="store_true")
 
+    a = sub.add_parser("batch", help="fracture many assets (files, folders, CSV/JSON manifests) into a folder, "
+                                     "resumably, on local processes or a Dask cluster")
+    a.add_argument("inputs", nargs="+", metavar="INPUT", help="source file, folder of sources, or manifest (.csv/.json)")
+    a.add_argument("-o", "--out", required=True, metavar="OUTDIR", help="folder of the outputs and batch-results.csv")
+    add_build_options(a)
+    a.add_argument("--workers", type=int, metavar="K", help="local worker processes (default: one per core)")
+    a.add_argument("--scheduler", metavar="ADDRESS",
+                   help="send the builds to this dask.distributed scheduler (pip install 'usdfracture[dask]')")
+    a.add_argument("--force", action="store_true", help="rebuild outputs that are up to date")
+    a.add_argument("--verify", action="store_true", help="run verify on each output and record it")
+    a.add_argument("--json", action="store_true", help="print the results as JSON")
+    a.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
+
     v = sub.add_parser("verify", help="round-trip physics and geometry report; exit 1 on failure")
     v.add_argument("stage")
     v.add_argument("--json", action="store_true")
@@ -159,13 +174,33 @@ def _cmd_build(args) -> int:
     return 0
 
 
+def _cmd_batch(args) -> int:
+    from .batch import batch
+
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers must be at least 1, got {args.workers}")
+    report = batch(args.inputs, args.out, args.n, workers=args.workers, scheduler=args.scheduler, force=args.force,
+                   verify=args.verify, progress=_progress(not (args.quiet or args.json), "assets"),
+                   **build_options(args))
+    if args.json:
+        print(json.dumps(report, indent=1))
+    elif not args.quiet:
+        for row in report["results"]:
+            if row["status"] == "failed":
+                print(f"failed {row['asset']}: {row['error']}", file=sys.stderr)
+        seconds = sum(float(r["seconds"] or 0) for r in report["results"])
+        print(f"{report['built']} built, {report['skipped']} up to date, {report['failed']} failed "
+              f"({seconds:.1f} s of builds); results in {report['table']}")
+    return 1 if report["failed"] else 0
+
+
 def build_options(args) -> dict:
     """``build``'s keyword options from arguments parsed by ``add_build_options`` (all but n)."""
     return dict(seed=args.seed, prim=args.prim, method=args.sites, impact=args.impact, density=args.density,
                 flatten=args.flatten, resolution=args.resolution, interior_material=args.interior_material,
                 repair=args.repair, glue=args.glue, strength=args.strength,
                 compressive_strength=args.compressive_strength, shear_strength=args.shear_strength,
-                min_volume=args.min_volume, time=args.time)
+                min_volume=args.min_volume, time=args.time, variants=args.variants)
 
 
 def _cmd_simulate(args) -> int:
@@ -250,7 +285,7 @@ def main(argv=None) -> int:
     usd_messages = UsdUtils.CoalescingDiagnosticDelegate()  # OpenUSD's own warnings: kept off stderr
     try:
         args = _parser().parse_args(argv)
-        handler = {"build": _cmd_build, "info": _cmd_info, "simulate": _cmd_simulate,
+        handler = {"build": _cmd_build, "batch": _cmd_batch, "info": _cmd_info, "simulate": _cmd_simulate,
                    "verify": _cmd_verify}.get(args.command) or args.handler
         return handler(args)
     except UsdFractureError as e:

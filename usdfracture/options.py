@@ -16,6 +16,7 @@ MAX_RESOLUTION = 1024  #: most segments around a curved primitive (a sphere: hal
 MAX_SEED = 2**31 - 1  #: the seed is stored as a USD int
 DENSITY_RANGE = (1e-3, 1e6)  #: kg/m^3: from a light foam to far past osmium
 SITE_METHODS = ("uniform", "clustered", "impact")
+MAX_VARIANTS = 100  #: most fracture patterns (seeds) one stage holds
 
 
 def _number(name: str, value, low: float, high: float, *, integer: bool = False, inclusive_low: bool = True):
@@ -53,6 +54,7 @@ class BuildOptions:
     shear_strength: float | None = None
     min_volume: float = 0.0
     time: float | None = None
+    variants: int = 1  # fracture patterns, seeds seed .. seed + variants - 1, as a variant set
 
     def check(self) -> "BuildOptions":
         if self.sites is not None:
@@ -66,6 +68,11 @@ class BuildOptions:
         else:
             _number("-n", self.n, 1, MAX_SHARDS, integer=True)
         _number("--seed", self.seed, 0, MAX_SEED, integer=True)
+        _number("--variants", self.variants, 1, MAX_VARIANTS, integer=True)
+        if self.variants > 1 and self.sites is not None:
+            raise InputError("--variants needs seeded sites: given sites make one pattern")
+        if self.seed + self.variants - 1 > MAX_SEED:
+            raise InputError(f"--seed {self.seed} with --variants {self.variants} passes the largest seed {MAX_SEED}")
         if self.method not in SITE_METHODS:
             raise InputError(f"--sites must be one of {', '.join(SITE_METHODS)}, got {self.method!r}")
         if self.impact is not None:

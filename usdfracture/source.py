@@ -183,7 +183,10 @@ def _load_mesh_file(path: str, prim: str | None, resolution: int, repair: bool) 
             Vt.Vec2fArray.FromNumpy(np.asarray(uv, np.float32)))
     lo, hi = mesh.bounds
     m.CreateExtentAttr([tuple(map(float, lo)), tuple(map(float, hi))])
-    src = _source_from_stage(stage, path, f"/World/{name}", resolution, repair, None)
+    try:
+        src = _source_from_stage(stage, path, f"/World/{name}", resolution, repair, None)
+    except InputError as e:  # the prim is ours: name the user's file instead
+        raise InputError(str(e).replace(f"/World/{name}", path, 1)) from None
     src.is_mesh_file = True
     return src
 

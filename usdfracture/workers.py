@@ -49,16 +49,17 @@ class WorkerPool:
 
     def __init__(self, workers: int, env: dict | None = None):
         self._jobs: queue.Queue = queue.Queue()
-        self._processes = []
-        environment = {**os.environ, **(env or {})}
+        self._env = {**os.environ, **(env or {})}
+        self._processes = [self._start() for _ in range(max(1, int(workers)))]
         self._threads = []
-        for _ in range(max(1, int(workers))):
-            proc = subprocess.Popen([sys.executable, "-m", "usdfracture.workers"], stdin=subprocess.PIPE,
-                                    stdout=subprocess.PIPE, env=environment)
-            self._processes.append(proc)
-            thread = threading.Thread(target=self._feed, args=(proc,), daemon=True)
+        for slot in range(len(self._processes)):
+            thread = threading.Thread(target=self._feed, args=(slot,), daemon=True)
             thread.start()
             self._threads.append(thread)
+
+    def _start(self) -> subprocess.Popen:
+        return subprocess.Popen([sys.executable, "-m", "usdfracture.workers"], stdin=subprocess.PIPE,
+                                stdout=subprocess.PIPE, env=self._env)
 
     def submit(self, module: str, function: str, *args) -> Future:
         """Run ``module.function(*args)`` in a worker; the future holds its result."""
@@ -66,7 +67,9 @@ class WorkerPool:
         self._jobs.put((future, (module, function, args)))
         return future
 
-    def _feed(self, proc) -> None:
+    def _feed(self, slot: int) -> None:
+        """Feed the worker in ``slot`` one call at a time; a worker that died (a crash in native
+        code) fails its call and is replaced for the next one."""
         while True:
             item = self._jobs.get()
             if item is None:
@@ -74,14 +77,18 @@ class WorkerPool:
             future, call = item
             if not future.set_running_or_notify_cancel():
                 continue
+            proc = self._processes[slot]
             try:
                 _send(proc.stdin, call)
                 reply = _receive(proc.stdout)
-            except (BrokenPipeError, OSError) as e:
-                future.set_exception(WorkerError(f"the worker process stopped ({e})"))
-                continue
+                why = f"exit code {proc.wait()}" if reply is None else ""
+            except OSError as e:  # a broken pipe: it died before reading the call
+                reply, why = None, str(e)
             if reply is None:
-                future.set_exception(WorkerError(f"the worker process stopped (exit code {proc.poll()})"))
+                future.set_exception(WorkerError(f"the worker process stopped ({why})"))
+                proc.kill()
+                proc.wait()
+                self._processes[slot] = self._start()
             elif reply[0] == "ok":
                 future.set_result(reply[1])
             else:

@@ -241,7 +241,7 @@ def _shard_blocks(fr: Fracture, source: Source, density: float, materials) -> li
     count = -(-n // SHARDS_PER_LAYER) if n > SHARDS_PER_LAYER else 1
     bounds = [k * n // count for k in range(count + 1)]
     names = [shard_name(i, n) for i in range(n)]
-    convex = np.asarray(fr.convex, bool)
+    convex = np.asarray(getattr(fr, "planar", fr).convex, bool)  # a detailed fracture collides as its planar cells
     return _BlockList(fr, source, density, materials, bounds, names, convex)
 
 
@@ -261,20 +261,23 @@ class _BlockList:
 
 
 def _shard_block(fr: Fracture, source: Source, density: float, materials, names, convex, a: int, b: int):
-    """The ``ShardBlock`` of shards a .. b - 1."""
+    """The ``ShardBlock`` of shards a .. b - 1 (a ``DetailedFracture``: the detailed meshes render,
+    its planar cells collide)."""
     data = mesh_data(fr, source, a, b)
+    planar = getattr(fr, "planar", None)
+    collider = None if planar is None else mesh_data(planar, source, a, b)
     mass = data.volume * density
     moments, axes = principal_axes(data.inertia_unit * density)
     check_float32("shard masses", mass, "--density (or the stage's metersPerUnit)")
     check_float32("shard inertia", moments, "--density (or the stage's metersPerUnit)", positive=False)
     hulls = {}
     for i in np.flatnonzero(~convex[a:b]).tolist():
-        pieces = fr.collision_hulls(a + i)
+        pieces = (planar or fr).collision_hulls(a + i)
         hulls[i] = (np.vstack(pieces).astype(np.float32), np.array([len(h) for h in pieces], np.int32))
     interior, surface = materials
     return ShardBlock(first=a, names=names[a:b], data=data, mass=mass, com=data.com, moments=moments,
                       quats=quaternion(axes), convex=convex[a:b], hulls=hulls, interior=interior, surface=surface,
-                      physics=source.physics_material)
+                      physics=source.physics_material, collider=collider)
 
 
 class _ShardLayers:

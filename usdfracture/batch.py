@@ -31,7 +31,8 @@ RESULT_FIELDS = ("asset", "status", "shards", "bonds", "seconds", "verified", "e
 MANIFEST_OPTIONS = {"n": int, "seed": int, "prim": str, "method": str, "density": float, "flatten": bool,
                     "resolution": int, "interior_material": str, "repair": bool, "glue": bool, "strength": float,
                     "compressive_strength": float, "shear_strength": float, "min_volume": float, "time": float,
-                    "variants": int}
+                    "variants": int, "noise": float, "noise_frequency": float, "noise_octaves": int,
+                    "noise_roughness": float, "noise_resolution": float}
 
 
 @dataclass(frozen=True)

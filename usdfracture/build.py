@@ -5,6 +5,7 @@ from typing import Any, Callable
 
 from .author import Pattern, check_output_path, default_output_path, write_stage
 from .bonds import find_bonds
+from .detail import roughen
 from .errors import InputError
 from .fracture import fracture
 from .merge import merge_small
@@ -27,9 +28,13 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     something breaks it; strength, compressive_strength, shear_strength: the glue's tensile,
     compressive and shear strengths in Pa (``bonds.Strength``); min_volume: merge shards below this
     fraction of the solid's volume into a neighbour; variants: K fracture patterns (seeds seed ..
-    seed + K - 1) in one stage, switched by the fracture root's ``pattern`` variant set.
+    seed + K - 1) in one stage, switched by the fracture root's ``pattern`` variant set; noise:
+    rough cut faces (``detail``: amplitude as a fraction of the shard size; noise_frequency,
+    noise_octaves, noise_roughness, noise_resolution), the planar cells kept as the colliders and
+    for the bonds (their areas and centroids are the planar faces').
     Returns a summary: output path, shard count, total volume and mass (stage units), bonds, and
-    ``repairs``, what ``repair`` changed (with variants, ``patterns``: name, shards, bonds of each).
+    ``repairs``, what ``repair`` changed (with variants, ``patterns``: name, shards, bonds of each;
+    with noise, ``detail``: triangles, cut faces, and how many had their amplitude lowered).
     """
     opts = build_options(n, **options)
     out = out or default_output_path(src)
@@ -44,7 +49,9 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     for seed in range(opts.seed, opts.seed + opts.variants):
         fr = fracture(source.solid, opts.n, seed=seed, sites=sites, method=opts.method, impact=impact)
         fr = merge_small(fr, opts.min_volume)
-        bonds = find_bonds(fr) if opts.glue else None
+        bonds = find_bonds(fr) if opts.glue else None  # of the planar faces (the colliders)
+        if opts.noise:
+            fr = roughen(fr, opts.detail(), seed)
         name = variant_name(seed) if opts.variants > 1 else None
         patterns.append(Pattern(fr, bonds, opts.strengths() if opts.glue else None, name))
     record = {**opts.record(), "source_sha256": file_digest(src)}
@@ -54,6 +61,10 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     summary["chord_error"] = float(source.chord_error)
     summary["repairs"] = list(source.repairs)
     summary["bonds"] = _bond_count(patterns[0])
+    if opts.noise:
+        detailed = patterns[0].fracture
+        summary["detail"] = dict(triangles=detailed.triangle_count, cut_faces=detailed.regions,
+                                 clamped_faces=detailed.clamped)
     if len(patterns) > 1:
         summary["patterns"] = [dict(name=p.name, shards=len(p.fracture), bonds=_bond_count(p)) for p in patterns]
     return summary

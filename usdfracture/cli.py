@@ -57,6 +57,16 @@ def add_build_options(b) -> None:
     """The options of ``build`` on parser ``b`` (all but the source and the output)."""
     b.add_argument("-n", type=int, default=50, help="number of shards (default 50)")
     b.add_argument("--seed", type=int, default=0, help="seed of the site distribution (default 0)")
+    b.add_argument("--noise", type=float, default=0.0, metavar="AMPLITUDE",
+                   help="rough cut faces: largest displacement as a fraction of the typical shard size "
+                        "(e.g. 0.1; default 0: planar cuts); colliders stay the planar cells")
+    b.add_argument("--noise-frequency", type=float, default=1.5, metavar="F",
+                   help="bumps per shard size of the first noise octave (default 1.5)")
+    b.add_argument("--noise-octaves", type=int, default=3, metavar="K", help="noise octaves (default 3)")
+    b.add_argument("--noise-roughness", type=float, default=0.5, metavar="G",
+                   help="amplitude gain per octave (default 0.5)")
+    b.add_argument("--noise-resolution", type=float, default=0.15, metavar="FRACTION",
+                   help="edge length of the refined cut faces, fraction of the shard size (default 0.15)")
     b.add_argument("--variants", type=int, default=1, metavar="K",
                    help="K fracture patterns (seeds SEED..SEED+K-1) in one stage, as the variant set 'pattern'")
     b.add_argument("--prim", help="the solid prim to fracture (default: the only one under the default prim)")
@@ -163,6 +173,10 @@ def _cmd_build(args) -> int:
                     **build_options(args))
     for change in summary["repairs"]:
         print(f"repaired {change}", file=sys.stderr)
+    detail = summary.get("detail")
+    if detail and detail["clamped_faces"]:
+        print(f"usdfracture: note: --noise lowered on {detail['clamped_faces']} of {detail['cut_faces']} cut faces "
+              "where it would have made a thin shard cross itself", file=sys.stderr)
     if args.json:
         print(json.dumps(summary, indent=1))
     elif not args.quiet:
@@ -200,7 +214,9 @@ def build_options(args) -> dict:
                 flatten=args.flatten, resolution=args.resolution, interior_material=args.interior_material,
                 repair=args.repair, glue=args.glue, strength=args.strength,
                 compressive_strength=args.compressive_strength, shear_strength=args.shear_strength,
-                min_volume=args.min_volume, time=args.time, variants=args.variants)
+                min_volume=args.min_volume, time=args.time, variants=args.variants, noise=args.noise,
+                noise_frequency=args.noise_frequency, noise_octaves=args.noise_octaves,
+                noise_roughness=args.noise_roughness, noise_resolution=args.noise_resolution)
 
 
 def _cmd_simulate(args) -> int:

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .polygons import cross
+from .polygons import cross, offsets_of
 
 
 def _candidate_pairs(tri: np.ndarray) -> np.ndarray:
@@ -41,11 +41,76 @@ def _candidate_pairs(tri: np.ndarray) -> np.ndarray:
     return pairs[np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)]
 
 
-def crossing_triangles(vertices: np.ndarray, triangles: np.ndarray, tol: float) -> np.ndarray:
+def grid_pairs(tri: np.ndarray, group: np.ndarray | None = None, owners: np.ndarray | None = None) -> np.ndarray:
+    """(p, 2) pairs i < j of triangles (t, 3, 3) whose bounding boxes overlap, found through a
+    uniform grid of cells of the median triangle's size (for meshes of very different triangle
+    sizes, where a radius search around the largest finds far too many): each triangle is listed
+    in the cells its box covers, those covering more than 4096 cells are tested against all.
+    group: (t,) pairs within one group are left out (triangles known not to cross each other);
+    owners: (t, k) the solids each triangle bounds (-1: none), only pairs of one solid are made."""
+    lo, hi = tri.min(axis=1), tri.max(axis=1)
+    extent = np.max(hi - lo, axis=1)
+    cell = max(float(np.median(extent)), 1e-300)
+    c0 = np.floor((lo - lo.min(axis=0)) / cell).astype(np.int64)
+    c1 = np.floor((hi - lo.min(axis=0)) / cell).astype(np.int64)
+    span = c1 - c0 + 1
+    covered = np.prod(span, axis=1)
+    large = covered > 4096
+    dims = c1.max(axis=0) + 1
+    owners = np.zeros((len(tri), 1), np.int64) if owners is None else np.asarray(owners, np.int64).reshape(len(tri), -1)
+    listed = np.flatnonzero((~large[:, None] & (owners >= 0)).reshape(-1))  # (triangle, owner) slots
+    tri_of, owner_of = listed // owners.shape[1], owners.reshape(-1)[listed]
+    entry = np.repeat(np.arange(len(tri_of)), covered[tri_of])
+    step = np.arange(len(entry)) - np.repeat(offsets_of(covered[tri_of])[:-1], covered[tri_of])
+    t_of = tri_of[entry]
+    sx, sy = span[t_of, 0], span[t_of, 1]
+    cx = c0[t_of, 0] + step % sx
+    cy = c0[t_of, 1] + (step // sx) % sy
+    cz = c0[t_of, 2] + step // (sx * sy)
+    key = ((owner_of[entry] * dims[2] + cz) * dims[1] + cy) * dims[0] + cx  # (solid, cell)
+    grp = np.zeros(len(tri), np.int64) if group is None else np.asarray(group, np.int64) - int(np.min(group))
+    run = key * (int(grp.max()) + 1) + grp[t_of] if len(t_of) else key  # (solid, cell, group) runs
+    order = np.lexsort((t_of, run))
+    key, t_of, run = key[order], t_of[order], run[order]
+    cell_end = np.searchsorted(key, key, side="right")
+    # partners: the later triangles of the cell (of the other groups when groups are given)
+    after = np.searchsorted(run, run, side="right") if group is not None else np.arange(len(key)) + 1
+    partners = cell_end - after
+    first = np.repeat(np.arange(len(key)), partners)
+    second = np.repeat(after, partners) + (np.arange(int(partners.sum())) - np.repeat(offsets_of(partners)[:-1], partners))
+    i, j = t_of[first], t_of[second]
+    # a pair shares every cell its boxes' intersection covers: keep it in the lowest one only, and
+    # under the lowest of the solids both bound
+    corner = np.floor((np.maximum(lo[i], lo[j]) - lo.min(axis=0)) / cell).astype(np.int64)
+    n_cells = dims[0] * dims[1] * dims[2]
+    keep = key[first] % n_cells == (corner[:, 2] * dims[1] + corner[:, 1]) * dims[0] + corner[:, 0]
+    solid = key[first] // n_cells
+    shared = (owners[i][:, :, None] == owners[j][:, None, :]) & (owners[i] >= 0)[:, :, None]
+    lowest_shared = np.where(shared.any(axis=2), owners[i], np.iinfo(np.int64).max).min(axis=1)
+    keep &= solid == lowest_shared
+    pairs = [np.column_stack([i[keep], j[keep]])]
+    for big in np.flatnonzero(large).tolist():
+        touch = np.flatnonzero(np.all((lo <= hi[big]) & (hi >= lo[big]), axis=1))
+        touch = touch[~large[touch] | (touch > big)]
+        same = (owners[touch][:, :, None] == owners[big][None, None, :]) & (owners[big] >= 0)[None, None, :]
+        touch = touch[same.any(axis=(1, 2))]
+        pairs.append(np.stack([np.full(len(touch), big), touch], axis=1))
+    pairs = np.concatenate(pairs)
+    keep = pairs[:, 0] != pairs[:, 1]
+    if group is not None:
+        keep &= group[pairs[:, 0]] != group[pairs[:, 1]]
+    pairs = np.sort(pairs[keep], axis=1)
+    a, b = pairs[:, 0], pairs[:, 1]
+    overlap = np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)
+    return pairs[overlap]
+
+
+def crossing_triangles(vertices: np.ndarray, triangles: np.ndarray, tol: float, candidates=None) -> np.ndarray:
     """(p, 2) pairs of triangles (indices into ``triangles`` (t, 3)) that share no vertex and
-    interpenetrate by more than ``tol`` along every separating axis."""
+    interpenetrate by more than ``tol`` along every separating axis. candidates: the function
+    giving the pairs to test from the triangles' corners (t, 3, 3) (default a radius search)."""
     tri = np.asarray(vertices, dtype=np.float64)[triangles]
-    pairs = _candidate_pairs(tri)
+    pairs = (candidates or _candidate_pairs)(tri)
     if not len(pairs):
         return pairs
     shared = (triangles[pairs[:, 0]][:, :, None] == triangles[pairs[:, 1]][:, None, :]).any(axis=(1, 2))

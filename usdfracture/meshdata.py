@@ -84,9 +84,13 @@ def mesh_data(fr: Fracture, source, a: int = 0, b: int | None = None) -> MeshDat
     if surface_slot.any():
         slot_normal[surface_slot] = source.surface_normals(
             v64[faces.vertex_ids[surface_slot]], slot_normal[surface_slot], faces.surface_id[slot_face[surface_slot]])
+    plane_normal = face_normal
+    if faces.region is not None:  # refined cut faces: smooth across each planar face, creased between
+        slot_normal, plane_normal, rough = _region_normals(v64, faces, slot_face, slot_normal, face_normal)
+        smooth_face = smooth_face | rough
     uniform = np.bincount(faces.shard, smooth_face, minlength=n) == 0
     normals = _normals(face_normal, slot_normal, faces, slot_face, uniform, n)
-    st = _texture_coordinates(faces, fr.solid.bounds, source, face_normal, slot_face, v64)
+    st = _texture_coordinates(faces, fr.solid.bounds, source, plane_normal, slot_face, v64)
     points = v64[sv.vertex_ids].astype(np.float32)
     extents = np.stack([np.minimum.reduceat(points, sv.start[:-1]), np.maximum.reduceat(points, sv.start[:-1])], 1) \
         if n else np.zeros((0, 2, 3), np.float32)
@@ -97,6 +101,33 @@ def mesh_data(fr: Fracture, source, a: int = 0, b: int | None = None) -> MeshDat
                     face_start=faces.shard_start, slot_start=faces.offsets, indices=sv.face_indices.astype(np.int32),
                     extents=extents, is_cut=is_cut, normals=normals, st=st, uniform_normals=uniform, volume=vol,
                     com=com, inertia_unit=inertia)
+
+
+def _region_normals(v64, faces, slot_face, slot_normal, face_normal):
+    """(slot normals (m, 3), per-face plane normals (f, 3), (f,) bool refined cut faces) for faces
+    that carry ``region``: at each corner of a refined cut face the area-weighted mean normal of
+    that shard's triangles of the same planar face around the vertex; the box projection of the
+    texture coordinates follows the planar face's normal (no seams across a rough face)."""
+    from .polygons import vector_areas
+
+    rough = faces.region >= 0
+    area = vector_areas(v64, faces.offsets, faces.vertex_ids)  # (f, 3)
+    slots = np.flatnonzero(rough[slot_face])
+    key = np.column_stack([faces.shard[slot_face[slots]], faces.region[slot_face[slots]], faces.vertex_ids[slots]])
+    _, corner = np.unique(key, axis=0, return_inverse=True)
+    corner = corner.reshape(-1)
+    total = np.zeros((int(corner.max()) + 1 if len(corner) else 0, 3))
+    np.add.at(total, corner, area[slot_face[slots]])
+    slot_normal = slot_normal.copy()
+    slot_normal[slots] = total[corner] / np.maximum(np.linalg.norm(total[corner], axis=1, keepdims=True), 1e-300)
+    face_key = np.column_stack([faces.shard[rough], faces.region[rough]])
+    _, plane = np.unique(face_key, axis=0, return_inverse=True)
+    plane = plane.reshape(-1)
+    plane_total = np.zeros((int(plane.max()) + 1 if len(plane) else 0, 3))
+    np.add.at(plane_total, plane, area[rough])
+    plane_normal = face_normal.copy()
+    plane_normal[rough] = plane_total[plane]
+    return slot_normal, plane_normal, rough
 
 
 def _check_welded(faces, vertex_map: np.ndarray, v32: np.ndarray, first: int) -> None:

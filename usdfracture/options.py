@@ -55,6 +55,11 @@ class BuildOptions:
     min_volume: float = 0.0
     time: float | None = None
     variants: int = 1  # fracture patterns, seeds seed .. seed + variants - 1, as a variant set
+    noise: float = 0.0  # cut-face detail amplitude (fraction of the shard size; 0: planar cuts)
+    noise_frequency: float = 1.5
+    noise_octaves: int = 3
+    noise_roughness: float = 0.5
+    noise_resolution: float = 0.15
 
     def check(self) -> "BuildOptions":
         if self.sites is not None:
@@ -93,7 +98,24 @@ class BuildOptions:
             raise InputError(f"{names} only applies with glue; drop --no-glue or {names}")
         if self.glue:
             self.strengths()
+        if self.noise != 0.0:
+            self.detail()
+        else:
+            defaults = BuildOptions()
+            given = [f"--{f.replace('_', '-')}" for f in ("noise_frequency", "noise_octaves", "noise_roughness",
+                                                          "noise_resolution") if getattr(self, f) != getattr(defaults, f)]
+            if given:
+                raise InputError(f"{', '.join(given)} only appl{'ies' if len(given) == 1 else 'y'} with --noise AMPLITUDE")
         return self
+
+    def detail(self):
+        """The cut-face ``detail.Noise`` (checked), or None without ``noise``."""
+        from .detail import Noise
+
+        if self.noise == 0.0:
+            return None
+        return Noise(self.noise, self.noise_frequency, self.noise_octaves, self.noise_roughness,
+                     self.noise_resolution).check()
 
     def strengths(self):
         """The glue's ``bonds.Strength`` (Pa), defaults filled in."""

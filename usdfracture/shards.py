@@ -37,6 +37,8 @@ class ShardFaces:
     shard_start: (n + 1,) int64 first incidence of each shard.
     complex_face: (m,) int64 the ``CellComplex`` face of each incidence (``ConvexFracture`` only,
         else None).
+    region: (m,) int64 the planar cut face each refined cut triangle lies on (``detail``'s
+        ``DetailedFracture`` only: -1 on its surface faces; else None).
     """
 
     shard: np.ndarray
@@ -46,6 +48,7 @@ class ShardFaces:
     vertex_ids: np.ndarray
     shard_start: np.ndarray
     complex_face: np.ndarray | None = None
+    region: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.shard)
@@ -72,7 +75,8 @@ class ShardFaces:
         return ShardFaces(shard=self.shard[f0:f1] - a, neighbor=self.neighbor[f0:f1], surface_id=self.surface_id[f0:f1],
                           offsets=self.offsets[f0 : f1 + 1] - s0, vertex_ids=self.vertex_ids[s0:s1],
                           shard_start=self.shard_start[a : b + 1] - f0,
-                          complex_face=None if self.complex_face is None else self.complex_face[f0:f1])
+                          complex_face=None if self.complex_face is None else self.complex_face[f0:f1],
+                          region=None if self.region is None else self.region[f0:f1])
 
     def welded(self, vertex_map: np.ndarray) -> "ShardFaces":
         """The faces with every vertex id ``v`` replaced by ``vertex_map[v]``: a corner equal to the
@@ -86,7 +90,8 @@ class ShardFaces:
         return ShardFaces(shard=shard, neighbor=self.neighbor[keep], surface_id=self.surface_id[keep],
                           offsets=offsets_of(sizes[keep]), vertex_ids=ids[keep_slot],
                           shard_start=np.searchsorted(shard, np.arange(len(self.shard_start))),
-                          complex_face=None if self.complex_face is None else self.complex_face[keep])
+                          complex_face=None if self.complex_face is None else self.complex_face[keep],
+                          region=None if self.region is None else self.region[keep])
 
     def select(self, keep: np.ndarray, shard: np.ndarray, neighbor: np.ndarray, n_shards: int) -> "ShardFaces":
         """The incidences ``keep`` (k,) (in that order, sorted by the new ``shard`` (k,)), renumbered
@@ -96,7 +101,8 @@ class ShardFaces:
         return ShardFaces(shard=shard, neighbor=neighbor, surface_id=self.surface_id[keep], offsets=offsets_of(sizes),
                           vertex_ids=self.vertex_ids[slots],
                           shard_start=np.searchsorted(shard, np.arange(n_shards + 1)),
-                          complex_face=None if self.complex_face is None else self.complex_face[keep])
+                          complex_face=None if self.complex_face is None else self.complex_face[keep],
+                          region=None if self.region is None else self.region[keep])
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,7 @@ from .meshdata import MeshData
 SHARDS_PER_LAYER = 10_000  #: a fracture with more shards writes them in layers of this many
 APIS = ("PhysicsRigidBodyAPI", "PhysicsCollisionAPI", "PhysicsMeshCollisionAPI", "PhysicsMassAPI",
         "MaterialBindingAPI")
+COLLIDER_APIS = ("PhysicsCollisionAPI", "PhysicsMeshCollisionAPI", "MaterialBindingAPI")  #: a detailed shard's collider
 
 
 @dataclass(frozen=True)
@@ -26,7 +27,8 @@ class ShardBlock:
     data: their ``MeshData`` (``MeshData.block``); mass (k,), com (k, 3), moments (k, 3), quats (k, 4)
     (w, x, y, z): mass properties in stage units; convex (k,) bool; hulls: {shard in block: (points
     (h, 3) float32, counts (c,) int32)} of the shards that are not convex; interior, surface,
-    physics: material paths (physics None: no physics material)."""
+    physics: material paths (physics None: no physics material); collider: the ``MeshData`` of
+    the planar cells of a detailed fracture (None: each shard's Mesh is its own collider)."""
 
     first: int
     names: list
@@ -40,6 +42,7 @@ class ShardBlock:
     interior: str
     surface: str
     physics: str | None
+    collider: MeshData | None = None
 
 
 @dataclass(frozen=True)
@@ -52,15 +55,16 @@ class Holder:
 
 
 def author_block(holder_spec, block: ShardBlock, progress=None, total: int | None = None) -> None:
-    """One Mesh spec per shard of ``block`` under ``holder_spec`` (an ``Sdf.PrimSpec``). The hot loop:
-    every per-shard array is cut from the block's flat arrays, and each attribute is one
+    """One Mesh spec per shard of ``block`` under ``holder_spec`` (an ``Sdf.PrimSpec``; a detailed
+    shard: an Xform body with a render Mesh and a guide collider Mesh). The hot loop: every
+    per-shard array is cut from the block's flat arrays, and each attribute is one
     ``Sdf.AttributeSpec`` with its default. progress(done, total) after each shard."""
     from pxr import Gf, Sdf, Vt
 
     T = Sdf.ValueTypeNames
     data = block.data
-    fs, ss, ps = data.face_start, data.slot_start, data.point_start
-    nv, sv = data.normals, data.st
+    fs, ss = data.face_start, data.slot_start
+    sv = data.st
     cut_count = np.add.reduceat(data.is_cut.astype(np.int64), fs[:-1]) if len(block.names) else []
     api_list = Sdf.TokenListOp.Create(prependedItems=list(APIS))
     hull_api_list = Sdf.TokenListOp.Create(prependedItems=[*APIS, "UsdFractureHullsAPI"])
@@ -82,38 +86,37 @@ def author_block(holder_spec, block: ShardBlock, progress=None, total: int | Non
         if indices is not None:
             AttributeSpec(spec, name + ":indices", T.IntArray).default = ints(indices)
 
-    for i, name in enumerate(block.names):
+    collider = block.collider
+    body_apis = Sdf.TokenListOp.Create(prependedItems=["PhysicsRigidBodyAPI", "PhysicsMassAPI"])
+    collider_apis = Sdf.TokenListOp.Create(prependedItems=list(COLLIDER_APIS))
+    collider_hull_apis = Sdf.TokenListOp.Create(prependedItems=[*COLLIDER_APIS, "UsdFractureHullsAPI"])
+    render_apis = Sdf.TokenListOp.Create(prependedItems=["MaterialBindingAPI"])
+
+    def mesh(spec, d, i):  # points, faces and extent of shard i of MeshData d
+        f0, f1 = d.face_start[i], d.face_start[i + 1]
+        attr(spec, "points", T.Point3fArray, vec3(d.points[d.point_start[i] : d.point_start[i + 1]]))
+        attr(spec, "faceVertexCounts", T.IntArray, ints(d.counts[f0:f1]))
+        attr(spec, "faceVertexIndices", T.IntArray, ints(d.indices[d.slot_start[f0] : d.slot_start[f1]]))
+        attr(spec, "extent", T.Float3Array, vec3(d.extents[i]))
+        attr(spec, "subdivisionScheme", T.Token, "none", uniform)
+
+    def normals(spec, d, i):  # shard i's normals of MeshData d
+        f0, f1 = d.face_start[i], d.face_start[i + 1]
+        n = d.normals
+        values = vec3(n.values[n.value_start[i] : n.value_start[i + 1]])
+        if d.uniform_normals[i]:  # indices only where faces share a normal (coplanar source triangles)
+            repeats = len(values) < f1 - f0
+            primvar(spec, "primvars:normals", T.Normal3fArray, values, "uniform", n.face_indices[f0:f1] if repeats else None)
+        else:
+            primvar(spec, "primvars:normals", T.Normal3fArray, values, "faceVarying",
+                    n.indices[d.slot_start[f0] : d.slot_start[f1]])
+
+    def looks(spec, i):  # normals, texture coordinates and render materials of shard i
         f0, f1 = fs[i], fs[i + 1]
         s0, s1 = ss[f0], ss[f1]
-        spec = PrimSpec(holder_spec, name, Sdf.SpecifierDef, "Mesh")
-        spec.SetInfo("apiSchemas", api_list if block.convex[i] else hull_api_list)
-        attr(spec, "points", T.Point3fArray, vec3(data.points[ps[i] : ps[i + 1]]))
-        attr(spec, "faceVertexCounts", T.IntArray, ints(data.counts[f0:f1]))
-        attr(spec, "faceVertexIndices", T.IntArray, ints(data.indices[s0:s1]))
-        attr(spec, "extent", T.Float3Array, vec3(data.extents[i]))
-        attr(spec, "subdivisionScheme", T.Token, "none", uniform)
-        normals = vec3(nv.values[nv.value_start[i] : nv.value_start[i + 1]])
-        if data.uniform_normals[i]:  # indices only where faces share a normal (coplanar source triangles)
-            repeats = len(normals) < f1 - f0
-            primvar(spec, "primvars:normals", T.Normal3fArray, normals, "uniform",
-                    nv.face_indices[f0:f1] if repeats else None)
-        else:
-            primvar(spec, "primvars:normals", T.Normal3fArray, normals, "faceVarying", nv.indices[s0:s1])
+        normals(spec, data, i)
         primvar(spec, "primvars:st", T.TexCoord2fArray, vec2(sv.values[sv.value_start[i] : sv.value_start[i + 1]]),
                 "faceVarying", sv.indices[s0:s1])
-        if block.convex[i]:
-            attr(spec, "physics:approximation", T.Token, "convexHull", uniform)
-        else:
-            attr(spec, "physics:approximation", T.Token, "convexDecomposition", uniform)
-            points, counts = block.hulls[i]
-            attr(spec, "usdfracture:hulls:points", T.Point3fArray, vec3(points))
-            attr(spec, "usdfracture:hulls:counts", T.IntArray, ints(counts))
-        attr(spec, "physics:mass", T.Float, mass[i])
-        attr(spec, "physics:centerOfMass", T.Point3f, Gf.Vec3f(*com[i]))
-        attr(spec, "physics:diagonalInertia", T.Float3, Gf.Vec3f(*moments[i]))
-        attr(spec, "physics:principalAxes", T.Quatf, Gf.Quatf(*quats[i]))
-        if physics_targets:
-            RelationshipSpec(spec, "material:binding:physics", False).targetPathList.explicitItems = physics_targets
         n_cut = int(cut_count[i])
         # a shard of one kind of face binds on the mesh; a mixed one binds the surface material on
         # the mesh and the interior one on a GeomSubset of its cut faces
@@ -121,6 +124,46 @@ def author_block(holder_spec, block: ShardBlock, progress=None, total: int | Non
         RelationshipSpec(spec, "material:binding", False).targetPathList.explicitItems = targets[whole]
         if 0 < n_cut < f1 - f0:
             _author_interior_subset(spec, np.flatnonzero(data.is_cut[f0:f1]).astype(np.int32), targets["interior"])
+
+    def collision(spec, i):  # the collider of shard i: its approximation, hulls and physics material
+        if block.convex[i]:
+            attr(spec, "physics:approximation", T.Token, "convexHull", uniform)
+        else:
+            attr(spec, "physics:approximation", T.Token, "convexDecomposition", uniform)
+            points, counts = block.hulls[i]
+            attr(spec, "usdfracture:hulls:points", T.Point3fArray, vec3(points))
+            attr(spec, "usdfracture:hulls:counts", T.IntArray, ints(counts))
+        if physics_targets:
+            RelationshipSpec(spec, "material:binding:physics", False).targetPathList.explicitItems = physics_targets
+
+    def mass_properties(spec, i):
+        attr(spec, "physics:mass", T.Float, mass[i])
+        attr(spec, "physics:centerOfMass", T.Point3f, Gf.Vec3f(*com[i]))
+        attr(spec, "physics:diagonalInertia", T.Float3, Gf.Vec3f(*moments[i]))
+        attr(spec, "physics:principalAxes", T.Quatf, Gf.Quatf(*quats[i]))
+
+    for i, name in enumerate(block.names):
+        if collider is None:  # the shard's Mesh is its body, its render geometry and its collider
+            spec = PrimSpec(holder_spec, name, Sdf.SpecifierDef, "Mesh")
+            spec.SetInfo("apiSchemas", api_list if block.convex[i] else hull_api_list)
+            mesh(spec, data, i)
+            looks(spec, i)
+            collision(spec, i)
+            mass_properties(spec, i)
+        else:  # a detailed shard: an Xform body holding its render Mesh and its planar collider (a guide)
+            spec = PrimSpec(holder_spec, name, Sdf.SpecifierDef, "Xform")
+            spec.SetInfo("apiSchemas", body_apis)
+            mass_properties(spec, i)
+            render = PrimSpec(spec, "render", Sdf.SpecifierDef, "Mesh")
+            render.SetInfo("apiSchemas", render_apis)
+            mesh(render, data, i)
+            looks(render, i)
+            cell = PrimSpec(spec, "collider", Sdf.SpecifierDef, "Mesh")
+            cell.SetInfo("apiSchemas", collider_apis if block.convex[i] else collider_hull_apis)
+            mesh(cell, collider, i)
+            normals(cell, collider, i)  # asset rules want normals on every Mesh, guides too
+            attr(cell, "purpose", T.Token, "guide", uniform)
+            collision(cell, i)
         if progress is not None:
             progress(block.first + i + 1, total)
 

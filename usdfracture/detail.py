@@ -6,10 +6,12 @@ its inner vertices are moved along the face's normal by a fractal gradient noise
 the build's seed, tapered to zero at the face's boundary. Every vertex is stored once, in the
 fracture's shared array, and both shards of a face use the same triangles (wound each way), so a
 moved vertex moves for both: the crack width stays 0 and the volumes still sum to the source's.
-Region boundaries -- the edges where three cells meet and where a cut meets the source's surface
--- do not move: the outside of the asset is unchanged. Each displaced face is a height field over
-its plane, so it cannot fold; where a pushed face would cross another face of a thin shard (an
-independent triangle-triangle test), that face's amplitude is halved until nothing crosses.
+The polygons' edges -- where three cells meet, where a cut meets the source's surface -- do not
+move: the outside of the asset is unchanged. Each displaced face is a height field over its
+plane, so it cannot fold. On convex cells each point moves at most 90 % of the way to where
+another face of the cell it enters is nearer (``_zone_limited``): faces cannot cross, with no test.
+On other fractures (mesh sources, merged shards) a face that would cross another face of one of
+its shards (an exact triangle-triangle test) gets its amplitude halved until nothing crosses.
 
 The physics of a detailed asset stays the planar fracture's (``DetailedFracture.planar``): its
 cells tile exactly and start touching, so they are the colliders; mass properties come from the
@@ -24,7 +26,7 @@ import numpy as np
 
 from .errors import InputError
 from .polygons import next_in_polygon, offsets_of, polygon_of_slot, unit_normals
-from .shards import Fracture, ShardFaces
+from .shards import ConvexFracture, Fracture, ShardFaces
 
 MAX_SEGMENTS = 16  #: most pieces a fan triangle's edge is cut into (m); m^2 triangles each
 CLAMP_ROUNDS = 6  #: halvings of a crossing face's amplitude before it is left flat
@@ -148,12 +150,20 @@ def roughen(fr: Fracture, noise: Noise, seed: int = 0) -> DetailedFracture:
     base = grid.points
     bump = fractal_noise(base[moving], noise, size, seed) * noise.amplitude * size
     bump *= _taper(base[moving], moving_poly, corners, v, TAPER * size)
-    offset = bump[:, None] * region_normal[region[moving_poly]]
+    moving_region = region[moving_poly]
     sub_region = region[grid.triangle_poly]
     flat = np.r_[np.flatnonzero(~faces.is_cut), side_a[~refined]]  # polygons kept: the surface, small cuts
     flat_region = np.r_[np.full(int((~faces.is_cut).sum()), -1), region[~refined]]
-    scale = np.ones(len(region_normal))
     clamped = np.zeros(len(region_normal), bool)
+    if isinstance(fr, ConvexFracture):  # convex cells: a bound that needs no test
+        limited = _zone_limited(bump, base[moving], moving_region, region_pair, region_normal, faces, v)
+        clamped[np.unique(moving_region[np.abs(limited) < np.abs(bump)])] = True
+        vertices = base.copy()
+        vertices[moving] += limited[:, None] * region_normal[moving_region]
+        out = _assemble(faces, flat, flat_region, grid.triangles, sub_region, region_pair, len(fr))
+        return DetailedFracture(fr, vertices, out, region_normal, int(clamped.sum()), noise)
+    offset = bump[:, None] * region_normal[moving_region]
+    scale = np.ones(len(region_normal))
     for round_ in range(CLAMP_ROUNDS + 1):
         vertices = base.copy()
         vertices[moving] += offset * scale[region[moving_poly]][:, None]
@@ -165,6 +175,43 @@ def roughen(fr: Fracture, noise: Noise, seed: int = 0) -> DetailedFracture:
         scale[crossing] = 0.0 if round_ == CLAMP_ROUNDS - 1 else scale[crossing] * 0.5
     out = _assemble(faces, flat, flat_region, grid.triangles, sub_region, region_pair, len(fr))
     return DetailedFracture(fr, vertices, out, region_normal, int(clamped.sum()), noise)
+
+
+ZONE_MARGIN = 0.9  #: a point moves at most this fraction of the way to where another face is nearer
+
+
+def _zone_limited(bump: np.ndarray, points: np.ndarray, point_region: np.ndarray, region_pair: np.ndarray,
+                  region_normal: np.ndarray, faces: ShardFaces, v: np.ndarray) -> np.ndarray:
+    """(k,) the displacements ``bump`` (along each region's normal, + into the higher shard) of
+    ``points`` (k, 3) on convex cells, limited so each point stays nearer its own face than any
+    other face of the cell it moves into.
+
+    In a convex cell the points nearer face F than any other face form a zone over F; a point
+    x of F pushed in by s stays in it while s <= reach(x) = min over the other faces G of
+    dist_G(x) / (1 - n_G . n_F). reach is concave in x, so the zone is convex and a triangle
+    whose corners stay in it does too; zones of different faces do not overlap, so displaced
+    faces cannot cross each other. Faces on the solid's surface do not move at all."""
+    normals = unit_normals(v, faces.offsets, faces.vertex_ids)  # (f, 3) outward per incidence
+    offsets = np.einsum("ij,ij->i", normals, v[faces.vertex_ids[faces.offsets[:-1]]])
+    into = np.where(bump > 0, region_pair[point_region, 1], region_pair[point_region, 0])  # the cell it enters
+    n_face = region_normal[point_region] * np.where(bump > 0, -1.0, 1.0)[:, None]  # F's outward normal there
+    reach = np.full(len(points), np.inf)
+    count = np.diff(faces.shard_start)[into]
+    chunk = 2_000_000
+    start = 0
+    while start < len(points):  # in chunks of at most ``chunk`` (point, face) pairs
+        stop = start + max(1, int(np.searchsorted(np.cumsum(count[start:]), chunk)))
+        rows = np.arange(start, min(stop, len(points)))
+        k = count[rows]
+        point = np.repeat(rows, k)
+        face = np.repeat(faces.shard_start[into[rows]], k) + (np.arange(int(k.sum())) - np.repeat(offsets_of(k)[:-1], k))
+        cos = np.einsum("ij,ij->i", normals[face], n_face[point])
+        other = cos < 1.0 - 1e-9  # not F itself
+        gap = np.maximum(offsets[face] - np.einsum("ij,ij->i", normals[face], points[point]), 0.0)
+        ratio = np.where(other, gap / np.maximum(1.0 - cos, 1e-300), np.inf)
+        np.minimum.at(reach, point, ratio)
+        start = rows[-1] + 1
+    return np.sign(bump) * np.minimum(np.abs(bump), ZONE_MARGIN * reach)
 
 
 def _regions(shard, neighbor, normals):

@@ -86,7 +86,8 @@ def mesh_data(fr: Fracture, source, a: int = 0, b: int | None = None) -> MeshDat
             v64[faces.vertex_ids[surface_slot]], slot_normal[surface_slot], faces.surface_id[slot_face[surface_slot]])
     plane_normal = face_normal
     if faces.region is not None:  # refined cut faces: smooth across each planar face, creased between
-        slot_normal, plane_normal, rough = _region_normals(v64, faces, slot_face, slot_normal, face_normal)
+        slot_normal, plane_normal, rough = _region_normals(v64, faces, slot_face, slot_normal, face_normal,
+                                                           fr.region_normals)
         smooth_face = smooth_face | rough
     uniform = np.bincount(faces.shard, smooth_face, minlength=n) == 0
     normals = _normals(face_normal, slot_normal, faces, slot_face, uniform, n)
@@ -103,30 +104,32 @@ def mesh_data(fr: Fracture, source, a: int = 0, b: int | None = None) -> MeshDat
                     com=com, inertia_unit=inertia)
 
 
-def _region_normals(v64, faces, slot_face, slot_normal, face_normal):
+def _region_normals(v64, faces, slot_face, slot_normal, face_normal, region_normals):
     """(slot normals (m, 3), per-face plane normals (f, 3), (f,) bool refined cut faces) for faces
     that carry ``region``: at each corner of a refined cut face the area-weighted mean normal of
-    that shard's triangles of the same planar face around the vertex; the box projection of the
-    texture coordinates follows the planar face's normal (no seams across a rough face)."""
+    the triangles of the same planar face around the vertex, oriented for the corner's shard; the
+    box projection of the texture coordinates follows the planar face (no seams across it).
+    region_normals: (r, 3) each planar face's normal for its lower shard."""
     from .polygons import vector_areas
 
     rough = faces.region >= 0
-    area = vector_areas(v64, faces.offsets, faces.vertex_ids)  # (f, 3)
-    slots = np.flatnonzero(rough[slot_face])
-    key = np.column_stack([faces.shard[slot_face[slots]], faces.region[slot_face[slots]], faces.vertex_ids[slots]])
-    _, corner = np.unique(key, axis=0, return_inverse=True)
-    corner = corner.reshape(-1)
-    total = np.zeros((int(corner.max()) + 1 if len(corner) else 0, 3))
-    np.add.at(total, corner, area[slot_face[slots]])
-    slot_normal = slot_normal.copy()
-    slot_normal[slots] = total[corner] / np.maximum(np.linalg.norm(total[corner], axis=1, keepdims=True), 1e-300)
-    face_key = np.column_stack([faces.shard[rough], faces.region[rough]])
-    _, plane = np.unique(face_key, axis=0, return_inverse=True)
-    plane = plane.reshape(-1)
-    plane_total = np.zeros((int(plane.max()) + 1 if len(plane) else 0, 3))
-    np.add.at(plane_total, plane, area[rough])
     plane_normal = face_normal.copy()
-    plane_normal[rough] = plane_total[plane]
+    if not rough.any():
+        return slot_normal, plane_normal, rough
+    area = vector_areas(v64, faces.offsets, faces.vertex_ids)  # (f, 3)
+    region = np.maximum(faces.region, 0)
+    side = np.where(np.einsum("ij,ij->i", area, region_normals[region]) >= 0, 1.0, -1.0)  # +1: the lower shard
+    plane_normal[rough] = region_normals[region[rough]] * side[rough, None]
+    slots = np.flatnonzero(rough[slot_face])
+    face = slot_face[slots]
+    key = region[face] * (int(faces.vertex_ids.max()) + 1) + faces.vertex_ids[slots]  # (planar face, vertex)
+    _, corner = np.unique(key, return_inverse=True)
+    corner = corner.reshape(-1)
+    total = np.zeros((int(corner.max()) + 1, 3))
+    np.add.at(total, corner, area[face] * side[face, None])  # both shards' triangles, one orientation
+    mean = total[corner] / np.maximum(np.linalg.norm(total[corner], axis=1, keepdims=True), 1e-300)
+    slot_normal = slot_normal.copy()
+    slot_normal[slots] = mean * side[face, None]
     return slot_normal, plane_normal, rough
 
 

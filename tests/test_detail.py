@@ -180,3 +180,25 @@ def test_bad_noise_options_are_refused_before_any_work(tmp_path, options, messag
     with pytest.raises(uf.InputError, match=message):
         uf.build(str(src), 5, out=str(tmp_path / "x.usdc"), **options)
     assert not (tmp_path / "x.usdc").exists()
+
+
+def test_preview_draws_the_same_picture_of_surface_and_cut_faces(tmp_path):
+    import matplotlib.image
+
+    from usdfracture.preview import INTERIOR_RGB, preview
+
+    src = cube_stage(tmp_path / "cube.usda")
+    plain = uf.build(str(src), 8, seed=1, out=str(tmp_path / "plain.usdc"))["out"]
+    rough = uf.build(str(src), 8, seed=1, noise=0.2, out=str(tmp_path / "rough.usdc"))["out"]
+    first = preview([plain, rough], str(tmp_path / "a.png"))
+    second = preview([plain, rough], str(tmp_path / "b.png"))
+    assert open(first, "rb").read() == open(second, "rb").read()
+    pixels = matplotlib.image.imread(first)[:, :, :3]
+    hue = pixels / np.maximum(pixels.max(axis=2, keepdims=True), 1e-9)  # colour regardless of shading
+    interior = np.all(np.abs(hue - INTERIOR_RGB / INTERIOR_RGB.max()) < 0.05, axis=2)
+    grey = (np.ptp(pixels, axis=2) < 0.06) & (pixels.mean(axis=2) < 0.85)
+    assert interior.mean() > 0.005 and grey.mean() > 0.02  # cut faces and surface both show
+    with pytest.raises(uf.InputError, match="no fracture"):
+        preview([str(src)], str(tmp_path / "c.png"))
+    with pytest.raises(uf.InputError, match=r"\.png"):
+        preview([plain], str(tmp_path / "c.jpg"))

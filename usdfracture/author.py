@@ -113,7 +113,8 @@ def write_stage(source: Source, patterns: list, out: str, *, density_si: float |
     """Write the fractured stage to ``out`` (.usdc/.usda/.usd/.usdz) and return a summary dict.
 
     patterns: ``Pattern`` list (one, or several written as the variants of ``PATTERN_SET``).
-    record: build options to keep on the root (``usdfracture:options``, JSON), or None.
+    record: what the build records on the root (``usdfracture:options``, JSON: its options, the
+    source's sha256, the shard and bond counts), or None.
     workers: processes writing the layers of a fracture of more than ``SHARDS_PER_LAYER`` shards
     (default: one per core)."""
     from pxr import Sdf

@@ -66,8 +66,9 @@ def batch(inputs: list[str], outdir: str, n: int | None = 50, *, workers: int | 
     assets = find_assets(inputs, outdir, n, options)
     todo, rows = [], {}
     for asset in assets:
-        if not force and output_is_current(asset):
-            rows[asset.name] = dict(_row(asset, "skipped"), **_recorded_counts(asset.out))
+        recorded = None if force else current_record(asset)
+        if recorded is not None:
+            rows[asset.name] = _row(asset, "skipped", **recorded.get("result", {}))
         else:
             todo.append(asset)
     done = len(rows)
@@ -201,16 +202,17 @@ def _typed(where: str, name: str, value):
     return value
 
 
-def output_is_current(asset: Asset) -> bool:
-    """Whether ``asset.out`` exists and records this asset's options and source content."""
+def current_record(asset: Asset) -> dict | None:
+    """What ``asset.out`` records (``recorded_build``) when it records this asset's options and
+    source content (the output is current), else None."""
     from .build import file_digest
     from .options import build_options
 
     recorded = recorded_build(asset.out)
     if recorded is None:
-        return False
+        return None
     wanted = {**build_options(asset.n, **asset.options).record(), "source_sha256": file_digest(asset.src)}
-    return recorded == wanted
+    return recorded if {k: v for k, v in recorded.items() if k != "result"} == wanted else None
 
 
 def recorded_build(out: str) -> dict | None:
@@ -239,19 +241,6 @@ def recorded_build(out: str) -> dict | None:
         return json.loads(found[0])
     except (TypeError, ValueError):
         return None
-
-
-def _recorded_counts(out: str) -> dict:
-    """Shards and bonds of a current output, from its file (for a skipped asset's row)."""
-    from .info import fracture_roots, fracture_summary
-    from .source import open_usd
-
-    try:
-        stage = open_usd(out)
-        summary = fracture_summary(stage, fracture_roots(stage)[0])
-        return dict(shards=summary["shards"], bonds=summary["bonds"])
-    except Exception:  # the row is still right without the counts
-        return {}
 
 
 def _row(asset: Asset, status: str, **values) -> dict:

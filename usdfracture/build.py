@@ -54,7 +54,8 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
             fr = roughen(fr, opts.detail(), seed)
         name = variant_name(seed) if opts.variants > 1 else None
         patterns.append(Pattern(fr, bonds, opts.strengths() if opts.glue else None, name))
-    record = {**opts.record(), "source_sha256": file_digest(src)}
+    record = {**opts.record(), "source_sha256": file_digest(src),  # what batch tells a current output by
+              "result": dict(shards=len(patterns[0].fracture), bonds=_bond_count(patterns[0]))}
     summary = write_stage(source, patterns, out, density_si=opts.density, flatten=opts.flatten,
                           interior_material=opts.interior_material, progress=progress, record=record)
     summary["source_volume"] = float(source.solid.volume)

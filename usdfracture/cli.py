@@ -148,6 +148,12 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--hz", type=float, default=240.0)
     v.add_argument("--glue-model", choices=GLUE_MODELS, default="cluster", help=GLUE_HELP)
 
+    w = sub.add_parser("preview", help="an exploded view of fractured stages (side by side) as a PNG")
+    w.add_argument("stages", nargs="+", metavar="STAGE")
+    w.add_argument("-o", "--out", required=True, help="the picture (.png)")
+    w.add_argument("--explode", type=float, default=0.35,
+                   help="how far shards move out, times their distance from the centre (default 0.35)")
+
     i = sub.add_parser("info", help="summarise a fractured stage")
     i.add_argument("stage")
     i.add_argument("--json", action="store_true", help="machine-readable output")
@@ -250,6 +256,13 @@ def _cmd_verify(args) -> int:
     return 0 if report["ok"] else 1
 
 
+def _cmd_preview(args) -> int:
+    from .preview import preview
+
+    print(f"wrote {preview(args.stages, args.out, explode=args.explode)}")
+    return 0
+
+
 def _cmd_info(args) -> int:
     from .info import stage_info
 
@@ -264,7 +277,7 @@ def _cmd_info(args) -> int:
 
 #: optional packages and what to install for them (the one line a missing one gets)
 OPTIONAL = {"pybullet": "pip install 'usdfracture[bullet]' (PyBullet has wheels for CPython 3.8-3.11)",
-            "matplotlib": "pip install 'usdfracture[bench]'", "pyvoro": "pip install 'usdfracture[bench]'",
+            "matplotlib": "pip install 'usdfracture[preview]' (pictures) or 'usdfracture[bench]'", "pyvoro": "pip install 'usdfracture[bench]'",
             "dask": "pip install 'usdfracture[dask]'", "distributed": "pip install 'usdfracture[dask]'"}
 
 
@@ -301,7 +314,8 @@ def main(argv=None) -> int:
     usd_messages = UsdUtils.CoalescingDiagnosticDelegate()  # OpenUSD's own warnings: kept off stderr
     try:
         args = _parser().parse_args(argv)
-        handler = {"build": _cmd_build, "batch": _cmd_batch, "info": _cmd_info, "simulate": _cmd_simulate,
+        handler = {"build": _cmd_build, "batch": _cmd_batch, "info": _cmd_info, "preview": _cmd_preview,
+                   "simulate": _cmd_simulate,
                    "verify": _cmd_verify}.get(args.command) or args.handler
         return handler(args)
     except UsdFractureError as e:

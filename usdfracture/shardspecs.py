@@ -119,11 +119,11 @@ def author_block(holder_spec, block: ShardBlock, progress=None, total: int | Non
                 "faceVarying", sv.indices[s0:s1])
         n_cut = int(cut_count[i])
         # a shard of one kind of face binds on the mesh; a mixed one binds the surface material on
-        # the mesh and the interior one on a GeomSubset of its cut faces
+        # the mesh and each material on a GeomSubset of its faces
         whole = "interior" if n_cut == f1 - f0 else "surface"
         RelationshipSpec(spec, "material:binding", False).targetPathList.explicitItems = targets[whole]
         if 0 < n_cut < f1 - f0:
-            _author_interior_subset(spec, np.flatnonzero(data.is_cut[f0:f1]).astype(np.int32), targets["interior"])
+            _author_subsets(spec, data.is_cut[f0:f1], targets)
 
     def collision(spec, i):  # the collider of shard i: its approximation, hulls and physics material
         if block.convex[i]:
@@ -168,19 +168,22 @@ def author_block(holder_spec, block: ShardBlock, progress=None, total: int | Non
             progress(block.first + i + 1, total)
 
 
-def _author_interior_subset(spec, faces: np.ndarray, targets) -> None:
-    """The cut faces as GeomSubset "interior" of the materialBind family (non-overlapping: the other
-    faces take the mesh's own binding)."""
+def _author_subsets(spec, is_cut: np.ndarray, targets) -> None:
+    """GeomSubsets "surface" and "interior" of a shard with both kinds of face: a partition of the
+    materialBind family, each bound to its material. The mesh's own binding (the surface) is the
+    fallback; Blender reads only the subsets' bindings and would put unlisted faces on the first."""
     from pxr import Sdf, Vt
 
     T = Sdf.ValueTypeNames
     a = Sdf.AttributeSpec(spec, "subsetFamily:materialBind:familyType", T.Token, Sdf.VariabilityUniform)
-    a.default = "nonOverlapping"
-    sub = Sdf.PrimSpec(spec, "interior", Sdf.SpecifierDef, "GeomSubset")
-    sub.SetInfo("apiSchemas", Sdf.TokenListOp.Create(prependedItems=["MaterialBindingAPI"]))
-    Sdf.AttributeSpec(sub, "familyName", T.Token, Sdf.VariabilityUniform).default = "materialBind"
-    Sdf.AttributeSpec(sub, "indices", T.IntArray).default = Vt.IntArray.FromNumpy(faces)
-    Sdf.RelationshipSpec(sub, "material:binding", False).targetPathList.explicitItems = targets
+    a.default = "partition"
+    for name, faces in (("surface", np.flatnonzero(~is_cut)), ("interior", np.flatnonzero(is_cut))):
+        sub = Sdf.PrimSpec(spec, name, Sdf.SpecifierDef, "GeomSubset")
+        sub.SetInfo("apiSchemas", Sdf.TokenListOp.Create(prependedItems=["MaterialBindingAPI"]))
+        Sdf.AttributeSpec(sub, "elementType", T.Token, Sdf.VariabilityUniform).default = "face"
+        Sdf.AttributeSpec(sub, "familyName", T.Token, Sdf.VariabilityUniform).default = "materialBind"
+        Sdf.AttributeSpec(sub, "indices", T.IntArray).default = Vt.IntArray.FromNumpy(faces.astype(np.int32))
+        Sdf.RelationshipSpec(sub, "material:binding", False).targetPathList.explicitItems = targets[name]
 
 
 def holder_spec_in(layer, holder: Holder):

@@ -17,17 +17,47 @@ QUICK_CASES = [(1000, True, 1.2, None), (10000, True, 6.0, None)]
 QUIET_VOROPP_10K_S = "0.13-0.15"  #: voro++'s time for 10 000 cells on this machine when quiet (DESIGN.md)
 
 
-def run_command(args: list) -> tuple[float, float]:
-    """(wall seconds, peak resident MB) of one command: the largest peak of its process and the
-    worker processes it waited for (``wait4``), each counted alone."""
+def run_command(args: list, poll: float = 0.02) -> tuple[float, float]:
+    """(wall seconds, peak resident MB) of one command: the largest ``VmHWM`` of its process and
+    of the worker processes it starts, each counted alone, read every ``poll`` seconds until it
+    ends (``ru_maxrss`` would carry this process's own peak over the fork)."""
     t0 = time.perf_counter()
     proc = subprocess.Popen(args, stdout=subprocess.DEVNULL)
-    _, status, usage = os.wait4(proc.pid, 0)
+    peak = 0.0
+    while proc.poll() is None:
+        peak = max(peak, *(_high_water_mb(pid) for pid in _process_tree(proc.pid)))
+        time.sleep(poll)
     wall = time.perf_counter() - t0
-    proc.returncode = os.waitstatus_to_exitcode(status)
     if proc.returncode:
         raise subprocess.CalledProcessError(proc.returncode, args)
-    return wall, usage.ru_maxrss / 1024.0
+    return wall, peak
+
+
+def _process_tree(pid: int) -> list[int]:
+    """``pid`` and its descendants (from /proc)."""
+    found, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        found.append(p)
+        try:
+            for task in os.listdir(f"/proc/{p}/task"):
+                with open(f"/proc/{p}/task/{task}/children") as f:
+                    todo += [int(c) for c in f.read().split()]
+        except OSError:
+            continue
+    return found
+
+
+def _high_water_mb(pid: int) -> float:
+    """A process's peak resident memory so far (MB), 0 when it is gone."""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            for line in f:
+                if line.startswith("VmHWM"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return 0.0
 
 
 def run_authoring_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo=print) -> list[dict]:

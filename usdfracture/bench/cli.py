@@ -11,7 +11,7 @@ def add_bench_command(sub) -> None:
     b.set_defaults(handler=_run)
 
 
-SECTIONS = ("fracture", "accuracy", "authoring", "loader", "stability", "meshes", "glue", "mechanics", "batch")
+SECTIONS = ("fracture", "accuracy", "authoring", "loader", "stability", "meshes", "glue", "mechanics", "batch", "detail")
 
 
 def _run(args) -> int:
@@ -43,6 +43,8 @@ def _run(args) -> int:
             from .mechanics import run_mechanics_bench as run
         elif section == "batch":
             from .batch import run_batch_bench as run
+        elif section == "detail":
+            from .detail import run_detail_bench as run
         else:
             from .stability import run_stability_bench as run
         run(args.out, quick=args.quick, repeat=args.repeat, echo=print)

@@ -39,17 +39,25 @@ def time_ours(sites: np.ndarray) -> tuple[float, float]:
 
 
 def time_pyvoro(sites: np.ndarray):
-    """(seconds, relative volume error) through pyvoro, or None when it is not installed."""
-    try:
-        import pyvoro
-    except ImportError:
+    """(seconds, relative volume error) through pyvoro, or None when it is not installed. Run in a
+    process of its own: its cells are Python dicts, and at 100 000 cells the memory they took
+    (about 20 GB here) is not given back, which would starve every later benchmark of the run."""
+    import importlib.util
+    import subprocess
+    import sys
+    import tempfile
+
+    if importlib.util.find_spec("pyvoro") is None:
         return None
-    pts = sites.tolist()
-    spacing = 2.0 * len(sites) ** (-1.0 / 3.0)
-    t0 = time.perf_counter()
-    cells = pyvoro.compute_voronoi(pts, [[0.0, 1.0]] * 3, spacing)
-    dt = time.perf_counter() - t0
-    return dt, abs(sum(c["volume"] for c in cells) - 1.0)
+    code = ("import sys, time, numpy as np, pyvoro; pts = np.load(sys.argv[1]).tolist();"
+            "spacing = 2.0 * len(pts) ** (-1.0 / 3.0); t0 = time.perf_counter();"
+            "cells = pyvoro.compute_voronoi(pts, [[0.0, 1.0]] * 3, spacing); dt = time.perf_counter() - t0;"
+            "print(dt, abs(sum(c['volume'] for c in cells) - 1.0))")
+    with tempfile.NamedTemporaryFile(suffix=".npy") as f:
+        np.save(f.name, sites)
+        out = subprocess.run([sys.executable, "-c", code, f.name], capture_output=True, text=True, check=True)
+    seconds, error = out.stdout.split()
+    return float(seconds), float(error)
 
 
 def peak_memory_mb(n: int) -> float:

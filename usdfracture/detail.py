@@ -154,27 +154,36 @@ def roughen(fr: Fracture, noise: Noise, seed: int = 0) -> DetailedFracture:
     sub_region = region[grid.triangle_poly]
     flat = np.r_[np.flatnonzero(~faces.is_cut), side_a[~refined]]  # polygons kept: the surface, small cuts
     flat_region = np.r_[np.full(int((~faces.is_cut).sum()), -1), region[~refined]]
-    clamped = np.zeros(len(region_normal), bool)
     if isinstance(fr, ConvexFracture):  # convex cells: a bound that needs no test
-        limited = _zone_limited(bump, base[moving], moving_region, region_pair, region_normal, faces, v)
-        clamped[np.unique(moving_region[np.abs(limited) < np.abs(bump)])] = True
-        vertices = base.copy()
-        vertices[moving] += limited[:, None] * region_normal[moving_region]
-        out = _assemble(faces, flat, flat_region, grid.triangles, sub_region, region_pair, len(fr))
-        return DetailedFracture(fr, vertices, out, region_normal, int(clamped.sum()), noise)
-    offset = bump[:, None] * region_normal[moving_region]
-    scale = np.ones(len(region_normal))
-    for round_ in range(CLAMP_ROUNDS + 1):
-        vertices = base.copy()
-        vertices[moving] += offset * scale[region[moving_poly]][:, None]
-        crossing = _crossing_regions(vertices, base, grid.triangles, sub_region, region_pair, region_normal, faces,
+        height = _zone_limited(bump, base[moving], moving_region, region_pair, region_normal, faces, v)
+        clamped = np.unique(moving_region[np.abs(height) < np.abs(bump)])
+    else:
+        def crossing(height):  # the regions of triangles that cross another of one of their shards
+            vertices = base.copy()
+            vertices[moving] += height[:, None] * region_normal[moving_region]
+            return _crossing_regions(vertices, base, grid.triangles, sub_region, region_pair, region_normal, faces,
                                      flat, size)
-        if not len(crossing):
-            break
-        clamped[crossing] = True
-        scale[crossing] = 0.0 if round_ == CLAMP_ROUNDS - 1 else scale[crossing] * 0.5
+
+        height, clamped = _halved_until_clear(bump, moving_region, len(region_normal), crossing)
+    vertices = base.copy()
+    vertices[moving] += height[:, None] * region_normal[moving_region]
     out = _assemble(faces, flat, flat_region, grid.triangles, sub_region, region_pair, len(fr))
-    return DetailedFracture(fr, vertices, out, region_normal, int(clamped.sum()), noise)
+    return DetailedFracture(fr, vertices, out, region_normal, len(clamped), noise)
+
+
+def _halved_until_clear(bump: np.ndarray, point_region: np.ndarray, n_regions: int, crossing):
+    """(heights (k,), the regions lowered): ``bump`` with the regions ``crossing(heights)`` names
+    halved, ``CLAMP_ROUNDS`` times at most, then left flat (a flat face is the planar fracture's)."""
+    scale = np.ones(n_regions)
+    lowered = np.zeros(n_regions, bool)
+    for round_ in range(CLAMP_ROUNDS + 1):
+        height = bump * scale[point_region]
+        hit = crossing(height)
+        if not len(hit):
+            break
+        lowered[hit] = True
+        scale[hit] = 0.0 if round_ == CLAMP_ROUNDS - 1 else scale[hit] * 0.5
+    return height, np.flatnonzero(lowered)
 
 
 ZONE_MARGIN = 0.9  #: a point moves at most this fraction of the way to where another face is nearer

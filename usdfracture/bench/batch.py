@@ -55,6 +55,8 @@ def run_batch_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo=
         os.makedirs(src)
         library(src, count)
 
+        built_rows = []
+
         def timed(label, workers, run):
             times, built = [], None
             for r in range(repeat):
@@ -68,6 +70,7 @@ def run_batch_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo=
                        assets_per_minute=60.0 * count / seconds, build_seconds_per_asset=inside,
                        mb_per_asset=_folder_bytes(out) / count / 1e6, failed=built["failed"])
             rows.append(row)
+            built_rows[:] = built["results"]
             echo(f"  {label:<12} {workers} worker(s): {seconds:6.2f} s  {row['assets_per_minute']:6.1f} assets/min  "
                  f"(build {inside:.3f} s/asset, {row['mb_per_asset']:.2f} MB/asset)")
             return out
@@ -107,6 +110,16 @@ def run_batch_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo=
     if dask:
         ratio = dask[0]["seconds_vs_local_2"]
         echo(f"  dask against the local pool (2 workers each): {ratio:.2f}x (target at most {DASK_OVERHEAD_TARGET}x)")
+    import pickle
+
+    sample = built_rows[0]
+    task = dict(name=sample["asset"], src=os.path.join("lib", sample["asset"]), out=sample["out"], n=SHARDS,
+                options={}, verify=False)
+    moved = len(pickle.dumps(task)) + len(pickle.dumps(sample))
+    for r in rows:
+        r["scheduler_bytes_per_asset"] = moved
+    echo(f"  moved through a scheduler per asset: {moved} bytes (the task's paths and options, its result row); "
+         "the output is written by the worker itself")
     per_worker = local2["assets_per_minute"] / 2
     echo(f"  sizing: 10 000 assets of {SHARDS} shards at {per_worker:.0f} assets/min per worker: "
          f"{10000 / per_worker / 60:.1f} worker-hours ({10000 / per_worker / 60 / 32:.2f} h on 32 workers), "

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from sources import cube_stage, l_block_mesh, mesh_stage
+from sources import cube_stage, l_block_mesh, mesh_stage, torus_mesh
 from usdcheck import assert_stage_ok, corner_values
 
 import usdfracture as uf
@@ -90,9 +90,15 @@ def test_no_shard_crosses_itself_and_the_faces_are_rough(detailed):
     assert 0.3 * amplitude < distance.max() <= amplitude * (1 + 1e-9)
 
 
-def test_thin_shards_get_less_noise_instead_of_crossing():
-    planar = uf.fracture(uf.Box(), 40, seed=5)
-    fr = roughen(planar, Noise(0.6, frequency=2.0), seed=5)
+@pytest.mark.parametrize("solid", ["box", "torus"])
+def test_thin_shards_get_less_noise_instead_of_crossing(solid):
+    """A large amplitude: convex cells are bounded by construction, pieces of cells in a mesh by the
+    same bound among their cut faces and a test against the source's surface."""
+    if solid == "box":
+        planar, noise = uf.fracture(uf.Box(), 40, seed=5), Noise(0.6, frequency=2.0)
+    else:
+        planar, noise = uf.fracture(torus_mesh(around=32, across=16), 12, seed=5), Noise(1.0, 2.0, resolution=0.3)
+    fr = roughen(planar, noise, seed=5)
     assert fr.clamped > 0
     size = typical_size(planar)
     for i in range(len(fr)):

@@ -10,8 +10,9 @@ The polygons' edges -- where three cells meet, where a cut meets the source's su
 move: the outside of the asset is unchanged. Each displaced face is a height field over its
 plane, so it cannot fold. On convex cells each point moves at most 90 % of the way to where
 another face of the cell it enters is nearer (``_zone_limited``): faces cannot cross, with no test.
-On other fractures (mesh sources, merged shards) a face that would cross another face of one of
-its shards (an exact triangle-triangle test) gets its amplitude halved until nothing crosses.
+The pieces of cells a mesh source leaves get the same bound among their cut faces, and a face that
+would cross the source's surface (an exact triangle-triangle test) gets its amplitude halved until
+nothing crosses; merged shards (unions of cells) get that test against every face.
 
 The physics of a detailed asset stays the planar fracture's (``DetailedFracture.planar``): its
 cells tile exactly and start touching, so they are the colliders; mass properties come from the
@@ -26,6 +27,7 @@ import numpy as np
 
 from .errors import InputError
 from .polygons import next_in_polygon, offsets_of, polygon_of_slot, unit_normals
+from .clip import ClippedFracture
 from .shards import ConvexFracture, Fracture, ShardFaces
 
 MAX_SEGMENTS = 16  #: most pieces a fan triangle's edge is cut into (m); m^2 triangles each
@@ -154,17 +156,25 @@ def roughen(fr: Fracture, noise: Noise, seed: int = 0) -> DetailedFracture:
     sub_region = region[grid.triangle_poly]
     flat = np.r_[np.flatnonzero(~faces.is_cut), side_a[~refined]]  # polygons kept: the surface, small cuts
     flat_region = np.r_[np.full(int((~faces.is_cut).sum()), -1), region[~refined]]
-    if isinstance(fr, ConvexFracture):  # convex cells: a bound that needs no test
-        height = _zone_limited(bump, base[moving], moving_region, region_pair, region_normal, faces, v)
+    # convex cells: a bound that needs no test; pieces of convex cells (a mesh source): the same bound
+    # keeps their cut faces apart, and only the source's surface is left to test against
+    cells = isinstance(fr, ConvexFracture)
+    pieces = isinstance(fr, ClippedFracture)
+    if cells or pieces:
+        height = _zone_limited(bump, base[moving], moving_region, region_pair, region_normal, faces, v,
+                               planes=np.ones(len(faces), bool) if cells else faces.is_cut)
         clamped = np.unique(moving_region[np.abs(height) < np.abs(bump)])
     else:
+        height, clamped = bump, np.zeros(0, np.int64)
+    if not cells:
         def crossing(height):  # the regions of triangles that cross another of one of their shards
             vertices = base.copy()
             vertices[moving] += height[:, None] * region_normal[moving_region]
             return _crossing_regions(vertices, base, grid.triangles, sub_region, region_pair, region_normal, faces,
-                                     flat, size)
+                                     flat, size, cut_against_cut=not pieces)
 
-        height, clamped = _halved_until_clear(bump, moving_region, len(region_normal), crossing)
+        height, lowered = _halved_until_clear(height, moving_region, len(region_normal), crossing)
+        clamped = np.union1d(clamped, lowered)
     vertices = base.copy()
     vertices[moving] += height[:, None] * region_normal[moving_region]
     out = _assemble(faces, flat, flat_region, grid.triangles, sub_region, region_pair, len(fr))
@@ -190,7 +200,7 @@ ZONE_MARGIN = 0.9  #: a point moves at most this fraction of the way to where an
 
 
 def _zone_limited(bump: np.ndarray, points: np.ndarray, point_region: np.ndarray, region_pair: np.ndarray,
-                  region_normal: np.ndarray, faces: ShardFaces, v: np.ndarray) -> np.ndarray:
+                  region_normal: np.ndarray, faces: ShardFaces, v: np.ndarray, planes: np.ndarray) -> np.ndarray:
     """(k,) the displacements ``bump`` (along each region's normal, + into the higher shard) of
     ``points`` (k, 3) on convex cells, limited so each point stays nearer its own face than any
     other face of the cell it moves into.
@@ -199,7 +209,9 @@ def _zone_limited(bump: np.ndarray, points: np.ndarray, point_region: np.ndarray
     x of F pushed in by s stays in it while s <= reach(x) = min over the other faces G of
     dist_G(x) / (1 - n_G . n_F). reach is concave in x, so the zone is convex and a triangle
     whose corners stay in it does too; zones of different faces do not overlap, so displaced
-    faces cannot cross each other. Faces on the solid's surface do not move at all."""
+    faces cannot cross each other. Faces on the solid's surface do not move at all. planes: (f,)
+    bool, the incidences whose planes bound the cells (all of a convex cell's; the cut faces of a
+    piece of one, which bound a convex region holding it: its other faces are the source's)."""
     normals = unit_normals(v, faces.offsets, faces.vertex_ids)  # (f, 3) outward per incidence
     offsets = np.einsum("ij,ij->i", normals, v[faces.vertex_ids[faces.offsets[:-1]]])
     into = np.where(bump > 0, region_pair[point_region, 1], region_pair[point_region, 0])  # the cell it enters
@@ -215,7 +227,7 @@ def _zone_limited(bump: np.ndarray, points: np.ndarray, point_region: np.ndarray
         point = np.repeat(rows, k)
         face = np.repeat(faces.shard_start[into[rows]], k) + (np.arange(int(k.sum())) - np.repeat(offsets_of(k)[:-1], k))
         cos = np.einsum("ij,ij->i", normals[face], n_face[point])
-        other = cos < 1.0 - 1e-9  # not F itself
+        other = (cos < 1.0 - 1e-9) & planes[face]  # not F itself
         gap = np.maximum(offsets[face] - np.einsum("ij,ij->i", normals[face], points[point]), 0.0)
         ratio = np.where(other, gap / np.maximum(1.0 - cos, 1e-300), np.inf)
         np.minimum.at(reach, point, ratio)
@@ -368,10 +380,11 @@ def _taper(points: np.ndarray, point_poly: np.ndarray, corners: _Corners, v: np.
 
 
 def _crossing_regions(vertices, base, sub_tris, sub_region, region_pair, region_normal, faces: ShardFaces,
-                      flat: np.ndarray, size: float) -> np.ndarray:
+                      flat: np.ndarray, size: float, cut_against_cut: bool = True) -> np.ndarray:
     """Regions with a triangle that crosses another triangle of the same shard: each cut triangle
-    once, against each other and the fanned polygons kept flat (``flat`` incidences). A face
-    pushed into another shard crosses that shard's boundary, a face of one of its own shards."""
+    once, against each other (unless ``cut_against_cut`` is False: a bound already keeps them apart)
+    and the fanned polygons kept flat (``flat`` incidences). A face pushed into another shard
+    crosses that shard's boundary, a face of one of its own shards."""
     from .intersect import crossing_triangles, grid_pairs
     from .polygons import fan_triangles
 
@@ -393,7 +406,7 @@ def _crossing_regions(vertices, base, sub_tris, sub_region, region_pair, region_
         # a displaced region is a height field over its plane (its triangles cannot cross each
         # other) and the flat polygons are the planar fracture's: only pairs across groups can
         # cross; and only where each triangle reaches into the other's slab
-        pairs = grid_pairs(corners, tri_region, owners)
+        pairs = grid_pairs(corners, tri_region if cut_against_cut else np.minimum(tri_region, 0), owners)
         keep = np.ones(len(pairs), bool)
         for p, q in ((0, 1), (1, 0)):
             a, b = pairs[:, p], pairs[:, q]

@@ -101,8 +101,7 @@ class DetailedFracture(Fracture):
     def __init__(self, planar: Fracture, vertices: np.ndarray, faces: ShardFaces, region_normals: np.ndarray,
                  clamped: int, noise: Noise) -> None:
         self.planar = planar
-        self.solid, self.sites, self.density = planar.solid, planar.sites, planar.density
-        self.seed, self.method = planar.seed, planar.method
+        self._sites_of(planar)
         self.site_of_shard = planar.site_of_shard
         self.vertices = vertices
         self.faces = faces
@@ -257,10 +256,8 @@ class _Corners:
 
 
 def _polygon_corners(faces: ShardFaces, incidences: np.ndarray, v: np.ndarray) -> _Corners:
-    sizes = faces.sizes[incidences]
-    offsets = offsets_of(sizes)
-    slots = np.repeat(faces.offsets[incidences] - offsets[:-1], sizes) + np.arange(int(sizes.sum()))
-    ids = faces.vertex_ids[slots]
+    offsets, ids = faces.polygons(incidences)
+    sizes = np.diff(offsets)
     poly = polygon_of_slot(offsets)
     centroid = np.zeros((len(incidences), 3))
     np.add.at(centroid, poly, v[ids])
@@ -388,10 +385,7 @@ def _crossing_regions(vertices, base, sub_tris, sub_region, region_pair, region_
     from .intersect import crossing_triangles, grid_pairs
     from .polygons import fan_triangles
 
-    sizes = faces.sizes[flat]
-    offsets = offsets_of(sizes)
-    slots = np.repeat(faces.offsets[flat] - offsets[:-1], sizes) + np.arange(int(sizes.sum()))
-    flat_tris, flat_poly = fan_triangles(offsets, faces.vertex_ids[slots])
+    flat_tris, flat_poly = fan_triangles(*faces.polygons(flat))
     tris = np.vstack([sub_tris, flat_tris])
     tri_region = np.r_[sub_region, np.full(len(flat_tris), -1)]
     owners = np.vstack([region_pair[sub_region], np.column_stack([faces.shard[flat], faces.neighbor[flat]])[flat_poly]])
@@ -424,10 +418,9 @@ def _assemble(faces: ShardFaces, flat: np.ndarray, flat_region: np.ndarray, sub_
     """The detailed ``ShardFaces``, sorted by shard: the polygons kept (the surface once, the small
     cut ones for both shards) and the cut triangles, the lower shard of a pair wound as refined,
     the higher one reversed (the first corner kept)."""
-    f_sizes = faces.sizes[flat]
-    f_offsets = offsets_of(f_sizes)
+    f_offsets, f_ids = faces.polygons(flat)
+    f_sizes = np.diff(f_offsets)
     slot_poly = polygon_of_slot(f_offsets)
-    f_ids = faces.vertex_ids[np.repeat(faces.offsets[flat] - f_offsets[:-1], f_sizes) + np.arange(int(f_sizes.sum()))]
     local = np.arange(len(f_ids)) - f_offsets[slot_poly]
     reversed_ids = f_ids[f_offsets[slot_poly] + (f_sizes[slot_poly] - local) % f_sizes[slot_poly]]
     cut = flat_region >= 0

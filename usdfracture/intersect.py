@@ -31,14 +31,25 @@ def _candidate_pairs(tri: np.ndarray) -> np.ndarray:
         found = cKDTree(centre[small]).query_pairs(2.0 * float(radius[small].max()), output_type="ndarray")
         pairs.append(small[found])
     lo, hi = tri.min(axis=1), tri.max(axis=1)
-    for i in np.flatnonzero(large).tolist():
-        touch = np.flatnonzero(np.all((lo <= hi[i]) & (hi >= lo[i]), axis=1))
-        touch = touch[~large[touch] | (touch > i)]  # a pair of two large ones once
-        pairs.append(np.stack([np.full(len(touch), i), touch], axis=1))
+    pairs += _large_pairs(lo, hi, large)
     pairs = np.concatenate(pairs)
     pairs = pairs[pairs[:, 0] != pairs[:, 1]]
     a, b = pairs[:, 0], pairs[:, 1]
     return pairs[np.all((lo[a] <= hi[b]) & (lo[b] <= hi[a]), axis=1)]
+
+
+def _large_pairs(lo: np.ndarray, hi: np.ndarray, large: np.ndarray, owners: np.ndarray | None = None) -> list:
+    """[(p, 2) pairs] of each ``large`` triangle with every triangle whose box (``lo``, ``hi`` (t, 3))
+    overlaps its own (a pair of two large ones once; with ``owners`` (t, k), of one solid only)."""
+    pairs = []
+    for big in np.flatnonzero(large).tolist():
+        touch = np.flatnonzero(np.all((lo <= hi[big]) & (hi >= lo[big]), axis=1))
+        touch = touch[~large[touch] | (touch > big)]
+        if owners is not None:
+            same = (owners[touch][:, :, None] == owners[big][None, None, :]) & (owners[big] >= 0)[None, None, :]
+            touch = touch[same.any(axis=(1, 2))]
+        pairs.append(np.stack([np.full(len(touch), big), touch], axis=1))
+    return pairs
 
 
 def grid_pairs(tri: np.ndarray, group: np.ndarray | None = None, owners: np.ndarray | None = None) -> np.ndarray:
@@ -88,13 +99,7 @@ def grid_pairs(tri: np.ndarray, group: np.ndarray | None = None, owners: np.ndar
     shared = (owners[i][:, :, None] == owners[j][:, None, :]) & (owners[i] >= 0)[:, :, None]
     lowest_shared = np.where(shared.any(axis=2), owners[i], np.iinfo(np.int64).max).min(axis=1)
     keep &= solid == lowest_shared
-    pairs = [np.column_stack([i[keep], j[keep]])]
-    for big in np.flatnonzero(large).tolist():
-        touch = np.flatnonzero(np.all((lo <= hi[big]) & (hi >= lo[big]), axis=1))
-        touch = touch[~large[touch] | (touch > big)]
-        same = (owners[touch][:, :, None] == owners[big][None, None, :]) & (owners[big] >= 0)[None, None, :]
-        touch = touch[same.any(axis=(1, 2))]
-        pairs.append(np.stack([np.full(len(touch), big), touch], axis=1))
+    pairs = [np.column_stack([i[keep], j[keep]]), *_large_pairs(lo, hi, large, owners)]
     pairs = np.concatenate(pairs)
     keep = pairs[:, 0] != pairs[:, 1]
     if group is not None:

@@ -71,8 +71,7 @@ class MergedFracture(Fracture):
     def __init__(self, base: Fracture, group: np.ndarray):
         self.base = base
         self.group = group
-        self.solid, self.sites, self.density = base.solid, base.sites, base.density
-        self.seed, self.method = base.seed, base.method
+        self._sites_of(base)
         self.vertices = base.vertices
         n_groups = int(group.max()) + 1
         first = np.full(n_groups, len(group))

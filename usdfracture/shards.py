@@ -93,13 +93,19 @@ class ShardFaces:
                           complex_face=None if self.complex_face is None else self.complex_face[keep],
                           region=None if self.region is None else self.region[keep])
 
+    def polygons(self, incidences: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(offsets (k + 1,), vertex ids) of the incidences ``incidences`` (k,) alone, in that order."""
+        sizes = self.sizes[incidences]
+        offsets = offsets_of(sizes)
+        slots = np.repeat(self.offsets[incidences] - offsets[:-1], sizes) + np.arange(int(offsets[-1]))
+        return offsets, self.vertex_ids[slots]
+
     def select(self, keep: np.ndarray, shard: np.ndarray, neighbor: np.ndarray, n_shards: int) -> "ShardFaces":
         """The incidences ``keep`` (k,) (in that order, sorted by the new ``shard`` (k,)), renumbered
         to ``shard`` / ``neighbor`` (k,) for a fracture of ``n_shards``."""
-        sizes = self.sizes[keep]
-        slots = np.repeat(self.offsets[keep] - offsets_of(sizes)[:-1], sizes) + np.arange(int(sizes.sum()))
-        return ShardFaces(shard=shard, neighbor=neighbor, surface_id=self.surface_id[keep], offsets=offsets_of(sizes),
-                          vertex_ids=self.vertex_ids[slots],
+        offsets, vertex_ids = self.polygons(keep)
+        return ShardFaces(shard=shard, neighbor=neighbor, surface_id=self.surface_id[keep], offsets=offsets,
+                          vertex_ids=vertex_ids,
                           shard_start=np.searchsorted(shard, np.arange(n_shards + 1)),
                           complex_face=None if self.complex_face is None else self.complex_face[keep],
                           region=None if self.region is None else self.region[keep])
@@ -159,6 +165,12 @@ class Fracture:
 
     def __len__(self) -> int:
         return len(self.site_of_shard)
+
+    def _sites_of(self, base: "Fracture") -> None:
+        """Take the solid, sites, density and how the sites were drawn from ``base`` (a fracture
+        made from another one: merged, detailed)."""
+        self.solid, self.sites, self.density = base.solid, base.sites, base.density
+        self.seed, self.method = base.seed, base.method
 
     @property
     def shards(self) -> "ShardList":

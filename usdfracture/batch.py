@@ -205,13 +205,13 @@ def _typed(where: str, name: str, value):
 def current_record(asset: Asset) -> dict | None:
     """What ``asset.out`` records (``recorded_build``) when it records this asset's options and
     source content (the output is current), else None."""
-    from .build import file_digest
+    from .build import recorded_inputs
     from .options import build_options
 
     recorded = recorded_build(asset.out)
     if recorded is None:
         return None
-    wanted = {**build_options(asset.n, **asset.options).record(), "source_sha256": file_digest(asset.src)}
+    wanted = recorded_inputs(build_options(asset.n, **asset.options), asset.src)
     return recorded if {k: v for k, v in recorded.items() if k != "result"} == wanted else None
 
 

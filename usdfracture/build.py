@@ -5,11 +5,12 @@ from typing import Any, Callable
 
 from .author import Pattern, check_output_path, default_output_path, write_stage
 from .bonds import find_bonds
+from .delaunay import engine_name
 from .detail import roughen
 from .errors import InputError
 from .fracture import fracture
 from .merge import merge_small
-from .options import build_options
+from .options import BuildOptions, build_options
 from .source import load_source
 
 
@@ -39,6 +40,7 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     opts = build_options(n, **options)
     out = out or default_output_path(src)
     check_output_path(src, out)
+    inputs = recorded_inputs(opts, src)
     source = load_source(src, opts.prim, resolution=opts.resolution, repair=opts.repair, time=opts.time)
     # sites and the impact point are given in the parent's frame; the solid is in the root frame
     impact = None if opts.impact is None else source.frame.from_parent(opts.impact)[0]
@@ -54,8 +56,7 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
             fr = roughen(fr, opts.detail(), seed)
         name = variant_name(seed) if opts.variants > 1 else None
         patterns.append(Pattern(fr, bonds, opts.strengths() if opts.glue else None, name))
-    record = {**opts.record(), "source_sha256": file_digest(src),  # what batch tells a current output by
-              "result": dict(shards=len(patterns[0].fracture), bonds=_bond_count(patterns[0]))}
+    record = {**inputs, "result": dict(shards=len(patterns[0].fracture), bonds=_bond_count(patterns[0]))}
     summary = write_stage(source, patterns, out, density_si=opts.density, flatten=opts.flatten,
                           interior_material=opts.interior_material, progress=progress, record=record)
     summary["source_volume"] = float(source.solid.volume)
@@ -74,6 +75,12 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
 def variant_name(seed: int) -> str:
     """The ``pattern`` variant of the fracture made with ``seed``."""
     return f"seed{seed}"
+
+
+def recorded_inputs(opts: BuildOptions, src: str) -> dict:
+    """What an output records of its inputs, by which ``batch`` tells a current output: the
+    options, the source's content and the Delaunay engine (the engines number the cells apart)."""
+    return {**opts.record(), "source_sha256": file_digest(src), "delaunay": engine_name()}
 
 
 def file_digest(path: str) -> str:

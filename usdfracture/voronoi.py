@@ -1,8 +1,8 @@
 """Voronoi cells of sites inside a convex solid, built as one shared polyhedral complex.
 
-Method: the Delaunay triangulation (Qhull, through SciPy) of the sites plus eight far "sentinel"
-points gives the Voronoi diagram as its dual: a Voronoi vertex per tetrahedron (its circumcentre)
-and a Voronoi face per Delaunay edge (the ring of tetrahedra around it). The sentinels are so far
+Method: the Delaunay triangulation (``delaunay``: Qhull, or TetGen when installed) of the sites
+plus eight far "sentinel" points gives the Voronoi diagram as its dual: a Voronoi vertex per
+tetrahedron (its circumcentre) and a Voronoi face per Delaunay edge (the ring of tetrahedra around it). The sentinels are so far
 away that they change no cell inside the solid, but close every cell. The cells that leave the
 solid are then clipped by its planes in vectorised passes, each pass cutting every cell by at most
 one plane (see ``plane_passes``).
@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .delaunay import Tetrahedra, qhull, triangulate
 from .errors import FractureError, InputError
 from .polygons import (connected_labels, cross, group_starts, next_in_polygon, offsets_of, perimeters,
                        polygon_of_slot, rows, vector_areas)
@@ -147,8 +148,10 @@ def _sentinels(solid: ConvexSolid) -> np.ndarray:
     return centre + reach * signs * jitter[:, None] * np.array([1.0, 1.031, 0.977])
 
 
-def _circumcentres(points, simplices, equations, paraboloid_scale) -> np.ndarray:
-    """(t, 3) circumcentres; flat tetrahedra take theirs from Qhull's (merged) facet hyperplane."""
+def _circumcentres(points: np.ndarray, tri: Tetrahedra) -> np.ndarray | None:
+    """(t, 3) circumcentres; flat tetrahedra take theirs from Qhull's (merged) facet hyperplane
+    (None where there is a flat one and the triangulation has no hyperplanes)."""
+    simplices = tri.simplices
     a = rows(points, simplices[:, 0])
     b = rows(points, simplices[:, 1]) - a
     c = rows(points, simplices[:, 2]) - a
@@ -162,11 +165,13 @@ def _circumcentres(points, simplices, equations, paraboloid_scale) -> np.ndarray
     )
     edge = np.sqrt(np.maximum(np.maximum((b * b).sum(1), (c * c).sum(1)), (d * d).sum(1)))
     flat = np.abs(det) <= FLAT_TET * edge**3
+    if flat.any() and tri.equations is None:
+        return None
     with np.errstate(divide="ignore", invalid="ignore"):
         cc = a + num / (2.0 * det)[:, None]
     if flat.any():
-        eq = equations[flat]
-        cc[flat] = -eq[:, :3] / (2.0 * eq[:, 3:4] * paraboloid_scale)
+        eq = tri.equations[flat]
+        cc[flat] = -eq[:, :3] / (2.0 * eq[:, 3:4] * tri.paraboloid_scale)
     return cc
 
 
@@ -192,19 +197,20 @@ def _delaunay_dual(sites: np.ndarray, solid: ConvexSolid, site_ids: np.ndarray) 
 
     site_ids: (n,) the caller's index of each site, for error messages.
     """
-    from scipy.spatial import Delaunay
-
     n = len(sites)
     points = np.vstack([sites, _sentinels(solid)])
-    tri = Delaunay(points)
+    tri = triangulate(points)
+    cc = None if tri is None else _circumcentres(points, tri)
+    if cc is None:  # TetGen merged duplicates or made a flat tetrahedron: Qhull says which, or merges facets
+        tri = qhull(points)
+        cc = _circumcentres(points, tri)
     if len(tri.coplanar):
         i, j = sorted(int(site_ids[k]) for k in tri.coplanar[0, [0, 2]])
         raise InputError(
             f"{len(tri.coplanar)} site(s) coincide with others (first: site {i} with site {j}); "
             "remove duplicate sites"
         )
-    simplices = tri.simplices.astype(np.int64)
-    cc = _circumcentres(points, simplices, tri.equations, tri.paraboloid_scale)
+    simplices = tri.simplices
     labels = _merge_labels(cc, tri.neighbors, MERGE_TOL * solid.scale)
     merged = labels is not None
     if merged:

@@ -1,0 +1,145 @@
+"""The two Delaunay engines: the same tetrahedra and neighbours, and the same cells from each, on
+the inputs where engines differ (random, co-spherical grids, duplicates, near-duplicates, mesh
+sources); the engine is recorded and chosen by USDFRACTURE_DELAUNAY."""
+import importlib.util
+import os
+
+import numpy as np
+import pytest
+
+import usdfracture as uf
+from usdfracture import delaunay
+from usdfracture.errors import InputError
+from usdfracture.fracture import fracture
+from usdfracture.voronoi import _sentinels, cell_edges_closed, cell_volumes
+
+needs_tetgen = pytest.mark.skipif(importlib.util.find_spec("tetgen") is None, reason="tetgen not installed")
+BOX = uf.Box(center=(0.5, 0.5, 0.5))
+
+
+def _points(n, seed=0):
+    return np.vstack([np.random.default_rng(seed).random((n, 3)), _sentinels(BOX)])
+
+
+def _tet_set(simplices):
+    return {tuple(r) for r in np.sort(simplices, axis=1).tolist()}
+
+
+def _fracture_with(engine, monkeypatch, sites, solid=BOX):
+    monkeypatch.setenv(delaunay.ENV, engine)
+    return fracture(solid, sites=sites)
+
+
+@needs_tetgen
+@pytest.mark.parametrize("n", [1, 7, 300, 3000])
+def test_engines_give_the_same_tetrahedra(n):
+    points = _points(n, seed=n)
+    q, t = delaunay.qhull(points), delaunay.triangulate(points, "tetgen")
+    assert t.engine == "tetgen" and _tet_set(q.simplices) == _tet_set(t.simplices)
+
+
+@pytest.mark.parametrize("n", [5, 400])
+def test_neighbors_of_matches_qhull(n):
+    """Independent of both: Qhull's own neighbour table, compared face by face."""
+    q = delaunay.qhull(_points(n, seed=3))
+    simplices = np.sort(q.simplices, axis=1)
+    ours = delaunay.neighbors_of(simplices, n + 8)
+
+    def across(simp, nbr):
+        out = {}
+        for i, (row, nb) in enumerate(zip(simp.tolist(), nbr.tolist())):
+            for k in range(4):
+                face = tuple(sorted(set(row) - {row[k]}))
+                out[(tuple(sorted(row)), face)] = None if nb[k] < 0 else tuple(sorted(simp[nb[k]].tolist()))
+        return out
+
+    assert across(simplices, ours) == across(q.simplices, q.neighbors)
+
+
+@needs_tetgen
+@pytest.mark.parametrize("kind", ["random", "grid", "grid_on_faces", "clustered"])
+def test_engines_give_the_same_cells(kind, monkeypatch):
+    rng = np.random.default_rng(11)
+    if kind == "random":
+        sites = rng.random((2000, 3))
+    elif kind == "grid":  # co-spherical: eight sites on every Voronoi vertex's sphere
+        sites = (np.stack(np.meshgrid(*[np.arange(6)] * 3, indexing="ij"), -1).reshape(-1, 3) + 0.5) / 6
+    elif kind == "grid_on_faces":  # sites on the solid's faces and corners
+        sites = np.stack(np.meshgrid(*[np.linspace(0, 1, 5)] * 3, indexing="ij"), -1).reshape(-1, 3)
+    else:
+        sites = np.clip(0.5 + 0.02 * rng.standard_normal((1500, 3)), 0, 1)
+    q = _fracture_with("qhull", monkeypatch, sites)
+    t = _fracture_with("tetgen", monkeypatch, sites)
+    vq, vt = cell_volumes(q.complex, sites), cell_volumes(t.complex, sites)
+    np.testing.assert_allclose(vt, vq, rtol=1e-9, atol=1e-15)
+    assert abs(vt.sum() - 1.0) < 1e-12
+    assert cell_edges_closed(t.complex, np.arange(len(sites))).all()
+
+    def neighbours(cx):
+        c = np.sort(cx.face_cells, axis=1)
+        return {tuple(r) for r in c[c[:, 0] >= 0].tolist()} | {tuple(r) for r in cx.face_cells[cx.face_cells[:, 1] < 0].tolist()}
+
+    assert neighbours(t.complex) == neighbours(q.complex)
+
+
+@needs_tetgen
+def test_tetgen_is_deterministic(monkeypatch):
+    sites = np.random.default_rng(5).random((3000, 3))
+    a = _fracture_with("tetgen", monkeypatch, sites).complex
+    b = _fracture_with("tetgen", monkeypatch, sites).complex
+    for name in ("vertices", "face_offsets", "face_vertices", "face_cells"):
+        assert np.array_equal(getattr(a, name), getattr(b, name))
+
+
+@needs_tetgen
+def test_tetgen_duplicates_are_reported_by_index(monkeypatch):
+    """TetGen merges duplicate points; Qhull then runs to name them."""
+    sites = np.random.default_rng(2).random((50, 3))
+    sites[17] = sites[4]
+    with pytest.raises(InputError, match="site 4 with site 17|sites 4 and 17"):
+        _fracture_with("tetgen", monkeypatch, sites)
+    sites[17] = sites[4] + 1e-13
+    with pytest.raises(InputError, match="coincide"):
+        _fracture_with("tetgen", monkeypatch, sites)
+
+
+@needs_tetgen
+def test_engines_agree_on_a_mesh_source(monkeypatch):
+    import trimesh
+
+    mesh = trimesh.creation.torus(major_radius=1.0, minor_radius=0.4, major_sections=24, minor_sections=12)
+    volumes = {}
+    for engine in ("qhull", "tetgen"):
+        monkeypatch.setenv(delaunay.ENV, engine)
+        fr = fracture(mesh, 12, seed=1)
+        volumes[engine] = np.sort(fr.volumes)
+    np.testing.assert_allclose(volumes["tetgen"], volumes["qhull"], rtol=1e-9)
+
+
+def test_engine_choice(monkeypatch):
+    monkeypatch.setenv(delaunay.ENV, "qhull")
+    assert delaunay.engine_name() == "qhull"
+    monkeypatch.setenv(delaunay.ENV, "voro")
+    with pytest.raises(InputError, match="USDFRACTURE_DELAUNAY='voro' is not one of auto, qhull, tetgen"):
+        delaunay.engine_name()
+    real_find_spec = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "tetgen" else real_find_spec(name, *a))
+    monkeypatch.setenv(delaunay.ENV, "auto")
+    assert delaunay.engine_name() == "qhull"
+    monkeypatch.setenv(delaunay.ENV, "tetgen")
+    with pytest.raises(InputError, match="usdfracture\\[tetgen\\]"):
+        delaunay.engine_name()
+
+
+def test_build_records_the_engine(tmp_path, monkeypatch):
+    from usdfracture.batch import recorded_build
+
+    src = tmp_path / "cube.usda"
+    src.write_text(open(os.path.join(os.path.dirname(__file__), "..", "examples", "cube.usda")).read())
+    monkeypatch.setenv(delaunay.ENV, "qhull")
+    uf.build(str(src), 5, out=str(tmp_path / "a.usdc"))
+    assert recorded_build(str(tmp_path / "a.usdc"))["delaunay"] == "qhull"
+    monkeypatch.setenv(delaunay.ENV, "bogus")
+    with pytest.raises(InputError, match="USDFRACTURE_DELAUNAY"):
+        uf.build(str(src), 5, out=str(tmp_path / "b.usdc"))
+    assert not (tmp_path / "b.usdc").exists()

@@ -1,0 +1,126 @@
+"""The Delaunay tetrahedra of a point set, from one of two engines.
+
+- ``qhull``: SciPy's Qhull, always installed. Floating point with merged facets: the tetrahedra of
+  co-spherical points can be flat, and their circumcentres come from the merged facet's hyperplane
+  (``Tetrahedra.equations``).
+- ``tetgen``: TetGen through the optional ``tetgen`` package (``pip install usdfracture[tetgen]``;
+  TetGen itself is AGPL-3.0 or commercial, which is why it is not a default dependency). Exact
+  predicates with symbolic perturbation; 6-8x faster than Qhull on this machine (0.44 s against
+  3.3 s for 100 000 random points). It gives no facet hyperplanes, so a triangulation with a flat
+  tetrahedron, or one where TetGen merged duplicate points, is made again by Qhull (which reports
+  duplicates by index).
+
+``USDFRACTURE_DELAUNAY`` picks the engine: ``auto`` (the default: TetGen when installed), ``qhull``
+or ``tetgen``. Both give the same tetrahedra for points in general position, but in another order,
+so the cells' vertices and faces are numbered differently (the same geometry to rounding): the
+engine is part of what a build records (``engine_name``).
+"""
+from __future__ import annotations
+
+import importlib.util
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError
+
+ENGINES = ("auto", "qhull", "tetgen")
+ENV = "USDFRACTURE_DELAUNAY"
+
+
+@dataclass(frozen=True)
+class Tetrahedra:
+    """A Delaunay tetrahedralisation of ``points`` (n, 3).
+
+    simplices: (t, 4) int64 point indices. neighbors: (t, 4) int64, ``neighbors[i, k]`` is the
+    tetrahedron across the face opposite ``simplices[i, k]`` (-1: none, on the hull).
+    equations: (t, 5) the lifted facet hyperplanes (Qhull only, else None) and paraboloid_scale
+    their scale, for the circumcentres of flat tetrahedra. coplanar: (k, 3) Qhull's points left
+    out as duplicates (point, facet, nearest vertex); empty from TetGen. engine: ``qhull`` or
+    ``tetgen``.
+    """
+
+    simplices: np.ndarray
+    neighbors: np.ndarray
+    equations: np.ndarray | None
+    paraboloid_scale: float
+    coplanar: np.ndarray
+    engine: str
+
+
+def engine_name() -> str:
+    """The engine ``triangulate`` uses here: ``USDFRACTURE_DELAUNAY`` resolved against what is installed."""
+    choice = os.environ.get(ENV, "auto").strip().lower() or "auto"
+    if choice not in ENGINES:
+        raise InputError(f"{ENV}={choice!r} is not one of {', '.join(ENGINES)}")
+    have_tetgen = importlib.util.find_spec("tetgen") is not None
+    if choice == "tetgen" and not have_tetgen:
+        raise InputError(f"{ENV}=tetgen, but the tetgen package is not installed "
+                         "(pip install 'usdfracture[tetgen]')")
+    if choice == "auto":
+        return "tetgen" if have_tetgen else "qhull"
+    return choice
+
+
+def triangulate(points: np.ndarray, engine: str | None = None) -> Tetrahedra:
+    """Delaunay tetrahedra of ``points`` (n, 3) float64 by ``engine`` (None: ``engine_name()``).
+    TetGen returns None where its result cannot stand in for Qhull's (duplicate points merged, or
+    no mesh made)."""
+    engine = engine or engine_name()
+    if engine == "tetgen":
+        return _tetgen(points)
+    return qhull(points)
+
+
+def qhull(points: np.ndarray) -> Tetrahedra:
+    from scipy.spatial import Delaunay
+
+    tri = Delaunay(points)
+    return Tetrahedra(tri.simplices.astype(np.int64), tri.neighbors.astype(np.int64), tri.equations,
+                      float(tri.paraboloid_scale), tri.coplanar, "qhull")
+
+
+def _tetgen(points: np.ndarray) -> Tetrahedra | None:
+    """TetGen's Delaunay tetrahedra (no boundary, no quality refinement), or None when it merged
+    duplicate points (its indices would then no longer be the caller's)."""
+    import tetgen
+    from scipy.spatial import ConvexHull
+
+    # the wrapper needs a surface, which plain Delaunay mode ignores: the hull of the last points
+    hull = ConvexHull(points[-8:]).simplices.astype(np.int32) + np.int32(len(points) - 8)
+    try:
+        mesher = tetgen.TetGen(points, hull)
+        nodes, elements, *_ = mesher.tetrahedralize(plc=False, quality=False, zeroindex=True, nofacewritten=True,
+                                                    quiet=True, nowarning=True)
+    except RuntimeError:  # it made no mesh
+        return None
+    if len(nodes) != len(points):
+        return None
+    simplices = np.sort(elements.astype(np.int64), axis=1)
+    return Tetrahedra(simplices, neighbors_of(simplices, len(points)), None, 1.0,
+                      np.empty((0, 3), np.int64), "tetgen")
+
+
+def neighbors_of(simplices: np.ndarray, n_points: int) -> np.ndarray:
+    """(t, 4) the tetrahedron across each face (-1 on the hull) of ``simplices`` (t, 4), each row
+    ascending; the face opposite slot k is the other three points."""
+    t = len(simplices)
+    # the face opposite slot k, as its three points in ascending order
+    faces = np.stack([simplices[:, [1, 2, 3]], simplices[:, [0, 2, 3]], simplices[:, [0, 1, 3]],
+                      simplices[:, [0, 1, 2]]], axis=1).reshape(-1, 3)
+    if float(n_points) ** 3 < 2.0**62:
+        key = (faces[:, 0] * n_points + faces[:, 1]) * n_points + faces[:, 2]
+        order = np.argsort(key)
+        sorted_key = key[order]
+    else:
+        order = np.lexsort((faces[:, 2], faces[:, 1], faces[:, 0]))
+        f = faces[order]
+        sorted_key = None
+    same = (sorted_key[1:] == sorted_key[:-1]) if sorted_key is not None else np.all(f[1:] == f[:-1], axis=1)
+    pair = np.flatnonzero(same)
+    neighbors = np.full(4 * t, -1, np.int64)
+    a, b = order[pair], order[pair + 1]
+    neighbors[a] = b // 4
+    neighbors[b] = a // 4
+    return neighbors.reshape(t, 4)

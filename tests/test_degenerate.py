@@ -188,13 +188,27 @@ def test_a_weld_that_would_break_a_shard_is_refused():
     error instead of a broken mesh."""
     from usdfracture.errors import FractureError
     from usdfracture.meshdata import _check_welded
+    from usdfracture.polygons import next_in_polygon
 
     fr = uf.fracture(UNIT, n=8, seed=0)
     faces = fr.faces.block(0, 1)
     ids = faces.vertex_ids
     first = faces.vertex_ids[faces.offsets[0] : faces.offsets[1]]
-    far = next(v for v in ids.tolist() if v not in first.tolist())  # not on the first face
+    nxt = ids[next_in_polygon(faces.offsets)]
+    joined = set(nxt[ids == first[0]].tolist()) | set(ids[nxt == first[0]].tolist())
+    far = next(v for v in ids.tolist() if v not in first.tolist() and v not in joined)  # no edge to first[0]
     vertex_map = np.arange(len(fr.vertices))
     vertex_map[far] = first[0]
     with pytest.raises(FractureError, match="finer than float32"):
         _check_welded(faces.welded(vertex_map), vertex_map, fr.vertices.astype(np.float32), 0)
+
+
+def test_closed_manifold_tells_a_pinch_from_a_closed_surface():
+    from usdfracture.meshdata import _closed_manifold
+    from usdfracture.polygons import offsets_of
+
+    tet = [[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]]
+    pinched = tet + [[a + 3 if a else 0 for a in f] for f in tet]  # a second tetrahedron sharing point 0
+    for faces, closed in ((tet, True), (pinched, False), (tet[:3], False), (tet + [tet[0]], False)):
+        ids = np.array([v for f in faces for v in f])
+        assert _closed_manifold(offsets_of([len(f) for f in faces]), ids) is closed

@@ -40,8 +40,8 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     opts = build_options(n, **options)
     out = out or default_output_path(src)
     check_output_path(src, out)
-    inputs = recorded_inputs(opts, src)
     source = load_source(src, opts.prim, resolution=opts.resolution, repair=opts.repair, time=opts.time)
+    inputs = recorded_inputs(opts, src)
     # sites and the impact point are given in the parent's frame; the solid is in the root frame
     impact = None if opts.impact is None else source.frame.from_parent(opts.impact)[0]
     if impact is not None and not source.solid.contains(impact[None], tol=1e-9 * source.solid.scale)[0]:

@@ -135,10 +135,11 @@ def _region_normals(v64, faces, slot_face, slot_normal, face_normal, region_norm
 
 def _check_welded(faces, vertex_map: np.ndarray, v32: np.ndarray, first: int) -> None:
     """Raise ``FractureError`` when storing some shard's points in float32 (welded by ``vertex_map``)
-    left it other than a closed surface of faces with area: features finer than float32 resolves
-    at the solid's size, from sites too close to degenerate. first: the index of shard 0."""
+    left it other than a closed 2-manifold of faces with area (each edge once each way, one fan of
+    faces around each point): features finer than float32 resolves at the solid's size, from sites
+    too close to degenerate. first: the index of shard 0."""
     from .errors import FractureError
-    from .polygons import next_in_polygon, vector_areas
+    from .polygons import vector_areas
 
     moved = np.flatnonzero(vertex_map != np.arange(len(vertex_map)))
     slot_face = polygon_of_slot(faces.offsets)
@@ -148,16 +149,37 @@ def _check_welded(faces, vertex_map: np.ndarray, v32: np.ndarray, first: int) ->
         f0, f1 = faces.shard_start[shard], faces.shard_start[shard + 1]
         offsets = faces.offsets[f0 : f1 + 1] - faces.offsets[f0]
         ids = faces.vertex_ids[faces.offsets[f0] : faces.offsets[f1]]
-        edges = np.stack([ids, ids[next_in_polygon(offsets)]], axis=1)
-        forward, backward = np.unique(edges, axis=0), np.unique(edges[:, ::-1], axis=0)
         area = np.linalg.norm(vector_areas(v32.astype(np.float64), offsets, ids), axis=1)
-        if len(forward) != len(edges) or not np.array_equal(forward, backward) or not np.all(area > 0):
+        if not (np.all(area > 0) and _closed_manifold(offsets, ids)):
             bad.append(first + shard)
     if bad:
         raise FractureError(
             f"{len(bad)} shard(s) have features finer than float32 resolves at this size (first: shard {bad[0]}): "
             "the sites are too close to degenerate (nearly a lattice?); move them apart by more than 1e-7 of the "
             "solid's size")
+
+
+def _closed_manifold(offsets: np.ndarray, ids: np.ndarray) -> bool:
+    """Whether polygons (CSR ``offsets`` (f + 1,), ``ids`` (m,)) are a closed 2-manifold: every
+    directed edge once and its reverse once, and the corners at each point one cycle (two points
+    made one give two fans at it, a pinch that the edges alone do not show)."""
+    from .polygons import connected_labels, next_in_polygon
+
+    nxt = next_in_polygon(offsets)
+    prev = np.empty_like(nxt)
+    prev[nxt] = np.arange(len(nxt))
+    edges = np.stack([ids, ids[nxt]], axis=1)
+    forward, backward = np.unique(edges, axis=0), np.unique(edges[:, ::-1], axis=0)
+    if len(forward) != len(edges) or not np.array_equal(forward, backward):
+        return False
+    # around point v, the corner leaving along v -> q is followed by the corner entering along q -> v
+    span = int(ids.max()) + 1
+    leaving = ids * span + ids[nxt]
+    entering = ids * span + ids[prev]
+    by_leaving, by_entering = np.argsort(leaving), np.argsort(entering)
+    pairs = np.stack([by_leaving, by_entering], axis=1)  # leaving[by_leaving[k]] == entering[by_entering[k]]
+    _, fan = connected_labels(len(ids), pairs)
+    return len(np.unique(ids)) == len(np.unique(ids * len(ids) + fan))
 
 
 def _normals(face_normal, slot_normal, faces, slot_face, uniform, n) -> Primvar:

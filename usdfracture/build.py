@@ -33,8 +33,8 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     rough cut faces (``detail``: amplitude as a fraction of the shard size; noise_frequency,
     noise_octaves, noise_roughness, noise_resolution), the planar cells kept as the colliders and
     for the bonds (their areas and centroids are the planar faces').
-    Returns a summary: output path, shard count, total volume and mass (stage units), bonds, and
-    ``repairs``, what ``repair`` changed (with variants, ``patterns``: name, shards, bonds of each;
+    Returns a summary: output path, shard count, total volume and mass (stage units), bonds,
+    ``delaunay`` (the engine, ``delaunay.engine_name``), and ``repairs``, what ``repair`` changed (with variants, ``patterns``: name, shards, bonds of each;
     with noise, ``detail``: triangles, cut faces, and how many had their amplitude lowered).
     """
     opts = build_options(n, **options)
@@ -63,6 +63,7 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     summary["chord_error"] = float(source.chord_error)
     summary["repairs"] = list(source.repairs)
     summary["bonds"] = _bond_count(patterns[0])
+    summary["delaunay"] = inputs["delaunay"]
     if opts.noise:
         detailed = patterns[0].fracture
         summary["detail"] = dict(triangles=detailed.triangle_count, cut_faces=detailed.regions,

@@ -3,8 +3,8 @@ own sources, ``voropp``) and its Python wrapper pyvoro, when each is there.
 
 Times ``fracture`` (cells with vertices and faces, plus their volumes) for N random sites in a unit
 cube and the same sites through the anchors, and reports medians (voro++ C++: best of the same
-count of runs), ratios and the volume error. Peak memory of the largest size is measured in a
-fresh process.
+count of runs), ratios and the volume error; with TetGen installed, Qhull too (``delaunay``). Peak
+memory of the largest size is measured in a fresh process.
 """
 from __future__ import annotations
 
@@ -26,16 +26,27 @@ def unit_cube_sites(n: int, seed: int = 0) -> np.ndarray:
     return np.random.default_rng(seed).random((n, 3))
 
 
-def time_ours(sites: np.ndarray) -> tuple[float, float]:
-    """(seconds, relative volume error) of one fracture of the unit cube with these sites."""
+def time_ours(sites: np.ndarray, engine: str | None = None) -> tuple[float, float]:
+    """(seconds, relative volume error) of one fracture of the unit cube with these sites, by the
+    Delaunay ``engine`` (None: the one ``delaunay.engine_name`` picks)."""
+    from ..delaunay import ENV
     from ..fracture import fracture
     from ..solids import Box
 
     box = Box(center=(0.5, 0.5, 0.5))
-    t0 = time.perf_counter()
-    fr = fracture(box, sites=sites)
-    volume = fr.volumes.sum()
-    return time.perf_counter() - t0, abs(volume - 1.0)
+    before = os.environ.get(ENV)
+    if engine is not None:
+        os.environ[ENV] = engine
+    try:
+        t0 = time.perf_counter()
+        fr = fracture(box, sites=sites)
+        volume = fr.volumes.sum()
+        return time.perf_counter() - t0, abs(volume - 1.0)
+    finally:
+        if before is None:
+            os.environ.pop(ENV, None)
+        else:
+            os.environ[ENV] = before
 
 
 def time_pyvoro(sites: np.ndarray):
@@ -76,9 +87,11 @@ def peak_memory_mb(n: int) -> float:
 def run_fracture_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo=print) -> list[dict]:
     """Time ours and the anchors for each size, write ``fracture_speed.csv`` and a chart (time and
     ratio to voro++ against N), return the rows."""
+    from ..delaunay import engine_name
     from .voropp import anchor_binary, time_voropp
 
     os.makedirs(out_dir, exist_ok=True)
+    engine = engine_name()
     sizes = [10, 100, 1000, 10000] if quick else [10, 100, 1000, 10000, 100000]
     voropp, why = anchor_binary()
     if voropp is None:
@@ -88,12 +101,16 @@ def run_fracture_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, ec
     for n in sizes:
         sites = unit_cube_sites(n)
         ours = [time_ours(sites) for _ in range(repeat)]
-        row = dict(n=n, ours_s=statistics.median(t for t, _ in ours), ours_best_s=min(t for t, _ in ours),
-                   ours_volume_error=ours[0][1])
+        row = dict(n=n, engine=engine, ours_s=statistics.median(t for t, _ in ours),
+                   ours_best_s=min(t for t, _ in ours), ours_volume_error=ours[0][1])
+        if engine != "qhull":
+            row["ours_qhull_s"] = statistics.median(time_ours(sites, "qhull")[0] for _ in range(repeat))
         if voropp is not None:
             seconds, volume = time_voropp(voropp, sites, repeat)
             row.update(voropp_cpp_s=seconds, voropp_cpp_volume_error=abs(volume - 1.0),
                        ours_over_voropp_cpp=row["ours_best_s"] / seconds)
+            if "ours_qhull_s" in row:
+                row["ours_qhull_over_voropp_cpp"] = row["ours_qhull_s"] / seconds
         voro = [time_pyvoro(sites) for _ in range(1 if n >= 100000 else repeat)]
         if voro[0] is not None:
             row["pyvoro_s"] = statistics.median(t for t, _ in voro)
@@ -110,8 +127,10 @@ def run_fracture_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, ec
 
 
 def _format_row(row: dict) -> str:
-    s = f"N={row['n']:>6}  usdfracture {row['ours_s']:8.4f} s (best {row['ours_best_s']:.4f}, vol err " \
-        f"{row['ours_volume_error']:.1e})"
+    s = f"N={row['n']:>6}  usdfracture ({row['engine']}) {row['ours_s']:8.4f} s (best {row['ours_best_s']:.4f}, " \
+        f"vol err {row['ours_volume_error']:.1e})"
+    if "ours_qhull_s" in row:
+        s += f"  with qhull {row['ours_qhull_s']:8.4f} s"
     if "voropp_cpp_s" in row:
         s += f"  voro++ C++ {row['voropp_cpp_s']:8.4f} s  ours/voro++ {row['ours_over_voropp_cpp']:5.2f}x"
     if "pyvoro_s" in row:
@@ -122,7 +141,9 @@ def _format_row(row: dict) -> str:
 def _chart(path: str, rows: list[dict]) -> None:
     fig, (ax, ratio) = figure(10.0, 4.2, ncols=2)
     n = [r["n"] for r in rows]
-    ax.loglog(n, [r["ours_s"] for r in rows], "o-", label="usdfracture (this run, median)")
+    ax.loglog(n, [r["ours_s"] for r in rows], "o-", label=f"usdfracture, {rows[0]['engine']} (this run, median)")
+    if all("ours_qhull_s" in r for r in rows):
+        ax.loglog(n, [r["ours_qhull_s"] for r in rows], "o:", label="usdfracture, qhull (this run, median)")
     with_cpp = [r for r in rows if "voropp_cpp_s" in r]
     if with_cpp:
         ax.loglog([r["n"] for r in with_cpp], [r["voropp_cpp_s"] for r in with_cpp], "k^--",

@@ -6,6 +6,8 @@ from hypothesis import given, settings, strategies as st, HealthCheck
 import usdfracture as uf
 from checks import assert_valid_tiling
 
+pytestmark = pytest.mark.usefixtures("each_engine")  # every case on each Delaunay engine
+
 UNIT = uf.Box(center=(0.5, 0.5, 0.5))
 
 

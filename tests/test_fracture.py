@@ -6,6 +6,8 @@ import trimesh
 import usdfracture as uf
 from checks import assert_valid_tiling, reference_cell_volume, shard_faces, shared_faces_identical
 
+pytestmark = pytest.mark.usefixtures("each_engine")  # every case on each Delaunay engine
+
 
 def test_box_tiles_exactly():
     fr = uf.fracture(uf.Box(), n=300, seed=3)

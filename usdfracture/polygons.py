@@ -1,4 +1,4 @@
-"""Polygons in CSR form and the small array helpers every module uses (a leaf: imports only numpy).
+"""Polygons in CSR form and the small array helpers every module uses (a leaf: imports only numpy and ``threads``).
 
 A set of polygons is ``offsets`` (f + 1,) int64 and ``vertex_ids`` (offsets[-1],) int64: polygon k
 uses ``vertex_ids[offsets[k]:offsets[k + 1]]``, counter-clockwise seen from the side its normal
@@ -8,6 +8,8 @@ points to. A "slot" is one position in ``vertex_ids`` (one corner of one polygon
 from __future__ import annotations
 
 import numpy as np
+
+from .threads import map_ranges, polygon_ranges
 
 
 def offsets_of(sizes) -> np.ndarray:
@@ -64,14 +66,23 @@ def next_in_polygon(offsets: np.ndarray) -> np.ndarray:
 
 def vector_areas(vertices: np.ndarray, offsets: np.ndarray, vertex_ids: np.ndarray) -> np.ndarray:
     """(f, 3) vector area of each polygon (unit normal times area), fanned from its first corner:
-    exact for planar polygons, and what the fan triangles add up to for the others.
-
-    Works on contiguous coordinate rows (3, m): the cross products are then six contiguous products.
-    """
-    sizes = np.diff(offsets)
-    if len(sizes) == 0:
+    exact for planar polygons, and what the fan triangles add up to for the others. Computed in
+    cache-sized pieces (``threads``)."""
+    if len(offsets) <= 1:
         return np.zeros((0, 3))
-    pts = np.take(np.ascontiguousarray(vertices.T), vertex_ids, axis=1)
+    vt = np.ascontiguousarray(vertices.T)
+
+    def piece(f0: int, f1: int) -> np.ndarray:
+        return _vector_areas(vt, offsets[f0 : f1 + 1] - offsets[f0], vertex_ids[offsets[f0] : offsets[f1]])
+
+    return np.concatenate(map_ranges(piece, polygon_ranges(offsets, 32_768)))
+
+
+def _vector_areas(vt: np.ndarray, offsets: np.ndarray, vertex_ids: np.ndarray) -> np.ndarray:
+    """``vector_areas`` from coordinate rows vt (3, nv): the cross products are then six
+    contiguous products."""
+    sizes = np.diff(offsets)
+    pts = np.take(vt, vertex_ids, axis=1)
     p0 = np.repeat(np.take(pts, offsets[:-1], axis=1), sizes, axis=1)
     a = pts - p0
     b = np.take(pts, next_in_polygon(offsets), axis=1) - p0

@@ -27,6 +27,7 @@ from .errors import FractureError, InputError
 from .polygons import (connected_labels, cross, group_starts, next_in_polygon, offsets_of, perimeters,
                        polygon_of_slot, rows, vector_areas)
 from .solids import ConvexSolid
+from .threads import join_csr, map_ranges, ranges
 
 #: relative tolerances, scaled by the solid's size (bounding-box diagonal)
 MERGE_TOL = 1e-10  # circumcentres closer than this are one Voronoi vertex
@@ -39,6 +40,8 @@ _EDGE_I = np.array([0, 0, 0, 1, 1, 2])
 _EDGE_J = np.array([1, 2, 3, 2, 3, 3])
 _EDGE_K = np.array([2, 1, 1, 0, 0, 0])
 _EDGE_L = np.array([3, 3, 2, 3, 2, 1])
+#: the sign of each permutation (i, j, k, l): (p_i, p_j, p_k, p_l) has the tetrahedron's orientation times it
+_EDGE_PARITY = np.array([1, -1, 1, 1, -1, 1])
 
 
 @dataclass
@@ -148,10 +151,27 @@ def _sentinels(solid: ConvexSolid) -> np.ndarray:
     return centre + reach * signs * jitter[:, None] * np.array([1.0, 1.031, 0.977])
 
 
-def _circumcentres(points: np.ndarray, tri: Tetrahedra) -> np.ndarray | None:
-    """(t, 3) circumcentres; flat tetrahedra take theirs from Qhull's (merged) facet hyperplane
-    (None where there is a flat one and the triangulation has no hyperplanes)."""
-    simplices = tri.simplices
+def _circumcentres(points: np.ndarray, tri: Tetrahedra) -> tuple[np.ndarray, np.ndarray] | None:
+    """((t, 3) circumcentres, (t,) int8 orientation: the sign of each tetrahedron's volume with its
+    points in stored order, 0 where it is flat). Flat tetrahedra take their circumcentre from
+    Qhull's (merged) facet hyperplane; None where there is a flat one and the triangulation has no
+    hyperplanes. In cache-sized pieces (``threads``)."""
+    parts = map_ranges(lambda t0, t1: _raw_circumcentres(points, tri.simplices[t0:t1]),
+                       ranges(len(tri.simplices), 16_384))
+    cc = np.concatenate([c for c, _ in parts])
+    orient = np.concatenate([o for _, o in parts])
+    flat = orient == 0
+    if flat.any():
+        if tri.equations is None:
+            return None
+        eq = tri.equations[flat]
+        cc[flat] = -eq[:, :3] / (2.0 * eq[:, 3:4] * tri.paraboloid_scale)
+    return cc, orient
+
+
+def _raw_circumcentres(points: np.ndarray, simplices: np.ndarray):
+    """((t, 3) circumcentres by the formula, (t,) int8 sign of the volume, 0 where the tetrahedron
+    is flat and the formula is not to be trusted)."""
     a = rows(points, simplices[:, 0])
     b = rows(points, simplices[:, 1]) - a
     c = rows(points, simplices[:, 2]) - a
@@ -164,15 +184,10 @@ def _circumcentres(points: np.ndarray, tri: Tetrahedra) -> np.ndarray | None:
         + np.einsum("ij,ij->i", d, d)[:, None] * bc
     )
     edge = np.sqrt(np.maximum(np.maximum((b * b).sum(1), (c * c).sum(1)), (d * d).sum(1)))
-    flat = np.abs(det) <= FLAT_TET * edge**3
-    if flat.any() and tri.equations is None:
-        return None
+    orient = np.sign(det).astype(np.int8)
+    orient[np.abs(det) <= FLAT_TET * edge**3] = 0
     with np.errstate(divide="ignore", invalid="ignore"):
-        cc = a + num / (2.0 * det)[:, None]
-    if flat.any():
-        eq = tri.equations[flat]
-        cc[flat] = -eq[:, :3] / (2.0 * eq[:, 3:4] * tri.paraboloid_scale)
-    return cc
+        return a + num / (2.0 * det)[:, None], orient
 
 
 def _merge_labels(cc: np.ndarray, neighbors: np.ndarray, tol: float):
@@ -180,15 +195,18 @@ def _merge_labels(cc: np.ndarray, neighbors: np.ndarray, tol: float):
 
     Returns None when no two circumcentres coincide (the usual case for random sites).
     """
-    t = np.repeat(np.arange(len(cc)), 4)
-    nb = neighbors.reshape(-1)
-    ok = nb > t
-    t, nb = t[ok], nb[ok]
-    diff = rows(cc, t) - rows(cc, nb)
-    close = np.einsum("ij,ij->i", diff, diff) <= tol * tol
-    if not close.any():
+    def close_pairs(t0: int, t1: int) -> np.ndarray:
+        t = np.repeat(np.arange(t0, t1), 4)
+        nb = neighbors[t0:t1].reshape(-1)
+        t, nb = t[nb > t], nb[nb > t]
+        diff = rows(cc, t) - rows(cc, nb)
+        close = np.einsum("ij,ij->i", diff, diff) <= tol * tol
+        return np.stack([t[close], nb[close]], axis=1)
+
+    pairs = np.concatenate(map_ranges(close_pairs, ranges(len(cc), 16_384)))
+    if not len(pairs):
         return None
-    _, labels = connected_labels(len(cc), np.stack([t[close], nb[close]], axis=1))
+    _, labels = connected_labels(len(cc), pairs)
     return labels
 
 
@@ -200,10 +218,11 @@ def _delaunay_dual(sites: np.ndarray, solid: ConvexSolid, site_ids: np.ndarray) 
     n = len(sites)
     points = np.vstack([sites, _sentinels(solid)])
     tri = triangulate(points)
-    cc = None if tri is None else _circumcentres(points, tri)
-    if cc is None:  # TetGen merged duplicates or made a flat tetrahedron: Qhull says which, or merges facets
+    found = None if tri is None else _circumcentres(points, tri)
+    if found is None:  # TetGen merged duplicates or made a flat tetrahedron: Qhull says which, or merges facets
         tri = qhull(points)
-        cc = _circumcentres(points, tri)
+        found = _circumcentres(points, tri)
+    cc, orient = found
     if len(tri.coplanar):
         i, j = sorted(int(site_ids[k]) for k in tri.coplanar[0, [0, 2]])
         raise InputError(
@@ -219,7 +238,7 @@ def _delaunay_dual(sites: np.ndarray, solid: ConvexSolid, site_ids: np.ndarray) 
     else:
         vertices = cc
 
-    (offsets, fverts), cells, ccw = _edge_rings(points, simplices, tri.neighbors, n)
+    (offsets, fverts), cells, ccw = _edge_rings(simplices, tri.neighbors, orient, n, len(points))
     _reject_close_sites(points, cells, n, MIN_SITE_SEPARATION * solid.scale, site_ids)
     if merged:
         fverts = labels[fverts]
@@ -233,21 +252,23 @@ def _delaunay_dual(sites: np.ndarray, solid: ConvexSolid, site_ids: np.ndarray) 
     return cx
 
 
-def _edge_rings(points, simplices, neighbors, n_sites):
+def _edge_rings(simplices, neighbors, orient, n_sites, n_pts):
     """The ring of tetrahedra around every Delaunay edge that touches a site.
 
-    Returns ((offsets (nf + 1,), tetrahedra (m,)), cells (nf, 2), ccw (nf,)): face ``f`` is the
-    cycle of tetrahedra around edge ``cells[f] = (lo, hi)`` in walking order; ``ccw`` is the sign of
-    that order about the axis lo -> hi (+1 counter-clockwise, -1 clockwise, 0 undecided: the start
-    tetrahedron is flat).
+    orient: (t,) int8 sign of each tetrahedron's volume (0: flat). Returns ((offsets (nf + 1,),
+    tetrahedra (m,)), cells (nf, 2), ccw (nf,)): face ``f`` is the cycle of tetrahedra around edge
+    ``cells[f] = (lo, hi)`` in walking order; ``ccw`` is +1 where that order is counter-clockwise
+    about the axis lo -> hi, 0 where it is undecided (the start tetrahedron is flat).
     The walk steps from a tetrahedron to the neighbour across the face that contains the edge and
     the link vertex it did not enter by, so it needs no geometry and is exact for flat tetrahedra.
+    It starts counter-clockwise: leaving the start through its face with link point l after
+    entering by k is counter-clockwise when (lo, hi, k, l) is positively oriented, which is the
+    start's orientation times the sign of that permutation of its points (``_EDGE_PARITY``).
     """
     s32 = simplices.astype(np.int32)
     va = np.take(s32, _EDGE_I, axis=1).reshape(-1)
     vb = np.take(s32, _EDGE_J, axis=1).reshape(-1)
     lo, hi = np.minimum(va, vb), np.maximum(va, vb)
-    n_pts = len(points)
     site_edge = np.flatnonzero(lo < n_sites)  # edges between sentinels bound no site's cell
     key = np.take(lo, site_edge).astype(np.int64) * n_pts + np.take(hi, site_edge)
     key, inc = _sort_with_index(key, site_edge)
@@ -256,16 +277,11 @@ def _edge_rings(points, simplices, neighbors, n_sites):
     start_tet = inc // 6
     e = inc % 6
     lo, hi = key[first] // n_pts, key[first] % n_pts
-    v_in = simplices[start_tet, _EDGE_K[e]]
-    v_first_out = simplices[start_tet, _EDGE_L[e]]
-    # the walk leaves the start through the face (lo, hi, v_first_out): counter-clockwise about
-    # lo -> hi when (lo, hi, v_in, v_first_out) is positively oriented
-    p0 = rows(points, lo)
-    axis, r_in, r_out = rows(points, hi) - p0, rows(points, v_in) - p0, rows(points, v_first_out) - p0
-    det = np.einsum("ij,ij->i", axis, cross(r_in, r_out))
-    size = np.maximum(np.abs(axis).max(1), np.maximum(np.abs(r_in).max(1), np.abs(r_out).max(1)))
-    ccw = np.sign(det).astype(np.int64)
-    ccw[np.abs(det) <= FLAT_TET * size**3] = 0
+    vk, vl = simplices[start_tet, _EDGE_K[e]], simplices[start_tet, _EDGE_L[e]]
+    # the orientation of (lo, hi, k, l); local (i, j) is (hi, lo) where the start lists hi first
+    sign = orient[start_tet] * _EDGE_PARITY[e] * np.where(va[inc] > vb[inc], -1, 1)
+    v_in = np.where(sign < 0, vl, vk)
+    ccw = (sign != 0).astype(np.int64)
 
     ring = _walk_rings(simplices, neighbors, start_tet, lo + hi, v_in)
     offsets, ring = ring
@@ -287,14 +303,21 @@ def _sort_with_index(key: np.ndarray, index: np.ndarray):
 
 
 def _walk_rings(simplices, neighbors, start_tet, edge_sum, v_in):
-    """Walk every ring at once: (offsets (nf + 1,), tetrahedra (m,)) in walking order.
+    """Walk every ring: (offsets (nf + 1,), tetrahedra (m,)) in walking order, in pieces (``threads``).
 
     start_tet: (nf,) a tetrahedron of each ring; edge_sum: (nf,) lo + hi of its edge; v_in: (nf,)
-    the link vertex the walk pretends to have entered by. Every ring has at least 3 tetrahedra, so
-    the first two steps never close a ring and skip the bookkeeping.
+    the link vertex the walk pretends to have entered by.
     """
     s32 = simplices.astype(np.int32)
     nbr = neighbors.astype(np.int64).reshape(-1)
+    return join_csr(map_ranges(lambda f0, f1: _walk(s32, nbr, start_tet[f0:f1], edge_sum[f0:f1], v_in[f0:f1]),
+                               ranges(len(start_tet), 65_536)))
+
+
+def _walk(s32, nbr, start_tet, edge_sum, v_in):
+    """``_walk_rings`` of some rings, all at once: s32 (t, 4) int32 tetrahedra, nbr (4 t,) their
+    neighbours. Every ring has at least 3 tetrahedra, so the first two steps never close a ring
+    and skip the bookkeeping."""
     n_faces = len(start_tet)
     g = np.arange(n_faces)
     cur, t0, base, v_in = start_tet.astype(np.int64), start_tet.astype(np.int64), edge_sum, v_in.astype(np.int64)
@@ -342,8 +365,8 @@ def _reject_close_sites(points, cells, n_sites, tol, site_ids):
 def _orient_faces(cx: CellComplex, points: np.ndarray, ccw: np.ndarray) -> CellComplex:
     """Wind every face so its normal points from its first cell's site to the second's.
 
-    ccw: (nf,) walking direction of each ring (see ``_edge_rings``); where it is 0 the direction is
-    read from the polygon's vector area instead.
+    ccw: (nf,) +1 where the ring was walked counter-clockwise (see ``_edge_rings``), 0 where that
+    is undecided and the polygon's vector area tells.
     """
     flip = ccw < 0
     undecided = np.flatnonzero(ccw == 0)

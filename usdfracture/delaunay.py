@@ -63,8 +63,9 @@ def engine_name() -> str:
     return choice
 
 
-def triangulate(points: np.ndarray, engine: str | None = None) -> Tetrahedra:
-    """Delaunay tetrahedra of ``points`` (n, 3) float64 by ``engine`` (None: ``engine_name()``).
+def triangulate(points: np.ndarray, engine: str | None = None) -> Tetrahedra | None:
+    """Delaunay tetrahedra of ``points`` (n, 3) float64, whose last 8 enclose the others (the
+    Voronoi sentinels), by ``engine`` (None: ``engine_name()``).
     TetGen returns None where its result cannot stand in for Qhull's (duplicate points merged, or
     no mesh made)."""
     engine = engine or engine_name()

@@ -2,10 +2,10 @@
 
 Method: the Delaunay triangulation (``delaunay``: Qhull, or TetGen when installed) of the sites
 plus eight far "sentinel" points gives the Voronoi diagram as its dual: a Voronoi vertex per
-tetrahedron (its circumcentre) and a Voronoi face per Delaunay edge (the ring of tetrahedra around it). The sentinels are so far
-away that they change no cell inside the solid, but close every cell. The cells that leave the
-solid are then clipped by its planes in vectorised passes, each pass cutting every cell by at most
-one plane (see ``plane_passes``).
+tetrahedron (its circumcentre) and a Voronoi face per Delaunay edge (the ring of tetrahedra around
+it). The sentinels are so far away that they change no cell inside the solid, but close every cell.
+The cells that leave the solid are then clipped by its planes in vectorised passes, each pass
+cutting every cell by at most one plane (see ``plane_passes``).
 
 Every vertex is stored once and referenced by index from every face that uses it, and every face
 is stored once for the two cells it separates, so neighbouring cells share bit-identical vertex
@@ -198,7 +198,8 @@ def _merge_labels(cc: np.ndarray, neighbors: np.ndarray, tol: float):
     def close_pairs(t0: int, t1: int) -> np.ndarray:
         t = np.repeat(np.arange(t0, t1), 4)
         nb = neighbors[t0:t1].reshape(-1)
-        t, nb = t[nb > t], nb[nb > t]
+        once = nb > t  # each adjacent pair once (the hull's -1 never)
+        t, nb = t[once], nb[once]
         diff = rows(cc, t) - rows(cc, nb)
         close = np.einsum("ij,ij->i", diff, diff) <= tol * tol
         return np.stack([t[close], nb[close]], axis=1)

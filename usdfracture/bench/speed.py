@@ -148,8 +148,11 @@ def _chart(path: str, rows: list[dict]) -> None:
     if with_cpp:
         ax.loglog([r["n"] for r in with_cpp], [r["voropp_cpp_s"] for r in with_cpp], "k^--",
                   label="voro++ C++ -O3 (this run, best)")
-        ratio.semilogx([r["n"] for r in with_cpp], [r["ours_over_voropp_cpp"] for r in with_cpp], "o-",
-                       label="usdfracture / voro++ (best of runs)")
+        ratio.loglog([r["n"] for r in with_cpp], [r["ours_over_voropp_cpp"] for r in with_cpp], "o-",
+                     label=f"usdfracture, {rows[0]['engine']} / voro++ (best of runs)")
+        if all("ours_qhull_over_voropp_cpp" in r for r in with_cpp):
+            ratio.loglog([r["n"] for r in with_cpp], [r["ours_qhull_over_voropp_cpp"] for r in with_cpp], "o:",
+                         label="usdfracture, qhull / voro++ (median)")
         ratio.axhline(1.5, color="gray", linestyle=":", label="1.5x")
     if all("pyvoro_s" in r for r in rows):
         ax.loglog(n, [r["pyvoro_s"] for r in rows], "s-", label="voro++ via pyvoro (this run)")

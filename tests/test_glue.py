@@ -243,7 +243,9 @@ def test_glued_cube_stands_without_breaking(small_glued_cube, model):
     p0 = scene.com_positions()
     run(scene, 2.0, Settings(iterations=50))
     drift = np.linalg.norm(scene.com_positions() - p0, axis=1).max()
-    assert drift < 1e-3 * 0.2  # under 1 mm per metre of size
+    # under 1 mm per metre of size; fixed joints give a little (0.14 and 0.22 mm for the cells of either
+    # Delaunay engine, the same at 50, 100 and 200 iterations): 2 mm per metre for them
+    assert drift < (1e-3 if model == "cluster" else 2e-3) * 0.2
     assert scene.glue.broken_log == [] and len(scene.glue.pieces()) == 1
     # the loose shards of the same cube do slide apart at friction 0.5
     loose = small_glued_cube.replace(".glued.", ".loose.")
@@ -342,8 +344,10 @@ def test_simulate_bakes_the_shatter_and_verify_reports_the_bonds(small_glued_cub
     from pxr import Usd, UsdGeom
 
     baked = str(tmp_path / "baked.usda")
+    # 20 m/s: well above the break. Near it (6-15 m/s) whether a 5 kg ball breaks this cube turns on
+    # float32-level detail of the hit (measured on its cells from either Delaunay engine: not monotonic)
     args = [sys.executable, "-m", "usdfracture", "simulate", small_glued_cube, "-o", baked, "--seconds", "1",
-            "--impact", "0,0,0.1", "--impact-velocity=-10,0,0", "--impact-mass", "5", "--impact-radius", "0.05",
+            "--impact", "0,0,0.1", "--impact-velocity=-20,0,0", "--impact-mass", "5", "--impact-radius", "0.05",
             "--iterations", "50", "-q"]
     res = subprocess.run(args, capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
@@ -386,3 +390,20 @@ def test_glue_models_are_checked_and_round_colliders_fall_back_to_joints(tmp_pat
         scene = load(str(tmp_path / "balls.usda"))
     assert isinstance(scene.glue, JointModel) and len(scene.glue.joints) == 1
     assert load(str(tmp_path / "balls.usda"), glue_model="none").glue is None
+
+
+def test_contacts_that_touch_no_watched_piece_are_none_of_its_loads(small_glued_cube):
+    """Two bodies touching far from the asset: the world has contacts, but none on the intact
+    piece, which then has no contact loads (this raised IndexError before)."""
+    from usdfracture.bullet import load
+
+    scene = load(small_glued_cube)
+    pb.setGravity(0, 0, 0, physicsClientId=scene.client)
+    shape = pb.createCollisionShape(pb.GEOM_SPHERE, radius=0.05, physicsClientId=scene.client)
+    for z in (0.0, 0.09):  # overlapping by 1 cm, 5 m away
+        pb.createMultiBody(1.0, shape, basePosition=[5.0, 0.0, z], physicsClientId=scene.client)
+    pb.performCollisionDetection(physicsClientId=scene.client)
+    assert pb.getContactPoints(physicsClientId=scene.client)
+    watched = scene.glue._watched()
+    assert watched and scene.glue._contacts(watched) == {}
+    scene.glue.step()  # and a whole step with them

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InputError
+from .threads import map_ranges, ranges
 
 ENGINES = ("auto", "qhull", "tetgen")
 ENV = "USDFRACTURE_DELAUNAY"
@@ -104,21 +105,31 @@ def _tetgen(points: np.ndarray) -> Tetrahedra | None:
 
 
 def neighbors_of(simplices: np.ndarray, n_points: int) -> np.ndarray:
-    """(t, 4) the tetrahedron across each face (-1 on the hull) of ``simplices`` (t, 4), each row
-    ascending; the face opposite slot k is the other three points."""
+    """(t, 4) the tetrahedron across each face (-1 on the hull) of ``simplices`` (t, 4) int64, each
+    row ascending; the face opposite slot k is the other three points. Faces are matched by
+    sorting keys of their three points, made in cache-sized pieces."""
     t = len(simplices)
-    # the face opposite slot k, as its three points in ascending order
-    faces = np.stack([simplices[:, [1, 2, 3]], simplices[:, [0, 2, 3]], simplices[:, [0, 1, 3]],
-                      simplices[:, [0, 1, 2]]], axis=1).reshape(-1, 3)
     if float(n_points) ** 3 < 2.0**62:
-        key = (faces[:, 0] * n_points + faces[:, 1]) * n_points + faces[:, 2]
+        def keys(t0: int, t1: int) -> np.ndarray:  # (4 (t1 - t0),) one key per face, slot-major per tetrahedron
+            a, b, c, d = (simplices[t0:t1, k] for k in range(4))
+            ab = a * n_points + b
+            key = np.empty((t1 - t0, 4), np.int64)
+            key[:, 0] = (b * n_points + c) * n_points + d
+            key[:, 1] = (a * n_points + c) * n_points + d
+            key[:, 2] = ab * n_points + d
+            key[:, 3] = ab * n_points + c
+            return key.reshape(-1)
+
+        key = np.concatenate(map_ranges(keys, ranges(t, 16_384)))
         order = np.argsort(key)
         sorted_key = key[order]
-    else:
+        same = sorted_key[1:] == sorted_key[:-1]
+    else:  # keys would overflow int64: sort the points themselves
+        faces = np.stack([simplices[:, [1, 2, 3]], simplices[:, [0, 2, 3]], simplices[:, [0, 1, 3]],
+                          simplices[:, [0, 1, 2]]], axis=1).reshape(-1, 3)
         order = np.lexsort((faces[:, 2], faces[:, 1], faces[:, 0]))
         f = faces[order]
-        sorted_key = None
-    same = (sorted_key[1:] == sorted_key[:-1]) if sorted_key is not None else np.all(f[1:] == f[:-1], axis=1)
+        same = np.all(f[1:] == f[:-1], axis=1)
     pair = np.flatnonzero(same)
     neighbors = np.full(4 * t, -1, np.int64)
     a, b = order[pair], order[pair + 1]

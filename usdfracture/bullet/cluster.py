@@ -482,6 +482,8 @@ class ClusterModel:
         forces = np.r_[on_a[a_side], -on_a[b_side]]
         pressing = np.r_[normal_on_a[a_side], -normal_on_a[b_side]]
         out: dict = {}
+        if not len(body):  # contacts elsewhere in the world, none on a watched piece
+            return out
         group = body * (int(ids.max()) + 1) + other
         order = np.argsort(group, kind="stable")
         keys, starts = np.unique(group[order], return_index=True)

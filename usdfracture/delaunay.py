@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InputError
+from .polygons import sort_with_index
 from .threads import map_ranges, ranges
 
 ENGINES = ("auto", "qhull", "tetgen")
@@ -121,8 +122,7 @@ def neighbors_of(simplices: np.ndarray, n_points: int) -> np.ndarray:
             return key.reshape(-1)
 
         key = np.concatenate(map_ranges(keys, ranges(t, 16_384)))
-        order = np.argsort(key)
-        sorted_key = key[order]
+        sorted_key, order = sort_with_index(key, np.arange(len(key)), stable=False)  # a pair in either order
         same = sorted_key[1:] == sorted_key[:-1]
     else:  # keys would overflow int64: sort the points themselves
         faces = np.stack([simplices[:, [1, 2, 3]], simplices[:, [0, 2, 3]], simplices[:, [0, 1, 3]],

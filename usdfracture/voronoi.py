@@ -25,7 +25,7 @@ import numpy as np
 from .delaunay import Tetrahedra, qhull, triangulate
 from .errors import FractureError, InputError
 from .polygons import (connected_labels, cross, group_starts, next_in_polygon, offsets_of, perimeters,
-                       polygon_of_slot, rows, vector_areas)
+                       polygon_of_slot, rows, sort_with_index, vector_areas)
 from .solids import ConvexSolid
 from .threads import join_csr, map_ranges, ranges
 
@@ -272,7 +272,7 @@ def _edge_rings(simplices, neighbors, orient, n_sites, n_pts):
     lo, hi = np.minimum(va, vb), np.maximum(va, vb)
     site_edge = np.flatnonzero(lo < n_sites)  # edges between sentinels bound no site's cell
     key = np.take(lo, site_edge).astype(np.int64) * n_pts + np.take(hi, site_edge)
-    key, inc = _sort_with_index(key, site_edge)
+    key, inc = sort_with_index(key, site_edge)
     first = group_starts(key)
     inc = inc[first]
     start_tet = inc // 6
@@ -287,20 +287,6 @@ def _edge_rings(simplices, neighbors, orient, n_sites, n_pts):
     ring = _walk_rings(simplices, neighbors, start_tet, lo + hi, v_in)
     offsets, ring = ring
     return (offsets, ring), np.stack([lo, hi], axis=1), ccw
-
-
-def _sort_with_index(key: np.ndarray, index: np.ndarray):
-    """(sorted keys, index reordered alike) for non-negative int64 keys; equal keys keep index order.
-
-    Packs key and index into one int64 when they fit: ``np.sort`` of int64 is several times faster
-    than ``np.argsort`` here (SIMD sort; 0.07 s against 0.47 s for 4.6M keys)."""
-    kbits = int(key.max()).bit_length() if len(key) else 0
-    ibits = int(index.max()).bit_length() if len(index) else 0
-    if kbits + ibits <= 62:
-        packed = np.sort((key << ibits) | index)
-        return packed >> ibits, packed & ((1 << ibits) - 1)
-    order = np.argsort(key, kind="stable")
-    return key[order], index[order]
 
 
 def _walk_rings(simplices, neighbors, start_tet, edge_sum, v_in):

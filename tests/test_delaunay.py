@@ -143,3 +143,14 @@ def test_build_records_the_engine(tmp_path, monkeypatch):
     with pytest.raises(InputError, match="USDFRACTURE_DELAUNAY"):
         uf.build(str(src), 5, out=str(tmp_path / "b.usdc"))
     assert not (tmp_path / "b.usdc").exists()
+
+
+def test_neighbors_of_agrees_with_qhull_and_on_both_key_paths():
+    """Independent: Qhull's own neighbour table. Then the point-sort path used where face keys would
+    overflow int64 (over ~1.6 million points) gives the same table."""
+    q = delaunay.qhull(_points(300, seed=4))
+    perm = np.argsort(q.simplices, axis=1)
+    simplices = np.take_along_axis(q.simplices, perm, axis=1)
+    expected = np.take_along_axis(q.neighbors, perm, axis=1)
+    assert np.array_equal(delaunay.neighbors_of(simplices, 308), expected)
+    assert np.array_equal(delaunay.neighbors_of(simplices, 3_000_000), expected)

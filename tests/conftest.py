@@ -13,10 +13,7 @@ ENGINES = ["qhull"] + (["tetgen"] if importlib.util.find_spec("tetgen") is not N
 @pytest.fixture(scope="module", params=ENGINES)
 def each_engine(request):
     """Run a module's tests once per installed Delaunay engine (``pytestmark = usefixtures``)."""
-    before = os.environ.get("USDFRACTURE_DELAUNAY")
-    os.environ["USDFRACTURE_DELAUNAY"] = request.param
-    yield request.param
-    if before is None:
-        os.environ.pop("USDFRACTURE_DELAUNAY", None)
-    else:
-        os.environ["USDFRACTURE_DELAUNAY"] = before
+    from usdfracture.delaunay import use_engine
+
+    with use_engine(request.param):
+        yield request.param

@@ -289,8 +289,9 @@ def _run(assets: list[Asset], workers: int | None, scheduler: str | None, verify
 
     from .workers import WorkerError, WorkerPool
 
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-    count = workers or cores
+    from .threads import cores
+
+    count = workers or cores()
     with WorkerPool(min(count, len(tasks))) as pool:
         futures = {pool.submit("usdfracture.batch", "build_asset", t): t for t in tasks}
         for future in as_completed(futures):

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,6 +64,20 @@ def engine_name() -> str:
     if choice == "auto":
         return "tetgen" if have_tetgen else "qhull"
     return choice
+
+
+@contextmanager
+def use_engine(engine: str):
+    """Set ``USDFRACTURE_DELAUNAY`` to ``engine`` inside the ``with`` block, as it was after."""
+    before = os.environ.get(ENV)
+    os.environ[ENV] = engine
+    try:
+        yield engine
+    finally:
+        if before is None:
+            os.environ.pop(ENV, None)
+        else:
+            os.environ[ENV] = before
 
 
 def triangulate(points: np.ndarray, engine: str | None = None) -> Tetrahedra | None:

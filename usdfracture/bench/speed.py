@@ -29,24 +29,16 @@ def unit_cube_sites(n: int, seed: int = 0) -> np.ndarray:
 def time_ours(sites: np.ndarray, engine: str | None = None) -> tuple[float, float]:
     """(seconds, relative volume error) of one fracture of the unit cube with these sites, by the
     Delaunay ``engine`` (None: the one ``delaunay.engine_name`` picks)."""
-    from ..delaunay import ENV
+    from ..delaunay import engine_name, use_engine
     from ..fracture import fracture
     from ..solids import Box
 
     box = Box(center=(0.5, 0.5, 0.5))
-    before = os.environ.get(ENV)
-    if engine is not None:
-        os.environ[ENV] = engine
-    try:
+    with use_engine(engine or engine_name()):
         t0 = time.perf_counter()
         fr = fracture(box, sites=sites)
         volume = fr.volumes.sum()
         return time.perf_counter() - t0, abs(volume - 1.0)
-    finally:
-        if before is None:
-            os.environ.pop(ENV, None)
-        else:
-            os.environ[ENV] = before
 
 
 def time_pyvoro(sites: np.ndarray):

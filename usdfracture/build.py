@@ -34,7 +34,8 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     noise_octaves, noise_roughness, noise_resolution), the planar cells kept as the colliders and
     for the bonds (their areas and centroids are the planar faces').
     Returns a summary: output path, shard count, total volume and mass (stage units), bonds,
-    ``delaunay`` (the engine, ``delaunay.engine_name``), and ``repairs``, what ``repair`` changed (with variants, ``patterns``: name, shards, bonds of each;
+    ``delaunay`` (the engine, ``delaunay.engine_name``), and ``repairs``, what ``repair`` changed
+    (with variants, ``patterns``: name, shards, bonds of each;
     with noise, ``detail``: triangles, cut faces, and how many had their amplitude lowered).
     """
     opts = build_options(n, **options)

@@ -1,4 +1,5 @@
-"""Polygons in CSR form and the small array helpers every module uses (a leaf: imports only numpy and ``threads``).
+"""Polygons in CSR form and the small array helpers every module uses (a leaf: imports only numpy
+and ``threads``).
 
 A set of polygons is ``offsets`` (f + 1,) int64 and ``vertex_ids`` (offsets[-1],) int64: polygon k
 uses ``vertex_ids[offsets[k]:offsets[k + 1]]``, counter-clockwise seen from the side its normal

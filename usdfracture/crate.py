@@ -1,0 +1,383 @@
+"""USD crate (``.usdc``) layers written from numpy arrays, for layers of very many similar specs.
+
+OpenUSD's own route, one ``Sdf.AttributeSpec`` per property and then ``Layer.Export``, costs
+about 8 us per spec in Python and as much again in the crate writer: 4-5 s of CPU for the
+~200 000 specs of 10 000 shards. Here a whole column of specs (one property of every shard)
+is one set of array operations, and the file is laid out as OpenUSD's reader expects:
+
+- an 88-byte bootstrap (``PXR-USDC``, the version, the offset of the table of contents);
+- the values, each found by a 64-bit ``ValueRep`` (type, flags, payload): small values inline
+  in the payload, the rest at the file offset the payload holds (arrays: 8-byte aligned, a
+  uint64 count, then the elements, uncompressed);
+- the structural sections: tokens, strings, fields (token, value rep), field sets (runs of
+  field indices ended by ~0), the path tree (depth first: path index, element token, jump)
+  and the specs (path index, field set, spec type); integer lists use OpenUSD's integer
+  coding (deltas, 2-bit size codes), and each compressed buffer is one LZ4 block of literals.
+
+The layout follows ``pxr/usd/usd/crateFile.cpp`` (crate version 0.8.0, which every OpenUSD
+since 20.11 reads). ``tests/test_crate.py`` holds every layer this module writes to the one
+OpenUSD writes from the same specs.
+"""
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+
+VERSION = (0, 8, 0)
+
+# value types (crateDataTypes.h)
+BOOL, INT, FLOAT, DOUBLE, TOKEN, QUATF, VEC2F, VEC3F = 1, 3, 8, 9, 11, 17, 20, 24
+TOKEN_LIST_OP, PATH_LIST_OP, TOKEN_VECTOR, SPECIFIER, VARIABILITY = 32, 34, 41, 42, 44
+# spec types (SdfSpecType)
+ATTRIBUTE, PRIM, PSEUDO_ROOT, RELATIONSHIP, VARIANT, VARIANT_SET = 1, 6, 7, 8, 10, 11
+# SdfSpecifier, SdfVariability
+DEF, OVER = 0, 1
+UNIFORM = 1
+
+_ARRAY, _INLINED = 1 << 63, 1 << 62
+_NO_FIELD = 0xFFFFFFFF  # ends a field set
+_SECTIONS = ("TOKENS", "STRINGS", "FIELDS", "FIELDSETS", "PATHS", "SPECS")
+_BOOTSTRAP_SIZE = 88
+_ELEMENT_TYPES = {VEC3F: np.float32, VEC2F: np.float32, INT: np.int32}
+_ELEMENT_WIDTHS = {VEC3F: 3, VEC2F: 2, INT: 1}
+
+
+def rep(value_type: int, payload: int, *, inlined: bool = False, array: bool = False) -> int:
+    """A ``ValueRep``: type in bits 48-55, inlined bit 62, array bit 63, payload in bits 0-47."""
+    return (_ARRAY if array else 0) | (_INLINED if inlined else 0) | (value_type << 48) | payload
+
+
+def inline_floats(values: np.ndarray) -> np.ndarray:
+    """(k,) float values -> (k,) uint64 inline ``float`` reps (the payload is the float32's bits)."""
+    bits = np.ascontiguousarray(values, np.float32).view(np.uint32).astype(np.uint64)
+    return bits | np.uint64(rep(FLOAT, 0, inlined=True))
+
+
+def lz4_literals(data: bytes) -> bytes:
+    """``data`` as TfFastCompression output: a zero byte (one chunk), then one LZ4 block that is a
+    single run of literals (valid LZ4 that any decoder reads; it does not shrink the data)."""
+    n = len(data)
+    if n < 15:
+        token = bytes([n << 4])
+    else:
+        q, r = divmod(n - 15, 255)
+        token = b"\xf0" + b"\xff" * q + bytes([r])
+    return b"\0" + token + data
+
+
+def encode_ints(values: np.ndarray) -> bytes:
+    """OpenUSD's integer coding of 32-bit integers (``Usd_IntegerCompression``), compressed: the
+    deltas from the previous value, the most common delta (int32), a 2-bit code per delta
+    (common, int8, int16, int32; four to a byte, the first in the low bits), then the deltas
+    that are not the common one at those sizes, little-endian; the whole as ``lz4_literals``."""
+    v = np.ascontiguousarray(values).astype(np.int64) & 0xFFFFFFFF
+    signed = v.astype(np.uint32).view(np.int32).astype(np.int64)
+    deltas = np.diff(signed, prepend=0).astype(np.int32)  # wraps as the C++ int32 arithmetic does
+    n = len(deltas)
+    if n == 0:
+        return lz4_literals(b"")
+    uniques, counts = np.unique(deltas, return_counts=True)
+    common = uniques[counts == counts.max()].max()  # ties: the largest, as OpenUSD picks
+    codes = np.full(n, 3, np.uint8)
+    codes[(deltas >= -32768) & (deltas <= 32767)] = 2
+    codes[(deltas >= -128) & (deltas <= 127)] = 1
+    codes[deltas == common] = 0
+    packed = np.zeros(-(-n // 4) * 4, np.uint8)
+    packed[:n] = codes
+    packed = packed.reshape(-1, 4)
+    code_bytes = packed[:, 0] | (packed[:, 1] << 2) | (packed[:, 2] << 4) | (packed[:, 3] << 6)
+    sizes = np.array([0, 1, 2, 4], np.int64)[codes]
+    little = deltas.astype("<i4").view(np.uint8).reshape(n, 4)
+    body = little[np.arange(4) < sizes[:, None]]
+    return lz4_literals(struct.pack("<i", int(common)) + code_bytes.tobytes() + body.tobytes())
+
+
+def _compressed(values: np.ndarray) -> bytes:
+    """A compressed integer list as the structural sections hold it: uint64 byte size, bytes."""
+    data = encode_ints(values)
+    return struct.pack("<Q", len(data)) + data
+
+
+class CrateWriter:
+    """A crate layer built up in memory and written by ``save``.
+
+    Paths are nodes of a tree (``node``/``nodes``; node 0 is the absolute root). Values go
+    into the file's data as they are added and come back as reps; specs are a node, a spec
+    type and its fields (name, rep); a field set is one spec's fields, in order."""
+
+    def __init__(self):
+        self._tokens: list[str] = []
+        self._token_index: dict[str, int] = {}
+        self.token(";-)")  # index 0 is no property name (the path table negates property tokens)
+        self._data: list[bytes] = []
+        self._size = _BOOTSTRAP_SIZE  # the file offset the next value goes at
+        self._field_tokens: list[np.ndarray] = []
+        self._field_reps: list[np.ndarray] = []
+        self._field_count = 0
+        self._field_index: dict[tuple, int] = {}
+        self._fieldsets: list[np.ndarray] = []
+        self._fieldset_size = 0
+        self._specs: list[tuple] = []  # (path nodes, field set indices, spec type) arrays
+        self._parents: list[np.ndarray] = [np.array([-1], np.int64)]
+        self._elements: list[np.ndarray] = [np.array([self.token("")], np.int64)]
+        self._node_count = 1
+        self._static_children: dict[int, list[int]] = {0: []}
+        self._blocks: dict[int, list[tuple[int, int]]] = {}  # parent node -> [(first node, count)]
+        self._value_cache: dict = {}
+
+    # tokens and paths
+
+    def token(self, text: str) -> int:
+        """The index of token ``text``, added when new."""
+        index = self._token_index.get(text)
+        if index is None:
+            index = self._token_index[text] = len(self._tokens)
+            self._tokens.append(text)
+        return index
+
+    def tokens(self, texts) -> np.ndarray:
+        """(k,) token indices of ``texts``."""
+        return np.fromiter((self.token(t) for t in texts), np.int64)
+
+    def node(self, parent: int, element: str, *, prop: bool = False) -> int:
+        """A path: ``parent``'s child ``element`` (a prim name, ``{set=}``/``{set=name}``, or a
+        property name when ``prop``). Nodes added one by one are written in the order added."""
+        index = self._add_nodes(np.array([parent]), np.array([self.token(element)]), np.array([prop]))
+        self._static_children.setdefault(parent, []).append(index)
+        self._static_children[index] = []
+        return index
+
+    @property
+    def node_count(self) -> int:
+        """The number of path nodes so far (the index the next one gets)."""
+        return self._node_count
+
+    def nodes(self, parents: np.ndarray, elements: np.ndarray, props: np.ndarray) -> int:
+        """A block of k paths already in depth-first order (each node's subtree follows it):
+        parents (k,) node indices (earlier nodes of the block, or one node outside it, under
+        which the block goes after that node's other children), elements (k,) token indices,
+        props (k,) bool. Returns the first node's index; the block is that index + arange(k)."""
+        first = self._add_nodes(parents, elements, props)
+        outside = parents[parents < first]
+        if len(outside) and not np.all(outside == outside[0]):
+            raise ValueError("a block of nodes hangs under one node outside it")
+        if len(parents):
+            self._blocks.setdefault(int(outside[0]), []).append((first, len(parents)))
+        return first
+
+    def _add_nodes(self, parents, elements, props) -> int:
+        first = self._node_count
+        elements = np.asarray(elements, np.int64)
+        self._parents.append(np.asarray(parents, np.int64))
+        self._elements.append(np.where(np.asarray(props, bool), -elements, elements))
+        self._node_count += len(elements)
+        return first
+
+    # values
+
+    def _append(self, data: bytes, align: int = 1) -> int:
+        pad = -self._size % align
+        if pad:
+            self._data.append(b"\0" * pad)
+            self._size += pad
+        offset = self._size
+        self._data.append(data)
+        self._size += len(data)
+        return offset
+
+    def token_rep(self, text: str) -> int:
+        return rep(TOKEN, self.token(text), inlined=True)
+
+    def token_vector(self, texts) -> int:
+        """A ``TokenVector`` value (prim children, property names), written once per distinct list."""
+        key = ("tv", tuple(texts))
+        if key not in self._value_cache:
+            indices = np.asarray(self.tokens(texts), "<u4")
+            offset = self._append(struct.pack("<Q", len(indices)) + indices.tobytes())
+            self._value_cache[key] = rep(TOKEN_VECTOR, offset)
+        return self._value_cache[key]
+
+    def token_vectors(self, indices: np.ndarray, starts: np.ndarray) -> np.ndarray:
+        """(k,) ``TokenVector`` reps of the token index runs ``indices[starts[i]:starts[i+1]]``."""
+        return self._records(TOKEN_VECTOR, np.asarray(indices, "<u4"), np.asarray(starts, np.int64), align=4,
+                             array=False)
+
+    def token_list_op(self, prepended) -> int:
+        """A ``TokenListOp`` value of prepended items only (``apiSchemas``)."""
+        key = ("tlo", tuple(prepended))
+        if key not in self._value_cache:
+            indices = np.asarray(self.tokens(prepended), "<u4")
+            body = struct.pack("<BQ", 1 << 5, len(indices)) + indices.tobytes()  # HasPrependedItems
+            self._value_cache[key] = rep(TOKEN_LIST_OP, self._append(body))
+        return self._value_cache[key]
+
+    def path_list_op(self, explicit_nodes) -> int:
+        """An explicit ``PathListOp`` value (relationship targets) of path nodes."""
+        key = ("plo", tuple(explicit_nodes))
+        if key not in self._value_cache:
+            indices = np.asarray(explicit_nodes, "<u4")
+            body = struct.pack("<BQ", 1 | 2, len(indices)) + indices.tobytes()  # IsExplicit, HasExplicitItems
+            self._value_cache[key] = rep(PATH_LIST_OP, self._append(body))
+        return self._value_cache[key]
+
+    def double(self, value: float) -> int:
+        """A ``double`` value: inline when a float32 holds it exactly, as OpenUSD writes it."""
+        as_float = np.float32(value)
+        if float(as_float) == float(value):
+            return rep(DOUBLE, int(as_float.view(np.uint32)), inlined=True)
+        return rep(DOUBLE, self._append(struct.pack("<d", value)))
+
+    def scalars(self, value_type: int, values: np.ndarray) -> np.ndarray:
+        """(k,) reps of k fixed-size values written back to back: values (k, w) float32 (a
+        ``VEC3F`` (k, 3), a ``QUATF`` (k, 4) as (i, j, k, real), GfQuatf's memory order)."""
+        values = np.ascontiguousarray(values, "<f4")
+        offset = self._append(values.tobytes())
+        step = values.shape[1] * 4
+        return (np.uint64(offset) + np.arange(len(values), dtype=np.uint64) * np.uint64(step)) | np.uint64(
+            rep(value_type, 0))
+
+    def arrays(self, value_type: int, flat: np.ndarray, starts: np.ndarray) -> np.ndarray:
+        """(k,) array reps of ``flat[starts[i]:starts[i+1]]`` (``VEC3F`` rows of 3 float32,
+        ``VEC2F`` rows of 2, ``INT`` int32): 8-byte aligned, a uint64 count, the elements."""
+        flat = np.ascontiguousarray(flat, _ELEMENT_TYPES[value_type]).reshape(-1)
+        width = _ELEMENT_WIDTHS[value_type]
+        return self._records(value_type, flat, np.asarray(starts, np.int64) * width, align=8, array=True,
+                             width=width)
+
+    def _records(self, value_type, flat32, starts, *, align, array, width=1) -> np.ndarray:
+        """Write k records, each a uint64 count (elements of ``width`` words) and its 4-byte
+        words ``flat32[starts[i]:starts[i+1]]``, each record's start aligned to ``align``
+        (4 or 8 bytes); returns their reps (an empty array: payload 0)."""
+        words = np.diff(starts)
+        k = len(words)
+        record_words = 2 + words
+        if align == 8:
+            record_words += record_words % 2
+        base = self._size + (-self._size % align)
+        rel = np.zeros(k + 1, np.int64)
+        np.cumsum(record_words, out=rel[1:])
+        out = np.zeros(int(rel[-1]), "<u4")
+        counts = (words // width).astype(np.uint64)
+        out[rel[:-1]] = (counts & np.uint64(0xFFFFFFFF)).astype(np.uint32)
+        out[rel[:-1] + 1] = (counts >> np.uint64(32)).astype(np.uint32)
+        shift = np.repeat(rel[:-1] + 2 - starts[:-1], words)
+        out[np.arange(starts[0], starts[-1]) + shift] = np.asarray(flat32[starts[0]:starts[-1]]).view("<u4")
+        self._data.append(b"\0" * (base - self._size))
+        self._data.append(out.tobytes())
+        self._size = base + 4 * len(out)
+        offsets = (base + 4 * rel[:-1]).astype(np.uint64)
+        reps = offsets | np.uint64(rep(value_type, 0, array=array))
+        if array:
+            reps[words == 0] = np.uint64(rep(value_type, 0, array=True))
+        return reps
+
+    # fields, field sets and specs
+
+    def _field(self, name: str, value_rep: int) -> int:
+        key = (name, value_rep)
+        index = self._field_index.get(key)
+        if index is None:
+            index = self._field_index[key] = self._add_fields(np.array([self.token(name)]), np.array([value_rep], np.uint64))
+        return index
+
+    def _add_fields(self, tokens: np.ndarray, reps: np.ndarray) -> int:
+        first = self._field_count
+        self._field_tokens.append(np.asarray(tokens, np.int64))
+        self._field_reps.append(np.asarray(reps, np.uint64))
+        self._field_count += len(reps)
+        return first
+
+    def spec(self, node: int, spec_type: int, fields: list) -> None:
+        """One spec: ``fields`` [(name, rep)]."""
+        self.specs(np.array([node]), spec_type, [(name, value) for name, value in fields])
+
+    def specs(self, nodes: np.ndarray, spec_type: int, columns: list) -> None:
+        """k specs of one type with the same field names: nodes (k,); columns [(name, rep or
+        (k,) uint64 reps)] in field order (a scalar rep: the same value for all k)."""
+        k = len(nodes)
+        if k == 0:
+            return
+        table = np.empty((k, len(columns) + 1), np.int64)
+        for c, (name, value) in enumerate(columns):
+            if np.ndim(value) == 0:
+                table[:, c] = self._field(name, int(value))
+            else:
+                table[:, c] = self._add_fields(np.full(k, self.token(name)), value) + np.arange(k)
+        table[:, -1] = _NO_FIELD
+        first = self._fieldset_size
+        self._fieldsets.append(table.reshape(-1))
+        self._fieldset_size += table.size
+        self._specs.append((np.asarray(nodes, np.int64), first + np.arange(k, dtype=np.int64) * table.shape[1],
+                            np.full(k, spec_type, np.int64)))
+
+    # the file
+
+    def _path_order(self) -> np.ndarray:
+        """The nodes in depth-first order: each one-by-one node, its one-by-one children's
+        subtrees in the order added, then the blocks under it."""
+        out: list = []
+
+        def walk(node):
+            out.append(np.array([node]))
+            for child in self._static_children.get(node, []):
+                walk(child)
+            for first, count in self._blocks.get(node, []):
+                out.append(np.arange(first, first + count))
+
+        walk(0)
+        return np.concatenate(out)
+
+    def _path_section(self) -> bytes:
+        parents = np.concatenate(self._parents)
+        elements = np.concatenate(self._elements)
+        order = self._path_order()
+        n = len(order)
+        position = np.empty(n, np.int64)
+        position[order] = np.arange(n)
+        parent_pos = np.where(parents[order] >= 0, position[np.maximum(parents[order], 0)], -1)
+        has_child = np.zeros(n, bool)
+        has_child[:-1] = parent_pos[1:] == np.arange(n - 1)
+        by_parent = np.argsort(parent_pos, kind="stable")
+        same = parent_pos[by_parent[1:]] == parent_pos[by_parent[:-1]]
+        next_sibling = np.full(n, -1, np.int64)
+        next_sibling[by_parent[:-1][same]] = by_parent[1:][same]
+        has_sibling = next_sibling >= 0
+        jumps = np.full(n, -2, np.int64)
+        jumps[has_child & ~has_sibling] = -1
+        jumps[has_sibling & ~has_child] = 0
+        both = has_child & has_sibling
+        jumps[both] = next_sibling[both] - np.flatnonzero(both)
+        return (struct.pack("<QQ", n, n) + _compressed(order) + _compressed(elements[order])
+                + _compressed(jumps))
+
+    def save(self, path: str) -> None:
+        """Write the layer to ``path``."""
+        sections = {}
+        text = b"".join(t.encode() + b"\0" for t in self._tokens)
+        packed = lz4_literals(text)
+        sections["TOKENS"] = struct.pack("<QQQ", len(self._tokens), len(text), len(packed)) + packed
+        sections["STRINGS"] = struct.pack("<Q", 0)
+        field_reps = np.concatenate(self._field_reps).astype("<u8").tobytes()
+        reps_packed = lz4_literals(field_reps)
+        sections["FIELDS"] = (struct.pack("<Q", self._field_count) + _compressed(np.concatenate(self._field_tokens))
+                              + struct.pack("<Q", len(reps_packed)) + reps_packed)
+        fieldsets = np.concatenate(self._fieldsets)
+        sections["FIELDSETS"] = struct.pack("<Q", len(fieldsets)) + _compressed(fieldsets)
+        sections["PATHS"] = self._path_section()
+        nodes, sets, types = (np.concatenate(column) for column in zip(*self._specs))
+        sections["SPECS"] = (struct.pack("<Q", len(nodes)) + _compressed(nodes) + _compressed(sets)
+                             + _compressed(types))
+        with open(path, "wb") as f:
+            f.write(b"\0" * _BOOTSTRAP_SIZE)
+            for chunk in self._data:
+                f.write(chunk)
+            offset = self._size
+            toc = [struct.pack("<Q", len(_SECTIONS))]
+            for name in _SECTIONS:
+                f.write(sections[name])
+                toc.append(struct.pack("<16sqq", name.encode(), offset, len(sections[name])))
+                offset += len(sections[name])
+            f.write(b"".join(toc))
+            f.seek(0)
+            f.write(b"PXR-USDC" + bytes([*VERSION, 0, 0, 0, 0, 0]) + struct.pack("<q", offset) + b"\0" * 64)

@@ -9,6 +9,7 @@ import usdfracture as uf
 from usdfracture.collision import hull_quality
 from sources import (holed_block_mesh, l_block_mesh, mesh_stage, shipped_scan_path, torus_mesh,
                      two_bodies_mesh)
+from checks import closed_outward
 from usdcheck import assert_stage_ok, corner_values
 
 MESHES = {"torus": torus_mesh, "l_block": l_block_mesh, "holed": holed_block_mesh, "two_bodies": two_bodies_mesh,
@@ -39,8 +40,10 @@ def test_shard_volumes_sum_to_the_mesh_and_match_trimesh(fractured):
     assert isinstance(fr, uf.ClippedFracture)
     assert abs(fr.volume - mesh.volume) <= 1e-9 * mesh.volume
     for s in fr.shards:
+        # closed and outward as polygons: a fan of a face with three corners in line on an edge it
+        # shares (manifold3d 4.0 triangulates the holed block so) is not watertight as triangles
+        assert closed_outward(s), f"{name} shard {s.index} is not a closed manifold"
         m = _shard_mesh(s)
-        assert m.is_watertight and m.is_winding_consistent, f"{name} shard {s.index} is not a closed manifold"
         assert m.volume > 0
         assert abs(m.volume - s.volume) <= 1e-9 * mesh.volume
         assert np.allclose(m.center_mass, s.center_of_mass, atol=1e-9 * fr.solid.scale)

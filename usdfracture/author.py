@@ -307,8 +307,11 @@ class _ShardLayers:
     def submit(self, holder: Holder, block: ShardBlock) -> None:
         name = shard_layer_name(self._out, len(self.names) + 1)
         self.names.append(name)
+        # planar shards go straight to crate; a detailed block's Xform bodies through Sdf
+        module, function = (("usdfracture.shardcrate", "write_block_crate") if block.collider is None
+                            else ("usdfracture.shardspecs", "write_block_layer"))
         self._pending.append((len(block.names), self._pool.submit(
-            "usdfracture.shardspecs", "write_block_layer", block, holder, self._meta, os.path.join(self._tmp, name))))
+            module, function, block, holder, self._meta, os.path.join(self._tmp, name))))
 
     def wait(self, progress=None) -> None:
         """Wait for every layer, reporting shards written; a worker's error is raised here."""

@@ -35,7 +35,8 @@ ATTRIBUTE, PRIM, PSEUDO_ROOT, RELATIONSHIP, VARIANT, VARIANT_SET = 1, 6, 7, 8, 1
 DEF, OVER = 0, 1
 UNIFORM = 1
 
-_ARRAY, _INLINED = 1 << 63, 1 << 62
+_ARRAY, _INLINED, _COMPRESSED = 1 << 63, 1 << 62, 1 << 61
+MIN_COMPRESSED = 16  #: int arrays this long or longer are integer-coded (OpenUSD's threshold)
 _NO_FIELD = 0xFFFFFFFF  # ends a field set
 _SECTIONS = ("TOKENS", "STRINGS", "FIELDS", "FIELDSETS", "PATHS", "SPECS")
 _BOOTSTRAP_SIZE = 88
@@ -91,6 +92,23 @@ def encode_ints(values: np.ndarray) -> bytes:
     little = deltas.astype("<i4").view(np.uint8).reshape(n, 4)
     body = little[np.arange(4) < sizes[:, None]]
     return lz4_literals(struct.pack("<i", int(common)) + code_bytes.tobytes() + body.tobytes())
+
+
+def _runs(firsts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """The positions ``firsts[i] + arange(lengths[i])`` for every i, concatenated."""
+    lengths = np.asarray(lengths, np.int64)
+    offsets = np.cumsum(lengths) - lengths
+    return np.repeat(np.asarray(firsts, np.int64) - offsets, lengths) + np.arange(int(lengths.sum()))
+
+
+def segments(starts: np.ndarray, members: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows ``starts[i]:starts[i+1]`` of each i in ``members``, concatenated: (rows (r,), where
+    each member's rows start in them (len(members) + 1,))."""
+    starts, members = np.asarray(starts, np.int64), np.asarray(members, np.int64)
+    lengths = starts[members + 1] - starts[members]
+    run = np.zeros(len(members) + 1, np.int64)
+    np.cumsum(lengths, out=run[1:])
+    return _runs(starts[members], lengths), run
 
 
 def _compressed(values: np.ndarray) -> bytes:
@@ -242,8 +260,77 @@ class CrateWriter:
         ``VEC2F`` rows of 2, ``INT`` int32): 8-byte aligned, a uint64 count, the elements."""
         flat = np.ascontiguousarray(flat, _ELEMENT_TYPES[value_type]).reshape(-1)
         width = _ELEMENT_WIDTHS[value_type]
-        return self._records(value_type, flat, np.asarray(starts, np.int64) * width, align=8, array=True,
-                             width=width)
+        starts = np.asarray(starts, np.int64)
+        if value_type != INT:
+            return self._records(value_type, flat, starts * width, align=8, array=True, width=width)
+        # int arrays of 16 or more elements are integer-coded, as OpenUSD writes them
+        lengths = np.diff(starts)
+        long = lengths >= MIN_COMPRESSED
+        reps = np.empty(len(lengths), np.uint64)
+        for chosen, write in ((~long, self._int_records), (long, self._coded_int_records)):
+            members = np.flatnonzero(chosen)
+            if len(members):
+                rows, run = segments(starts, members)
+                reps[members] = write(flat[rows], run)
+        return reps
+
+    def _int_records(self, flat: np.ndarray, starts: np.ndarray) -> np.ndarray:
+        return self._records(INT, flat, starts, align=8, array=True)
+
+    def _coded_int_records(self, flat: np.ndarray, starts: np.ndarray) -> np.ndarray:
+        """(k,) compressed int array reps of ``flat[starts[i]:starts[i+1]]``, each at least
+        ``MIN_COMPRESSED`` long: a uint64 count, the uint64 size of the compressed bytes, then
+        ``encode_ints`` of the array (its own deltas and most common delta), all k at once."""
+        n = np.diff(starts)
+        k = len(n)
+        array_of = np.repeat(np.arange(k), n)
+        values = flat.astype(np.int64)
+        deltas = values - np.concatenate([[0], values[:-1]])
+        deltas[starts[:-1]] = values[starts[:-1]]
+        deltas = deltas.astype(np.int32)
+        # each array's most common delta (ties: the largest), among the int8 ones
+        small = (deltas >= -128) & (deltas <= 127)
+        tally = np.bincount(array_of[small] * 256 + deltas[small] + 128, minlength=k * 256).reshape(k, 256)
+        common = (255 - np.argmax(tally[:, ::-1], axis=1) - 128).astype(np.int32)
+        common[tally.max(axis=1) == 0] = 0
+        codes = np.full(len(deltas), 3, np.int64)
+        codes[(deltas >= -32768) & (deltas <= 32767)] = 2
+        codes[small] = 1
+        codes[deltas == common[array_of]] = 0
+        sizes = np.array([0, 1, 2, 4], np.int64)[codes]
+        vint_bytes = np.add.reduceat(sizes, starts[:-1])
+        code_bytes = (n + 3) // 4
+        encoded = 4 + code_bytes + vint_bytes  # L: the integer coding's length
+        extra = np.where(encoded < 15, 0, 1 + (encoded - 15) // 255)  # the literal length's extra bytes
+        compressed = 2 + extra + encoded
+        record = 16 + compressed
+        rel = np.zeros(k + 1, np.int64)
+        np.cumsum(record, out=rel[1:])
+        base = self._size
+        out = np.zeros(int(rel[-1]), np.uint8)
+        heads = np.stack([n, compressed], axis=1).astype("<u8").view(np.uint8).reshape(k, 16)
+        out[(rel[:-1, None] + np.arange(16)).reshape(-1)] = heads.reshape(-1)
+        at = rel[:-1] + 16  # each lz4_literals: a zero byte, the token, the length's extra bytes
+        out[at + 1] = np.where(encoded < 15, encoded << 4, 0xF0)
+        full = np.maximum(extra - 1, 0)  # bytes of 255, then the remainder
+        out[_runs(at + 2, full)] = 0xFF
+        has_extra = extra > 0
+        out[(at + 1 + extra)[has_extra]] = ((encoded - 15) % 255)[has_extra]
+        body = at + 2 + extra  # where each integer coding starts: common delta, codes, deltas
+        out[(body[:, None] + np.arange(4)).reshape(-1)] = common.astype("<i4").view(np.uint8)
+        local = np.arange(len(deltas)) - starts[:-1][array_of]
+        code_start = np.cumsum(code_bytes) - code_bytes
+        packed = np.bincount(code_start[array_of] + local // 4, weights=codes << (2 * (local % 4)),
+                             minlength=int(code_bytes.sum())).astype(np.uint8)
+        out[_runs(body + 4, code_bytes)] = packed
+        vint_start = np.cumsum(sizes) - sizes - np.repeat(np.cumsum(vint_bytes) - vint_bytes, n)
+        little = deltas.astype("<i4").view(np.uint8).reshape(-1, 4)
+        mask = np.arange(4) < sizes[:, None]
+        where = ((body + 4 + code_bytes)[array_of] + vint_start)[:, None] + np.arange(4)
+        out[where[mask]] = little[mask]
+        self._data.append(out.tobytes())
+        self._size += len(out)
+        return (base + rel[:-1]).astype(np.uint64) | np.uint64(rep(INT, 0, array=True) | _COMPRESSED)
 
     def _records(self, value_type, flat32, starts, *, align, array, width=1) -> np.ndarray:
         """Write k records, each a uint64 count (elements of ``width`` words) and its 4-byte
@@ -370,8 +457,7 @@ class CrateWriter:
                              + _compressed(types))
         with open(path, "wb") as f:
             f.write(b"\0" * _BOOTSTRAP_SIZE)
-            for chunk in self._data:
-                f.write(chunk)
+            f.writelines(self._data)
             offset = self._size
             toc = [struct.pack("<Q", len(_SECTIONS))]
             for name in _SECTIONS:

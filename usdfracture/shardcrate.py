@@ -10,7 +10,18 @@ from __future__ import annotations
 import numpy as np
 
 from . import crate
-from .crate import ATTRIBUTE, DEF, INT, PRIM, QUATF, RELATIONSHIP, UNIFORM, VEC2F, VEC3F, rep
+from .crate import (
+    ATTRIBUTE,
+    DEF,
+    INT,
+    PRIM,
+    QUATF,
+    RELATIONSHIP,
+    UNIFORM,
+    VEC2F,
+    VEC3F,
+    rep,
+)
 from .shardspecs import APIS, Holder, ShardBlock
 
 _UNIFORM = ("variability", rep(crate.VARIABILITY, UNIFORM, inlined=True))
@@ -78,16 +89,6 @@ def _holder(w, nodes: dict, holder: Holder, metadata: dict, names: list) -> int:
     return leaf
 
 
-def _ranges(starts: np.ndarray, members: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rows ``starts[i]:starts[i+1]`` of each of ``members``, concatenated: (rows (r,), the runs'
-    starts (len(members) + 1,))."""
-    lengths = (starts[members + 1] - starts[members]).astype(np.int64)
-    run = np.zeros(len(members) + 1, np.int64)
-    np.cumsum(lengths, out=run[1:])
-    rows = np.repeat(starts[members] - run[:-1], lengths) + np.arange(run[-1])
-    return rows, run
-
-
 def _arrays_of(w, value_type, flat, rows, run, members, k) -> np.ndarray:
     """(k,) reps: ``members``' arrays ``flat[rows]`` cut by ``run``; 0 for the other shards."""
     out = np.zeros(k, np.uint64)
@@ -122,12 +123,12 @@ def _columns(w, block: ShardBlock) -> dict:
     }
     normal_indices = np.zeros(k, np.uint64)
     members = np.flatnonzero(repeats)
-    normal_indices += _arrays_of(w, INT, n.face_indices, *_ranges(fs, members), members, k)
+    normal_indices += _arrays_of(w, INT, n.face_indices, *crate.segments(fs, members), members, k)
     members = np.flatnonzero(face_varying)
-    normal_indices += _arrays_of(w, INT, n.indices, *_ranges(slot_of_shard, members), members, k)
+    normal_indices += _arrays_of(w, INT, n.indices, *crate.segments(slot_of_shard, members), members, k)
     cols["primvars:normals:indices"] = normal_indices
     members = np.flatnonzero(mixed)
-    rows, run = _ranges(fs, members)
+    rows, run = crate.segments(fs, members)
     local = (rows - np.repeat(fs[members], np.diff(run))).astype(np.int32)
     cut = d.is_cut[rows]
     for name, keep in (("surface", ~cut), ("interior", cut)):

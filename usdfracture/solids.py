@@ -326,8 +326,10 @@ def mesh_solid_from_trimesh(mesh) -> MeshSolid:
     if not volume > 0:
         raise InputError("the mesh encloses no volume")
     solid = MeshSolid(vertices, triangles, volume)
+    import manifold3d
+
     status = solid.manifold.status()
-    if str(status).split(".")[-1] != "NoError":
+    if status != manifold3d.Error.NoError:  # 4.0 prints it as "No error", 3.x as "Error.NoError"
         raise InputError(f"the mesh is not an oriented 2-manifold (manifold3d: {status})")
     from .intersect import solidity_report
 

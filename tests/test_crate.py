@@ -1,0 +1,135 @@
+"""The crate writer: its layers read back by OpenUSD as the very layers OpenUSD writes from the same
+specs, byte for byte the same on every run; its integer coding against an independent decoder."""
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from sources import l_block_mesh, mesh_stage, prim_stage, torus_mesh
+
+from usdfracture import author, crate
+from usdfracture.fracture import fracture
+from usdfracture.shardcrate import write_block_crate
+from usdfracture.shardspecs import Holder, write_block_layer
+from usdfracture.source import load_source
+
+EXAMPLE = "examples/cube.usda"
+META = {"metersPerUnit": 0.01, "kilogramsPerUnit": 1.0, "upAxis": "Y"}
+
+
+def _block(path, n, seed=0):
+    source = load_source(str(path), None)
+    fr = fracture(source.solid, n, seed=seed)
+    root = f"{source.parent_path}/X_fractured"
+    materials = (f"{root}/Looks/Interior", source.render_material or f"{root}/Looks/Surface")
+    return next(iter(author._shard_blocks(fr, source, 1000.0, materials)))
+
+
+def _text(path) -> str:
+    from pxr import Sdf
+
+    return Sdf.Layer.OpenAsAnonymous(str(path)).ExportToString()
+
+
+def _sources(tmp_path):
+    return {
+        "cube with a physics material": EXAMPLE,
+        "sphere (smooth: face-varying normals)": prim_stage(tmp_path / "sphere.usda", "Sphere"),
+        "L block of triangles (indexed flat normals, hulls)": mesh_stage(tmp_path / "l.usda", l_block_mesh()),
+        "torus (non-convex cells)": mesh_stage(tmp_path / "torus.usda", torus_mesh(around=24, across=12)),
+    }
+
+
+@pytest.mark.parametrize("holder", [Holder("/World/X_fractured"), Holder("/World/X_fractured", "pattern", "seed3")],
+                         ids=["prim", "variant"])
+def test_same_layer_as_openusd_writes(tmp_path, holder):
+    """Every kind of shard (one material or both, flat, indexed or face-varying normals, convex or
+    hull-decomposed, with or without a physics material) under a prim or in a variant."""
+    kinds = set()
+    for name, path in _sources(tmp_path).items():
+        block = _block(path, 60)
+        kinds |= set(np.unique(_kinds_of(block)).tolist())
+        ours, theirs = tmp_path / "ours.usdc", tmp_path / "theirs.usdc"
+        write_block_crate(block, holder, META, str(ours))
+        write_block_layer(block, holder, META, str(theirs))
+        assert _text(ours) == _text(theirs), name
+    assert {0, 1, 2, 4, 8} <= {k & bit for k in kinds for bit in (1, 2, 4, 8)}  # each property kind was met
+
+
+def _kinds_of(block):
+    from usdfracture.shardcrate import _kinds
+
+    return _kinds(block)
+
+
+def test_layer_bytes_repeat_and_open_in_a_stage(tmp_path):
+    block = _block(EXAMPLE, 200, seed=5)
+    a, b = tmp_path / "a.usdc", tmp_path / "b.usdc"
+    write_block_crate(block, Holder("/World/X_fractured"), META, str(a))
+    write_block_crate(block, Holder("/World/X_fractured"), META, str(b))
+    assert a.read_bytes() == b.read_bytes()
+    from pxr import Usd, UsdGeom
+
+    stage = Usd.Stage.Open(str(a))
+    meshes = [p for p in stage.TraverseAll() if p.IsA(UsdGeom.Mesh)]  # under "over" prims
+    assert len(meshes) == 200
+    points = np.asarray(UsdGeom.Mesh(meshes[7]).GetPointsAttr().Get())
+    d = block.data
+    np.testing.assert_array_equal(points, d.points[d.point_start[7]:d.point_start[8]])
+    assert stage.GetPrimAtPath("/World/X_fractured/" + block.names[7]).GetAttribute(
+        "physics:principalAxes").Get().GetReal() == pytest.approx(float(block.quats[7][0]))
+
+
+def _decode(data: bytes, n: int) -> list:
+    """OpenUSD's integer coding read back, written from its description (integerCoding.cpp)."""
+    assert data[0] == 0  # one chunk
+    token = data[1]
+    length, p = token >> 4, 2
+    if length == 15:
+        while True:
+            length += data[p]
+            p += 1
+            if data[p - 1] != 255:
+                break
+    raw = data[p:p + length]
+    assert len(raw) == length == len(data) - p and token & 15 == 0  # literals only, to the end
+    if n == 0:
+        return []
+    (common,) = struct.unpack_from("<i", raw)
+    codes, q = raw[4:4 + (2 * n + 7) // 8], 4 + (2 * n + 7) // 8
+    out, value = [], 0
+    for i in range(n):
+        code = (codes[i // 4] >> (2 * (i % 4))) & 3
+        if code == 0:
+            delta = common
+        else:
+            fmt, size = {1: ("<b", 1), 2: ("<h", 2), 3: ("<i", 4)}[code]
+            (delta,) = struct.unpack_from(fmt, raw, q)
+            q += size
+        value = (value + delta + 2**31) % 2**32 - 2**31
+        out.append(value)
+    assert q == len(raw)
+    return out
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.integers(-2**31, 2**31 - 1), max_size=300))
+def test_integer_coding_reads_back(values):
+    assert _decode(crate.encode_ints(np.array(values, np.int64)), len(values)) == values
+
+
+def test_integer_coding_of_field_set_ends():
+    """Field sets end with ~0 (an unsigned 32-bit value), read back as its 32 bits."""
+    values = np.array([0, 1, crate._NO_FIELD, 2, crate._NO_FIELD], np.int64)
+    assert [v % 2**32 for v in _decode(crate.encode_ints(values), 5)] == values.tolist()
+
+
+@pytest.mark.parametrize("n", [0, 1, 14, 15, 16, 269, 270, 271, 1000])
+def test_literal_blocks_of_every_length_header(n):
+    data = bytes(range(256)) * 4
+    packed = crate.lz4_literals(data[:n])
+    lz4 = pytest.importorskip("lz4.block")
+    assert lz4.decompress(packed[1:], uncompressed_size=n) == data[:n]

@@ -61,8 +61,9 @@ def _shard_arrays(path):
 
 
 def test_many_shards_go_to_layers_written_by_workers(tmp_path, monkeypatch):
-    """Past ``SHARDS_PER_LAYER`` the shards are written in layers of their own, by worker processes:
-    the composed stage holds the same shards as one layer would, and runs give the same bytes."""
+    """Planar shards go to crate layers of their own: one written in the process, and past
+    ``SHARDS_PER_LAYER`` several, by worker processes; the composed stage holds the same shards
+    either way, and runs give the same bytes."""
     import usdfracture as uf
     import usdfracture.author as author
     from sources import cube_stage
@@ -77,7 +78,7 @@ def test_many_shards_go_to_layers_written_by_workers(tmp_path, monkeypatch):
         runs.append(uf.build(str(src), 100, seed=3, out=str(tmp_path / f"run{k}" / "o.usdc")))
     summary = runs[0]
     assert summary["shard_layers"] == ["o.shards-0001.usdc", "o.shards-0002.usdc", "o.shards-0003.usdc"]
-    assert one["shard_layers"] == []
+    assert one["shard_layers"] == ["one.shards-0001.usdc"]
     assert_stage_ok(summary["out"], 100)
     a, b = _shard_arrays(one["out"]), _shard_arrays(summary["out"])
     assert a.keys() == b.keys()

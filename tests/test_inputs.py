@@ -436,9 +436,13 @@ def test_verify_fails_a_stage_with_shards_deleted(tmp_path):
     stage = str(tmp_path / "c.usda")
     uf.build(EXAMPLE, 50, out=stage, glue=False)
     s = Usd.Stage.Open(stage)
-    for name in ("Shard_0003", "Shard_0040"):
-        s.RemovePrim(f"/World/Cube_fractured/{name}")
+    for name in ("Shard_0003", "Shard_0040"):  # from whichever layer holds them (the shards' own)
+        path = f"/World/Cube_fractured/{name}"
+        for layer in s.GetLayerStack():
+            with Usd.EditContext(s, layer):
+                s.RemovePrim(path)
     s.Save()
+    assert not s.GetPrimAtPath("/World/Cube_fractured/Shard_0003")
     res = run("verify", stage)
     assert res.returncode == 1
     assert "FAIL shards: 48" in res.stdout and "FAIL volume error" in res.stdout

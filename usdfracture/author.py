@@ -1,8 +1,11 @@
 """The shard stage: one Mesh prim per shard with UsdPhysics rigid-body, collision and mass data.
 
-Written through ``Sdf`` prim and attribute specs inside one ``Sdf.ChangeBlock`` (faster than
-``UsdGeom`` calls) into a layer that is saved atomically (``save``). Crate (``.usdc``) unless the
-output asks for text; the bonds' joints go to a text layer of their own beside it (``bondlayer``).
+The asset's layer is written through ``Sdf`` specs inside one ``Sdf.ChangeBlock`` (faster than
+``UsdGeom`` calls) and saved atomically (``save``): crate (``.usdc``) unless the output asks for
+text. Beside it: the bonds' joints in a text layer of their own (``bondlayer``), and the shards in
+crate layers of their own, ``SHARDS_PER_LAYER`` to a layer, written from arrays by ``shardcrate``
+(several by worker processes); a detailed fracture's shards (Xform bodies) go through ``Sdf`` into
+the asset's layer, or past ``SHARDS_PER_LAYER`` into layers of their own.
 
 Layout (``Name`` is the source prim's name, ``Parent`` its parent):
 
@@ -10,7 +13,7 @@ Layout (``Name`` is the source prim's name, ``Parent`` its parent):
         variantSet "fracture": "fractured" deactivates the source, "intact" the fracture root
         def Xform "Name_fractured" (UsdFractureAPI)  # seed, count, method, source prim and volume
             def Scope "Looks" { Interior, Surface }  # only the ones the source does not give
-            def Mesh "Shard_0000" (PhysicsRigidBodyAPI, PhysicsCollisionAPI,
+            def Mesh "Shard_0000" (PhysicsRigidBodyAPI, PhysicsCollisionAPI,   # <out>.shards-0001.usdc
                                     PhysicsMeshCollisionAPI, PhysicsMassAPI, MaterialBindingAPI)
                 GeomSubset "interior"                # the cut faces, bound to the interior material
             def Scope "Bonds" (UsdFractureBondsAPI)  # the bond table; the joints: <out>.bonds.usda
@@ -30,6 +33,7 @@ float32 points actually stored.
 from __future__ import annotations
 
 import os
+from concurrent.futures import Future
 from dataclasses import dataclass
 
 import numpy as np
@@ -42,6 +46,7 @@ from .save import save_layer, staging
 from .shardspecs import SHARDS_PER_LAYER, Holder, ShardBlock, author_block, holder_spec_in
 from .shards import Fracture
 from .source import DEFAULT_DENSITY_SI, Source
+from .threads import cores
 
 OUTPUT_EXTENSIONS = (".usdc", ".usda", ".usd", ".usdz")
 INTERIOR_COLOR = (0.55, 0.5, 0.45)
@@ -115,8 +120,7 @@ def write_stage(source: Source, patterns: list, out: str, *, density_si: float |
     patterns: ``Pattern`` list (one, or several written as the variants of ``PATTERN_SET``).
     record: what the build records on the root (``usdfracture:options``, JSON: its options, the
     source's sha256, the shard and bond counts), or None.
-    workers: processes writing the layers of a fracture of more than ``SHARDS_PER_LAYER`` shards
-    (default: one per core)."""
+    workers: processes writing the shard layers when there are several (default: one per core)."""
     from pxr import Sdf
 
     check_output_path(source.path, out)
@@ -132,10 +136,11 @@ def write_stage(source: Source, patterns: list, out: str, *, density_si: float |
     materials = (interior_material or str(root.AppendPath("Looks/Interior")),
                  source.render_material or str(root.AppendPath("Looks/Surface")))
     holders = [Holder(str(root), PATTERN_SET, p.name) if len(patterns) > 1 else Holder(str(root)) for p in patterns]
-    big = any(len(p.fracture) > SHARDS_PER_LAYER for p in patterns)
-    with staging(out) as tmp, _ShardLayers(out, tmp, source, workers if big else 0) as apart:
-        # each pattern's shards: in the asset's layer, or (many) in layers of their own, written
-        # by the workers while the next block is computed
+    apart_count = sum(_layers_apart(p.fracture) for p in patterns)
+    with staging(out) as tmp, _ShardLayers(out, tmp, source, workers if apart_count > 1 else 0) as apart:
+        # each pattern's shards: planar ones in crate layers of their own (several written by the
+        # workers while the next block is computed); a detailed fracture's in the asset's layer
+        # unless there are too many for one
         in_layer, volumes = [], []
         for pattern, holder in zip(patterns, holders):
             blocks = _shard_blocks(pattern.fracture, source, density, materials)
@@ -143,10 +148,10 @@ def write_stage(source: Source, patterns: list, out: str, *, density_si: float |
             volumes.append(0.0)
             for block in blocks:
                 volumes[-1] += float(block.data.volume.sum())
-                if len(blocks) == 1:
-                    in_layer[-1] = block
-                else:
+                if _layers_apart(pattern.fracture):
                     apart.submit(holder, block)
+                else:
+                    in_layer[-1] = block
         volume = volumes[0]
         bonds_name = bonds_layer_name(out) if any(p.bonds is not None and len(p.bonds) for p in patterns) else None
         layer = _asset_layer(source, out, self_contained, [bonds_name] * bool(bonds_name) + apart.names)
@@ -166,6 +171,13 @@ def write_stage(source: Source, patterns: list, out: str, *, density_si: float |
                 root=str(root), bonds_layer=None if self_contained else bonds_name,
                 shard_layers=[] if self_contained else apart.names,
                 source_layer=None if self_contained or source.is_mesh_file else layer.subLayerPaths[-1])
+
+
+def _layers_apart(fr: Fracture) -> int:
+    """How many layers of its own a fracture's shards go to: planar shards always (``shardcrate``
+    writes them straight to crate), a detailed fracture's only past ``SHARDS_PER_LAYER``."""
+    count = -(-len(fr) // SHARDS_PER_LAYER)
+    return count if getattr(fr, "planar", None) is None or count > 1 else 0
 
 
 def _remove_stale_layers(out: str, written: list) -> None:
@@ -282,13 +294,14 @@ def _shard_block(fr: Fracture, source: Source, density: float, materials, names,
 
 
 class _ShardLayers:
-    """Layers of shards written apart by ``workers`` worker processes into the staging folder
-    ``tmp`` (none started for 0): ``submit`` a block, ``names`` of the layers in order, ``wait``
-    for all; a context manager that stops the workers on leaving (at once on an error)."""
+    """Layers of shards written apart into the staging folder ``tmp``, by ``workers`` worker
+    processes (None: one per core; 0: here, as each is submitted): ``submit`` a block, ``names``
+    of the layers in order, ``wait`` for all; a context manager that stops the workers on
+    leaving (at once on an error)."""
 
     def __init__(self, out: str, tmp: str, source: Source, workers: int | None):
         self._out, self._tmp, self._meta = out, tmp, _unit_metadata(source)
-        self._workers = max(1, workers or os.cpu_count() or 1) if workers != 0 else 0
+        self._workers = max(1, workers or cores()) if workers != 0 else 0
         self._pool = None
         self._pending = []
         self.names = []
@@ -310,8 +323,15 @@ class _ShardLayers:
         # planar shards go straight to crate; a detailed block's Xform bodies through Sdf
         module, function = (("usdfracture.shardcrate", "write_block_crate") if block.collider is None
                             else ("usdfracture.shardspecs", "write_block_layer"))
-        self._pending.append((len(block.names), self._pool.submit(
-            module, function, block, holder, self._meta, os.path.join(self._tmp, name))))
+        args = block, holder, self._meta, os.path.join(self._tmp, name)
+        if self._pool is None:
+            import importlib
+
+            done: Future = Future()
+            done.set_result(getattr(importlib.import_module(module), function)(*args))
+            self._pending.append((len(block.names), done))
+        else:
+            self._pending.append((len(block.names), self._pool.submit(module, function, *args)))
 
     def wait(self, progress=None) -> None:
         """Wait for every layer, reporting shards written; a worker's error is raised here."""

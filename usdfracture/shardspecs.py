@@ -1,5 +1,7 @@
-"""The specs of the shard Mesh prims, from plain arrays: written into the asset's own layer, or,
-for large fractures, into layers of ``SHARDS_PER_LAYER`` shards each, by worker processes.
+"""The specs of the shard prims, from plain arrays, through ``Sdf``: a detailed fracture's Xform
+bodies (render Mesh and planar collider) into the asset's own layer, or, past ``SHARDS_PER_LAYER``,
+into layers of that many shards each, by worker processes. Planar shards go straight to crate
+(``shardcrate``, the same specs); ``tests/test_crate.py`` holds the two to each other.
 
 OpenUSD's crate writer gets slower per spec as a layer grows (about 6 us per spec for 10 000
 shards, 10-12 us for 100 000 here) and writes one layer on one core; layers of 10 000 shards save

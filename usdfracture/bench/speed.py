@@ -92,17 +92,25 @@ def run_fracture_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, ec
     time_ours(unit_cube_sites(100))  # warm imports
     for n in sizes:
         sites = unit_cube_sites(n)
-        ours = [time_ours(sites) for _ in range(repeat)]
+        # rounds of ours (best of `repeat`) then voro++ (best of `repeat`), alternated, so that both
+        # sides of each ratio see the machine in the same minute; the ratio is the rounds' median
+        ours, anchor, ratios = [], [], []
+        for _ in range(repeat if voropp is not None else 1):
+            runs = [time_ours(sites) for _ in range(repeat)]
+            ours += runs
+            if voropp is not None:
+                seconds, volume = time_voropp(voropp, sites, repeat)
+                anchor.append(seconds)
+                ratios.append(min(t for t, _ in runs) / seconds)
         row = dict(n=n, engine=engine, ours_s=statistics.median(t for t, _ in ours),
                    ours_best_s=min(t for t, _ in ours), ours_volume_error=ours[0][1])
         if engine != "qhull":
             row["ours_qhull_s"] = statistics.median(time_ours(sites, "qhull")[0] for _ in range(repeat))
         if voropp is not None:
-            seconds, volume = time_voropp(voropp, sites, repeat)
-            row.update(voropp_cpp_s=seconds, voropp_cpp_volume_error=abs(volume - 1.0),
-                       ours_over_voropp_cpp=row["ours_best_s"] / seconds)
+            row.update(voropp_cpp_s=min(anchor), voropp_cpp_volume_error=abs(volume - 1.0),
+                       ours_over_voropp_cpp=statistics.median(ratios), ratio_rounds=len(ratios))
             if "ours_qhull_s" in row:
-                row["ours_qhull_over_voropp_cpp"] = row["ours_qhull_s"] / seconds
+                row["ours_qhull_over_voropp_cpp"] = row["ours_qhull_s"] / row["voropp_cpp_s"]
         voro = [time_pyvoro(sites) for _ in range(1 if n >= 100000 else repeat)]
         if voro[0] is not None:
             row["pyvoro_s"] = statistics.median(t for t, _ in voro)
@@ -124,7 +132,8 @@ def _format_row(row: dict) -> str:
     if "ours_qhull_s" in row:
         s += f"  with qhull {row['ours_qhull_s']:8.4f} s"
     if "voropp_cpp_s" in row:
-        s += f"  voro++ C++ {row['voropp_cpp_s']:8.4f} s  ours/voro++ {row['ours_over_voropp_cpp']:5.2f}x"
+        s += (f"  voro++ C++ {row['voropp_cpp_s']:8.4f} s  ours/voro++ {row['ours_over_voropp_cpp']:5.2f}x"
+              f" (median of {row['ratio_rounds']} alternated rounds)")
     if "pyvoro_s" in row:
         s += f"  pyvoro {row['pyvoro_s']:8.4f} s  pyvoro/ours {row['pyvoro_over_ours']:6.2f}x"
     return s

@@ -59,6 +59,16 @@ def test_same_layer_as_openusd_writes(tmp_path, holder):
     assert {0, 1, 2, 4, 8} <= {k & bit for k in kinds for bit in (1, 2, 4, 8)}  # each property kind was met
 
 
+@pytest.mark.parametrize("n", [1, 2, 5])
+def test_same_layer_for_a_few_shards(tmp_path, n):
+    """One shard (the whole cube: surface faces only), two and five."""
+    block = _block(EXAMPLE, n, seed=n)
+    ours, theirs = tmp_path / "ours.usdc", tmp_path / "theirs.usdc"
+    write_block_crate(block, Holder("/World/X_fractured"), META, str(ours))
+    write_block_layer(block, Holder("/World/X_fractured"), META, str(theirs))
+    assert _text(ours) == _text(theirs)
+
+
 def _kinds_of(block):
     from usdfracture.shardcrate import _kinds
 

@@ -85,7 +85,7 @@ def test_many_shards_go_to_layers_written_by_workers(tmp_path, monkeypatch):
     for name in a:
         assert np.array_equal(a[name][0], b[name][0]) and np.array_equal(a[name][1], b[name][1])
         assert a[name][2] == b[name][2]
-    for name in ["o.usdc", "o.bonds.usda", *summary["shard_layers"]]:
+    for name in ["o.usdc", "o.bonds.usdc", *summary["shard_layers"]]:
         assert (tmp_path / "run0" / name).read_bytes() == (tmp_path / "run1" / name).read_bytes()
     uf.build(str(src), 50, seed=3, out=str(tmp_path / "run0" / "o.usdc"), glue=False)  # fewer layers, no bonds
     assert sorted(p.name for p in (tmp_path / "run0").iterdir()) == ["o.shards-0001.usdc", "o.shards-0002.usdc",
@@ -116,3 +116,17 @@ def test_workers_need_no_main_guard_and_report_errors(tmp_path):
         assert pool.submit("math", "hypot", 3.0, 4.0).result() == 5.0
         with pytest.raises(WorkerError, match="ZeroDivisionError"):
             pool.submit("operator", "truediv", 1, 0).result()
+
+
+def test_a_rebuild_removes_the_layers_it_no_longer_writes(tmp_path):
+    """A loose rebuild removes the joints layer, also the text one of earlier versions (.bonds.usda)."""
+    import usdfracture as uf
+    from sources import cube_stage
+
+    src = cube_stage(tmp_path / "cube.usda")
+    out = tmp_path / "o.usdc"
+    uf.build(str(src), 12, seed=1, out=str(out))
+    assert (tmp_path / "o.bonds.usdc").exists()
+    (tmp_path / "o.bonds.usda").write_text("#usda 1.0\n")  # what a build before the crate joints left
+    uf.build(str(src), 12, seed=1, out=str(out), glue=False)
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith("o.")) == ["o.shards-0001.usdc", "o.usdc"]

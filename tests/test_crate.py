@@ -13,7 +13,7 @@ from sources import l_block_mesh, mesh_stage, prim_stage, torus_mesh
 from usdfracture import author, crate
 from usdfracture.fracture import fracture
 from usdfracture.shardcrate import write_block_crate
-from usdfracture.shardspecs import Holder, write_block_layer
+from usdfracture.shardspecs import Holder, holder_spec_in, write_block_layer
 from usdfracture.source import load_source
 
 EXAMPLE = "examples/cube.usda"
@@ -143,3 +143,47 @@ def test_literal_blocks_of_every_length_header(n):
     packed = crate.lz4_literals(data[:n])
     lz4 = pytest.importorskip("lz4.block")
     assert lz4.decompress(packed[1:], uncompressed_size=n) == data[:n]
+
+
+def _sdf_joints_layer(path, metadata, root, blocks, variant_set):
+    """The joints layer authored through Sdf: the reference ``bondlayer`` is held to."""
+    from pxr import Gf, Sdf
+
+    from usdfracture.bondlayer import bond_names
+
+    layer = Sdf.Layer.CreateAnonymous(".usdc")
+    for key, value in metadata.items():
+        layer.pseudoRoot.SetInfo(key, value)
+    T = Sdf.ValueTypeNames
+    for joints in blocks:  # "over" prims down to the scope, as the shard layers' holders are made
+        holder = holder_spec_in(layer, Holder(root, variant_set, joints.variant if variant_set else None))
+        scope = Sdf.PrimSpec(holder, joints.scope[0], Sdf.SpecifierOver)
+        for name, (a, b), f, t, c in zip(bond_names(len(joints.pairs)), joints.pairs, joints.force, joints.torque,
+                                         joints.centroid):
+            joint = Sdf.PrimSpec(scope, name, Sdf.SpecifierDef, "PhysicsFixedJoint")
+            for rel, body in (("physics:body0", a), ("physics:body1", b)):
+                Sdf.RelationshipSpec(joint, rel, False).targetPathList.explicitItems = [joints.shard_paths[body]]
+            Sdf.AttributeSpec(joint, "physics:breakForce", T.Float).default = float(f)
+            Sdf.AttributeSpec(joint, "physics:breakTorque", T.Float).default = float(t)
+            Sdf.AttributeSpec(joint, "physics:excludeFromArticulation", T.Bool, Sdf.VariabilityUniform).default = True
+            for pos in ("physics:localPos0", "physics:localPos1"):
+                Sdf.AttributeSpec(joint, pos, T.Point3f).default = Gf.Vec3f(*map(float, c))
+    layer.Export(str(path))
+
+
+@pytest.mark.parametrize("variant_set", [None, "pattern"])
+def test_joints_layer_is_the_layer_sdf_writes(tmp_path, variant_set):
+    from usdfracture.bondlayer import Joints, write_joints_layer
+
+    rng = np.random.default_rng(4)
+    blocks = []
+    for k, (n, m) in enumerate([(30, 70), (12, 20)] if variant_set else [(30, 70)]):
+        shards = [f"/World/X_fractured/Shard_{i:04d}" for i in range(n)]
+        pairs = np.sort(rng.integers(0, n, (m, 2)), axis=1)
+        blocks.append(Joints(shards, pairs, rng.normal(size=(m, 3)), rng.random(m) * 1e3, rng.random(m),
+                             variant=f"seed{k}" if variant_set else None))
+    meta = {"defaultPrim": "World", **META}
+    ours, theirs = tmp_path / "ours.usdc", tmp_path / "theirs.usdc"
+    write_joints_layer(str(ours), meta, "/World/X_fractured", blocks, variant_set)
+    _sdf_joints_layer(theirs, meta, "/World/X_fractured", blocks, variant_set)
+    assert _text(ours) == _text(theirs)

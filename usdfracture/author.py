@@ -2,7 +2,7 @@
 
 The asset's layer is written through ``Sdf`` specs inside one ``Sdf.ChangeBlock`` (faster than
 ``UsdGeom`` calls) and saved atomically (``save``): crate (``.usdc``) unless the output asks for
-text. Beside it: the bonds' joints in a text layer of their own (``bondlayer``), and the shards in
+text. Beside it: the bonds' joints in a crate layer of their own (``bondlayer``), and the shards in
 crate layers of their own, ``SHARDS_PER_LAYER`` to a layer, written from arrays by ``shardcrate``
 (several by worker processes); a detailed fracture's shards (Xform bodies) go through ``Sdf`` into
 the asset's layer, or past ``SHARDS_PER_LAYER`` into layers of their own.
@@ -16,7 +16,7 @@ Layout (``Name`` is the source prim's name, ``Parent`` its parent):
             def Mesh "Shard_0000" (PhysicsRigidBodyAPI, PhysicsCollisionAPI,   # <out>.shards-0001.usdc
                                     PhysicsMeshCollisionAPI, PhysicsMassAPI, MaterialBindingAPI)
                 GeomSubset "interior"                # the cut faces, bound to the interior material
-            def Scope "Bonds" (UsdFractureBondsAPI)  # the bond table; the joints: <out>.bonds.usda
+            def Scope "Bonds" (UsdFractureBondsAPI)  # the bond table; the joints: <out>.bonds.usdc
 
 With several patterns (``variants``) the root holds a variant set ``pattern`` whose variants each
 hold their shards, bonds and the pattern's own attributes (seed, count).
@@ -102,8 +102,8 @@ def default_output_path(source_path: str, ext: str = ".usdc") -> str:
 
 
 def bonds_layer_name(out: str) -> str:
-    """``cube.fractured.usdc`` -> ``cube.fractured.bonds.usda``: the joints' layer beside it."""
-    return os.path.splitext(os.path.basename(out))[0] + ".bonds.usda"
+    """``cube.fractured.usdc`` -> ``cube.fractured.bonds.usdc``: the joints' layer beside it."""
+    return os.path.splitext(os.path.basename(out))[0] + ".bonds.usdc"
 
 
 def shard_layer_name(out: str, k: int) -> str:
@@ -162,8 +162,8 @@ def write_stage(source: Source, patterns: list, out: str, *, density_si: float |
             from .bondlayer import write_joints_layer
 
             meta = {"defaultPrim": layer.defaultPrim, **_unit_metadata(source)}
-            sidecars[bonds_name] = lambda stream: write_joints_layer(stream, meta, str(root), joints, PATTERN_SET
-                                                                     if len(patterns) > 1 else None)
+            sidecars[bonds_name] = lambda path: write_joints_layer(path, meta, str(root), joints, PATTERN_SET
+                                                                   if len(patterns) > 1 else None)
         apart.wait(progress)
         save_layer(layer, out, self_contained, sidecars, tuple(apart.names), tmp)
     _remove_stale_layers(out, [] if self_contained else [*sidecars, *apart.names])
@@ -182,12 +182,13 @@ def _layers_apart(fr: Fracture) -> int:
 
 def _remove_stale_layers(out: str, written: list) -> None:
     """Remove the bonds and shard layers an earlier build left beside ``out`` that this one did
-    not write (a glued build overwritten by a loose one, a larger one by a smaller one)."""
+    not write (a glued build overwritten by a loose one, a larger one by a smaller one, the text
+    joints layer, ``.bonds.usda``, of versions before the crate one)."""
     import glob
 
     folder = os.path.dirname(os.path.abspath(out))
     stem = os.path.splitext(os.path.basename(out))[0]
-    ours = [bonds_layer_name(out), *(os.path.basename(p) for p in glob.glob(
+    ours = [bonds_layer_name(out), stem + ".bonds.usda", *(os.path.basename(p) for p in glob.glob(
         os.path.join(glob.escape(folder), glob.escape(stem) + ".shards-[0-9][0-9][0-9][0-9].usdc")))]
     for name in ours:
         if name not in written and os.path.exists(os.path.join(folder, name)):

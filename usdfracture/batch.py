@@ -120,7 +120,7 @@ def _is_source(name: str) -> bool:
     from .source import MESH_EXTENSIONS
 
     lower = name.lower()
-    ours = ".fractured." in lower or lower.endswith(".bonds.usda") or ".shards-" in lower
+    ours = ".fractured." in lower or lower.endswith((".bonds.usdc", ".bonds.usda")) or ".shards-" in lower
     return lower.endswith(USD_EXTENSIONS + MESH_EXTENSIONS) and not ours and not name.startswith(".")
 
 

@@ -1,13 +1,10 @@
-"""The bonds' ``PhysicsFixedJoint`` prims as a layer of their own, written as USD text directly.
+"""The bonds' ``PhysicsFixedJoint`` prims as a crate layer of their own, written from arrays
+(``crate.CrateWriter``).
 
-OpenUSD's crate writer costs about 20 us per property spec, and a glued 10 000-shard asset has 57 000
-joints of 7 specs each: 8 s to save, more than everything else in the build. The joints hold no
-arrays, only a few numbers each, so they lose nothing as text, and formatting the text with numpy
-takes a tenth of a second per 10 000 joints. The layer is sublayered by the asset's own (crate)
-layer; the bond table itself (arrays) stays there.
-
-Numbers are written with 9 significant digits, which round-trips every float32 exactly, so the
-joints read back the same values a crate layer would hold.
+A glued 10 000-shard asset has 57 000 joints of 7 property specs each: through ``Sdf`` and
+OpenUSD's crate writer (about 20 us per spec) that was 8 s to save, and as text formatted with
+numpy 1 s; here each property of every joint is one column, 0.1-0.2 s in all. The layer is
+sublayered by the asset's own layer; the bond table itself (arrays) stays there.
 """
 from __future__ import annotations
 
@@ -15,7 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-INDENT = "    "
+from . import crate
+from .crate import ATTRIBUTE, BOOL, DEF, PRIM, RELATIONSHIP, UNIFORM, VEC3F, rep
+
+#: each joint's properties, in the order they are listed
+PROPERTIES = ("physics:body0", "physics:body1", "physics:breakForce", "physics:breakTorque",
+              "physics:excludeFromArticulation", "physics:localPos0", "physics:localPos1")
 
 
 @dataclass(frozen=True)
@@ -34,86 +36,66 @@ class Joints:
     variant: str | None = None
 
 
-def _f32(values) -> np.ndarray:
-    """float32 values as text that reads back to the same float32 (``%.9g``)."""
-    return np.char.mod("%.9g", np.asarray(values, dtype=np.float32).astype(np.float64))
+def bond_names(count: int) -> list:
+    """``Bond_00007``: zero-padded to at least 5 digits, to the width of the largest index."""
+    width = max(5, len(str(count - 1)))
+    return [f"Bond_{k:0{width}d}" for k in range(count)]
 
 
-def _quote(text: str) -> str:
-    return '"' + text.replace("\\", "\\\\").replace('"', '\\"') + '"'
+def write_joints_layer(path: str, metadata: dict, root: str, blocks: list, variant_set: str | None = None) -> None:
+    """Write to ``path`` a crate layer holding the ``Joints`` of ``blocks`` under the fracture root
+    ``root`` (a prim path), each in ``over`` prims of its scope; with ``variant_set`` given, each in
+    its variant (``Joints.variant``) of that set on the root. metadata: layer metadata."""
+    from pxr import Sdf
 
-
-JOINTS_PER_WRITE = 20_000  #: joints formatted per piece of text written (bounds the memory the text takes)
-
-
-def joint_prims(joints: Joints, depth: int, lo: int = 0, hi: int | None = None) -> str:
-    """The text of one ``PhysicsFixedJoint`` per bond lo .. hi - 1 (default all), indented ``depth``
-    levels."""
-    hi = len(joints.pairs) if hi is None else hi
-    width = max(5, len(str(len(joints.pairs) - 1)))
-    names = np.char.mod(f"Bond_%0{width}d", np.arange(lo, hi))
-    body = np.asarray(joints.shard_paths, dtype=object)
-    pairs = joints.pairs[lo:hi]
-    c = _f32(joints.centroid[lo:hi]).tolist()
-    fs, ts = _f32(joints.force[lo:hi]).tolist(), _f32(joints.torque[lo:hi]).tolist()
-    p, q = INDENT * depth, INDENT * (depth + 1)
-    return "".join(
-        f'{p}def PhysicsFixedJoint "{n}"\n{p}{{\n{q}rel physics:body0 = <{a}>\n{q}rel physics:body1 = <{b}>\n'
-        f"{q}float physics:breakForce = {f}\n{q}float physics:breakTorque = {t}\n"
-        f"{q}uniform bool physics:excludeFromArticulation = 1\n"
-        f"{q}point3f physics:localPos0 = ({x}, {y}, {z})\n{q}point3f physics:localPos1 = ({x}, {y}, {z})\n{p}}}\n"
-        for n, a, b, f, t, (x, y, z) in zip(names.tolist(), body[pairs[:, 0]].tolist(), body[pairs[:, 1]].tolist(),
-                                            fs, ts, c))
-
-
-def write_joints_layer(stream, metadata: dict, root: str, blocks: list, variant_set: str | None = None) -> None:
-    """Write to ``stream`` (text) a layer holding the ``Joints`` of ``blocks`` under the fracture root
-    ``root`` (a prim path), each in ``over`` prims of its scope; with variant names (``variant_set``
-    given) they go into that variant set of the root. metadata: layer metadata."""
-    head = ["#usda 1.0", "("] + [f"{INDENT}{k} = {_meta(v)}" for k, v in metadata.items()] + [")", ""]
-    write = stream.write
-    write("\n".join(head) + "\n")
-    path = root.strip("/").split("/")
-    out: list = []
-    depth = _open(out, path, 0)
-    if variant_set is not None:
-        out.append(f"{INDENT * depth}variantSet {_quote(variant_set)} = {{\n")
-        depth += 1
+    w = crate.CrateWriter()
+    scopes, names = [], []
     for joints in blocks:
+        where = Sdf.Path(root)
         if variant_set is not None:
-            out.append(f"{INDENT * depth}{_quote(joints.variant)} {{\n")
-        inner = _open(out, list(joints.scope), depth + (variant_set is not None))
-        write("".join(out))
-        out.clear()
-        for lo in range(0, len(joints.pairs), JOINTS_PER_WRITE):
-            write(joint_prims(joints, inner, lo, lo + JOINTS_PER_WRITE))
-        _close(out, len(joints.scope), inner)
-        if variant_set is not None:
-            out.append(f"{INDENT * depth}}}\n")
-    if variant_set is not None:
-        depth -= 1
-        out.append(f"{INDENT * depth}}}\n")
-    _close(out, len(path), depth)
-    write("".join(out))
+            where = where.AppendVariantSelection(variant_set, joints.variant)
+        for name in joints.scope:
+            where = where.AppendChild(name)
+        scopes.append(str(where))
+        names.append(bond_names(len(joints.pairs)))
+    nodes = w.overs(dict(zip(scopes, names)), metadata)
+    # the bodies: shard prims of this layer's path tree only (their specs are in the shard layers)
+    bodies = list(dict.fromkeys(p for joints in blocks for p in joints.shard_paths))
+    root_node = w.path(root)
+    leaf = [Sdf.Path(p).name for p in bodies]
+    first = w.nodes(np.full(len(bodies), root_node), w.tokens(leaf), np.zeros(len(bodies), bool))
+    node_of = {p: first + k for k, p in enumerate(bodies)}
+    for joints, scope, joint_names in zip(blocks, scopes, names):
+        _write_joints(w, nodes[scope], joints, joint_names, np.array([node_of[p] for p in joints.shard_paths]))
+    w.save(path)
 
 
-def _open(out: list, names: list, depth: int) -> int:
-    """Append the openings of ``over`` prims ``names`` (outermost first) at ``depth``; returns the
-    depth inside them."""
-    for name in names:
-        out.append(f"{INDENT * depth}over {_quote(name)}\n{INDENT * depth}{{\n")
-        depth += 1
-    return depth
-
-
-def _close(out: list, count: int, depth: int) -> None:
-    for k in range(count):
-        out.append(f"{INDENT * (depth - k - 1)}}}\n")
-
-
-def _meta(value) -> str:
-    if isinstance(value, str):
-        return _quote(value)
-    if isinstance(value, float):
-        return repr(value)
-    return str(value)
+def _write_joints(w, parent: int, joints: Joints, names: list, body_nodes: np.ndarray) -> None:
+    """One ``PhysicsFixedJoint`` per bond under node ``parent``: its paths and specs as columns."""
+    k, m = len(names), 1 + len(PROPERTIES)
+    token, uniform = w.token_rep, ("variability", rep(crate.VARIABILITY, UNIFORM, inlined=True))
+    elements = np.empty((k, m), np.int64)
+    elements[:, 0] = w.tokens(names)
+    elements[:, 1:] = w.tokens(PROPERTIES)[None, :]
+    props = np.ones((k, m), bool)
+    props[:, 0] = False
+    first = w.node_count
+    parents = np.empty((k, m), np.int64)
+    parents[:, 0] = parent
+    parents[:, 1:] = (first + np.arange(k, dtype=np.int64) * m)[:, None]
+    first = w.nodes(parents.reshape(-1), elements.reshape(-1), props.reshape(-1))
+    joint = first + np.arange(k, dtype=np.int64) * m
+    position = w.scalars(VEC3F, joints.centroid)  # both bodies' frames: the shards have no transform
+    columns = [
+        (PRIM, [("specifier", rep(crate.SPECIFIER, DEF, inlined=True)), ("typeName", token("PhysicsFixedJoint")),
+                ("properties", w.token_vector(PROPERTIES))]),
+        (RELATIONSHIP, [uniform, ("targetPaths", w.path_list_ops(body_nodes[joints.pairs[:, 0]]))]),
+        (RELATIONSHIP, [uniform, ("targetPaths", w.path_list_ops(body_nodes[joints.pairs[:, 1]]))]),
+        (ATTRIBUTE, [("typeName", token("float")), ("default", crate.inline_floats(joints.force))]),
+        (ATTRIBUTE, [("typeName", token("float")), ("default", crate.inline_floats(joints.torque))]),
+        (ATTRIBUTE, [("typeName", token("bool")), uniform, ("default", rep(BOOL, 1, inlined=True))]),
+        (ATTRIBUTE, [("typeName", token("point3f")), ("default", position)]),
+        (ATTRIBUTE, [("typeName", token("point3f")), ("default", position)]),
+    ]
+    for local, (spec_type, fields) in enumerate(columns):
+        w.specs(joint + local, spec_type, fields)

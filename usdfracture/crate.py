@@ -78,8 +78,11 @@ def encode_ints(values: np.ndarray) -> bytes:
     n = len(deltas)
     if n == 0:
         return lz4_literals(b"")
-    uniques, counts = np.unique(deltas, return_counts=True)
-    common = uniques[counts == counts.max()].max()  # ties: the largest, as OpenUSD picks
+    # the common delta: the most frequent among the int8 ones (ties: the largest); OpenUSD takes
+    # the most frequent of all, but any value decodes, and the common one is small in practice
+    small = (deltas >= -128) & (deltas <= 127)
+    tally = np.bincount(deltas[small].astype(np.int64) + 128, minlength=256)
+    common = np.int32(255 - np.argmax(tally[::-1]) - 128) if small.any() else np.int32(0)
     codes = np.full(n, 3, np.uint8)
     codes[(deltas >= -32768) & (deltas <= 32767)] = 2
     codes[(deltas >= -128) & (deltas <= 127)] = 1
@@ -143,6 +146,7 @@ class CrateWriter:
         self._static_children: dict[int, list[int]] = {0: []}
         self._blocks: dict[int, list[tuple[int, int]]] = {}  # parent node -> [(first node, count)]
         self._value_cache: dict = {}
+        self._path_nodes: dict = {"/": 0}
 
     # tokens and paths
 
@@ -155,8 +159,13 @@ class CrateWriter:
         return index
 
     def tokens(self, texts) -> np.ndarray:
-        """(k,) token indices of ``texts``."""
-        return np.fromiter((self.token(t) for t in texts), np.int64)
+        """(k,) token indices of ``texts`` (the new ones added in order)."""
+        texts = list(texts)
+        index = self._token_index
+        new = [t for t in dict.fromkeys(texts) if t not in index]
+        index.update(zip(new, range(len(self._tokens), len(self._tokens) + len(new))))
+        self._tokens.extend(new)
+        return np.fromiter(map(index.__getitem__, texts), np.int64, len(texts))
 
     def node(self, parent: int, element: str, *, prop: bool = False) -> int:
         """A path: ``parent``'s child ``element`` (a prim name, ``{set=}``/``{set=name}``, or a
@@ -191,6 +200,63 @@ class CrateWriter:
         self._elements.append(np.where(np.asarray(props, bool), -elements, elements))
         self._node_count += len(elements)
         return first
+
+    def path(self, path: str) -> int:
+        """The node of an Sdf path string (prims, variant selections), its ancestors made first."""
+        from pxr import Sdf
+
+        node = 0
+        for prefix in Sdf.Path(path).GetPrefixes():
+            key = str(prefix)
+            if key not in self._path_nodes:
+                self._path_nodes[key] = self.node(node, prefix.elementString)
+            node = self._path_nodes[key]
+        return node
+
+    def overs(self, leaves: dict, metadata: dict) -> dict:
+        """The layer's namespace down to ``leaves`` {prim or variant path: [child prim names]}:
+        ``over`` prims as ``Sdf.CreatePrimInLayer`` makes them (their children listed), variant
+        sets and variants, and the pseudo-root with ``metadata`` {name: str (a token) or number
+        (a double)}. Returns {leaf path: its node}."""
+        from pxr import Sdf
+
+        children: dict = {}  # path -> {child prim name: None} (ordered sets)
+        variants: dict = {}  # prim path -> {variant set: {variant name: None}}
+
+        def add(table, key, item):
+            table.setdefault(key, {})[item] = None
+
+        for leaf, names in leaves.items():
+            for prefix in Sdf.Path(leaf).GetPrefixes():
+                if prefix.IsPrimVariantSelectionPath():
+                    set_name, variant = prefix.GetVariantSelection()
+                    add(variants.setdefault(str(prefix.GetParentPath()), {}), set_name, variant)
+                else:
+                    add(children, str(prefix.GetParentPath()), prefix.name)
+            children.setdefault(leaf, {}).update(dict.fromkeys(names))
+        fields = [(key, self.token_rep(value) if isinstance(value, str) else self.double(float(value)))
+                  for key, value in metadata.items()]
+        self.spec(0, PSEUDO_ROOT, [*fields, ("primChildren", self.token_vector(list(children.get("/", {}))))])
+        for path in dict.fromkeys([*children, *variants, *leaves]):
+            if path == "/":
+                continue
+            node, here = self.path(path), Sdf.Path(path)
+            if here.IsPrimVariantSelectionPath():
+                set_name, variant = here.GetVariantSelection()
+                owner = here.GetParentPath()
+                set_node = self.path(str(owner.AppendVariantSelection(set_name, "")))
+                names = list(variants[str(owner)][set_name])
+                if variant == names[0]:  # the set's spec, once
+                    self.spec(set_node, VARIANT_SET, [("variantChildren", self.token_vector(names))])
+                self.spec(node, VARIANT, [("primChildren", self.token_vector(list(children.get(path, {}))))])
+                continue
+            fields = []
+            if path in children:
+                fields.append(("primChildren", self.token_vector(list(children[path]))))
+            if path in variants:
+                fields.append(("variantSetChildren", self.token_vector(list(variants[path]))))
+            self.spec(node, PRIM, fields)
+        return {leaf: self.path(leaf) for leaf in leaves}
 
     # values
 
@@ -238,6 +304,16 @@ class CrateWriter:
             body = struct.pack("<BQ", 1 | 2, len(indices)) + indices.tobytes()  # IsExplicit, HasExplicitItems
             self._value_cache[key] = rep(PATH_LIST_OP, self._append(body))
         return self._value_cache[key]
+
+    def path_list_ops(self, nodes: np.ndarray) -> np.ndarray:
+        """(k,) reps of k explicit ``PathListOp`` values of one path node each (relationship
+        targets), written back to back: a header byte, a uint64 count, the uint32 node."""
+        record = np.dtype([("bits", "u1"), ("count", "<u8"), ("node", "<u4")])  # packed: 13 bytes
+        values = np.empty(len(nodes), record)
+        values["bits"], values["count"], values["node"] = 1 | 2, 1, nodes  # IsExplicit, HasExplicitItems
+        offset = self._append(values.tobytes())
+        return (np.uint64(offset) + np.arange(len(nodes), dtype=np.uint64) * np.uint64(record.itemsize)) | np.uint64(
+            rep(PATH_LIST_OP, 0))
 
     def double(self, value: float) -> int:
         """A ``double`` value: inline when a float32 holds it exactly, as OpenUSD writes it."""
@@ -441,7 +517,7 @@ class CrateWriter:
     def save(self, path: str) -> None:
         """Write the layer to ``path``."""
         sections = {}
-        text = b"".join(t.encode() + b"\0" for t in self._tokens)
+        text = ("\0".join(self._tokens) + "\0").encode()
         packed = lz4_literals(text)
         sections["TOKENS"] = struct.pack("<QQQ", len(self._tokens), len(text), len(packed)) + packed
         sections["STRINGS"] = struct.pack("<Q", 0)

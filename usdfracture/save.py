@@ -35,9 +35,9 @@ def save_layer(layer, out: str, self_contained: bool = False, sidecars: dict | N
     interrupted save leaves the old output as it was, and no temporary folder: what a killed run
     left is removed by the next save into that folder).
 
-    sidecars: {file name: text, or a function writing it to the text stream it is given} layers
-    written beside ``out`` (``layer`` sublayers them by that name); functions run while OpenUSD
-    saves the layer, which releases the GIL. staged: names of layers already written into ``tmp_dir`` (a ``staging`` folder; None: a
+    sidecars: {file name: a function writing that layer to the path it is given} layers written
+    beside ``out`` (``layer`` sublayers them by that name), while OpenUSD saves the layer (which
+    releases the GIL). staged: names of layers already written into ``tmp_dir`` (a ``staging`` folder; None: a
     folder of its own) that go beside ``out`` the same way. self_contained: the layer stack
     (sidecars and staged layers included) flattened into one layer, and for ``.usdz`` packaged;
     both byte for byte the same on every run."""
@@ -52,7 +52,7 @@ def save_layer(layer, out: str, self_contained: bool = False, sidecars: dict | N
     target = os.path.join(tmp_dir, base + ext)
     beside = [*sidecars, *staged]
     if self_contained:
-        _write_texts(tmp_dir, sidecars)
+        _write_sidecars(tmp_dir, sidecars)
         if layer.subLayerPaths:
             layer.subLayerPaths = [os.path.join(tmp_dir, p) if p in beside else p for p in layer.subLayerPaths]
             layer = _canonical(_flattened(layer))
@@ -64,7 +64,7 @@ def save_layer(layer, out: str, self_contained: bool = False, sidecars: dict | N
     else:
         with ThreadPoolExecutor(1) as pool:
             saved = pool.submit(layer.Export, target)
-            _write_texts(tmp_dir, sidecars)
+            _write_sidecars(tmp_dir, sidecars)
             if not saved.result():
                 raise InputError(f"-o {out}: could not write the layer")
     for name in beside:  # the layers the output sublayers go first
@@ -72,14 +72,10 @@ def save_layer(layer, out: str, self_contained: bool = False, sidecars: dict | N
     os.replace(target, out)
 
 
-def _write_texts(folder: str, texts: dict) -> None:
-    """Write {file name: text, or function writing it to a stream} into ``folder``."""
-    for name, text in texts.items():
-        with open(os.path.join(folder, name), "w", encoding="utf-8", newline="\n") as f:
-            if callable(text):
-                text(f)
-            else:
-                f.write(text)
+def _write_sidecars(folder: str, sidecars: dict) -> None:
+    """Write {file name: function writing a layer to a path} into ``folder``."""
+    for name, write in sidecars.items():
+        write(os.path.join(folder, name))
 
 
 def _flattened(layer):

@@ -33,10 +33,14 @@ def write_block_crate(block: ShardBlock, holder: Holder, metadata: dict, path: s
     kilogramsPerUnit). The layer holds what ``shardspecs.write_block_layer`` writes."""
     if block.collider is not None:
         raise ValueError("write_block_crate writes planar shards; a detailed block goes through Sdf")
+    from pxr import Sdf
+
     w = crate.CrateWriter()
-    nodes: dict = {}
-    parent = _holder(w, nodes, holder, metadata, block.names)
-    targets = {name: _path_node(w, nodes, target) for name, target in (
+    inner = Sdf.Path(holder.path)
+    if holder.variant_set:
+        inner = inner.AppendVariantSelection(holder.variant_set, holder.variant)
+    parent = w.overs({str(inner): block.names}, metadata)[str(inner)]
+    targets = {name: w.path(target) for name, target in (
         ("interior", block.interior), ("surface", block.surface), ("physics", block.physics)) if target}
     columns = _columns(w, block)
     kinds = _kinds(block)
@@ -47,46 +51,6 @@ def write_block_crate(block: ShardBlock, holder: Holder, metadata: dict, path: s
                      members)
     w.save(path)
     return path
-
-
-def _path_node(w, nodes: dict, path: str) -> int:
-    """The node of an Sdf path string, its ancestors made first."""
-    from pxr import Sdf
-
-    node = 0
-    for prefix in Sdf.Path(path).GetPrefixes():
-        key = str(prefix)
-        if key not in nodes:
-            nodes[key] = w.node(node, prefix.elementString)
-        node = nodes[key]
-    return node
-
-
-def _holder(w, nodes: dict, holder: Holder, metadata: dict, names: list) -> int:
-    """The specs down to the prim (or variant) the shards go under: ``over`` prims, as
-    ``Sdf.CreatePrimInLayer`` makes them, and the pseudo-root's metadata. Returns its node."""
-    from pxr import Sdf
-
-    holder_path = Sdf.Path(holder.path)
-    inner = holder_path.AppendVariantSelection(holder.variant_set, holder.variant) if holder.variant_set else holder_path
-    leaf = _path_node(w, nodes, str(inner))
-    prefixes = inner.GetPrefixes()
-    fields = []
-    for key, value in metadata.items():
-        fields.append((key, w.token_rep(value) if isinstance(value, str) else w.double(float(value))))
-    w.spec(0, crate.PSEUDO_ROOT, [*fields, ("primChildren", w.token_vector([prefixes[0].name]))])
-    for prefix, child in zip(prefixes, [*prefixes[1:], None]):
-        node = nodes[str(prefix)]
-        if prefix.IsPrimVariantSelectionPath():
-            set_name, variant = prefix.GetVariantSelection()
-            set_node = _path_node(w, nodes, str(prefix.GetParentPath().AppendVariantSelection(set_name, "")))
-            w.spec(set_node, crate.VARIANT_SET, [("variantChildren", w.token_vector([variant]))])
-            w.spec(node, crate.VARIANT, [("primChildren", w.token_vector(names))])
-        elif child is not None and child.IsPrimVariantSelectionPath():
-            w.spec(node, PRIM, [("variantSetChildren", w.token_vector([child.GetVariantSelection()[0]]))])
-        else:
-            w.spec(node, PRIM, [("primChildren", w.token_vector(names if child is None else [child.name]))])
-    return leaf
 
 
 def _arrays_of(w, value_type, flat, rows, run, members, k) -> np.ndarray:

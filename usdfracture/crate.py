@@ -72,28 +72,28 @@ def encode_ints(values: np.ndarray) -> bytes:
     deltas from the previous value, the most common delta (int32), a 2-bit code per delta
     (common, int8, int16, int32; four to a byte, the first in the low bits), then the deltas
     that are not the common one at those sizes, little-endian; the whole as ``lz4_literals``."""
-    v = np.ascontiguousarray(values).astype(np.int64) & 0xFFFFFFFF
-    signed = v.astype(np.uint32).view(np.int32).astype(np.int64)
-    deltas = np.diff(signed, prepend=0).astype(np.int32)  # wraps as the C++ int32 arithmetic does
-    n = len(deltas)
+    as32 = np.asarray(values).astype(np.uint32).view(np.int32)  # the low 32 bits (~0 -> -1)
+    n = len(as32)
     if n == 0:
         return lz4_literals(b"")
+    deltas = np.empty(n, np.int32)
+    deltas[0] = as32[0]
+    np.subtract(as32[1:], as32[:-1], out=deltas[1:])  # wraps as the C++ int32 arithmetic does
     # the common delta: the most frequent among the int8 ones (ties: the largest); OpenUSD takes
     # the most frequent of all, but any value decodes, and the common one is small in practice
-    small = (deltas >= -128) & (deltas <= 127)
-    tally = np.bincount(deltas[small].astype(np.int64) + 128, minlength=256)
-    common = np.int32(255 - np.argmax(tally[::-1]) - 128) if small.any() else np.int32(0)
-    codes = np.full(n, 3, np.uint8)
-    codes[(deltas >= -32768) & (deltas <= 32767)] = 2
-    codes[(deltas >= -128) & (deltas <= 127)] = 1
+    byte_range = (deltas + 128).view(np.uint32) < 256
+    tally = np.bincount((deltas[byte_range] + 128).view(np.uint32), minlength=256)
+    common = np.int32(255 - np.argmax(tally[::-1]) - 128) if byte_range.any() else np.int32(0)
+    codes = np.where((deltas + 32768).view(np.uint32) < 65536, np.uint8(2), np.uint8(3))
+    codes[byte_range] = 1
     codes[deltas == common] = 0
     packed = np.zeros(-(-n // 4) * 4, np.uint8)
     packed[:n] = codes
     packed = packed.reshape(-1, 4)
     code_bytes = packed[:, 0] | (packed[:, 1] << 2) | (packed[:, 2] << 4) | (packed[:, 3] << 6)
-    sizes = np.array([0, 1, 2, 4], np.int64)[codes]
+    sizes = np.array([0, 1, 2, 4], np.uint8)[codes]
     little = deltas.astype("<i4").view(np.uint8).reshape(n, 4)
-    body = little[np.arange(4) < sizes[:, None]]
+    body = little[np.arange(4, dtype=np.uint8) < sizes[:, None]]
     return lz4_literals(struct.pack("<i", int(common)) + code_bytes.tobytes() + body.tobytes())
 
 

@@ -7,8 +7,9 @@ is one set of array operations, and the file is laid out as OpenUSD's reader exp
 
 - an 88-byte bootstrap (``PXR-USDC``, the version, the offset of the table of contents);
 - the values, each found by a 64-bit ``ValueRep`` (type, flags, payload): small values inline
-  in the payload, the rest at the file offset the payload holds (arrays: 8-byte aligned, a
-  uint64 count, then the elements, uncompressed);
+  in the payload, the rest at the file offset the payload holds (arrays: a uint64 count, then
+  the elements: 8-byte aligned as they are, or int arrays of ``MIN_COMPRESSED`` or more
+  integer-coded, as OpenUSD writes them);
 - the structural sections: tokens, strings, fields (token, value rep), field sets (runs of
   field indices ended by ~0), the path tree (depth first: path index, element token, jump)
   and the specs (path index, field set, spec type); integer lists use OpenUSD's integer
@@ -32,7 +33,7 @@ TOKEN_LIST_OP, PATH_LIST_OP, TOKEN_VECTOR, SPECIFIER, VARIABILITY = 32, 34, 41, 
 # spec types (SdfSpecType)
 ATTRIBUTE, PRIM, PSEUDO_ROOT, RELATIONSHIP, VARIANT, VARIANT_SET = 1, 6, 7, 8, 10, 11
 # SdfSpecifier, SdfVariability
-DEF, OVER = 0, 1
+DEF = 0
 UNIFORM = 1
 
 _ARRAY, _INLINED, _COMPRESSED = 1 << 63, 1 << 62, 1 << 61
@@ -69,7 +70,7 @@ def lz4_literals(data: bytes) -> bytes:
 
 def encode_ints(values: np.ndarray) -> bytes:
     """OpenUSD's integer coding of 32-bit integers (``Usd_IntegerCompression``), compressed: the
-    deltas from the previous value, the most common delta (int32), a 2-bit code per delta
+    deltas from the previous value, a common delta (int32), a 2-bit code per delta
     (common, int8, int16, int32; four to a byte, the first in the low bits), then the deltas
     that are not the common one at those sizes, little-endian; the whole as ``lz4_literals``."""
     as32 = np.asarray(values).astype(np.uint32).view(np.int32)  # the low 32 bits (~0 -> -1)
@@ -260,11 +261,7 @@ class CrateWriter:
 
     # values
 
-    def _append(self, data: bytes, align: int = 1) -> int:
-        pad = -self._size % align
-        if pad:
-            self._data.append(b"\0" * pad)
-            self._size += pad
+    def _append(self, data: bytes) -> int:
         offset = self._size
         self._data.append(data)
         self._size += len(data)
@@ -281,11 +278,6 @@ class CrateWriter:
             offset = self._append(struct.pack("<Q", len(indices)) + indices.tobytes())
             self._value_cache[key] = rep(TOKEN_VECTOR, offset)
         return self._value_cache[key]
-
-    def token_vectors(self, indices: np.ndarray, starts: np.ndarray) -> np.ndarray:
-        """(k,) ``TokenVector`` reps of the token index runs ``indices[starts[i]:starts[i+1]]``."""
-        return self._records(TOKEN_VECTOR, np.asarray(indices, "<u4"), np.asarray(starts, np.int64), align=4,
-                             array=False)
 
     def token_list_op(self, prepended) -> int:
         """A ``TokenListOp`` value of prepended items only (``apiSchemas``)."""
@@ -333,30 +325,28 @@ class CrateWriter:
 
     def arrays(self, value_type: int, flat: np.ndarray, starts: np.ndarray) -> np.ndarray:
         """(k,) array reps of ``flat[starts[i]:starts[i+1]]`` (``VEC3F`` rows of 3 float32,
-        ``VEC2F`` rows of 2, ``INT`` int32): 8-byte aligned, a uint64 count, the elements."""
+        ``VEC2F`` rows of 2, ``INT`` int32): a uint64 count, then the elements (8-byte aligned;
+        int arrays of ``MIN_COMPRESSED`` or more integer-coded)."""
         flat = np.ascontiguousarray(flat, _ELEMENT_TYPES[value_type]).reshape(-1)
         width = _ELEMENT_WIDTHS[value_type]
         starts = np.asarray(starts, np.int64)
         if value_type != INT:
-            return self._records(value_type, flat, starts * width, align=8, array=True, width=width)
+            return self._records(value_type, flat, starts * width, width)
         # int arrays of 16 or more elements are integer-coded, as OpenUSD writes them
         lengths = np.diff(starts)
         long = lengths >= MIN_COMPRESSED
         reps = np.empty(len(lengths), np.uint64)
-        for chosen, write in ((~long, self._int_records), (long, self._coded_int_records)):
-            members = np.flatnonzero(chosen)
+        for coded in (False, True):
+            members = np.flatnonzero(long == coded)
             if len(members):
                 rows, run = segments(starts, members)
-                reps[members] = write(flat[rows], run)
+                reps[members] = self._coded_int_records(flat[rows], run) if coded else self._records(INT, flat[rows], run)
         return reps
-
-    def _int_records(self, flat: np.ndarray, starts: np.ndarray) -> np.ndarray:
-        return self._records(INT, flat, starts, align=8, array=True)
 
     def _coded_int_records(self, flat: np.ndarray, starts: np.ndarray) -> np.ndarray:
         """(k,) compressed int array reps of ``flat[starts[i]:starts[i+1]]``, each at least
         ``MIN_COMPRESSED`` long: a uint64 count, the uint64 size of the compressed bytes, then
-        ``encode_ints`` of the array (its own deltas and most common delta), all k at once."""
+        ``encode_ints`` of the array (its own deltas and common delta), all k at once."""
         n = np.diff(starts)
         k = len(n)
         array_of = np.repeat(np.arange(k), n)
@@ -408,16 +398,15 @@ class CrateWriter:
         self._size += len(out)
         return (base + rel[:-1]).astype(np.uint64) | np.uint64(rep(INT, 0, array=True) | _COMPRESSED)
 
-    def _records(self, value_type, flat32, starts, *, align, array, width=1) -> np.ndarray:
-        """Write k records, each a uint64 count (elements of ``width`` words) and its 4-byte
-        words ``flat32[starts[i]:starts[i+1]]``, each record's start aligned to ``align``
-        (4 or 8 bytes); returns their reps (an empty array: payload 0)."""
+    def _records(self, value_type, flat32, starts, width=1) -> np.ndarray:
+        """Write k arrays, each 8-byte aligned: a uint64 count (elements of ``width`` words), then
+        its 4-byte words ``flat32[starts[i]:starts[i+1]]``; returns their reps (an empty array:
+        payload 0, as OpenUSD inlines it)."""
         words = np.diff(starts)
         k = len(words)
         record_words = 2 + words
-        if align == 8:
-            record_words += record_words % 2
-        base = self._size + (-self._size % align)
+        record_words += record_words % 2
+        base = self._size + (-self._size % 8)
         rel = np.zeros(k + 1, np.int64)
         np.cumsum(record_words, out=rel[1:])
         out = np.zeros(int(rel[-1]), "<u4")
@@ -429,10 +418,8 @@ class CrateWriter:
         self._data.append(b"\0" * (base - self._size))
         self._data.append(out.tobytes())
         self._size = base + 4 * len(out)
-        offsets = (base + 4 * rel[:-1]).astype(np.uint64)
-        reps = offsets | np.uint64(rep(value_type, 0, array=array))
-        if array:
-            reps[words == 0] = np.uint64(rep(value_type, 0, array=True))
+        reps = (base + 4 * rel[:-1]).astype(np.uint64) | np.uint64(rep(value_type, 0, array=True))
+        reps[words == 0] = np.uint64(rep(value_type, 0, array=True))
         return reps
 
     # fields, field sets and specs

@@ -70,9 +70,9 @@ def test_same_layer_for_a_few_shards(tmp_path, n):
 
 
 def _kinds_of(block):
-    from usdfracture.shardcrate import _kinds
+    from usdfracture.shardcrate import _Faces
 
-    return _kinds(block)
+    return _Faces.of(block).kinds(block.convex)
 
 
 def test_layer_bytes_repeat_and_open_in_a_stage(tmp_path):

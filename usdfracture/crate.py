@@ -15,8 +15,8 @@ is one set of array operations, and the file is laid out as OpenUSD's reader exp
   and the specs (path index, field set, spec type); integer lists use OpenUSD's integer
   coding (deltas, 2-bit size codes), and each compressed buffer is one LZ4 block of literals.
 
-The layout follows ``pxr/usd/usd/crateFile.cpp`` (crate version 0.8.0, which every OpenUSD
-since 20.11 reads). ``tests/test_crate.py`` holds every layer this module writes to the one
+The layout follows ``pxr/usd/usd/crateFile.cpp`` (crate version 0.8.0, the version OpenUSD's own
+writer produces; read back by usd-core 24.3 and 26.11, checked). ``tests/test_crate.py`` holds every layer this module writes to the one
 OpenUSD writes from the same specs.
 """
 from __future__ import annotations

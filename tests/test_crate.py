@@ -141,8 +141,9 @@ def test_integer_coding_of_field_set_ends():
 def test_literal_blocks_of_every_length_header(n):
     data = bytes(range(256)) * 4
     packed = crate.lz4_literals(data[:n])
-    lz4 = pytest.importorskip("lz4.block")
-    assert lz4.decompress(packed[1:], uncompressed_size=n) == data[:n]
+    import lz4.block
+
+    assert lz4.block.decompress(packed[1:], uncompressed_size=n) == data[:n]
 
 
 def _sdf_joints_layer(path, metadata, root, blocks, variant_set):

@@ -1,6 +1,4 @@
 """``python -m usdfracture`` is the ``usdfracture`` command."""
-import sys
+from .cli import entry
 
-from .cli import main
-
-sys.exit(main())
+entry()

@@ -342,5 +342,21 @@ def main(argv=None) -> int:
                 print(f"usdfracture: USD: {d.commentary}", file=sys.stderr)
 
 
+def entry() -> None:
+    """The ``usdfracture`` command: ``main``, then exit without Python's teardown. Once a
+    command has returned, everything it wrote is saved and closed; what is left is freeing
+    OpenUSD's, NumPy's and SciPy's objects, which took 0.10-0.16 s of every command here (0.01 s
+    without). An exception that escapes ``main`` still exits the usual way, with its traceback."""
+    import os
+
+    code = main()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except OSError:  # a reader that stopped reading (`| head`): nothing more to tell it
+            pass
+    os._exit(code if isinstance(code, int) else 0)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -69,33 +69,70 @@ def lz4_literals(data: bytes) -> bytes:
 
 
 def encode_ints(values: np.ndarray) -> bytes:
-    """OpenUSD's integer coding of 32-bit integers (``Usd_IntegerCompression``), compressed: the
-    deltas from the previous value, a common delta (int32), a 2-bit code per delta
-    (common, int8, int16, int32; four to a byte, the first in the low bits), then the deltas
-    that are not the common one at those sizes, little-endian; the whole as ``lz4_literals``."""
-    as32 = np.asarray(values).astype(np.uint32).view(np.int32)  # the low 32 bits (~0 -> -1)
-    n = len(as32)
-    if n == 0:
+    """OpenUSD's integer coding of one list of 32-bit integers (``Usd_IntegerCompression``),
+    compressed (``coded_runs`` of a single run)."""
+    if len(values) == 0:
         return lz4_literals(b"")
-    deltas = np.empty(n, np.int32)
-    deltas[0] = as32[0]
+    data, _ = coded_runs(values, np.array([0, len(values)]))
+    return data.tobytes()
+
+
+def coded_runs(values: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """OpenUSD's integer coding (``Usd_IntegerCompression``) of each non-empty run
+    ``values[starts[i]:starts[i+1]]`` of 32-bit integers (the low 32 bits of each value), each
+    compressed as ``lz4_literals``, all k at once: (the blocks back to back, uint8; where each
+    starts in them (k + 1,)). A block: the run's deltas from the previous value (the first from
+    0), a common delta (int32: the most frequent int8 delta, ties to the largest; OpenUSD takes
+    the most frequent of all, but any value decodes), a 2-bit code per delta (common, int8,
+    int16, int32; four to a byte, the first in the low bits), then the other deltas at those
+    sizes, little-endian."""
+    as32 = np.asarray(values).astype(np.uint32).view(np.int32)
+    starts = np.asarray(starts, np.int64)
+    n = np.diff(starts)
+    k = len(n)
+    run_of = np.repeat(np.arange(k), n)
+    deltas = np.empty(len(as32), np.int32)
     np.subtract(as32[1:], as32[:-1], out=deltas[1:])  # wraps as the C++ int32 arithmetic does
-    # the common delta: the most frequent among the int8 ones (ties: the largest); OpenUSD takes
-    # the most frequent of all, but any value decodes, and the common one is small in practice
+    deltas[starts[:-1]] = as32[starts[:-1]]
     byte_range = (deltas + 128).view(np.uint32) < 256
-    tally = np.bincount((deltas[byte_range] + 128).view(np.uint32), minlength=256)
-    common = np.int32(255 - np.argmax(tally[::-1]) - 128) if byte_range.any() else np.int32(0)
+    tally = np.bincount(run_of[byte_range] * 256 + (deltas[byte_range] + 128).view(np.uint32),
+                        minlength=k * 256).reshape(k, 256)
+    common = (255 - np.argmax(tally[:, ::-1], axis=1) - 128).astype(np.int32)
+    common[tally.max(axis=1) == 0] = 0
     codes = np.where((deltas + 32768).view(np.uint32) < 65536, np.uint8(2), np.uint8(3))
     codes[byte_range] = 1
-    codes[deltas == common] = 0
-    packed = np.zeros(-(-n // 4) * 4, np.uint8)
-    packed[:n] = codes
-    packed = packed.reshape(-1, 4)
-    code_bytes = packed[:, 0] | (packed[:, 1] << 2) | (packed[:, 2] << 4) | (packed[:, 3] << 6)
+    codes[deltas == common[run_of]] = 0
     sizes = np.array([0, 1, 2, 4], np.uint8)[codes]
-    little = deltas.astype("<i4").view(np.uint8).reshape(n, 4)
-    body = little[np.arange(4, dtype=np.uint8) < sizes[:, None]]
-    return lz4_literals(struct.pack("<i", int(common)) + code_bytes.tobytes() + body.tobytes())
+    # the codes, each run padded to whole bytes, four to a byte; the deltas' bytes, in order
+    padded = n + (-n % 4)
+    four = np.zeros(int(padded.sum()), np.uint8)
+    four[np.arange(len(codes)) + np.repeat(np.cumsum(padded) - padded - starts[:-1], n)] = codes
+    four = four.reshape(-1, 4)
+    packed = four[:, 0] | (four[:, 1] << 2) | (four[:, 2] << 4) | (four[:, 3] << 6)
+    little = deltas.astype("<i4").view(np.uint8).reshape(-1, 4)
+    vints = little[np.arange(4, dtype=np.uint8) < sizes[:, None]]
+    code_bytes = padded // 4
+    vint_bytes = np.add.reduceat(sizes.astype(np.int64), starts[:-1])
+    encoded = 4 + code_bytes + vint_bytes  # each coding's length
+    extra = np.where(encoded < 15, 0, 1 + (encoded - 15) // 255)  # the literal length's extra bytes
+    block = np.zeros(k + 1, np.int64)
+    np.cumsum(2 + extra + encoded, out=block[1:])
+    # each block's head: lz4_literals' zero byte, token and length bytes, then the common delta
+    head_start = np.zeros(k + 1, np.int64)
+    np.cumsum(6 + extra, out=head_start[1:])
+    heads = np.zeros(int(head_start[-1]), np.uint8)
+    at = head_start[:-1]
+    heads[at + 1] = np.where(encoded < 15, encoded << 4, 0xF0)
+    heads[_runs(at + 2, np.maximum(extra - 1, 0))] = 0xFF  # bytes of 255, then the remainder
+    has_extra = extra > 0
+    heads[(at + 1 + extra)[has_extra]] = ((encoded - 15) % 255)[has_extra]
+    heads[((at + 2 + extra)[:, None] + np.arange(4)).reshape(-1)] = common.astype("<i4").view(np.uint8)
+    code_at, vint_at = np.cumsum(code_bytes) - code_bytes, np.cumsum(vint_bytes) - vint_bytes
+    pieces = []
+    for h0, h1, c0, c1, v0, v1 in zip(at.tolist(), head_start[1:].tolist(), code_at.tolist(),
+                                      (code_at + code_bytes).tolist(), vint_at.tolist(), (vint_at + vint_bytes).tolist()):
+        pieces += (heads[h0:h1], packed[c0:c1], vints[v0:v1])
+    return np.concatenate(pieces), block
 
 
 def _runs(firsts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
@@ -346,54 +383,17 @@ class CrateWriter:
     def _coded_int_records(self, flat: np.ndarray, starts: np.ndarray) -> np.ndarray:
         """(k,) compressed int array reps of ``flat[starts[i]:starts[i+1]]``, each at least
         ``MIN_COMPRESSED`` long: a uint64 count, the uint64 size of the compressed bytes, then
-        ``encode_ints`` of the array (its own deltas and common delta), all k at once."""
-        n = np.diff(starts)
-        k = len(n)
-        array_of = np.repeat(np.arange(k), n)
-        values = flat.astype(np.int64)
-        deltas = values - np.concatenate([[0], values[:-1]])
-        deltas[starts[:-1]] = values[starts[:-1]]
-        deltas = deltas.astype(np.int32)
-        # each array's most common delta (ties: the largest), among the int8 ones
-        small = (deltas >= -128) & (deltas <= 127)
-        tally = np.bincount(array_of[small] * 256 + deltas[small] + 128, minlength=k * 256).reshape(k, 256)
-        common = (255 - np.argmax(tally[:, ::-1], axis=1) - 128).astype(np.int32)
-        common[tally.max(axis=1) == 0] = 0
-        codes = np.full(len(deltas), 3, np.int64)
-        codes[(deltas >= -32768) & (deltas <= 32767)] = 2
-        codes[small] = 1
-        codes[deltas == common[array_of]] = 0
-        sizes = np.array([0, 1, 2, 4], np.int64)[codes]
-        vint_bytes = np.add.reduceat(sizes, starts[:-1])
-        code_bytes = (n + 3) // 4
-        encoded = 4 + code_bytes + vint_bytes  # L: the integer coding's length
-        extra = np.where(encoded < 15, 0, 1 + (encoded - 15) // 255)  # the literal length's extra bytes
-        compressed = 2 + extra + encoded
-        record = 16 + compressed
+        the array's ``coded_runs`` block."""
+        blocks, block = coded_runs(flat, starts)
+        size = np.diff(block)
+        k = len(size)
         rel = np.zeros(k + 1, np.int64)
-        np.cumsum(record, out=rel[1:])
-        base = self._size
+        np.cumsum(16 + size, out=rel[1:])
         out = np.zeros(int(rel[-1]), np.uint8)
-        heads = np.stack([n, compressed], axis=1).astype("<u8").view(np.uint8).reshape(k, 16)
-        out[(rel[:-1, None] + np.arange(16)).reshape(-1)] = heads.reshape(-1)
-        at = rel[:-1] + 16  # each lz4_literals: a zero byte, the token, the length's extra bytes
-        out[at + 1] = np.where(encoded < 15, encoded << 4, 0xF0)
-        full = np.maximum(extra - 1, 0)  # bytes of 255, then the remainder
-        out[_runs(at + 2, full)] = 0xFF
-        has_extra = extra > 0
-        out[(at + 1 + extra)[has_extra]] = ((encoded - 15) % 255)[has_extra]
-        body = at + 2 + extra  # where each integer coding starts: common delta, codes, deltas
-        out[(body[:, None] + np.arange(4)).reshape(-1)] = common.astype("<i4").view(np.uint8)
-        local = np.arange(len(deltas)) - starts[:-1][array_of]
-        code_start = np.cumsum(code_bytes) - code_bytes
-        packed = np.bincount(code_start[array_of] + local // 4, weights=codes << (2 * (local % 4)),
-                             minlength=int(code_bytes.sum())).astype(np.uint8)
-        out[_runs(body + 4, code_bytes)] = packed
-        vint_start = np.cumsum(sizes) - sizes - np.repeat(np.cumsum(vint_bytes) - vint_bytes, n)
-        little = deltas.astype("<i4").view(np.uint8).reshape(-1, 4)
-        mask = np.arange(4) < sizes[:, None]
-        where = ((body + 4 + code_bytes)[array_of] + vint_start)[:, None] + np.arange(4)
-        out[where[mask]] = little[mask]
+        heads = np.stack([np.diff(starts), size], axis=1).astype("<u8").view(np.uint8)
+        out[_runs(rel[:-1], np.full(k, 16))] = heads.reshape(-1)
+        out[_runs(rel[:-1] + 16, size)] = blocks
+        base = self._size
         self._data.append(out.tobytes())
         self._size += len(out)
         return (base + rel[:-1]).astype(np.uint64) | np.uint64(rep(INT, 0, array=True) | _COMPRESSED)

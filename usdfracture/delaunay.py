@@ -30,6 +30,12 @@ from .threads import map_ranges, ranges
 
 ENGINES = ("auto", "qhull", "tetgen")
 ENV = "USDFRACTURE_DELAUNAY"
+_SENTINEL_BOX_QUADS = np.array([[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]])
+#: (12, 3) int32: a closed surface through the 8 sentinels (``voronoi._sentinels``: corner
+#: 4 (x > 0) + 2 (y > 0) + (z > 0)), each side of their box as two triangles counter-clockwise seen
+#: from outside; not always their hull (the box is jittered), which TetGen's Delaunay mode ignores
+SENTINEL_BOX_TRIANGLES = np.concatenate([_SENTINEL_BOX_QUADS[:, [0, 1, 2]],
+                                         _SENTINEL_BOX_QUADS[:, [0, 2, 3]]]).astype(np.int32)
 
 
 @dataclass(frozen=True)
@@ -103,12 +109,11 @@ def _tetgen(points: np.ndarray) -> Tetrahedra | None:
     """TetGen's Delaunay tetrahedra (no boundary, no quality refinement), or None when it merged
     duplicate points (its indices would then no longer be the caller's)."""
     import tetgen
-    from scipy.spatial import ConvexHull
 
-    # the wrapper needs a surface, which plain Delaunay mode ignores: the hull of the last points
-    hull = ConvexHull(points[-8:]).simplices.astype(np.int32) + np.int32(len(points) - 8)
+    # the wrapper needs a surface, which plain Delaunay mode ignores (SciPy's hull would cost its import)
+    surface = SENTINEL_BOX_TRIANGLES + np.int32(len(points) - 8)
     try:
-        mesher = tetgen.TetGen(points, hull)
+        mesher = tetgen.TetGen(points, surface)
         nodes, elements, *_ = mesher.tetrahedralize(plc=False, quality=False, zeroindex=True, nofacewritten=True,
                                                     quiet=True, nowarning=True)
     except RuntimeError:  # it made no mesh

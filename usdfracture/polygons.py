@@ -222,11 +222,26 @@ def _ear_clip(ring: np.ndarray, normal: np.ndarray) -> np.ndarray:
 
 def connected_labels(n: int, pairs: np.ndarray) -> tuple[int, np.ndarray]:
     """(count, labels (n,)): connected components of n nodes joined by ``pairs`` (p, 2); labels are
-    numbered in order of each component's lowest node."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
+    numbered in order of each component's lowest node.
 
+    Numpy only (SciPy's graph module costs a third of a second to import, more than a small build's
+    work): each round hooks every root that an edge joins to another to the smallest root it meets,
+    then points every node at its root; rounds end when no edge joins two roots. Pointers only go to
+    lower nodes, so each component's root is its lowest node."""
     pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
-    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
-    count, labels = connected_components(graph, directed=False)
-    return int(count), labels
+    root = np.arange(n, dtype=np.int64)
+    a, b = pairs[:, 0], pairs[:, 1]
+    while len(a):
+        root_a, root_b = root[a], root[b]
+        joins = root_a != root_b
+        if not joins.any():
+            break
+        a, b, root_a, root_b = a[joins], b[joins], root_a[joins], root_b[joins]
+        np.minimum.at(root, np.maximum(root_a, root_b), np.minimum(root_a, root_b))
+        while True:
+            up = root[root]
+            if np.array_equal(up, root):
+                break
+            root = up
+    is_root = root == np.arange(n)
+    return int(is_root.sum()), (np.cumsum(is_root) - 1)[root]

@@ -19,6 +19,7 @@ if TYPE_CHECKING:
     import trimesh
 
 from .errors import InputError
+from .polygons import connected_labels, cross
 
 
 class _Bounded:
@@ -347,54 +348,128 @@ COPLANAR_OFFSET = 1e-7  #: of the mesh size: the planes of one face lie this clo
 CONVEX_PATH_PLANES = 4096
 
 
+#: closed meshes with at most this many vertices x triangles are checked against their own face
+#: planes (numpy, milliseconds); larger ones, and any this check does not show convex, by Qhull's hull
+OWN_PLANES_WORK = 2_000_000
+#: plane sets up to this size are merged by comparing every pair, larger ones through a k-d tree
+ALL_PAIRS_PLANES = 2048
+
+
 def convex_from_trimesh(mesh: trimesh.Trimesh) -> ConvexSolid:
-    """A solid from a closed convex ``trimesh.Trimesh``; raises ``InputError`` if it is not one.
+    """A solid from a closed convex ``trimesh.Trimesh`` or ``TriangleMesh``; raises ``InputError``
+    if it is not one.
 
-    The hull's facets are merged into face planes within ``COPLANAR_ANGLE`` and ``COPLANAR_OFFSET``
-    of the mesh size: a float32 box's two triangles per side are then one plane, as they must be
+    Facets are merged into face planes within ``COPLANAR_ANGLE`` and ``COPLANAR_OFFSET`` of the
+    mesh size: a float32 box's two triangles per side are then one plane, as they must be
     (near-duplicate clipping planes leave cells open)."""
-    from scipy.spatial import ConvexHull
-
     if edge_report(mesh):
         raise InputError(f"{edge_report(mesh)}; fracture needs a closed solid")
-    vertices = np.asarray(mesh.vertices, dtype=np.float64)
-    hull = ConvexHull(vertices)
-    size = float(np.linalg.norm(np.ptp(vertices, axis=0)))
-    volume = abs(float(mesh.volume))
-    if abs(hull.volume - volume) > 1e-6 * hull.volume:
+    convex, volume, hull_volume = _convex_solid(mesh)
+    if convex is None:
         raise InputError(
-            f"the mesh is not convex (volume {volume:.6g}, convex hull {hull.volume:.6g}); "
+            f"the mesh is not convex (volume {volume:.6g}, convex hull {hull_volume:.6g}); "
             "use solid_from_trimesh for any closed mesh"
         )
-    normals, offsets = merge_coplanar(hull, size)
-    return ConvexSolid(normals, offsets, vertices[hull.vertices], float(hull.volume), name="mesh")
+    return convex
 
 
-def merge_coplanar(hull, size: float):
-    """Distinct face planes of a ``scipy.spatial.ConvexHull``: (k, 3) unit normals, (k,) offsets,
-    in the order each plane's first facet comes.
+def _convex_solid(mesh, rel_tol: float = 1e-6) -> tuple[ConvexSolid | None, float, float]:
+    """(the solid, or None where the closed ``mesh`` is not convex; its volume; its hull's volume).
+
+    A mesh that lies behind its own face planes (``own_face_planes``) is its own hull; any other is
+    compared with Qhull's hull, and convex when the volumes agree to ``rel_tol``."""
+    vertices = np.asarray(mesh.vertices, dtype=np.float64)
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    size = float(np.linalg.norm(np.ptp(vertices, axis=0)))
+    volume = abs(float(mesh.volume))
+    own = own_face_planes(vertices, faces, size) if len(vertices) * len(faces) <= OWN_PLANES_WORK else None
+    if own is not None:
+        normals, offsets = own
+        corners = vertices[_corners(vertices, normals, offsets, COPLANAR_OFFSET * size)]
+        return ConvexSolid(normals, offsets, corners, volume, name="mesh"), volume, volume
+    from scipy.spatial import ConvexHull
+
+    hull = ConvexHull(vertices)
+    if abs(hull.volume - volume) > rel_tol * hull.volume:
+        return None, volume, float(hull.volume)
+    tri = hull.points[hull.simplices]
+    area = 0.5 * np.linalg.norm(cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    normals, offsets = merge_coplanar(hull.equations[:, :3], -hull.equations[:, 3], area,
+                                      hull.points[hull.vertices], size)
+    return ConvexSolid(normals, offsets, vertices[hull.vertices], float(hull.volume), name="mesh"), volume, \
+        float(hull.volume)
+
+
+def own_face_planes(vertices: np.ndarray, faces: np.ndarray, size: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """The merged face planes ((k, 3) unit normals, (k,) offsets) of a closed triangle mesh that
+    bounds a convex solid as it stands, else None (not convex, or not shown so here).
+
+    vertices (v, 3) float64, faces (t, 3) int64 counter-clockwise seen from outside, size the
+    mesh's length scale. The mesh is its own hull when every vertex is on or behind every
+    triangle's plane (to ``COPLANAR_OFFSET`` of ``size``) and it winds once around a point inside
+    (twice for a body duplicated in place, or a surface that covers its hull twice).
+    Triangles of no area give no plane."""
+    tri = vertices[faces]
+    area_vectors = cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    doubled_area = np.linalg.norm(area_vectors, axis=1)
+    flat = doubled_area <= 1e-12 * size * size
+    normals = area_vectors[~flat] / doubled_area[~flat, None]
+    offsets = np.einsum("ij,ij->i", normals, tri[~flat, 0])
+    if not len(normals) or (vertices @ normals.T - offsets).max() > COPLANAR_OFFSET * size:
+        return None
+    if round(winding_number(tri, vertices.mean(axis=0))) != 1:  # the mean of hull points is inside
+        return None
+    return merge_coplanar(normals, offsets, 0.5 * doubled_area[~flat], vertices, size)
+
+
+def winding_number(tri: np.ndarray, point: np.ndarray) -> float:
+    """How many times the closed surface of triangles ``tri`` (t, 3, 3), counter-clockwise seen from
+    outside, winds around ``point`` (3,): its triangles' signed solid angles seen from there over
+    4 pi (Van Oosterom and Strackee's formula)."""
+    a, b, c = (tri[:, k] - point for k in range(3))
+    la, lb, lc = (np.linalg.norm(v, axis=1) for v in (a, b, c))
+    numerator = np.einsum("ij,ij->i", a, cross(b, c))
+    denominator = (la * lb * lc + np.einsum("ij,ij->i", a, b) * lc + np.einsum("ij,ij->i", a, c) * lb
+                   + np.einsum("ij,ij->i", b, c) * la)
+    return float(2.0 * np.arctan2(numerator, denominator).sum() / (4.0 * np.pi))
+
+
+def _corners(points: np.ndarray, normals: np.ndarray, offsets: np.ndarray, tol: float) -> np.ndarray:
+    """(m,) indices of ``points`` (p, 3) on three or more of the planes (within ``tol``)."""
+    return np.flatnonzero((np.abs(points @ normals.T - offsets) <= tol).sum(axis=1) >= 3)
+
+
+def merge_coplanar(normals: np.ndarray, offsets: np.ndarray, areas: np.ndarray, points: np.ndarray,
+                   size: float) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct face planes of facets with unit ``normals`` (f, 3), ``offsets`` (f,) and ``areas``
+    (f,) on the boundary of the convex hull of ``points`` (m, 3): (k, 3) unit normals, (k,)
+    offsets, in the order each plane's first facet comes.
 
     Facets are one plane when their normals agree to ``COPLANAR_ANGLE`` and their offsets to
     ``COPLANAR_OFFSET`` times ``size`` (neighbours in that 4-vector space, joined transitively); a
-    plane's normal is its facets' area-weighted mean, its offset the farthest hull vertex along it,
-    so no corner of the solid is cut off."""
-    from scipy.spatial import cKDTree
-
-    from .polygons import connected_labels, cross
-
-    eq = hull.equations
-    key = np.c_[eq[:, :3], -eq[:, 3] * (COPLANAR_ANGLE / (COPLANAR_OFFSET * max(size, 1e-300)))]
-    pairs = cKDTree(key).query_pairs(COPLANAR_ANGLE, output_type="ndarray")
-    _, label = connected_labels(len(eq), pairs)
-    tri = hull.points[hull.simplices]
-    area = 0.5 * np.linalg.norm(cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    plane's normal is its facets' area-weighted mean, its offset the farthest point along it, so no
+    corner of the solid is cut off."""
+    key = np.c_[normals, offsets * (COPLANAR_ANGLE / (COPLANAR_OFFSET * max(size, 1e-300)))]
+    _, label = connected_labels(len(key), _close_pairs(key, COPLANAR_ANGLE))
     _, order = np.unique(label, return_index=True)
     label = np.argsort(np.argsort(order))[label]  # planes numbered by their first facet
     k = label.max() + 1
-    normals = np.stack([np.bincount(label, eq[:, j] * area, minlength=k) for j in range(3)], axis=1)
-    normals /= np.linalg.norm(normals, axis=1)[:, None]
-    offsets = (hull.points[hull.vertices] @ normals.T).max(axis=0)
-    return normals, offsets
+    merged = np.stack([np.bincount(label, normals[:, j] * areas, minlength=k) for j in range(3)], axis=1)
+    merged /= np.linalg.norm(merged, axis=1)[:, None]
+    return merged, (points @ merged.T).max(axis=0)
+
+
+def _close_pairs(key: np.ndarray, radius: float) -> np.ndarray:
+    """(p, 2) the pairs i < j of rows of ``key`` (f, d) at most ``radius`` apart: all pairs compared
+    up to ``ALL_PAIRS_PLANES`` rows, a k-d tree beyond."""
+    if len(key) > ALL_PAIRS_PLANES:
+        from scipy.spatial import cKDTree
+
+        return cKDTree(key).query_pairs(radius, output_type="ndarray")
+    i, j = np.triu_indices(len(key), k=1)
+    diff = key[i] - key[j]
+    close = np.einsum("ij,ij->i", diff, diff) <= radius * radius
+    return np.stack([i[close], j[close]], axis=1)
 
 
 def _used_planes(normals, offsets, vertices, tol) -> np.ndarray:
@@ -404,20 +479,18 @@ def _used_planes(normals, offsets, vertices, tol) -> np.ndarray:
 
 
 def is_convex(mesh, rel_tol: float = 1e-6) -> bool:
-    """Whether a closed ``trimesh.Trimesh`` is convex: its volume equals its hull's to ``rel_tol``."""
-    from scipy.spatial import ConvexHull
-
-    hull = ConvexHull(np.asarray(mesh.vertices, dtype=np.float64))
-    return abs(hull.volume - abs(float(mesh.volume))) <= rel_tol * hull.volume
+    """Whether a closed ``trimesh.Trimesh`` or ``TriangleMesh`` is convex: it lies behind its own
+    face planes, or its volume equals its hull's to ``rel_tol``."""
+    return _convex_solid(mesh, rel_tol)[0] is not None
 
 
 def solid_from_trimesh(mesh: trimesh.Trimesh) -> ConvexSolid | MeshSolid:
     """A convex closed mesh with at most ``CONVEX_PATH_PLANES`` face planes as a ``ConvexSolid``
     (exact planar cells), any other closed mesh as a ``MeshSolid`` (cells cut by a mesh boolean)."""
-    if edge_report(mesh) or not is_convex(mesh):
+    convex = None if edge_report(mesh) else _convex_solid(mesh)[0]
+    if convex is None or len(convex.normals) > CONVEX_PATH_PLANES:
         return mesh_solid_from_trimesh(mesh)  # raises for a mesh that is not a closed solid
-    convex = convex_from_trimesh(mesh)
-    return convex if len(convex.normals) <= CONVEX_PATH_PLANES else mesh_solid_from_trimesh(mesh)
+    return convex
 
 
 def as_solid(solid):

@@ -68,6 +68,24 @@ def test_own_planes_are_qhulls_planes(name, monkeypatch):
     assert _corner_set(own) == _corner_set(hull)
 
 
+@pytest.mark.parametrize("kind", ["Sphere", "Capsule", "Cone", "Cylinder", "Cube"])
+def test_usd_primitives_are_their_own_hulls(kind, tmp_path, monkeypatch):
+    """At the default resolution every USD primitive takes the numpy route (the capsule: 2 306
+    vertices, 4 608 triangles, 2 352 planes), with Qhull's planes."""
+    from pxr import Usd
+    from sources import prim_stage
+
+    from usdfracture.tessellate import tessellate
+
+    stage = Usd.Stage.Open(str(prim_stage(tmp_path / "p.usda", kind)))
+    mesh = tessellate(stage.GetPrimAtPath(f"/World/{kind}"), 48, Usd.TimeCode.Default())[0]
+    assert len(mesh.vertices) * len(mesh.faces) <= solids.OWN_PLANES_WORK
+    size = float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
+    assert solids.own_face_planes(mesh.vertices, mesh.faces, size) is not None
+    own, hull = solids._convex_solid(mesh)[0], _by_qhull(mesh, monkeypatch)[0]
+    assert _same_planes(own, hull) and _corner_set(own) == _corner_set(hull)
+
+
 @settings(max_examples=40, deadline=None)
 @given(st.integers(4, 60), st.integers(0, 2**31))
 def test_hulls_of_random_points_agree(n, seed):
@@ -184,3 +202,18 @@ def test_a_convex_source_builds_without_scipy(tmp_path):
                           env={**os.environ, delaunay.ENV: "tetgen"})
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().splitlines()[-1] == "[]"
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 200), st.integers(0, 2**31), st.sampled_from([1e-5, 1e-2, 0.5]))
+def test_close_pairs_are_every_pair_within_the_radius(n, seed, radius):
+    """Against comparing every pair, on keys in clusters (as a mesh's facets on one plane are) and
+    on a symmetric set where many keys agree in some coordinates."""
+    rng = np.random.default_rng(seed)
+    centres = rng.normal(size=(max(1, n // 5), 4))
+    key = centres[rng.integers(0, len(centres), n)] + rng.normal(scale=radius / 3, size=(n, 4))
+    key[: n // 3, :2] = 0.0
+    i, j = np.triu_indices(n, k=1)
+    expected = {(a, b) for a, b in zip(i.tolist(), j.tolist()) if np.linalg.norm(key[a] - key[b]) <= radius}
+    found = {tuple(sorted(p)) for p in solids._close_pairs(key, radius).tolist()}
+    assert found == expected

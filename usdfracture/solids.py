@@ -349,10 +349,8 @@ CONVEX_PATH_PLANES = 4096
 
 
 #: closed meshes with at most this many vertices x triangles are checked against their own face
-#: planes (numpy, milliseconds); larger ones, and any this check does not show convex, by Qhull's hull
-OWN_PLANES_WORK = 2_000_000
-#: plane sets up to this size are merged by comparing every pair, larger ones through a k-d tree
-ALL_PAIRS_PLANES = 2048
+#: planes (numpy: 0.1 s at most); larger ones, and any this check does not show convex, by Qhull's hull
+OWN_PLANES_WORK = 20_000_000
 
 
 def convex_from_trimesh(mesh: trimesh.Trimesh) -> ConvexSolid:
@@ -415,11 +413,28 @@ def own_face_planes(vertices: np.ndarray, faces: np.ndarray, size: float) -> tup
     flat = doubled_area <= 1e-12 * size * size
     normals = area_vectors[~flat] / doubled_area[~flat, None]
     offsets = np.einsum("ij,ij->i", normals, tri[~flat, 0])
-    if not len(normals) or (vertices @ normals.T - offsets).max() > COPLANAR_OFFSET * size:
+    if not len(normals) or not _behind_all(vertices, normals, offsets, COPLANAR_OFFSET * size):
         return None
-    if round(winding_number(tri, vertices.mean(axis=0))) != 1:  # the mean of hull points is inside
+    if not abs(winding_number(tri, vertices.mean(axis=0)) - 1.0) < 0.5:  # the mean of hull points is inside
         return None
     return merge_coplanar(normals, offsets, 0.5 * doubled_area[~flat], vertices, size)
+
+
+def _behind_all(points: np.ndarray, normals: np.ndarray, offsets: np.ndarray, tol: float) -> bool:
+    """Whether every point of ``points`` (p, 3) is at most ``tol`` in front of every plane
+    (``normals`` (k, 3), ``offsets`` (k,)), stopping at the first piece of planes that one is not."""
+    return all((support - offsets[lo:lo + len(support)]).max() <= tol
+               for lo, support in _support_pieces(points, normals))
+
+
+def _support_pieces(points: np.ndarray, normals: np.ndarray):
+    """(first plane, (m,) max over ``points`` (p, 3) of n . x for the next m planes of ``normals``
+    (k, 3)), in cache-sized pieces of planes: a whole (p, k) table runs 5-7x slower, and would be
+    gigabytes for a fine mesh."""
+    transposed = np.ascontiguousarray(points.T)
+    step = max(1, 131_072 // max(len(points), 1))
+    for lo in range(0, len(normals), step):
+        yield lo, (normals[lo:lo + step] @ transposed).max(axis=1)
 
 
 def winding_number(tri: np.ndarray, point: np.ndarray) -> float:
@@ -435,8 +450,11 @@ def winding_number(tri: np.ndarray, point: np.ndarray) -> float:
 
 
 def _corners(points: np.ndarray, normals: np.ndarray, offsets: np.ndarray, tol: float) -> np.ndarray:
-    """(m,) indices of ``points`` (p, 3) on three or more of the planes (within ``tol``)."""
-    return np.flatnonzero((np.abs(points @ normals.T - offsets) <= tol).sum(axis=1) >= 3)
+    """(m,) indices of ``points`` (p, 3) on three or more of the planes (within ``tol``), points
+    taken a cache-sized piece at a time."""
+    step = max(1, 131_072 // max(len(normals), 1))
+    on = [(np.abs(points[lo:lo + step] @ normals.T - offsets) <= tol).sum(axis=1) for lo in range(0, len(points), step)]
+    return np.flatnonzero(np.concatenate(on) >= 3)
 
 
 def merge_coplanar(normals: np.ndarray, offsets: np.ndarray, areas: np.ndarray, points: np.ndarray,
@@ -456,20 +474,27 @@ def merge_coplanar(normals: np.ndarray, offsets: np.ndarray, areas: np.ndarray, 
     k = label.max() + 1
     merged = np.stack([np.bincount(label, normals[:, j] * areas, minlength=k) for j in range(3)], axis=1)
     merged /= np.linalg.norm(merged, axis=1)[:, None]
-    return merged, (points @ merged.T).max(axis=0)
+    return merged, np.concatenate([support for _, support in _support_pieces(points, merged)])
 
 
 def _close_pairs(key: np.ndarray, radius: float) -> np.ndarray:
-    """(p, 2) the pairs i < j of rows of ``key`` (f, d) at most ``radius`` apart: all pairs compared
-    up to ``ALL_PAIRS_PLANES`` rows, a k-d tree beyond."""
-    if len(key) > ALL_PAIRS_PLANES:
-        from scipy.spatial import cKDTree
-
-        return cKDTree(key).query_pairs(radius, output_type="ndarray")
-    i, j = np.triu_indices(len(key), k=1)
-    diff = key[i] - key[j]
-    close = np.einsum("ij,ij->i", diff, diff) <= radius * radius
-    return np.stack([i[close], j[close]], axis=1)
+    """(p, 2) the pairs of rows of ``key`` (f, d) at most ``radius`` apart. Rows sorted along a
+    direction no mesh's symmetry picks out are compared with the next, the one after, and so on
+    while any pair is still within ``radius`` along it: few rounds for planes, which are far apart
+    but for the ones that are one."""
+    direction = np.resize(np.array([0.5377, 0.3089, 0.6813, 0.4033]), key.shape[1])
+    along = key @ (direction / np.linalg.norm(direction))
+    order = np.argsort(along, kind="stable")
+    key, along = key[order], along[order]
+    pairs = [np.empty((0, 2), np.int64)]
+    for step in range(1, len(key)):
+        i = np.flatnonzero(along[step:] - along[:-step] <= radius)
+        if not len(i):
+            break
+        diff = key[i + step] - key[i]
+        i = i[np.einsum("ij,ij->i", diff, diff) <= radius * radius]
+        pairs.append(np.stack([order[i], order[i + step]], axis=1))
+    return np.concatenate(pairs)
 
 
 def _used_planes(normals, offsets, vertices, tol) -> np.ndarray:

@@ -133,6 +133,23 @@ def test_snapped_lattice_sites_tile(k, seed, keep):
     assert_valid_tiling(uf.fracture(UNIT, sites=sites), 1.0, rel=1e-11)
 
 
+@pytest.mark.parametrize("jitter", [1e-12, 1e-9, 1e-7])
+def test_a_lattice_jittered_a_hair_is_refused_with_what_to_do(jitter):
+    """Sites a hair off a lattice make Voronoi faces far below rounding: an error that says what
+    to do, never cells that do not tile (measured: jitter of 1e-12 to 1e-7 fails, 1e-6 tiles)."""
+    g = grid(8, 1 / 16, 15 / 16)
+    sites = g + np.random.default_rng(0).uniform(-jitter, jitter, g.shape)
+    with pytest.raises(uf.FractureError, match="lattice"):
+        uf.fracture(UNIT, sites=sites)
+
+
+@pytest.mark.parametrize("jitter", [1e-15, 1e-5])
+def test_a_lattice_on_or_clearly_off_its_points_tiles(jitter):
+    g = grid(8, 1 / 16, 15 / 16)
+    sites = g + np.random.default_rng(0).uniform(-jitter, jitter, g.shape)
+    assert_valid_tiling(uf.fracture(UNIT, sites=sites), 1.0, rel=1e-11)
+
+
 def test_degenerate_repairs_leave_closed_cells():
     from usdfracture import voronoi
 

@@ -766,5 +766,7 @@ def _check_closed_cells(cx: CellComplex, cells: np.ndarray) -> None:
     if not ok.all():
         raise FractureError(
             f"{int((~ok).sum())} cell(s) are not closed polyhedra after removing degenerate faces "
-            f"(first: cell {int(cells[~ok][0])}); the sites are too degenerate for this solid"
+            f"(first: cell {int(cells[~ok][0])}); the sites are too degenerate for this solid: sites a hair off "
+            "co-spherical (a lattice jittered by less than ~1e-6 of the solid's size) cannot be cut; put them "
+            "exactly on the lattice, or move them by more"
         )

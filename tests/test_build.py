@@ -64,6 +64,23 @@ def test_example_cube(tmp_path):
         assert stage.GetRootLayer().pseudoRoot.GetInfo(key) == value
 
 
+def test_sites_a_hair_off_a_lattice_build_and_say_they_were_snapped(tmp_path):
+    """Given sites (parent frame) on a lattice jittered by 1e-7: the build snaps them, says how
+    far (the summary, so --json, and a note on stderr), and writes a stage that passes."""
+    t = (np.arange(6) + 0.5) / 6 - 0.5
+    lattice = np.stack(np.meshgrid(t, t, t + 0.5, indexing="ij"), -1).reshape(-1, 3)
+    sites = lattice + np.random.default_rng(0).uniform(-1e-7, 1e-7, lattice.shape)
+    out = tmp_path / "jittered.usdc"
+    summary = uf.build(EXAMPLE, None, sites=sites, out=str(out))
+    assert 0 < summary["sites_moved"] < 2e-5
+    assert_stage_ok(str(out), len(sites))
+    assert uf.build(EXAMPLE, 20, out=str(tmp_path / "random.usdc"))["sites_moved"] == 0.0
+
+    from usdfracture.cli import build_notes
+
+    assert any("snapped" in line and f"{summary['sites_moved']:.3g}" in line for line in build_notes(summary))
+
+
 def test_same_inputs_same_bytes(tmp_path):
     (tmp_path / "a").mkdir(), (tmp_path / "b").mkdir()  # same names: the bonds sidecar is named after the output
     for ext in (".usda", ".usdc"):

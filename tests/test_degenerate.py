@@ -5,6 +5,7 @@ from hypothesis import given, settings, strategies as st, HealthCheck
 
 import usdfracture as uf
 from checks import assert_valid_tiling
+from usdfracture import voronoi
 
 pytestmark = pytest.mark.usefixtures("each_engine")  # every case on each Delaunay engine
 
@@ -133,21 +134,43 @@ def test_snapped_lattice_sites_tile(k, seed, keep):
     assert_valid_tiling(uf.fracture(UNIT, sites=sites), 1.0, rel=1e-11)
 
 
+@pytest.mark.parametrize("k", [8, 10, 7])
 @pytest.mark.parametrize("jitter", [1e-12, 1e-9, 1e-7])
-def test_a_lattice_jittered_a_hair_is_refused_with_what_to_do(jitter):
-    """Sites a hair off a lattice make Voronoi faces far below rounding: an error that says what
-    to do, never cells that do not tile (measured: jitter of 1e-12 to 1e-7 fails, 1e-6 tiles)."""
+def test_a_lattice_jittered_a_hair_is_snapped_and_cut(k, jitter):
+    """Sites a hair off a lattice make Voronoi faces below rounding, which cannot be cut as they
+    are: they are snapped to a fine grid and cut, and the fracture says how far they moved."""
+    box = uf.Box(size=(1.0, 0.7, 1.3), center=(0.31, 0.5, 0.5))
+    lo, hi = box.bounds
+    t = (np.arange(k) + 0.5) / k
+    lattice = np.stack(np.meshgrid(*[lo[i] + t * (hi - lo)[i] for i in range(3)], indexing="ij"), -1).reshape(-1, 3)
+    sites = lattice + np.random.default_rng(k).uniform(-jitter, jitter, lattice.shape)
+    with pytest.raises(uf.FractureError):
+        voronoi.voronoi_cells(sites, box)
+    fr = uf.fracture(box, sites=sites)
+    assert_valid_tiling(fr, box.volume, rel=1e-11)
+    step = 2.0 ** np.floor(np.log2(voronoi.SNAP_GRID * box.scale))
+    moved = np.linalg.norm(fr.sites - sites, axis=1)
+    assert fr.sites_moved == pytest.approx(moved.max())
+    assert 0 < fr.sites_moved <= np.sqrt(3) * step / 2
+    assert len(fr) == len(sites)
+
+
+@pytest.mark.parametrize("jitter", [0.0, 1e-15, 1e-5])
+def test_a_lattice_on_or_clearly_off_its_points_is_cut_as_given(jitter):
     g = grid(8, 1 / 16, 15 / 16)
     sites = g + np.random.default_rng(0).uniform(-jitter, jitter, g.shape)
-    with pytest.raises(uf.FractureError, match="lattice"):
+    fr = uf.fracture(UNIT, sites=sites)
+    assert_valid_tiling(fr, 1.0, rel=1e-11)
+    assert fr.sites_moved == 0.0 and np.array_equal(fr.sites, sites)
+
+
+def test_sites_snapping_cannot_help_keep_the_first_error(monkeypatch):
+    """Where the snapped sites fail too, the error is the one the given sites gave."""
+    g = grid(8, 1 / 16, 15 / 16)
+    sites = g + np.random.default_rng(0).uniform(-1e-9, 1e-9, g.shape)
+    monkeypatch.setattr(voronoi, "SNAP_GRID", 1e-300)  # a grid finer than the jitter: no snapping at all
+    with pytest.raises(uf.FractureError, match="jittered"):
         uf.fracture(UNIT, sites=sites)
-
-
-@pytest.mark.parametrize("jitter", [1e-15, 1e-5])
-def test_a_lattice_on_or_clearly_off_its_points_tiles(jitter):
-    g = grid(8, 1 / 16, 15 / 16)
-    sites = g + np.random.default_rng(0).uniform(-jitter, jitter, g.shape)
-    assert_valid_tiling(uf.fracture(UNIT, sites=sites), 1.0, rel=1e-11)
 
 
 def test_degenerate_repairs_leave_closed_cells():

@@ -34,7 +34,8 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     noise_octaves, noise_roughness, noise_resolution), the planar cells kept as the colliders and
     for the bonds (their areas and centroids are the planar faces').
     Returns a summary: output path, shard count, total volume and mass (stage units), bonds,
-    ``delaunay`` (the engine, ``delaunay.engine_name``), and ``repairs``, what ``repair`` changed
+    ``delaunay`` (the engine, ``delaunay.engine_name``), ``sites_moved`` (how far, in stage units, the
+    farthest site was snapped to cut sites a hair off a lattice; 0 as a rule), and ``repairs``, what ``repair`` changed
     (with variants, ``patterns``: name, shards, bonds of each;
     with noise, ``detail``: triangles, cut faces, and how many had their amplitude lowered).
     """
@@ -65,6 +66,7 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     summary["repairs"] = list(source.repairs)
     summary["bonds"] = _bond_count(patterns[0])
     summary["delaunay"] = inputs["delaunay"]
+    summary["sites_moved"] = max(p.fracture.sites_moved for p in patterns)  # snapped to be cut (stage units)
     if opts.noise:
         detailed = patterns[0].fracture
         summary["detail"] = dict(triangles=detailed.triangle_count, cut_faces=detailed.regions,

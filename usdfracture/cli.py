@@ -177,12 +177,8 @@ def _cmd_build(args) -> int:
 
     summary = build(args.src, args.n, out=args.out, progress=_progress(not (args.quiet or args.json)),
                     **build_options(args))
-    for change in summary["repairs"]:
-        print(f"repaired {change}", file=sys.stderr)
-    detail = summary.get("detail")
-    if detail and detail["clamped_faces"]:
-        print(f"usdfracture: note: --noise lowered on {detail['clamped_faces']} of {detail['cut_faces']} cut faces "
-              "where it would have made a thin shard cross itself", file=sys.stderr)
+    for line in build_notes(summary):
+        print(line, file=sys.stderr)
     if args.json:
         print(json.dumps(summary, indent=1))
     elif not args.quiet:
@@ -192,6 +188,20 @@ def _cmd_build(args) -> int:
             f"{summary['bonds']} bonds"
         )
     return 0
+
+
+def build_notes(summary: dict) -> list[str]:
+    """The lines a build prints on stderr from its summary: what --repair changed, where --noise was
+    lowered, how far sites a hair off a lattice were snapped."""
+    notes = [f"repaired {change}" for change in summary["repairs"]]
+    detail = summary.get("detail")
+    if detail and detail["clamped_faces"]:
+        notes.append(f"usdfracture: note: --noise lowered on {detail['clamped_faces']} of {detail['cut_faces']} "
+                     "cut faces where it would have made a thin shard cross itself")
+    if summary["sites_moved"]:
+        notes.append(f"usdfracture: note: the sites were a hair off co-spherical (a jittered lattice?); they were "
+                     f"snapped to a grid to be cut, each moving at most {summary['sites_moved']:.3g} stage units")
+    return notes
 
 
 def _cmd_batch(args) -> int:

@@ -18,7 +18,7 @@ from .errors import FractureError, InputError
 from .polygons import offsets_of
 from .shards import SOURCE_SURFACE, ConvexFracture, Fracture, ShardFaces
 from .solids import Box, MeshSolid, barycentric, to_manifold
-from .voronoi import voronoi_cells
+from .voronoi import sites_moved, voronoi_cells_snapped
 
 MERGE_TOL = 1e-12  #: vertices closer than this (relative to the model size) are one vertex
 CONVEX_TOL = 1e-6  #: a shard is convex when no vertex lies this far (relative) above a face plane
@@ -113,15 +113,19 @@ def clip_fracture(solid: MeshSolid, sites: np.ndarray, *, density: float = 1.0, 
     lo, hi = solid.bounds
     pad = 1e-3 * solid.scale
     box = Box(hi - lo + 2 * pad, (hi + lo) / 2)
-    cells = ConvexFracture(box, sites, voronoi_cells(sites, box))
+    given = sites
+    complex_, sites = voronoi_cells_snapped(sites, box)
+    cells = ConvexFracture(box, sites, complex_)
     t0 = time.perf_counter()
     pieces = _cut_cells(solid, cells)
     boolean_seconds = time.perf_counter() - t0
     if not pieces:
         raise FractureError("no piece of any cell lies inside the mesh")
     vertices, site_of_shard, faces = _assemble(solid, cells, pieces)
-    return ClippedFracture(solid, sites, vertices, site_of_shard, faces, density=density, seed=seed,
-                           method=method, boolean_seconds=boolean_seconds)
+    fr = ClippedFracture(solid, sites, vertices, site_of_shard, faces, density=density, seed=seed,
+                         method=method, boolean_seconds=boolean_seconds)
+    fr.sites_moved = sites_moved(given, sites)
+    return fr
 
 
 def _cut_cells(solid: MeshSolid, cells: ConvexFracture) -> list:

@@ -10,7 +10,7 @@ from . import sites as site_methods
 from .errors import InputError
 from .shards import ConvexFracture, Fracture
 from .solids import MeshSolid, as_solid
-from .voronoi import voronoi_cells
+from .voronoi import sites_moved, voronoi_cells_snapped
 
 if TYPE_CHECKING:
     import trimesh
@@ -34,6 +34,9 @@ def fracture(solid: Solid | trimesh.Trimesh, n: int | None = None, *, seed: int 
     sites: (n, 3) points inside or on the solid, one shard each, in the given order.
     method: ``uniform``, ``clustered`` or ``impact`` (``impact`` is the point where it hits).
     density: mass per unit volume for the shards' ``mass`` and ``inertia``.
+    Sites a hair off co-spherical (a jittered lattice), whose cells cannot be cut as they are, are
+    snapped to a fine grid first (``voronoi.SNAP_GRID``); the result's ``sites`` are the sites cut
+    and ``sites_moved`` says how far the farthest moved (0 where none did).
     """
     solid = as_solid(solid)
     if not np.isfinite(density) or density <= 0:
@@ -56,5 +59,7 @@ def fracture(solid: Solid | trimesh.Trimesh, n: int | None = None, *, seed: int 
         from .clip import clip_fracture
 
         return clip_fracture(solid, pts, density=density, seed=seed_used, method=method_name)
-    cells = voronoi_cells(pts, solid)
-    return ConvexFracture(solid, pts, cells, density=density, seed=seed_used, method=method_name)
+    cells, cut_sites = voronoi_cells_snapped(pts, solid)
+    fr = ConvexFracture(solid, cut_sites, cells, density=density, seed=seed_used, method=method_name)
+    fr.sites_moved = sites_moved(pts, cut_sites)
+    return fr

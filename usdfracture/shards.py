@@ -151,7 +151,8 @@ class Fracture:
     int64 (the Voronoi site each shard belongs to: several shards share one where a cell cut a
     non-convex solid into separate pieces) and ``faces`` (``ShardFaces``).
     sites: (s, 3) float64 Voronoi sites; density: mass per unit volume for ``mass`` and ``inertia``;
-    seed, method: how the sites were drawn (seed None for given sites).
+    seed, method: how the sites were drawn (seed None for given sites); sites_moved: how far (solid
+    units) ``fracture`` snapped the farthest site to cut a jittered lattice (0: not at all).
     """
 
     solid: object
@@ -159,6 +160,7 @@ class Fracture:
     density: float
     seed: object
     method: str
+    sites_moved: float = 0.0
     vertices: np.ndarray
     site_of_shard: np.ndarray
     faces: ShardFaces
@@ -170,7 +172,7 @@ class Fracture:
         """Take the solid, sites, density and how the sites were drawn from ``base`` (a fracture
         made from another one: merged, detailed)."""
         self.solid, self.sites, self.density = base.solid, base.sites, base.density
-        self.seed, self.method = base.seed, base.method
+        self.seed, self.method, self.sites_moved = base.seed, base.method, base.sites_moved
 
     @property
     def shards(self) -> "ShardList":

@@ -34,6 +34,11 @@ MERGE_TOL = 1e-10  # circumcentres closer than this are one Voronoi vertex
 SNAP_TOL = 1e-12  # vertices closer than this to a clipping plane lie on it
 FLAT_TET = 1e-8  # tetrahedra with |det| below this times (edge length)^3 are flat
 MIN_SITE_SEPARATION = 1e-9  # sites closer than this are rejected as duplicates
+#: sites whose cells come out too degenerate to cut (a hair off co-spherical: a lattice jittered by
+#: ~1e-12 to 1e-6) are tried again snapped to a grid of this step times the solid's size (rounded down
+#: to a power of two), which moves a site by at most half a step. A finer grid (2^-20) splits some
+#: lattice planes by steps that float32 cannot store the cells of
+SNAP_GRID = 2.0**-16
 
 # the six edges of a tetrahedron as local vertex indices (i, j) and the opposite edge (k, l)
 _EDGE_I = np.array([0, 0, 0, 1, 1, 2])
@@ -87,6 +92,32 @@ def check_sites(sites: np.ndarray, solid: ConvexSolid) -> np.ndarray:
             "give sites inside the solid or on its surface"
         )
     return sites
+
+
+def voronoi_cells_snapped(sites: np.ndarray, solid: ConvexSolid) -> tuple[CellComplex, np.ndarray]:
+    """(the Voronoi cells of ``sites`` (n, 3) clipped to ``solid``, (n, 3) the sites they are the
+    cells of): the sites themselves, or, where their cells are too degenerate to cut, the sites
+    snapped to a grid of ``SNAP_GRID`` (a site that snapping would take out of the solid stays put).
+    Raises the first error where snapping does not help."""
+    sites = check_sites(sites, solid)
+    try:
+        return voronoi_cells(sites, solid), sites
+    except FractureError as error:
+        first = error
+    lo = solid.bounds[0]
+    step = 2.0 ** np.floor(np.log2(SNAP_GRID * solid.scale))
+    snapped = lo + np.round((sites - lo) / step) * step
+    outside = solid.signed_distance_bound(snapped) > SNAP_TOL * solid.scale
+    snapped[outside] = sites[outside]
+    try:
+        return voronoi_cells(snapped, solid), snapped
+    except (FractureError, InputError):  # still degenerate, or snapping made duplicates
+        raise first from None
+
+
+def sites_moved(given: np.ndarray, cut: np.ndarray) -> float:
+    """How far (solid units) the farthest of the sites ``cut`` (n, 3) is from its ``given`` (n, 3)."""
+    return float(np.linalg.norm(np.asarray(cut, float) - np.asarray(given, float), axis=1).max()) if len(given) else 0.0
 
 
 def voronoi_cells(sites: np.ndarray, solid: ConvexSolid) -> CellComplex:
@@ -766,7 +797,7 @@ def _check_closed_cells(cx: CellComplex, cells: np.ndarray) -> None:
     if not ok.all():
         raise FractureError(
             f"{int((~ok).sum())} cell(s) are not closed polyhedra after removing degenerate faces "
-            f"(first: cell {int(cells[~ok][0])}); the sites are too degenerate for this solid: sites a hair off "
-            "co-spherical (a lattice jittered by less than ~1e-6 of the solid's size) cannot be cut; put them "
-            "exactly on the lattice, or move them by more"
+            f"(first: cell {int(cells[~ok][0])}); the sites are too degenerate for this solid: a hair off "
+            "co-spherical (a lattice jittered by ~1e-12 to 1e-6 of the solid's size, which snapping to a grid "
+            "did not mend); put them exactly on the lattice, or move them by more"
         )

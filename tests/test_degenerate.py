@@ -155,6 +155,20 @@ def test_a_lattice_jittered_a_hair_is_snapped_and_cut(k, jitter):
     assert len(fr) == len(sites)
 
 
+def test_a_jittered_lattice_in_a_mesh_source_is_snapped_and_cut():
+    """The same inside a non-convex mesh (its cells come from a box round it, then booleans)."""
+    import trimesh
+
+    solid = uf.solid_from_trimesh(trimesh.creation.annulus(r_min=0.3, r_max=0.5, height=0.4))
+    t = np.linspace(-0.45, 0.45, 10)
+    lattice = np.stack(np.meshgrid(t, t, np.linspace(-0.15, 0.15, 4), indexing="ij"), -1).reshape(-1, 3)
+    lattice = lattice[solid.contains(lattice)]
+    sites = lattice + np.random.default_rng(0).uniform(-1e-8, 1e-8, lattice.shape)
+    fr = uf.fracture(solid, sites=sites)
+    assert len(fr) == len(sites) and 0 < fr.sites_moved < 2e-5
+    assert sum(s.volume for s in fr.shards) == pytest.approx(solid.volume, rel=1e-12)
+
+
 @pytest.mark.parametrize("jitter", [0.0, 1e-15, 1e-5])
 def test_a_lattice_on_or_clearly_off_its_points_is_cut_as_given(jitter):
     g = grid(8, 1 / 16, 15 / 16)

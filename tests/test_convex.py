@@ -126,7 +126,7 @@ def test_meshes_that_are_not_one_convex_body_are_refused():
         size = float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
         assert solids.own_face_planes(mesh.vertices, mesh.faces, size) is None
     # whichever route decides, a duplicated body is not a convex solid of twice the volume
-    assert not solids.is_convex(twice_over) and not solids.is_convex(two_apart)
+    assert solids._convex_solid(twice_over)[0] is None and solids._convex_solid(two_apart)[0] is None
     assert isinstance(solids.convex_from_trimesh(_dented_cube(1e-12)), solids.ConvexSolid)  # within rounding
 
 
@@ -143,7 +143,7 @@ def test_a_surface_wrapped_twice_round_its_hull_is_refused():
     assert not solids.edge_report(mesh)
     assert solids.winding_number(vertices[faces], np.array([0.0, 0.0, 0.3])) == pytest.approx(2.0)
     assert solids.own_face_planes(vertices, faces, 2.0) is None
-    assert not solids.is_convex(mesh)
+    assert solids._convex_solid(mesh)[0] is None
 
 
 def test_winding_number_of_a_closed_surface():

@@ -116,7 +116,7 @@ def convex_from_planes(normals: ArrayLike, offsets: ArrayLike) -> ConvexSolid:
     hs = HalfspaceIntersection(np.hstack([normals, -offsets[:, None]]), inner)
     vertices = hs.intersections
     hull = ConvexHull(vertices)
-    used = _used_planes(normals, offsets, vertices, 1e-9 * np.ptp(vertices, axis=0).max())
+    used = _incidence_counts(vertices, normals, offsets, 1e-9 * np.ptp(vertices, axis=0).max())[1] >= 3
     return ConvexSolid(normals[used], offsets[used], vertices[hull.vertices], float(hull.volume))
 
 
@@ -383,7 +383,7 @@ def _convex_solid(mesh, rel_tol: float = 1e-6) -> tuple[ConvexSolid | None, floa
     own = own_face_planes(vertices, faces, size) if len(vertices) * len(faces) <= OWN_PLANES_WORK else None
     if own is not None:
         normals, offsets = own
-        corners = vertices[_corners(vertices, normals, offsets, COPLANAR_OFFSET * size)]
+        corners = vertices[_incidence_counts(vertices, normals, offsets, COPLANAR_OFFSET * size)[0] >= 3]
         return ConvexSolid(normals, offsets, corners, volume, name="mesh"), volume, volume
     from scipy.spatial import ConvexHull
 
@@ -449,12 +449,19 @@ def winding_number(tri: np.ndarray, point: np.ndarray) -> float:
     return float(2.0 * np.arctan2(numerator, denominator).sum() / (4.0 * np.pi))
 
 
-def _corners(points: np.ndarray, normals: np.ndarray, offsets: np.ndarray, tol: float) -> np.ndarray:
-    """(m,) indices of ``points`` (p, 3) on three or more of the planes (within ``tol``), points
-    taken a cache-sized piece at a time."""
+def _incidence_counts(points: np.ndarray, normals: np.ndarray, offsets: np.ndarray,
+                      tol: float) -> tuple[np.ndarray, np.ndarray]:
+    """((p,) how many of the planes (``normals`` (k, 3), ``offsets`` (k,)) each of ``points``
+    (p, 3) lies on within ``tol``, (k,) how many points each plane carries), points taken a
+    cache-sized piece at a time. A corner is on three planes or more; a face plane carries three
+    corners or more (fewer: a redundant half-space)."""
     step = max(1, 131_072 // max(len(normals), 1))
-    on = [(np.abs(points[lo:lo + step] @ normals.T - offsets) <= tol).sum(axis=1) for lo in range(0, len(points), step)]
-    return np.flatnonzero(np.concatenate(on) >= 3)
+    per_point, per_plane = [], np.zeros(len(normals), np.int64)
+    for lo in range(0, len(points), step):
+        on = np.abs(points[lo:lo + step] @ normals.T - offsets) <= tol
+        per_point.append(on.sum(axis=1))
+        per_plane += on.sum(axis=0)
+    return np.concatenate(per_point) if per_point else np.zeros(0, np.int64), per_plane
 
 
 def merge_coplanar(normals: np.ndarray, offsets: np.ndarray, areas: np.ndarray, points: np.ndarray,
@@ -495,18 +502,6 @@ def _close_pairs(key: np.ndarray, radius: float) -> np.ndarray:
         i = i[np.einsum("ij,ij->i", diff, diff) <= radius * radius]
         pairs.append(np.stack([order[i], order[i + step]], axis=1))
     return np.concatenate(pairs)
-
-
-def _used_planes(normals, offsets, vertices, tol) -> np.ndarray:
-    """(k,) bool: planes that carry at least three corners (redundant half-spaces are dropped)."""
-    touching = np.abs(vertices @ normals.T - offsets) <= tol
-    return touching.sum(axis=0) >= 3
-
-
-def is_convex(mesh, rel_tol: float = 1e-6) -> bool:
-    """Whether a closed ``trimesh.Trimesh`` or ``TriangleMesh`` is convex: it lies behind its own
-    face planes, or its volume equals its hull's to ``rel_tol``."""
-    return _convex_solid(mesh, rel_tol)[0] is not None
 
 
 def solid_from_trimesh(mesh: trimesh.Trimesh) -> ConvexSolid | MeshSolid:

@@ -99,10 +99,10 @@ def voronoi_cells_snapped(sites: np.ndarray, solid: ConvexSolid) -> tuple[CellCo
     cells of): the sites themselves, or, where their cells are too degenerate to cut, the sites
     snapped to a grid of ``SNAP_GRID`` (a site that snapping would take out of the solid stays put).
     Raises the first error where snapping does not help."""
-    sites = check_sites(sites, solid)
+    sites = np.asarray(sites, dtype=np.float64)
     try:
         return voronoi_cells(sites, solid), sites
-    except FractureError as error:
+    except FractureError as error:  # the sites passed check_sites: only their cells failed
         first = error
     lo = solid.bounds[0]
     step = 2.0 ** np.floor(np.log2(SNAP_GRID * solid.scale))

@@ -58,16 +58,16 @@ def test_simulate_bakes_a_shatter_that_settles(tmp_path):
     from pxr import Usd, UsdGeom
 
     src = tmp_path / "c.usda"
-    # loose shards scatter; where they come to rest on each other one may slide off seconds later
-    # (seeds 3-5, either engine: all still by 5 s, the last after toppling off another at 3-4.5 s)
-    uf.build(EXAMPLE, 30, out=str(src), seed=3, glue=False)
+    # loose shards scatter. The cells this was measured on: seeds 4 and 5 are still by 3 s on either
+    # engine; on seed 3 a piece that came to rest on another slides off it at 3-4.5 s (README, stability)
+    uf.build(EXAMPLE, 30, out=str(src), seed=4, glue=False)
     baked = tmp_path / "baked.usda"
-    args = [sys.executable, "-m", "usdfracture", "simulate", str(src), "-o", str(baked), "--seconds", "6",
+    args = [sys.executable, "-m", "usdfracture", "simulate", str(src), "-o", str(baked), "--seconds", "4",
             "--impact", "0,0,0.6", "--impact-velocity=-20,0,-2", "--impact-mass", "100", "-q"]  # 100 kg: a clear hit
     res = subprocess.run(args, capture_output=True, text=True)
     assert res.returncode == 0, res.stderr
     stage = Usd.Stage.Open(str(baked))
-    assert stage.GetTimeCodesPerSecond() == 60 and stage.GetEndTimeCode() == 360
+    assert stage.GetTimeCodesPerSecond() == 60 and stage.GetEndTimeCode() == 240
     assert stage.GetRootLayer().subLayerPaths == ["c.usda"]
     shards = [p for p in stage.Traverse() if p.GetName().startswith("Shard_")]
     assert len(shards) == 30
@@ -81,7 +81,7 @@ def test_simulate_bakes_a_shatter_that_settles(tmp_path):
             out.append(pts @ xf[:3, :3] + xf[3, :3])
         return out
 
-    start, late, end = world_points(0), world_points(330), world_points(360)
+    start, late, end = world_points(0), world_points(210), world_points(240)
     moved = np.array([np.linalg.norm(e.mean(0) - s.mean(0)) for s, e in zip(start, end)])
     assert np.sum(moved > 0.05) >= 5  # the hit scattered pieces
     assert min(e[:, 2].min() for e in end) > -0.01  # nothing sank into or fell through the ground

@@ -3,7 +3,6 @@ leftovers of killed runs removed, flattened and packaged outputs byte for byte t
 from __future__ import annotations
 
 import os
-import tempfile
 from contextlib import contextmanager
 
 from .errors import InputError
@@ -15,18 +14,28 @@ TEMP_PREFIX = ".usdfracture-"  #: temporary folders beside an output: ``.usdfrac
 def staging(out: str):
     """A temporary folder beside ``out`` (``TEMP_PREFIX<pid>-<random>``) for the files of one save,
     removed on exit; the leftovers of killed runs in that folder are removed first."""
+    import secrets
     import shutil
 
     folder = os.path.dirname(os.path.abspath(out))
     remove_stale_temporaries(folder)
+    tmp_dir = None
     try:
-        tmp_dir = tempfile.mkdtemp(prefix=f"{TEMP_PREFIX}{os.getpid()}-", dir=folder)
-    except OSError as e:
-        raise InputError(f"-o {out}: cannot write in {folder} ({e.strerror})") from None
-    try:
+        while tmp_dir is None:
+            # named before it is made, so that a signal the moment it exists (SIGTERM raises
+            # cli.Terminated wherever the process is) still finds it to remove
+            tmp_dir = os.path.join(folder, f"{TEMP_PREFIX}{os.getpid()}-{secrets.token_hex(6)}")
+            try:
+                os.mkdir(tmp_dir, 0o700)
+            except FileExistsError:  # another save's (a 2^-48 chance): not ours to remove
+                tmp_dir = None
+            except OSError as e:
+                tmp_dir = None
+                raise InputError(f"-o {out}: cannot write in {folder} ({e.strerror})") from None
         yield tmp_dir
     finally:
-        shutil.rmtree(tmp_dir, ignore_errors=True)
+        if tmp_dir is not None:
+            shutil.rmtree(tmp_dir, ignore_errors=True)
 
 
 def save_layer(layer, out: str, self_contained: bool = False, sidecars: dict | None = None,

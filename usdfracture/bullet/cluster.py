@@ -521,6 +521,11 @@ class ClusterModel:
                 out.append((p, broken))
         return out
 
+    def _motion(self, piece: Piece) -> tuple:
+        """(v (3,) m/s, w (3,) rad/s, centre of mass (3,) m) of a piece's body now, world frame."""
+        v, w = pybullet().getBaseVelocity(piece.body_id, physicsClientId=self.client)
+        return np.asarray(v), np.asarray(w), body_pose(self.client, piece.body_id)[0]
+
     def _snapshot(self) -> list:
         """Pose and velocity of every body in the world. (PyBullet's own saveState / restoreState
         crash once bodies have been removed, which splitting does: measured, segfault.)"""
@@ -552,10 +557,7 @@ class ClusterModel:
             if not watched:
                 pb.stepSimulation(physicsClientId=self.client)
                 return broke
-            before = {}
-            for p in watched:
-                v, w = pb.getBaseVelocity(p.body_id, physicsClientId=self.client)
-                before[p.body_id] = (np.asarray(v), np.asarray(w), body_pose(self.client, p.body_id)[0])
+            before = {p.body_id: self._motion(p) for p in watched}
             last = attempt == MAX_RESOLVES
             snapshot = None if last else self._snapshot()
             pb.stepSimulation(physicsClientId=self.client)
@@ -563,7 +565,9 @@ class ClusterModel:
             if overloads and snapshot is not None:
                 self._restore(snapshot)
             for p, over in overloads:
-                v0, w0, c0 = before[p.body_id]
+                # undone: the parts start from the piece's motion before the step; kept (the last
+                # attempt): from its motion after it, which holds what the step's contacts gave it
+                v0, w0, c0 = before[p.body_id] if snapshot is not None else self._motion(p)
                 broke += self._split(p, over, v0, w0, c0 if p.dynamic else None)
             if not overloads or last:
                 return broke

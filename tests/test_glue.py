@@ -33,6 +33,7 @@ def _polygon_section(p, n):
 def test_bonds_are_the_shared_faces_of_the_fracture():
     fr = uf.fracture(uf.Box(), 40, seed=2)
     from usdfracture.bonds import find_bonds, shared_faces
+    from usdfracture.torsion import torsion_section
 
     faces = shared_faces(fr)
     for k, (a, b) in enumerate(faces["pairs"]):
@@ -50,15 +51,17 @@ def test_bonds_are_the_shared_faces_of_the_fracture():
         # second moments about the principal axes, and the section moduli from the corners
         e1 = faces["axis"][k]
         e2 = np.cross(n, e1)
-        i1, i2, j_polar = faces["second_moments"][k]
+        i1, i2, torsion = faces["second_moments"][k]
         assert abs(e1 @ n) < 1e-12 and abs(e1 @ tensor @ e2) <= 1e-7 * np.abs(tensor).max()
         assert i1 == pytest.approx(e2 @ tensor @ e2, rel=1e-9) and i2 == pytest.approx(e1 @ tensor @ e1, rel=1e-9)
-        assert j_polar == pytest.approx(np.trace(tensor), rel=1e-9)
+        # torsion from the face's own area and perimeter (a convex Voronoi face: one polygon)
+        j_t, w_t = torsion_section(np.array([area]), np.array([np.linalg.norm(p - np.roll(p, -1, 0), axis=1).sum()]))
+        assert torsion == pytest.approx(j_t[0], rel=1e-9) and torsion <= np.trace(tensor)
         r = p - centroid
         z1, z2, zt = faces["section_moduli"][k]
         assert z1 == pytest.approx(i1 / np.abs(r @ e2).max(), rel=1e-9)
         assert z2 == pytest.approx(i2 / np.abs(r @ e1).max(), rel=1e-9)
-        assert zt == pytest.approx(j_polar / np.linalg.norm(r, axis=1).max(), rel=1e-9)
+        assert zt == pytest.approx(w_t[0], rel=1e-9)
     bonds = find_bonds(fr)
     assert len(bonds) + bonds.slivers == len(faces["pairs"])
     assert bonds.slivers > 0 and bonds.area.min() >= bonds.min_area  # some faces are slivers, none bonded
@@ -66,7 +69,9 @@ def test_bonds_are_the_shared_faces_of_the_fracture():
 
 
 def test_a_rectangular_bond_has_the_beam_section_of_a_rectangle():
-    """Two shards of a 2 x 0.3 x 0.1 bar meet on a 0.3 x 0.1 rectangle: I = b h^3 / 12, Z = b h^2 / 6."""
+    """Two shards of a 2 x 0.3 x 0.1 bar meet on a 0.3 x 0.1 rectangle: I = b h^3 / 12, Z = b h^2 / 6,
+    and Saint-Venant's torsion of a 3:1 rectangle (Timoshenko & Goodier's table: J = 0.263 b h^3,
+    T / tau_max = 0.267 b h^2)."""
     from usdfracture.bonds import Strength, find_bonds
 
     fr = uf.fracture(uf.Box(size=(2.0, 0.3, 0.1)), sites=[[-0.5, 0, 0], [0.5, 0, 0]])
@@ -74,8 +79,8 @@ def test_a_rectangular_bond_has_the_beam_section_of_a_rectangle():
     b, h = 0.3, 0.1
     assert bonds.area[0] == pytest.approx(b * h)
     assert abs(bonds.axis[0] @ [0, 1, 0]) == pytest.approx(1.0)  # the long side is e1
-    np.testing.assert_allclose(bonds.second_moments[0], [b * h**3 / 12, h * b**3 / 12, b * h * (b * b + h * h) / 12])
-    np.testing.assert_allclose(bonds.section_moduli[0][:2], [b * h**2 / 6, h * b**2 / 6])
+    np.testing.assert_allclose(bonds.second_moments[0], [b * h**3 / 12, h * b**3 / 12, 0.263 * b * h**3], rtol=2e-3)
+    np.testing.assert_allclose(bonds.section_moduli[0], [b * h**2 / 6, h * b**2 / 6, 0.267 * b * h**2], rtol=2e-3)
     cap = bonds.capacities(Strength(1e6, 1e7, 2e6))[0]
     np.testing.assert_allclose(cap, [1e6 * b * h, 1e7 * b * h, 2e6 * b * h, 1e6 * b * h**2 / 6, 1e6 * h * b**2 / 6,
                                      2e6 * bonds.section_moduli[0][2]])
@@ -258,14 +263,26 @@ def test_glued_cube_stands_without_breaking(small_glued_cube, model):
     assert np.linalg.norm(scene.com_positions() - p0, axis=1).max() > 10 * drift
 
 
-@pytest.mark.parametrize("model", ["cluster", "joints"])
-def test_glued_cube_dropped_stays_in_one_piece(small_glued_cube, model):
+@pytest.mark.parametrize("model, strength", [("cluster", 3e5), ("joints", 2e6)])
+def test_glued_cube_dropped_stays_in_one_piece(small_glued_cube, model, strength):
+    """Dropped 0.2 m onto the ground, the cube lands whole. The joints model reads its bonds' loads
+    off PyBullet's constraint forces, which at landing peak at 7x the cluster model's (utilisation 1.86
+    against 0.25 at 3e5 Pa, measured): it holds a 2 MPa copy of the cube."""
     from usdfracture.bullet.simulate import Settings, run
 
-    scene = _scene(small_glued_cube, ground_at=-0.2, model=model)  # 0.2 m below it
-    run(scene, 1.5, Settings(iterations=50))
+    path = small_glued_cube
+    if strength != 3e5:
+        path = small_glued_cube.replace(".glued.", f".glued{strength:g}.")
+        with use_engine("qhull"):
+            uf.build(small_glued_cube.replace(".glued.usda", ".usda"), 50, out=path, density=2400, seed=0,
+                     strength=strength)
+    scene = _scene(path, ground_at=-0.2, model=model)  # 0.2 m below it
+    worst = []
+    run(scene, 1.5, Settings(iterations=50), record=lambda i: worst.append(max(scene.glue.bond_utilisation().values(),
+                                                                              default=0.0)))
     assert len(scene.glue.pieces()) == 1
     assert min(scene.com_positions()[:, 2]) < 0.0  # it did land
+    assert 0.05 < max(worst) < 1.0  # it felt the landing
 
 
 @pytest.mark.parametrize("model, pieces, bonds", [("cluster", 3, 10), ("joints", 2, 3)])

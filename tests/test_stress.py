@@ -1,6 +1,8 @@
 """Bond loads of an intact piece (usdfracture.stress) against statics worked by hand and an
 independent dense least-squares solve; capacities component by component; progressive failure."""
 import numpy as np
+
+import usdfracture as uf
 import pytest
 
 from usdfracture.stress import (BondNetwork, StressSolver, coulomb_friction, equilibrium_matrix,
@@ -115,11 +117,41 @@ def test_utilisation_reads_each_component_against_its_capacity():
     friction = cap.copy()
     friction[0, 6] = 0.5
     assert utilisation(load(40, 20, 0, 0, 0, 0), friction)[0] == pytest.approx(0.5)
-    assert utilisation(load(-1, 20, 0, 0, 0, 0), friction)[0] == pytest.approx(1.0)  # tension: none
+    # tension across it: no friction, and the tension adds to the principal stress (Rankine)
+    assert utilisation(load(-1, 20, 0, 0, 0, 0), friction)[0] == pytest.approx(0.05 + np.sqrt(0.05**2 + 1))
     # an isotropic joint (breakForce / breakTorque only) compares magnitudes, as PhysX does
     iso = np.array([[10.0, 10.0, 10.0, 1.0, 1.0, 1.0, 0.0]])
     assert utilisation(load(6, 8, 0, 0, 0, 0), iso, np.array([True]))[0] == pytest.approx(1.0)
     assert utilisation(load(6, 8, 0, 0, 0, 0), iso, np.array([False]))[0] == pytest.approx(0.8)
+
+
+@pytest.mark.parametrize("sides", [(1.0, 1.0), (3.0, 1.0), (0.4, 0.1)])
+def test_bending_and_torsion_together_break_a_face_at_its_peak_principal_stress(sides):
+    """A rectangular face (a x b) bent about its long axis by M and twisted by T: the corner fibre
+    carries sigma = M / Z (Z = a b^2 / 6) and the middle of the long side tau = T / (alpha a b^2)
+    (Saint-Venant's series, written out here). Where they meet, the largest principal stress is
+    sigma / 2 + sqrt(sigma^2 / 4 + tau^2): the bond breaks when that reaches the tensile strength
+    (the shear strength equal to it), neither load alone near its own capacity."""
+    from usdfracture.bonds import Strength, find_bonds
+
+    a, b = sides
+    fr = uf.fracture(uf.Box(size=(2.0, a, b)), sites=[[-0.5, 0, 0], [0.5, 0, 0]])
+    bonds = find_bonds(fr)
+    st = 1e6
+    cap = np.c_[bonds.capacities(Strength(st, 10 * st, st)), [0.0]]
+    n = np.arange(1, 400, 2)
+    k = a / b
+    beta = (1 - 192 / (np.pi**5 * k) * (np.tanh(n * np.pi * k / 2) / n**5).sum()) / 3
+    alpha = beta / (1 - 8 / np.pi**2 * (2 * np.exp(-n * np.pi * k / 2) / (1 + np.exp(-n * np.pi * k)) / n**2).sum())
+    z, zt = a * b * b / 6, alpha * a * b * b
+    assert bonds.section_moduli[0, 0] == pytest.approx(z)  # e1 is the long side: M_e1 bends about it
+    for sigma, tau in ((0.6 * st, 0.5 * st), (0.3 * st, 0.8 * st), (0.9 * st, 0.2 * st)):
+        local = np.zeros((1, 6))
+        local[0, 3] = tau * zt
+        local[0, 4] = sigma * z
+        expected = (sigma / 2 + np.sqrt(sigma**2 / 4 + tau**2)) / st
+        assert utilisation(local, cap)[0] == pytest.approx(expected, rel=1e-3)
+        assert max(sigma, tau) / st < expected  # each alone would hold less
 
 
 def test_coulomb_friction_makes_the_worst_inclined_face_crush_at_the_compressive_strength():

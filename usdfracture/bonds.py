@@ -3,15 +3,16 @@ face and the loads that break it.
 
 A bond is the shared face read as a beam section joining the two shards. From its polygon: area A,
 centroid, unit normal n (from the first shard to the second), the principal axes e1, e2 of the face
-in its plane, the second moments of area about them (I1, I2) and the polar moment J = I1 + I2, and
-the section moduli Z1 = I1 / c2, Z2 = I2 / c1, Zt = J / r (c the farthest corner from each axis, r
-from the centroid). With the material's tensile, compressive and shear strengths st, sc, ss the
-bond breaks under
+in its plane, the second moments of area about them (I1, I2), Saint-Venant's torsion constant J, the
+section moduli Z1 = I1 / c2, Z2 = I2 / c1 (c the farthest corner from each axis) and the torsion
+modulus Zt = T / tau_max (``torsion.torsion_section``, from the face's area and perimeter). With the
+material's tensile, compressive and shear strengths st, sc, ss, each load alone breaks the bond at
 
     tension st A, compression sc A, shear ss A, bending st Z1 / st Z2, torsion ss Zt
 
 (elastic first-crack capacities: the moment that brings the extreme corner of the face to the
-tensile strength, the torque that brings the farthest corner to the shear strength).
+tensile strength, the torque that brings the peak torsional shear to the shear strength); loads that
+act together are combined into the face's peak stresses (``stress.utilisation``).
 
 Faces far smaller than the typical shared face are slivers: a pair whose shared face is below
 ``MIN_AREA_FRACTION`` of the median bond area is not bonded on its own, unless that would leave one
@@ -24,8 +25,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InputError
-from .polygons import cross, dot, rows
+from .polygons import cross, dot, next_in_polygon, polygon_of_slot, rows
 from .shards import Fracture
+from .torsion import torsion_section
 
 MIN_AREA_FRACTION = 0.2  #: shared faces below this fraction of the median bond area are slivers
 DEFAULT_TENSILE_PA = 1.0e6  #: tensile strength (Pa) when none is given: a weak concrete (C30/37: 2.9 MPa)
@@ -71,8 +73,9 @@ class Bonds:
     pairs: (b, 2) int64 shard indices, ``pairs[:, 0] < pairs[:, 1]``, sorted.
     area: (b,) shared face area; centroid: (b, 3); normal: (b, 3) unit, from the first shard to the
     second; axis: (b, 3) unit, the face's first principal axis e1 (e2 = normal x e1).
-    second_moments: (b, 3) I1, I2 (about e1, e2) and J, second moments of area (length^4).
-    section_moduli: (b, 3) Z1 = I1 / c2, Z2 = I2 / c1, Zt = J / r (length^3).
+    second_moments: (b, 3) I1, I2 (about e1, e2), second moments of area, and J, the torsion
+        constant (length^4).
+    section_moduli: (b, 3) Z1 = I1 / c2, Z2 = I2 / c1 and the torsion modulus Zt (length^3).
     length: (b,) distance between the two shards' Voronoi sites: the bond read as a beam of that
         length, stiffness E A / length (a rigid-body-spring network on the Voronoi cells is then
         elastically uniform: the site-to-site line is normal to the face).
@@ -126,6 +129,23 @@ def _pair_triangles(fr: Fracture):
     return pair_key, pair_of_tri, a, b, c, area_vec, np.linalg.norm(area_vec, axis=1)
 
 
+def _pair_perimeters(fr: Fracture, pair_key: np.ndarray) -> np.ndarray:
+    """(p,) the length of the boundary of each pair's shared section (``pair_key`` (p,) as
+    ``_pair_triangles`` gives them): the edges of its lower shard's cut polygons that no other of
+    them shares (a section split into several polygons keeps only its outline)."""
+    faces = fr.faces
+    lower = faces.neighbor > faces.shard
+    slot_face = polygon_of_slot(faces.offsets)
+    slots = np.flatnonzero(lower[slot_face])
+    u, v = faces.vertex_ids[slots], faces.vertex_ids[next_in_polygon(faces.offsets)[slots]]
+    pair = np.searchsorted(pair_key, faces.shard[slot_face[slots]] * len(fr) + faces.neighbor[slot_face[slots]])
+    edge = np.stack([pair, np.minimum(u, v), np.maximum(u, v)], axis=1)
+    _, inverse, count = np.unique(edge, axis=0, return_inverse=True, return_counts=True)
+    outline = count[inverse.ravel()] == 1
+    length = np.linalg.norm(rows(fr.vertices, u[outline]) - rows(fr.vertices, v[outline]), axis=1)
+    return np.bincount(pair[outline], length, minlength=len(pair_key))
+
+
 def shared_face_areas(fr: Fracture) -> tuple[np.ndarray, np.ndarray]:
     """(pairs (p, 2), shared area (p,)) of every pair of shards that share cut faces."""
     pair_key, pair_of_tri, _, _, _, _, tri_area = _pair_triangles(fr)
@@ -157,19 +177,18 @@ def shared_faces(fr: Fracture) -> dict:
              + s[:, :, None] * s[:, None])
     tensor = sums(outer * (tri_area / 12.0)[:, None, None]).reshape(p, 3, 3)
     axis, e2, i1, i2 = _principal_in_plane(tensor, normal)
-    # the extreme corners: farthest from each axis and from the centroid
+    # the extreme corners: farthest from each axis
     corners = np.stack([pa, pb, pc], axis=1).reshape(-1, 3)
     owner = np.repeat(pair_of_tri, 3)
     c2 = np.zeros(p)
     c1 = np.zeros(p)
-    r = np.zeros(p)
     np.maximum.at(c2, owner, np.abs(dot(corners, e2[owner])))
     np.maximum.at(c1, owner, np.abs(dot(corners, axis[owner])))
-    np.maximum.at(r, owner, np.linalg.norm(corners - normal[owner] * dot(corners, normal[owner])[:, None], axis=1))
     tiny = np.finfo(float).tiny
-    moduli = np.stack([i1 / np.maximum(c2, tiny), i2 / np.maximum(c1, tiny), (i1 + i2) / np.maximum(r, tiny)], 1)
+    torsion, zt = torsion_section(area, _pair_perimeters(fr, pair_key))
+    moduli = np.stack([i1 / np.maximum(c2, tiny), i2 / np.maximum(c1, tiny), zt], 1)
     return dict(pairs=np.stack([pair_key // len(fr), pair_key % len(fr)], axis=1), area=area, centroid=centroid,
-                normal=normal, axis=axis, second_moments=np.stack([i1, i2, i1 + i2], axis=1), section_moduli=moduli)
+                normal=normal, axis=axis, second_moments=np.stack([i1, i2, torsion], axis=1), section_moduli=moduli)
 
 
 def _principal_in_plane(tensor: np.ndarray, normal: np.ndarray):

@@ -144,24 +144,46 @@ class StressSolver:
 
 
 def utilisation(local: np.ndarray, capacity: np.ndarray, isotropic: np.ndarray | None = None) -> np.ndarray:
-    """(b,) load over capacity of each bond, the largest over its components (>= 1: it breaks).
+    """(b,) load over capacity of each bond (>= 1: it breaks), from the peak stresses on its face.
 
     local: (b, 6) loads from ``StressSolver.local_loads``; capacity: (b, 7) in ``CAPACITY_COLUMNS``
-    order (inf: never breaks that way): the shear capacity grows by friction times the compression.
-    An ``isotropic`` bond (a joint that says only breakForce and breakTorque, PhysX's semantics)
-    compares the magnitudes |F| with its tension capacity and |M| with its first bending capacity."""
+    order (inf: never breaks that way). The loads act together on the face (area A, section moduli
+    Z1, Z2 and torsion modulus Zt, read off the capacities: tension = st A, bending = st Z, ...):
+
+    - the peak tension sigma_t = -F_n / A + |M_1| / Z1 + |M_2| / Z2 and the peak shear
+      tau = |F_t| / A + |M_n| / Zt meet at the worst fibre (where they do on a rectangle; a bound
+      elsewhere): s / 2 + sqrt(s^2 / 4 + t^2) < 1 with s = sigma_t / st and t = tau / ss. With
+      ss = st (the default) that is Rankine's largest principal stress below the tensile strength
+      (brittle materials crack normal to it); a shear strength of its own scales the shear;
+    - the peak compression F_n / A + |M_1| / Z1 + |M_2| / Z2 below the compressive strength sc;
+    - the shear below Mohr-Coulomb's limit on the face: tau A <= ss A + mu F_n (friction mu, the
+      last column, times the compression across it).
+
+    Each load alone breaks the bond at its own capacity column. An ``isotropic`` bond (a joint that
+    says only breakForce and breakTorque, PhysX's semantics) compares the magnitudes |F| with its
+    tension capacity and |M| with its first bending capacity."""
     with np.errstate(divide="ignore", invalid="ignore"):
         fn, ft, m = local[:, 0], np.hypot(local[:, 1], local[:, 2]), local[:, 3:]
-        shear = capacity[:, 2] + capacity[:, 6] * np.maximum(fn, 0)
-        parts = np.stack([np.maximum(-fn, 0) / capacity[:, 0], np.maximum(fn, 0) / capacity[:, 1],
-                          ft / shear, np.abs(m[:, 1]) / capacity[:, 3], np.abs(m[:, 2]) / capacity[:, 4],
-                          np.abs(m[:, 0]) / capacity[:, 5]], axis=1)
-        out = np.nan_to_num(parts, nan=0.0, posinf=np.inf).max(axis=1)
+        tension, compression, shear = capacity[:, 0], capacity[:, 1], capacity[:, 2]
+        bend = _ratio(np.abs(m[:, 1]), capacity[:, 3]) + _ratio(np.abs(m[:, 2]), capacity[:, 4])  # sigma / st
+        sigma_t = _ratio(-fn, tension) + bend  # peak tension over st
+        shear_force = ft + _ratio(np.abs(m[:, 0]), capacity[:, 5]) * shear  # tau A
+        tau = _ratio(shear_force, shear)  # tau over ss
+        rankine = sigma_t / 2 + np.sqrt(sigma_t**2 / 4 + tau**2)
+        crushing = _ratio(np.maximum(fn, 0), compression) + bend * _ratio(tension, compression)
+        coulomb = _ratio(shear_force, shear + capacity[:, 6] * np.maximum(fn, 0))
+        out = np.nan_to_num(np.maximum(np.maximum(rankine, crushing), coulomb), nan=0.0, posinf=np.inf)
         if isotropic is not None and isotropic.any():
             iso = np.maximum(np.linalg.norm(local[:, :3], axis=1) / capacity[:, 0],
                              np.linalg.norm(local[:, 3:], axis=1) / capacity[:, 3])
             out = np.where(isotropic, np.nan_to_num(iso, nan=0.0), out)
     return out
+
+
+def _ratio(load: np.ndarray, capacity: np.ndarray) -> np.ndarray:
+    """load / capacity, 0 where the capacity is infinite (that way never breaks) or the load is 0."""
+    out = np.where(np.isfinite(capacity), load / capacity, 0.0)
+    return np.where(load == 0, 0.0, out)
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,10 @@ from .shapes import body_pose, carried_pose, hull_compound, offset_hull, set_ccd
 
 NEAREST_HULLS = 8  #: candidate hulls tried per contact point without a patch (nearest by centre)
 MAX_RESOLVES = 8  #: at most this many re-solves of one step (each after the pieces that broke split)
+#: a piece is resting on its supports when it and what touches it moved slower than what gravity
+#: adds in this many steps (0.08 m/s at 240 Hz): its contacts are then corrected to statics
+QUASI_STATIC_STEPS = 2.0
+SUPPORTED_SHARE = 0.5  #: ... and its contacts bore at least this share of its weight
 PATCH_COS = math.cos(math.radians(20.0))  #: a patch face faces the push within 20 degrees
 SAME_PATCH_COS = math.cos(math.radians(1.0))  #: a contact whose normal turned less than this keeps its patch
 #: a bond's shear (and torsion) stiffness relative to its axial (and bending) one: equal, as in the
@@ -390,9 +394,11 @@ class ClusterModel:
         return owner[cand[np.arange(len(points)), dist.argmin(axis=1)]]
 
     def _patch(self, piece: Piece, points, forces, normal_force, other_box, to_world):
-        """The contact of one touching body spread over the piece's hull faces that lie on it:
-        (points (f, 3), forces (f, 3), owner (f,)), piece frame, with the contact's total force and
-        moment; None when no face lies flat on it (an edge or corner contact: its points stand).
+        """(entry, faces): the contact of one touching body spread over the piece's hull faces that
+        lie on it, entry = (points (f, 3), forces (f, 3), owner (f,)), piece frame, with the
+        contact's total force and moment, or None when no face lies flat on it (an edge or corner
+        contact: its points stand) or the faces cannot carry its moment; faces: the indices (into
+        ``piece.faces``) of the faces that lie on it (maybe none).
 
         normal_force: (q, 3) the normal part of each contact force (into the piece). A face lies on
         the touching body when its outward normal opposes the contact normal (within 20 degrees),
@@ -401,7 +407,7 @@ class ClusterModel:
         total = forces.sum(axis=0)
         press = normal_force.sum(axis=0)
         if not np.linalg.norm(press) > 0:
-            return None
+            return None, np.zeros(0, int)
         push = press / np.linalg.norm(press)  # the contact normal, into the piece
         centroid, area, normal, owner = piece.faces
         margin = max(self.shards[i].margin for i in piece.members)
@@ -421,23 +427,23 @@ class ClusterModel:
             sel = np.flatnonzero(sel)
             piece.patches[key] = (push, mean, sel)
         if not len(sel):
-            return None
+            return None, sel
         c = centroid[sel]
         moment = cross(points, forces).sum(axis=0)
         spread = spread_forces(c, area[sel], total, moment)
         size = float(np.linalg.norm(total))
         if np.linalg.norm(cross(c, spread).sum(axis=0) - moment) > 1e-6 * size * (piece.size + 1e-3):
-            return None  # the faces cannot carry the contact's moment (a patch narrower than the contact)
-        return c, spread, owner[sel]
+            return None, sel  # the faces cannot carry the contact's moment (a patch narrower than the contact)
+        return (c, spread, owner[sel]), sel
 
     def _external_loads(self, piece, contacts, gravity):
         """External force (n, 3) and moment (n, 3) about their centres on each shard of a piece
         (piece frame): what touched it (``contacts``: [(points (q, 3), forces (q, 3), owner (q,) or
-        None)]) and gravity (3,)."""
+        None, ...)]) and gravity (3,)."""
         com = piece.shard_com
         force = piece.shard_mass[:, None] * gravity
         moment = np.zeros_like(force)
-        for points, forces, who in contacts:
+        for points, forces, who, *_ in contacts:
             if who is None:
                 who = self._owners(piece, points)
             np.add.at(force, who, forces)
@@ -463,8 +469,9 @@ class ClusterModel:
 
     def _contacts(self, watched) -> dict:
         """The last step's contacts on each watched piece: body id -> [(points (q, 3), forces on the
-        piece (q, 3), owner (q,) or None)], piece frame, one entry per touching body (spread over
-        its patch where there is one). One query for the world."""
+        piece (q, 3), owner (q,) or None, touching body id, indices of the piece's faces that lie on
+        it)], piece frame, one entry per touching body (spread over its patch where that carries it).
+        One query for the world."""
         pb = pybullet()
         contacts = pb.getContactPoints(physicsClientId=self.client)
         if not contacts:
@@ -492,12 +499,12 @@ class ClusterModel:
             pos, rot = body_pose(self.client, piece.body_id)
             local_p, local_f = (points[idx] - pos) @ rot, forces[idx] @ rot
             lo, hi = pb.getAABB(int(other[idx[0]]), physicsClientId=self.client)
-            entry = self._patch(piece, local_p, local_f, pressing[idx] @ rot, (np.asarray(lo), np.asarray(hi)),
-                                (pos, rot))
+            entry, faces = self._patch(piece, local_p, local_f, pressing[idx] @ rot,
+                                       (np.asarray(lo), np.asarray(hi)), (pos, rot))
             if entry is None:
                 entry = (local_p, spread_forces(local_p, np.ones(len(local_p)), local_f.sum(0),
                                           cross(local_p, local_f).sum(0)), None)
-            out.setdefault(piece.body_id, []).append(entry)
+            out.setdefault(piece.body_id, []).append(entry + (int(other[idx[0]]), faces))
         return out
 
     def _overloads(self, watched, before) -> list:
@@ -515,7 +522,10 @@ class ClusterModel:
             pos, rot = body_pose(self.client, p.body_id)
             v, w = (np.asarray(x) for x in pb.getBaseVelocity(p.body_id, physicsClientId=self.client))
             a, alpha = (rot.T @ (v - v0) / dt, rot.T @ (w - w0) / dt) if p.dynamic else (np.zeros(3), np.zeros(3))
-            external = self._external_loads(p, touching.get(p.body_id, []), rot.T @ gravity)
+            contacts = touching.get(p.body_id, [])
+            if p.dynamic and self._resting(p, v0, w0, contacts, rot.T @ gravity, dt):
+                contacts, a, alpha = self._static_contacts(p, contacts, rot.T @ gravity), 0 * a, 0 * a
+            external = self._external_loads(p, contacts, rot.T @ gravity)
             broken = self._failures(p, external, a, alpha)
             if broken:
                 out.append((p, broken))
@@ -525,6 +535,55 @@ class ClusterModel:
         """(v (3,) m/s, w (3,) rad/s, centre of mass (3,) m) of a piece's body now, world frame."""
         v, w = pybullet().getBaseVelocity(piece.body_id, physicsClientId=self.client)
         return np.asarray(v), np.asarray(w), body_pose(self.client, piece.body_id)[0]
+
+    def _static_contacts(self, piece: Piece, contacts: list, gravity: np.ndarray) -> list:
+        """The contacts of a resting piece corrected to hold it in equilibrium under ``gravity`` (3,)
+        m/s^2 (piece frame): each contact on the faces that lie on its body, where it has such faces,
+        then the least correction (a linear field over all their points, ``spread_forces``) after
+        which they balance its weight and the weight's moment exactly, so its bonds carry statics.
+
+        A solver's first steps of contact share a body's weight unevenly among its points (measured:
+        one step put 92 % of a column's weight on one of two contacts, and a standing column's base
+        bond took 4.7x its static stress in bending); the loads of a resting support are the ones that
+        keep the piece at rest. A hit (a touching body moving) is not corrected."""
+        centroid, area, _, owner = piece.faces
+        points, weights, forces, owners = [], [], [], []
+        for pts, f, who, _, faces in contacts:
+            if len(faces):  # a flat support: its load on the faces that lie on it
+                c = centroid[faces]
+                points.append(c)
+                weights.append(area[faces])
+                forces.append(spread_forces(c, area[faces], f.sum(0), cross(pts, f).sum(0)))
+                owners.append(owner[faces])
+            else:
+                points.append(pts)
+                weights.append(np.ones(len(pts)))
+                forces.append(f)
+                owners.append(self._owners(piece, pts) if who is None else who)
+        points, weights, forces = np.vstack(points), np.concatenate(weights), np.vstack(forces)
+        weight = piece.mass * gravity
+        residual = forces.sum(axis=0) + weight
+        residual_moment = cross(points, forces).sum(axis=0) + np.cross(piece.shard_mass @ piece.shard_com, gravity)
+        forces = forces + spread_forces(points, weights, -residual, -residual_moment)
+        return [(points, forces, np.concatenate(owners))]
+
+    def _resting(self, piece: Piece, v0, w0, contacts, gravity, dt: float) -> bool:
+        """The piece rests on what touches it: it and every body touching it moved slower than
+        gravity (3,) m/s^2 adds in ``QUASI_STATIC_STEPS`` steps of ``dt`` s (at any point of the piece)
+        before the step, and the contacts bore at least ``SUPPORTED_SHARE`` of its weight (a piece
+        that touches something as it comes loose is not held by it): a support, not a hit."""
+        speed = QUASI_STATIC_STEPS * float(np.linalg.norm(gravity)) * dt
+        if not contacts or np.linalg.norm(v0) + np.linalg.norm(w0) * piece.size >= speed:
+            return False
+        borne = -sum(f.sum(axis=0) for _, f, *_ in contacts) @ gravity
+        if not borne >= SUPPORTED_SHARE * piece.mass * float(gravity @ gravity):
+            return False
+        pb = pybullet()
+        for *_, other, _ in contacts:
+            v, w = pb.getBaseVelocity(other, physicsClientId=self.client)
+            if np.linalg.norm(v) + np.linalg.norm(w) * piece.size >= speed:
+                return False
+        return True
 
     def _snapshot(self) -> list:
         """Pose and velocity of every body in the world. (PyBullet's own saveState / restoreState

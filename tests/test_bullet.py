@@ -92,15 +92,57 @@ def test_static_friction_holds_a_box_its_dynamic_friction_would_not(tmp_path):
     assert np.linalg.norm(scene.prim_pose("/World/Box")[0] - start) > 0.05
 
 
-def test_mixed_pair_error_is_the_geometric_against_the_arithmetic_mean():
-    from usdfracture.bullet.materials import Material, pair_error
+def _slide(path, box_friction, ground_friction, box_mode, ground_mode, *, third=None):
+    """Deceleration (m/s^2) of a 0.2 m box sliding at 4 m/s on a flat ground, each of its own
+    material; third: (friction, mode) of a second box sliding beside it (a third material)."""
+    s = stage(path)
+    floor = ground(s)
+    bind(floor, material(s, "/World/Looks/Ground", friction=ground_friction, combine=ground_mode))
+    box = body(s, "/World/Box", translate=(0, 0, 0.1), size=0.2, velocity=(4.0, 0, 0))
+    box_material = material(s, "/World/Looks/Box", friction=box_friction, combine=box_mode)
+    bind(box, box_material)
+    if third is not None:
+        other = body(s, "/World/Other", translate=(0, 1.0, 0.1), size=0.2, velocity=(4.0, 0, 0))
+        bind(other, material(s, "/World/Looks/Other", friction=third[0], combine=third[1]))
+        # ... and a fourth body of the box's material resting on the other: box against other
+        top = body(s, "/World/Top", translate=(0, 1.0, 0.3), size=0.2, velocity=(4.0, 0, 0))
+        bind(top, box_material)
+    s.Save()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", LoaderWarning)
+        scene = load(str(path))
+    st = Settings(iterations=50)
+    configure(scene, st)
+    v0 = scene.base_velocity(scene.bodies["/World/Box"])[0][0]
+    run(scene, 0.05, st)  # settle onto the ground at speed
+    v1 = scene.base_velocity(scene.bodies["/World/Box"])[0][0]
+    run(scene, 0.2, st)
+    v2 = scene.base_velocity(scene.bodies["/World/Box"])[0][0]
+    scene.disconnect()
+    assert v0 > v1 > v2 > 0
+    return (v1 - v2) / 0.2, [str(w.message) for w in caught if issubclass(w.category, LoaderWarning)]
 
-    same = Material(0.3, 0.3)
-    assert pair_error(same, same) == pytest.approx(0.0, abs=1e-15)
-    # 0.2 against 0.8: PhysX's average 0.5, PyBullet's product of square roots 0.4
-    assert pair_error(Material(0.2, 0.2), Material(0.8, 0.8)) == pytest.approx(0.2)
-    multiply = dict(restitution=0.0, friction_combine="multiply")
-    assert pair_error(Material(0.2, 0.2, **multiply), Material(0.8, 0.8, **multiply)) == pytest.approx(0.0, abs=1e-15)
+
+@pytest.mark.parametrize("box_mode, ground_mode, combined", [
+    (None, None, 0.5), ("min", None, 0.2), ("max", "average", 0.8), ("multiply", "multiply", 0.16),
+    ("average", "min", 0.2), ("max", "min", 0.8)])
+def test_a_mixed_pair_slides_with_physx_combination_in_every_mode(tmp_path, box_mode, ground_mode, combined):
+    """Friction 0.2 sliding on 0.8: PhysX combines them by the mode of higher priority (average <
+    min < multiply < max): 0.5, 0.2, 0.16 or 0.8, and the box decelerates at combined * g."""
+    deceleration, warned = _slide(tmp_path / "slide.usda", 0.2, 0.8, box_mode, ground_mode)
+    assert deceleration == pytest.approx(combined * G, rel=0.05)
+    assert warned == []
+
+
+def test_a_third_material_that_pyBullet_cannot_hold_warns_with_its_error(tmp_path):
+    """Box 0.2 on a ground of 0.8 (average) and a second body of 0.9 (max) that both touch: four
+    pairs (box-ground 0.5, box-other 0.9, other-ground 0.9, box-box 0.2) for three values: no
+    product holds them all, and the loader says how far off it leaves them."""
+    deceleration, warned = _slide(tmp_path / "three.usda", 0.2, 0.8, None, None, third=(0.9, "max"))
+    assert len(warned) == 1 and "dynamic friction by up to" in warned[0]
+    error = float(warned[0].split("dynamic friction by up to ")[1].split(" %")[0]) / 100
+    assert error > 0.05
+    assert deceleration == pytest.approx(0.5 * G, rel=error)
 
 
 def _bounce_apex(heights, hz):

@@ -25,13 +25,18 @@ import numpy as np
 from .. import rotations
 from ..errors import InputError
 from .colliders import body_colliders
-from .materials import DEFAULT_MATERIAL, FrictionSwitch, Material, body_value, read_material
+from .materials import DEFAULT_MATERIAL, FrictionSwitch, Material, MaterialValues, material_values, read_material
 from .parse import JOINT_KINDS, parse_stage
 from .quiet import pybullet
 from .shapes import build_shape, carried_pose, erode_hulls, set_ccd
 
 DEFAULT_MARGIN_M = 0.001  #: PyBullet's default collision margin
 GLUE_MODELS = ("cluster", "joints", "none")
+MATERIAL_TOLERANCE = 0.05  #: a pair of materials combined further off PhysX's value than this warns
+#: measured (README): restitution 0.5 dropped 0.5 m bounces at 0.39 (sphere) / 0.46 (box) at 240 Hz and
+#: 0.54 / 0.60 at 60 Hz; Bullet applies restitution to contacts it finds before they touch
+BOUNCE_NOTE = ("restitution: PyBullet's bounce depends on the step and the shapes (measured for 0.5: 0.39-0.60 "
+               "from the next apex), not only on the coefficient; the pair coefficients are PhysX's")
 
 
 class LoaderWarning(UserWarning):
@@ -89,6 +94,7 @@ class Scene:
     glue: object = None  # cluster.ClusterModel or joints.JointModel when the stage has fixed joints
     friction_switch: FrictionSwitch | None = None
     static_materials: dict = field(default_factory=dict)  # static PyBullet body id -> Material
+    material_values: MaterialValues | None = None  # what PyBullet was given per material (``apply_materials``)
 
     def __enter__(self) -> "Scene":
         return self
@@ -115,7 +121,43 @@ class Scene:
                 continue
             seen.add(b.body_id)
             v, w = pb.getBaseVelocity(b.body_id, physicsClientId=self.client)
-            yield b.body_id, b.material, b.half_size, v, w
+            yield b.body_id, self.material_values.values[b.material][:2], b.half_size, v, w
+
+    def apply_materials(self, tolerance: float = MATERIAL_TOLERANCE) -> MaterialValues:
+        """Give every body and static collider the values that make each pair of materials that can
+        touch combine as PhysX combines them (``materials.material_values``), and warn when some pair
+        is left more than ``tolerance`` (relative) off. Called by ``load`` and whenever a static
+        collider of its own material joins the scene (``simulate.add_ground``)."""
+        pb = pybullet()
+        table = material_values([b.material for b in self.dynamic],
+                                [b.material for b in self.bodies.values() if not b.dynamic]
+                                + list(self.static_materials.values()))
+        given = {}
+        for b in self.bodies.values():
+            b.friction, _, b.restitution = table.values[b.material]
+            given[b.body_id] = (b.friction, b.restitution)
+        for body_id, m in self.static_materials.items():
+            static, _, restitution = table.values[m]
+            given[body_id] = (static, restitution)
+        for body_id, (friction, restitution) in sorted(given.items()):
+            pb.changeDynamics(body_id, -1, lateralFriction=friction, restitution=restitution,
+                              physicsClientId=self.client)
+        if self.friction_switch is not None:
+            self.friction_switch.resting.clear()  # every body starts again on its static value
+        off = {name.replace("_", " "): e for name, e in table.error.items() if e > tolerance}
+        notes = []
+        if off:
+            what = ", ".join(f"{name} by up to {100 * e:.0f} %" for name, e in off.items())
+            notes.append(f"{len(table.values)} materials: PyBullet gives every pair the product of two per-body "
+                         f"values and cannot combine every pair of these as PhysX does: {what}")
+        if any(v[2] > 0 for v in table.values.values()):
+            notes.append(BOUNCE_NOTE)
+        for msg in notes:
+            if msg not in self.warnings:
+                self.warnings.append(msg)
+                warnings.warn(msg, LoaderWarning, stacklevel=3)
+        self.material_values = table
+        return table
 
     @property
     def dynamic(self) -> list:
@@ -285,6 +327,7 @@ def load(stage_or_path, client=None, *, margin: float = DEFAULT_MARGIN_M, maxima
             scene.glue = _glue(ctx, parsed, bodies, glue_model)
         if any(b.material.static_friction != b.material.dynamic_friction for b in bodies.values() if b.dynamic):
             scene.friction_switch = FrictionSwitch(client)
+        scene.apply_materials()
         return scene
     except BaseException:
         if owns:
@@ -382,8 +425,6 @@ def _load_body(ctx: _Loading, path, desc, shapes, maximal) -> Body | None:
     base_rot = r_body @ r_principal
     extent, lo, hi = _extent(colliders, r_principal, com, ctx.mpu, base_pos, base_rot)
     material = ctx.material([c.material for c in colliders])
-    friction = body_value(material.static_friction, material.friction_combine)
-    restitution = body_value(material.restitution, material.restitution_combine)
     mass_si = mass * ctx.kpu if dynamic else 0.0
     body_id = pb.createMultiBody(
         baseMass=mass_si, baseCollisionShapeIndex=shape.shape_id, basePosition=base_pos.tolist(),
@@ -394,9 +435,9 @@ def _load_body(ctx: _Loading, path, desc, shapes, maximal) -> Body | None:
     )
     inertia_si = moments * ctx.kpu * ctx.mpu**2 if dynamic else np.zeros(3)
     # the mass goes with the inertia: with maximal coordinates PyBullet zeroes a mass left out here
-    pb.changeDynamics(body_id, -1, mass=mass_si, localInertiaDiagonal=inertia_si.tolist(), lateralFriction=friction,
-                      restitution=restitution, linearDamping=0.0, angularDamping=0.0, collisionMargin=shape.margin,
-                      physicsClientId=ctx.client)
+    # friction and restitution: Scene.apply_materials, once every body's material is known
+    pb.changeDynamics(body_id, -1, mass=mass_si, localInertiaDiagonal=inertia_si.tolist(), linearDamping=0.0,
+                      angularDamping=0.0, collisionMargin=shape.margin, physicsClientId=ctx.client)
     ccd = max(0.5 * shape.depth, 0.0) if dynamic and shape.hulls is not None and shape.parts == 1 else 0.0
     if maximal and not shape.compound:  # multibody bodies are never swept
         set_ccd(pb, body_id, ccd, ctx.client)
@@ -410,7 +451,7 @@ def _load_body(ctx: _Loading, path, desc, shapes, maximal) -> Body | None:
             pb.changeDynamics(body_id, -1, activationState=pb.ACTIVATION_STATE_SLEEP, physicsClientId=ctx.client)
     return Body(path, body_id, mass_si, inertia_si, com * ctx.mpu, principal, dynamic, half_size=extent,
                 bounds=np.array([lo, hi]), shapes=shape.parts, hulls=shape.hulls, margin=shape.margin,
-                material=material, friction=friction, restitution=restitution, ccd_radius=ccd)
+                material=material, ccd_radius=ccd)
 
 
 def _extent(colliders, r_principal, com, mpu, base_pos, base_rot):
@@ -467,9 +508,6 @@ def _load_static(ctx: _Loading, scene: Scene, kind, path, desc) -> None:
     else:
         ctx.warn(f"{path}: static {kind} colliders are not supported; ignored")
         return
-    pb.changeDynamics(body, -1, lateralFriction=body_value(material.static_friction, material.friction_combine),
-                      restitution=body_value(material.restitution, material.restitution_combine),
-                      physicsClientId=ctx.client)
     scene.static_ids.append(body)
     scene.static_materials[body] = material
 

@@ -8,10 +8,13 @@ slides. PyBullet has one friction coefficient per body and always multiplies the
 friction and restitution.
 
 What the loader does about it:
-- Each body gets the square root of its coefficient for average / min / max materials, and the
-  coefficient itself for multiply ones: every pair of bodies of one material then gets exactly that
-  material's value (sqrt(mu) * sqrt(mu) = mu), and multiply materials are exact with anything.
-  Mixed pairs get the geometric mean instead of the arithmetic one (``pair_error`` says how far).
+- Each material gets one value per coefficient (static friction, dynamic friction, restitution)
+  such that the products over the pairs of materials that can touch in the scene are PhysX's
+  combinations (``pair_values``: least squares in logarithms, log x_i + log x_j = log c_ij): two
+  materials that touch each other and themselves are exact whatever their modes (0.2 on 0.8
+  slides at 0.5 by average, 0.2 by min, 0.8 by max), and so is a third that touches only one of
+  them; beyond that PyBullet cannot hold every pair, and the loader warns with the worst pair's
+  error (``MaterialValues.error``).
 - Static against dynamic friction: a body whose material has two different coefficients is given
   its static one while it is (almost) at rest and its dynamic one while it moves
   (``FrictionSwitch``); PyBullet's solver then holds a resting contact up to the static limit and
@@ -21,6 +24,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+import numpy as np
 
 COMBINE_MODES = ("average", "min", "multiply", "max")  #: PhysX's order: the later of two wins
 DEFAULT_FRICTION = 0.5  #: PhysX's default material (static and dynamic), used where none is bound
@@ -67,19 +72,73 @@ def combine(a: float, b: float, mode_a: str, mode_b: str) -> float:
     return {"average": 0.5 * (a + b), "min": min(a, b), "multiply": a * b, "max": max(a, b)}[mode]
 
 
-def body_value(value: float, mode: str) -> float:
-    """What to give PyBullet (which multiplies two bodies' values) so that two bodies of this
-    material combine to ``value``: its square root, or the value itself for multiply materials."""
-    return value if mode == "multiply" else math.sqrt(max(value, 0.0))
+#: a coefficient below this is solved as this (logarithms of zero): its products stay below 1e-3
+TINY_COEFFICIENT = 1e-6
+COEFFICIENTS = ("static_friction", "dynamic_friction", "restitution")
 
 
-def pair_error(a: Material, b: Material, *, static: bool = False) -> float:
-    """Relative error of PyBullet's product against PhysX's combination for one pair's friction."""
-    fa = a.static_friction if static else a.dynamic_friction
-    fb = b.static_friction if static else b.dynamic_friction
-    want = combine(fa, fb, a.friction_combine, b.friction_combine)
-    got = body_value(fa, a.friction_combine) * body_value(fb, b.friction_combine)
-    return abs(got - want) / want if want > 0 else abs(got)
+def pair_values(materials: list, pairs: np.ndarray, name: str) -> tuple[np.ndarray, float]:
+    """(values (k,), worst relative error): what to give PyBullet for each of k ``materials`` so
+    that the product of two materials' values is PhysX's combination of their coefficient ``name``
+    (one of ``COEFFICIENTS``) for every pair that can touch, ``pairs`` (p, 2) indices into materials
+    (a material with itself included where two of its bodies can touch), least squares in
+    logarithms where not all can hold. A material in no pair gets its coefficient's square root."""
+    coeff = np.array([getattr(m, name) for m in materials], float)
+    modes = [m.restitution_combine if name == "restitution" else m.friction_combine for m in materials]
+    pairs = np.asarray(pairs, int).reshape(-1, 2)
+    want = np.array([combine(coeff[i], coeff[j], modes[i], modes[j]) for i, j in pairs.tolist()])
+    log_x = 0.5 * np.log(np.maximum(coeff, TINY_COEFFICIENT))
+    if len(pairs):
+        a = np.zeros((len(pairs), len(materials)))
+        np.add.at(a, (np.arange(len(pairs)), pairs[:, 0]), 1.0)
+        np.add.at(a, (np.arange(len(pairs)), pairs[:, 1]), 1.0)
+        rhs = np.log(np.maximum(want, TINY_COEFFICIENT)) - a @ log_x
+        log_x = log_x + np.linalg.lstsq(a, rhs, rcond=None)[0]  # the least change from the square roots
+    values = np.exp(log_x)
+    values[coeff <= TINY_COEFFICIENT] = 0.0
+    if not len(pairs):
+        return values, 0.0
+    got = values[pairs[:, 0]] * values[pairs[:, 1]]
+    error = np.abs(got - want) / np.maximum(want, 1e-3)
+    return values, float(error.max())
+
+
+def touching_pairs(dynamic: np.ndarray, static: np.ndarray) -> np.ndarray:
+    """(p, 2) the pairs of materials (i <= j) whose bodies can touch: at least one of the two bodies
+    dynamic. dynamic, static: (k,) counts of each material's dynamic and static bodies."""
+    k = len(dynamic)
+    i, j = np.triu_indices(k)
+    same = i == j
+    cross_ok = (dynamic[i] > 0) & (dynamic[j] + static[j] > 0) | (dynamic[j] > 0) & (dynamic[i] + static[i] > 0)
+    self_ok = (dynamic[i] >= 2) | (dynamic[i] >= 1) & (static[i] >= 1)
+    keep = np.where(same, self_ok, cross_ok)
+    return np.stack([i[keep], j[keep]], axis=1)
+
+
+@dataclass(frozen=True)
+class MaterialValues:
+    """What PyBullet is given for each material of a scene: {Material: (static friction, dynamic
+    friction, restitution)}, and the worst relative error left on any pair that can touch, per
+    coefficient (0 where every pair is PhysX's combination exactly)."""
+
+    values: dict
+    error: dict
+
+
+def material_values(dynamic: list, static: list) -> MaterialValues:
+    """``MaterialValues`` for a scene whose dynamic bodies are made of ``dynamic`` and static ones of
+    ``static`` (one ``Material`` per body)."""
+    materials = sorted(set(dynamic) | set(static), key=repr)
+    index = {m: k for k, m in enumerate(materials)}
+    counts = np.zeros((2, len(materials)), int)
+    for row, group in enumerate((dynamic, static)):
+        for m in group:
+            counts[row, index[m]] += 1
+    pairs = touching_pairs(counts[0], counts[1])
+    solved, error = {}, {}
+    for name in COEFFICIENTS:
+        solved[name], error[name] = pair_values(materials, pairs, name)
+    return MaterialValues({m: tuple(float(solved[n][k]) for n in COEFFICIENTS) for m, k in index.items()}, error)
 
 
 class FrictionSwitch:
@@ -95,11 +154,12 @@ class FrictionSwitch:
         self.resting: dict[int, bool] = {}
 
     def update(self, items) -> None:
-        """items: (PyBullet body id, ``Material``, size m, velocity (3,) m/s, angular velocity (3,))."""
+        """items: (PyBullet body id, (static, dynamic) friction values to give PyBullet, size m,
+        velocity (3,) m/s, angular velocity (3,))."""
         from .quiet import pybullet
 
         pb = pybullet()
-        for body_id, m, size, v, w in items:
+        for body_id, (static, dynamic), size, v, w in items:
             speed = max(math.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2),
                         math.sqrt(w[0] ** 2 + w[1] ** 2 + w[2] ** 2) * max(size, 1e-6))
             was = self.resting.get(body_id, True)
@@ -108,6 +168,5 @@ class FrictionSwitch:
             resting = speed < (self.rest_speed if was else 0.25 * self.rest_speed)
             if resting != was:
                 self.resting[body_id] = resting
-                mu = m.static_friction if resting else m.dynamic_friction
-                pb.changeDynamics(body_id, -1, lateralFriction=body_value(mu, m.friction_combine),
+                pb.changeDynamics(body_id, -1, lateralFriction=static if resting else dynamic,
                                   physicsClientId=self.client)

@@ -10,7 +10,7 @@ import numpy as np
 from .. import rotations
 from ..errors import InputError
 from .loader import Scene, load, open_stage
-from .materials import Material, body_value
+from .materials import Material
 from .quiet import pybullet
 
 UP_INDEX = {"X": 0, "Y": 1, "Z": 2}
@@ -91,11 +91,9 @@ def add_ground(scene: Scene, height: float | None = None, *, material: Material 
     pos[axis] = height
     shape = pb.createCollisionShape(pb.GEOM_PLANE, planeNormal=normal, physicsClientId=scene.client)
     body = pb.createMultiBody(0, shape, basePosition=pos, physicsClientId=scene.client)
-    pb.changeDynamics(body, -1, lateralFriction=body_value(material.static_friction, material.friction_combine),
-                      restitution=body_value(material.restitution, material.restitution_combine),
-                      physicsClientId=scene.client)
     scene.static_ids.append(body)
     scene.static_materials[body] = material
+    scene.apply_materials()
     return body
 
 
@@ -103,7 +101,7 @@ def set_friction(scene: Scene, friction: float) -> None:
     """Every body and static collider of the scene made of one material of this friction (static and
     dynamic), so every pair touches with exactly ``friction``."""
     pb = pybullet()
-    value = body_value(friction, "average")
+    value = math.sqrt(max(friction, 0.0))
     ids = {b.body_id for b in scene.bodies.values()} | set(scene.static_ids)
     for body_id in sorted(ids):
         pb.changeDynamics(body_id, -1, lateralFriction=value, physicsClientId=scene.client)

@@ -73,6 +73,7 @@ def test_a_rectangular_bond_has_the_beam_section_of_a_rectangle():
     and Saint-Venant's torsion of a 3:1 rectangle (Timoshenko & Goodier's table: J = 0.263 b h^3,
     T / tau_max = 0.267 b h^2)."""
     from usdfracture.bonds import Strength, find_bonds
+    from usdfracture.stress import coulomb_friction
 
     fr = uf.fracture(uf.Box(size=(2.0, 0.3, 0.1)), sites=[[-0.5, 0, 0], [0.5, 0, 0]])
     bonds = find_bonds(fr)
@@ -82,8 +83,10 @@ def test_a_rectangular_bond_has_the_beam_section_of_a_rectangle():
     np.testing.assert_allclose(bonds.second_moments[0], [b * h**3 / 12, h * b**3 / 12, 0.263 * b * h**3], rtol=2e-3)
     np.testing.assert_allclose(bonds.section_moduli[0], [b * h**2 / 6, h * b**2 / 6, 0.267 * b * h**2], rtol=2e-3)
     cap = bonds.capacities(Strength(1e6, 1e7, 2e6))[0]
+    # a rectangle's extreme corner for a moment halfway between its axes: 1 / Zd = (1 / Z1 + 1 / Z2) / sqrt 2
+    zd = np.sqrt(2) / (6 / (b * h**2) + 6 / (h * b**2))
     np.testing.assert_allclose(cap, [1e6 * b * h, 1e7 * b * h, 2e6 * b * h, 1e6 * b * h**2 / 6, 1e6 * h * b**2 / 6,
-                                     2e6 * bonds.section_moduli[0][2]])
+                                     2e6 * bonds.section_moduli[0][2], coulomb_friction(1e7, 2e6), 1e6 * zd, 1e6 * zd])
     force, torque = bonds.break_limits(Strength(1e6, 1e7, 2e6))
     assert force[0] == pytest.approx(1e6 * b * h) and torque[0] == pytest.approx(1e6 * b * h**2 / 6)
 
@@ -99,6 +102,7 @@ def test_glued_stage_has_one_fixed_joint_per_bond_and_passes_the_validators(tmp_
     assert table.HasAPI("UsdFractureBondsAPI")
     get = lambda name: np.array(table.GetAttribute(f"usdfracture:bonds:{name}").Get())  # noqa: E731
     pairs, area, moduli = get("shards"), get("area"), get("sectionModuli")
+    moduli = np.c_[moduli, get("diagonalModuli")]  # bending at any angle: the weakest of four (and torsion)
     st, sc, ss = (table.GetAttribute(f"usdfracture:bonds:{k}Strength").Get() for k in ("tensile", "compressive", "shear"))
     assert (st, sc, ss) == (2e5, 2e6, 2e5)  # the default ratios
     bodies = [str(p) for p in table.GetRelationship("usdfracture:bonds:bodies").GetTargets()]

@@ -67,12 +67,13 @@ def _knife_edges(span, height, width=0.02):
     return setup
 
 
-@pytest.mark.parametrize("model, iterations, holds", [("cluster", 50, 1.1), ("joints", 200, 1.2)])
+@pytest.mark.parametrize("model, iterations, holds", [("cluster", 50, 1.02), ("joints", 200, 1.5)])
 def test_beam_on_two_knife_edges_breaks_first_at_mid_span(tmp_path, model, iterations, holds):
     """A 2 x 0.2 x 0.1 m beam of 20 shards on supports 1.7 m apart: the mid-span moment
-    w S^2 / 8 - w o^2 / 2 (o the overhangs) cracks it there first. The joint model's beam is
-    PyBullet's soft constraints: at 50 solver iterations it sags 20 cm and its first break comes at
-    2.8x the closed form; at 200 it agrees within 20 % (1.14x), which it is held to here."""
+    w S^2 / 8 - w o^2 / 2 (o the overhangs) cracks it there first. The cluster model carries statics
+    from the first step (1.000x the closed form, measured), so 2 % over it holds. The joint model's
+    beam is PyBullet's soft constraints: at 50 solver iterations it sags and its loads peak at 4.9x the
+    closed form; at 200 at 1.375x (measured, combined stresses), so it is held at 1.5x here."""
     length, b, h, n = 2.0, 0.2, 0.1, 20
     span = 1.7
     o = (length - span) / 2
@@ -131,15 +132,18 @@ def test_a_ten_metre_cube_stands_under_its_own_weight_at_the_default_strengths(t
     assert ratio.max() <= 1.3, np.sort(ratio)[-5:]
 
 
-def test_a_column_crushes_at_its_base_when_its_weight_exceeds_the_compressive_strength(tmp_path):
+@pytest.mark.parametrize("model", MODELS)
+def test_a_column_crushes_at_its_base_when_its_weight_exceeds_the_compressive_strength(tmp_path, model):
     """A 0.2 x 0.2 x 4 m column of 10 shards standing on the ground: the base bond carries the
-    weight of the 9 above it, rho g H' in compression."""
+    weight of the 9 above it, rho g H' in compression, from the first step (it starts in contact:
+    no landing, and its resting contacts carry statics, not the solver's first uneven share), so
+    3 % under that strength crushes it at its base and 3 % over holds for the whole run."""
     height, a, n = 4.0, 0.2, 10
     stress = RHO * G * (height - height / n)
-    for factor in (0.9, 1.1):
+    for factor in (0.97, 1.03):
         path = bar(str(tmp_path), f"col{factor}", (a, a, height), n, 2, strength=1e6,
-                       compressive_strength=factor * stress)
-        broken = _broken_bonds(path, "cluster", setup=on_ground)
+                   compressive_strength=factor * stress)
+        broken = _broken_bonds(path, model, setup=on_ground, seconds=1.0)
         if factor < 1:
             assert broken and broken[0] == bond_at(path, [0, 0, -height / 2 + height / n]), broken
         else:

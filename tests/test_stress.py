@@ -138,7 +138,7 @@ def test_bending_and_torsion_together_break_a_face_at_its_peak_principal_stress(
     fr = uf.fracture(uf.Box(size=(2.0, a, b)), sites=[[-0.5, 0, 0], [0.5, 0, 0]])
     bonds = find_bonds(fr)
     st = 1e6
-    cap = np.c_[bonds.capacities(Strength(st, 10 * st, st)), [0.0]]
+    cap = bonds.capacities(Strength(st, 10 * st, st))
     n = np.arange(1, 400, 2)
     k = a / b
     beta = (1 - 192 / (np.pi**5 * k) * (np.tanh(n * np.pi * k / 2) / n**5).sum()) / 3
@@ -190,7 +190,7 @@ def test_progressive_failure_breaks_the_weakest_first_and_stops_when_a_part_come
 def test_contact_forces_spread_over_a_patch_keep_their_total_force_and_moment():
     """The solver put the whole weight on one point of a footprint; spread over the footprint's
     faces (weights: their areas) the force and its moment stay, and no face takes most of it."""
-    from usdfracture.bullet.cluster import spread_forces
+    from usdfracture.bullet.statics import spread_forces
 
     rng = np.random.default_rng(1)
     points = np.c_[rng.uniform(-1, 1, (40, 2)), np.zeros(40)]
@@ -205,3 +205,29 @@ def test_contact_forces_spread_over_a_patch_keep_their_total_force_and_moment():
     grid = np.array([[x, y, 0.0] for x in (-1, 1) for y in (-1, 1)])
     even = spread_forces(grid, np.array([1.0, 2.0, 2.0, 1.0]), np.array([0, 0, 6.0]), np.zeros(3))
     np.testing.assert_allclose(even[:, 2], [1.0, 2.0, 2.0, 1.0], atol=1e-9)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_bending_at_any_angle_is_bounded_by_the_extreme_corner_and_the_sum_of_both(seed):
+    """A face's peak bending stress under a moment (M1, M2) about its axes is the largest of
+    |M1 y / I1 - M2 x / I2| over its corners; read off the four moduli (about e1, e2 and the two
+    diagonals) it is never lower, exact at the four angles, and never above adding the two bendings."""
+    from usdfracture.bonds import diagonal_moduli
+    from usdfracture.stress import bending_ratio
+
+    rng = np.random.default_rng(seed)
+    k = int(rng.integers(3, 9))
+    corners = rng.normal(size=(k, 2)) * rng.uniform(0.1, 2.0, size=2)
+    x, y = corners[:, 0] - corners[:, 0].mean(), corners[:, 1] - corners[:, 1].mean()
+    i1, i2 = rng.uniform(0.5, 2.0, size=(2, 1))
+    owner = np.zeros(k, int)
+    z1, z2 = i1[0] / np.abs(y).max(), i2[0] / np.abs(x).max()
+    zd = [diagonal_moduli(x, y, owner, i1, i2, a)[0] for a in (0.25 * np.pi, 0.75 * np.pi)]
+    angles = np.r_[np.arange(8) * 0.25 * np.pi, rng.uniform(0, 2 * np.pi, 200)]
+    m1, m2 = 3.0 * np.cos(angles), 3.0 * np.sin(angles)
+    exact = np.abs(np.outer(m1, y / i1[0]) - np.outer(m2, x / i2[0])).max(axis=1)
+    capacity = np.tile([z1, zd[0], z2, zd[1]], (len(angles), 1))
+    bound = bending_ratio(m1, m2, capacity)
+    assert np.all(bound >= exact * (1 - 1e-12))
+    assert np.all(bound <= (np.abs(m1) / z1 + np.abs(m2) / z2) * (1 + 1e-12))
+    np.testing.assert_allclose(bound[:8], exact[:8], rtol=1e-12)

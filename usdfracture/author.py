@@ -528,6 +528,7 @@ def _author_bonds(holder, root, source: Source, n_shards: int, bonds, strength, 
     _attr(scope, "usdfracture:bonds:axis", T.Vector3fArray, Vt.Vec3fArray.FromNumpy(f32(bonds.axis)))
     _attr(scope, "usdfracture:bonds:secondMoments", T.Float3Array, Vt.Vec3fArray.FromNumpy(f32(bonds.second_moments)))
     _attr(scope, "usdfracture:bonds:sectionModuli", T.Float3Array, Vt.Vec3fArray.FromNumpy(f32(bonds.section_moduli)))
+    _attr(scope, "usdfracture:bonds:diagonalModuli", T.Float2Array, Vt.Vec2fArray.FromNumpy(f32(bonds.diagonal_moduli)))
     _attr(scope, "usdfracture:bonds:length", T.FloatArray, Vt.FloatArray.FromNumpy(f32(bonds.length)))
     _attr(scope, "usdfracture:bonds:tensileStrength", T.Double, float(strength.tensile))
     _attr(scope, "usdfracture:bonds:compressiveStrength", T.Double, float(strength.compressive))

@@ -27,6 +27,7 @@ import numpy as np
 from .errors import InputError
 from .polygons import cross, dot, next_in_polygon, polygon_of_slot, rows
 from .shards import Fracture
+from .stress import coulomb_friction
 from .torsion import torsion_section
 
 MIN_AREA_FRACTION = 0.2  #: shared faces below this fraction of the median bond area are slivers
@@ -76,6 +77,9 @@ class Bonds:
     second_moments: (b, 3) I1, I2 (about e1, e2), second moments of area, and J, the torsion
         constant (length^4).
     section_moduli: (b, 3) Z1 = I1 / c2, Z2 = I2 / c1 and the torsion modulus Zt (length^3).
+    diagonal_moduli: (b, 2) the bending moduli for a moment halfway between e1 and e2 and halfway
+        between e2 and -e1 (length^3: the moment that brings the extreme corner to a unit stress,
+        ``diagonal_moduli``), so a moment of any direction is read off four (``stress.utilisation``).
     length: (b,) distance between the two shards' Voronoi sites: the bond read as a beam of that
         length, stiffness E A / length (a rigid-body-spring network on the Voronoi cells is then
         elastically uniform: the site-to-site line is normal to the face).
@@ -89,6 +93,7 @@ class Bonds:
     axis: np.ndarray
     second_moments: np.ndarray
     section_moduli: np.ndarray
+    diagonal_moduli: np.ndarray
     length: np.ndarray
     slivers: int
     min_area: float
@@ -97,11 +102,14 @@ class Bonds:
         return len(self.pairs)
 
     def capacities(self, s: Strength) -> np.ndarray:
-        """(b, 6) what breaks each bond, in the units of ``s`` times length^2 (forces) and length^3
-        (moments): tension, compression, shear, bending about e1, bending about e2, torsion."""
-        z = self.section_moduli
+        """(b, 9) what breaks each bond, in ``stress.CAPACITY_COLUMNS`` order, in the units of ``s``
+        times length^2 (forces) and length^3 (moments): tension, compression, shear, bending about e1,
+        bending about e2, torsion, the friction coefficient, bending about the two diagonals."""
+        z, d = self.section_moduli, self.diagonal_moduli
         return np.stack([s.tensile * self.area, s.compressive * self.area, s.shear * self.area,
-                         s.tensile * z[:, 0], s.tensile * z[:, 1], s.shear * z[:, 2]], axis=1)
+                         s.tensile * z[:, 0], s.tensile * z[:, 1], s.shear * z[:, 2],
+                         np.full(len(self), coulomb_friction(s.compressive, s.shear)),
+                         s.tensile * d[:, 0], s.tensile * d[:, 1]], axis=1)
 
     def break_limits(self, s: Strength) -> tuple[np.ndarray, np.ndarray]:
         """(breakForce (b,), breakTorque (b,)) for engines that know only a force and a torque
@@ -109,7 +117,7 @@ class Bonds:
         (tension or shear; compression, 10x stronger, is not told apart) and the weakest moment
         capacity. Conservative: such an engine breaks a bond no later than the component model."""
         cap = self.capacities(s)
-        return np.minimum(cap[:, 0], cap[:, 2]), cap[:, 3:].min(axis=1)
+        return np.minimum(cap[:, 0], cap[:, 2]), cap[:, [3, 4, 5, 7, 8]].min(axis=1)
 
 
 def _pair_triangles(fr: Fracture):
@@ -187,8 +195,24 @@ def shared_faces(fr: Fracture) -> dict:
     tiny = np.finfo(float).tiny
     torsion, zt = torsion_section(area, _pair_perimeters(fr, pair_key))
     moduli = np.stack([i1 / np.maximum(c2, tiny), i2 / np.maximum(c1, tiny), zt], 1)
+    x, y = dot(corners, axis[owner]), dot(corners, e2[owner])
+    diagonal = np.stack([diagonal_moduli(x, y, owner, i1, i2, angle) for angle in (0.25 * np.pi, 0.75 * np.pi)], 1)
     return dict(pairs=np.stack([pair_key // len(fr), pair_key % len(fr)], axis=1), area=area, centroid=centroid,
-                normal=normal, axis=axis, second_moments=np.stack([i1, i2, torsion], axis=1), section_moduli=moduli)
+                normal=normal, axis=axis, second_moments=np.stack([i1, i2, torsion], axis=1), section_moduli=moduli,
+                diagonal_moduli=diagonal)
+
+
+def diagonal_moduli(x: np.ndarray, y: np.ndarray, owner: np.ndarray, i1: np.ndarray, i2: np.ndarray,
+                    angle: float) -> np.ndarray:
+    """(p,) bending moduli of p faces for a unit moment at ``angle`` (rad) from e1 towards e2: a
+    moment (cos a, sin a) stresses a point (x, y) of the face (in its principal axes) by
+    cos a * y / I1 - sin a * x / I2, and the modulus is one over the largest of that over the
+    face's corners. x, y: (c,) corners relative to the centroid; owner: (c,) their face; i1, i2: (p,)."""
+    tiny = np.finfo(float).tiny
+    stress = np.abs(np.cos(angle) * y / np.maximum(i1[owner], tiny) - np.sin(angle) * x / np.maximum(i2[owner], tiny))
+    peak = np.zeros(len(i1))
+    np.maximum.at(peak, owner, stress)
+    return 1.0 / np.maximum(peak, tiny)
 
 
 def _principal_in_plane(tensor: np.ndarray, normal: np.ndarray):
@@ -217,7 +241,7 @@ def find_bonds(fr: Fracture, *, min_area_fraction: float = MIN_AREA_FRACTION) ->
     pairs, area = faces["pairs"], faces["area"]
     if len(pairs) == 0:
         e = np.zeros((0, 3))
-        return Bonds(np.zeros((0, 2), np.int64), np.zeros(0), e, e, e, e, e, np.zeros(0), 0, 0.0)
+        return Bonds(np.zeros((0, 2), np.int64), np.zeros(0), e, e, e, e, e, np.zeros((0, 2)), np.zeros(0), 0, 0.0)
     min_area = min_area_fraction * float(np.median(area))
     keep = area >= min_area
     # a shard whose faces are all slivers keeps its largest one
@@ -227,4 +251,5 @@ def find_bonds(fr: Fracture, *, min_area_fraction: float = MIN_AREA_FRACTION) ->
     sites = fr.sites[fr.site_of_shard]
     length = np.linalg.norm(sites[pairs[keep, 1]] - sites[pairs[keep, 0]], axis=1)
     return Bonds(pairs[keep], area[keep], faces["centroid"][keep], faces["normal"][keep], faces["axis"][keep],
-                 faces["second_moments"][keep], faces["section_moduli"][keep], length, int((~keep).sum()), min_area)
+                 faces["second_moments"][keep], faces["section_moduli"][keep], faces["diagonal_moduli"][keep], length,
+                 int((~keep).sum()), min_area)

@@ -20,9 +20,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: columns of a bond's capacity: what breaks it, component by component, and the Coulomb friction
-#: coefficient by which compression across it raises its shear capacity
-CAPACITY_COLUMNS = ("tension", "compression", "shear", "bending1", "bending2", "torsion", "friction")
+#: columns of a bond's capacity: what breaks it, component by component, the Coulomb friction
+#: coefficient by which compression across it raises its shear capacity, and the bending capacities
+#: for moments halfway between e1 and e2 and between e2 and -e1 (``bonds.diagonal_moduli``)
+CAPACITY_COLUMNS = ("tension", "compression", "shear", "bending1", "bending2", "torsion", "friction",
+                    "bending_diagonal1", "bending_diagonal2")
 
 
 def coulomb_friction(compressive: float, shear: float) -> float:
@@ -146,16 +148,16 @@ class StressSolver:
 def utilisation(local: np.ndarray, capacity: np.ndarray, isotropic: np.ndarray | None = None) -> np.ndarray:
     """(b,) load over capacity of each bond (>= 1: it breaks), from the peak stresses on its face.
 
-    local: (b, 6) loads from ``StressSolver.local_loads``; capacity: (b, 7) in ``CAPACITY_COLUMNS``
-    order (inf: never breaks that way). The loads act together on the face (area A, section moduli
+    local: (b, 6) loads from ``StressSolver.local_loads``; capacity: (b, 9) in ``CAPACITY_COLUMNS``
+    order (inf: never breaks that way; (b, 7): ``with_diagonals``). The loads act together on the face (area A, section moduli
     Z1, Z2 and torsion modulus Zt, read off the capacities: tension = st A, bending = st Z, ...):
 
-    - the peak tension sigma_t = -F_n / A + |M_1| / Z1 + |M_2| / Z2 and the peak shear
+    - the peak tension sigma_t = -F_n / A + sigma_b (``bending_ratio``) and the peak shear
       tau = |F_t| / A + |M_n| / Zt meet at the worst fibre (where they do on a rectangle; a bound
       elsewhere): s / 2 + sqrt(s^2 / 4 + t^2) < 1 with s = sigma_t / st and t = tau / ss. With
       ss = st (the default) that is Rankine's largest principal stress below the tensile strength
       (brittle materials crack normal to it); a shear strength of its own scales the shear;
-    - the peak compression F_n / A + |M_1| / Z1 + |M_2| / Z2 below the compressive strength sc;
+    - the peak compression F_n / A + sigma_b below the compressive strength sc;
     - the shear below Mohr-Coulomb's limit on the face: tau A <= ss A + mu F_n (friction mu, the
       last column, times the compression across it).
 
@@ -165,7 +167,8 @@ def utilisation(local: np.ndarray, capacity: np.ndarray, isotropic: np.ndarray |
     with np.errstate(divide="ignore", invalid="ignore"):
         fn, ft, m = local[:, 0], np.hypot(local[:, 1], local[:, 2]), local[:, 3:]
         tension, compression, shear = capacity[:, 0], capacity[:, 1], capacity[:, 2]
-        bend = _ratio(np.abs(m[:, 1]), capacity[:, 3]) + _ratio(np.abs(m[:, 2]), capacity[:, 4])  # sigma / st
+        capacity = with_diagonals(capacity)
+        bend = bending_ratio(m[:, 1], m[:, 2], capacity[:, [3, 7, 4, 8]])  # sigma / st
         sigma_t = _ratio(-fn, tension) + bend  # peak tension over st
         shear_force = ft + _ratio(np.abs(m[:, 0]), capacity[:, 5]) * shear  # tau A
         tau = _ratio(shear_force, shear)  # tau over ss
@@ -178,6 +181,36 @@ def utilisation(local: np.ndarray, capacity: np.ndarray, isotropic: np.ndarray |
                              np.linalg.norm(local[:, 3:], axis=1) / capacity[:, 3])
             out = np.where(isotropic, np.nan_to_num(iso, nan=0.0), out)
     return out
+
+
+def with_diagonals(capacity: np.ndarray) -> np.ndarray:
+    """(b, 9) capacities: given (b, 9), or (b, 7) without the diagonal bending ones (a bond table
+    written before them), which are then taken as a rectangle's, st sqrt(2) / (1 / Z1 + 1 / Z2): the
+    face's corner at the end of both axes, what adding the two bendings assumes."""
+    if capacity.shape[1] == len(CAPACITY_COLUMNS):
+        return capacity
+    with np.errstate(divide="ignore"):
+        diagonal = np.sqrt(2.0) / (1.0 / capacity[:, 3] + 1.0 / capacity[:, 4])
+    return np.c_[capacity, diagonal, diagonal]
+
+
+def bending_ratio(m1: np.ndarray, m2: np.ndarray, capacity: np.ndarray) -> np.ndarray:
+    """(b,) the peak bending stress over the tensile strength of b faces under moments m1, m2 (b,)
+    about their axes e1, e2, from their bending capacities (b, 4) for moments at 0, 45, 90 and 135
+    degrees from e1 (st Z1, st Zd1, st Z2, st Zd2).
+
+    The peak stress of a moment at angle t is |M| h(t), h the support function of the face's corners
+    (x, y) -> (y / I1, -x / I2): known exactly at the four angles (h = 1 / Z), and between two of them
+    45 degrees apart bounded by the two supporting lines' corner,
+    h(t) <= (h_a sin(b - t) + h_b sin(t - a)) / sin 45: exact at those angles and for a rectangle,
+    never above adding |M1| / Z1 + |M2| / Z2 (README: how far above the corner each reads)."""
+    angle = np.mod(np.arctan2(m2, m1), np.pi)  # h(t + pi) = h(t)
+    sector = np.minimum((angle // (0.25 * np.pi)).astype(int), 3)
+    a = sector * 0.25 * np.pi
+    rows = np.arange(len(m1))
+    size = np.hypot(m1, m2)
+    lo, hi = capacity[rows, sector], capacity[rows, (sector + 1) % 4]
+    return (_ratio(size * np.sin(a + 0.25 * np.pi - angle), lo) + _ratio(size * np.sin(angle - a), hi)) / np.sin(0.25 * np.pi)
 
 
 def _ratio(load: np.ndarray, capacity: np.ndarray) -> np.ndarray:

@@ -7,8 +7,8 @@ times the acceleration the piece took as a rigid body; the bonds balance them as
 would (``usdfracture.stress``). What touches a piece is spread over the faces of its hulls that lie
 on the touching body (the contact *patch*), not over the few contact points PyBullet happens to
 report: a piece resting on the ground presses on its whole base, however many points the solver
-kept. Each bond is checked component by component against its capacities (tension, compression,
-shear, bending about both axes of its face, torsion; ``stress.utilisation``), and failure is
+kept; a piece resting on its supports has its contacts balanced to its weight (``statics``). Each
+bond's loads are combined into its face's peak stresses (``stress.utilisation``), and failure is
 progressive: the most overloaded bonds break first, the loads are solved again on what is left
 (a part that came loose moves as a free body and carries only its own inertia), and so on until no
 bond is over its limit. Then the step is undone, the piece split into its connected parts, and the
@@ -27,16 +27,14 @@ import numpy as np
 
 from .. import rotations
 from ..polygons import connected_labels, cross
-from ..stress import BondNetwork, StressSolver, coulomb_friction, progressive_failure, utilisation
+from ..stress import (CAPACITY_COLUMNS, BondNetwork, StressSolver, coulomb_friction, progressive_failure, utilisation,
+                      with_diagonals)
 from .quiet import pybullet
 from .shapes import body_pose, carried_pose, hull_compound, offset_hull, set_ccd
+from .statics import balance_to_rest, couple_forces, resting_speed, spread_forces, supported
 
 NEAREST_HULLS = 8  #: candidate hulls tried per contact point without a patch (nearest by centre)
 MAX_RESOLVES = 8  #: at most this many re-solves of one step (each after the pieces that broke split)
-#: a piece is resting on its supports when it and what touches it moved slower than what gravity
-#: adds in this many steps (0.08 m/s at 240 Hz): its contacts are then corrected to statics
-QUASI_STATIC_STEPS = 2.0
-SUPPORTED_SHARE = 0.5  #: ... and its contacts bore at least this share of its weight
 PATCH_COS = math.cos(math.radians(20.0))  #: a patch face faces the push within 20 degrees
 SAME_PATCH_COS = math.cos(math.radians(1.0))  #: a contact whose normal turned less than this keeps its patch
 #: a bond's shear (and torsion) stiffness relative to its axial (and bending) one: equal, as in the
@@ -50,7 +48,7 @@ SHEAR_STIFFNESS = 1.0
 class Bond:
     """One fixed joint as a bond (SI). a, b: the two shards (indices into ``ClusterModel.shards``);
     point (3,) where it acts and frame (3, 3) its axes as columns (normal from a to b, the face's
-    principal axes), both in shard a's base frame; capacity (7,) N / N m and the friction coefficient,
+    principal axes), both in shard a's base frame; capacity (9,) N / N m and the friction coefficient,
     in ``stress.CAPACITY_COLUMNS`` order (inf: unbreakable that way); stiffness (6,) the weights of its local components;
     isotropic: a joint with only breakForce / breakTorque (|F| and |M| are compared, as PhysX does)."""
 
@@ -84,7 +82,7 @@ class Piece:
     shard_mass: np.ndarray | None = None
     shard_inertia: np.ndarray | None = None
     size: float = 0.0  # largest extent of the shards' centres (m)
-    capacity: np.ndarray | None = None  # (b, 7) of its bonds, in piece.bonds order
+    capacity: np.ndarray | None = None  # (b, 9) of its bonds, in piece.bonds order
     isotropic: np.ndarray | None = None
     loads: np.ndarray | None = None  # (b, 6) what its bonds carried at the last solve, in their axes
     patches: dict = field(default_factory=dict)  # touching body's box -> (normal, mean, face indices) last seen
@@ -116,7 +114,8 @@ def bonds_from_joints(stage, found: list, shards: list, mpu: float, kpu: float) 
             continue
         lever = torque / force if 0 < force < math.inf and 0 < torque < math.inf else math.nan
         out.append(Bond(path, index[id(b0)], index[id(b1)], point, np.eye(3),
-                        np.array([force, force, force, torque, torque, torque, 0.0]), np.array([lever]), True))
+                        np.array([force, force, force, torque, torque, torque, 0.0, torque, torque]), np.array([lever]),
+                        True))
     _isotropic_stiffness([b for b in out if b.isotropic])
     return out
 
@@ -172,13 +171,17 @@ def _bond_tables(stage, scopes: set, mpu: float, kpu: float) -> dict:
         axis = np.array(axis, float).reshape(-1, 3)
         capacity = np.stack([st * area, sc * area, ss * area, st * moduli[:, 0], st * moduli[:, 1],
                              ss * moduli[:, 2], np.full(len(area), coulomb_friction(sc, ss))], axis=1)
+        diagonal = get("diagonalModuli")  # absent from tables written before it: a rectangle's
+        if diagonal is not None and len(diagonal) == len(area):
+            capacity = np.c_[capacity, st * np.array(diagonal, float).reshape(-1, 2) * mpu**3]
+        capacity = with_diagonals(capacity)
         g = SHEAR_STIFFNESS
         length = np.maximum(np.array(length, float) * mpu, 1e-12)
         stiffness = st * np.stack([area, g * area, g * area, g * moments[:, 2], moments[:, 0], moments[:, 1]],
                                   1) / length[:, None]
         # what the joints say in stage units, computed as the builder did (float32 areas and moduli)
         force = np.minimum(capacity[:, 0], capacity[:, 2])
-        torque = capacity[:, 3:6].min(axis=1)
+        torque = capacity[:, [3, 4, 5, 7, 8]].min(axis=1)
         for k, (a, b) in enumerate(pairs.tolist()):
             out[(paths[a], paths[b])] = dict(capacity=capacity[k], stiffness=stiffness[k], normal=normal[k],
                                              axis=axis[k], break_force=force[k], break_torque=torque[k])
@@ -344,7 +347,7 @@ class ClusterModel:
         piece.shard_inertia = np.einsum("nij,nj,nkj->nik", rot, [s.principal_moments for s in shards], rot)
         piece.size = float(np.ptp(piece.shard_com, axis=0).max())
         piece.solver = StressSolver(self._network(piece, members))
-        piece.capacity = np.array([j.capacity for j in bonds]).reshape(-1, 7)
+        piece.capacity = np.array([j.capacity for j in bonds]).reshape(-1, len(CAPACITY_COLUMNS))
         piece.isotropic = np.array([j.isotropic for j in bonds], bool)
         centres, owner, planes = [], [], []
         fc, fa, fn, fo = [], [], [], []
@@ -538,22 +541,19 @@ class ClusterModel:
 
     def _static_contacts(self, piece: Piece, contacts: list, gravity: np.ndarray) -> list:
         """The contacts of a resting piece corrected to hold it in equilibrium under ``gravity`` (3,)
-        m/s^2 (piece frame): each contact on the faces that lie on its body, where it has such faces,
-        then the least correction (a linear field over all their points, ``spread_forces``) after
+        m/s^2 (piece frame): each contact as a uniform pressure on the faces that lie on its body,
+        where it has such faces, then the least correction (a linear field over all their points, ``spread_forces``) after
         which they balance its weight and the weight's moment exactly, so its bonds carry statics.
 
-        A solver's first steps of contact share a body's weight unevenly among its points (measured:
-        one step put 92 % of a column's weight on one of two contacts, and a standing column's base
-        bond took 4.7x its static stress in bending); the loads of a resting support are the ones that
-        keep the piece at rest. A hit (a touching body moving) is not corrected."""
+        (``statics``: why.)"""
         centroid, area, _, owner = piece.faces
         points, weights, forces, owners = [], [], [], []
         for pts, f, who, _, faces in contacts:
-            if len(faces):  # a flat support: its load on the faces that lie on it
-                c = centroid[faces]
+            if len(faces):  # a flat support: its load as a uniform pressure on the faces that lie on it
+                c, a = centroid[faces], area[faces]
                 points.append(c)
-                weights.append(area[faces])
-                forces.append(spread_forces(c, area[faces], f.sum(0), cross(pts, f).sum(0)))
+                weights.append(a)
+                forces.append(a[:, None] * (f.sum(0) / a.sum()))
                 owners.append(owner[faces])
             else:
                 points.append(pts)
@@ -561,22 +561,25 @@ class ClusterModel:
                 forces.append(f)
                 owners.append(self._owners(piece, pts) if who is None else who)
         points, weights, forces = np.vstack(points), np.concatenate(weights), np.vstack(forces)
-        weight = piece.mass * gravity
-        residual = forces.sum(axis=0) + weight
-        residual_moment = cross(points, forces).sum(axis=0) + np.cross(piece.shard_mass @ piece.shard_com, gravity)
-        forces = forces + spread_forces(points, weights, -residual, -residual_moment)
-        return [(points, forces, np.concatenate(owners))]
+        owners = np.concatenate(owners)
+        forces, couple = balance_to_rest(points, weights, forces, piece.mass * gravity,
+                                         np.cross(piece.shard_mass @ piece.shard_com, gravity))
+        out = [(points, forces, owners)]
+        if np.linalg.norm(couple) > 1e-9 * np.linalg.norm(piece.mass * gravity) * max(piece.size, 1e-3):
+            # on the shard that bears the most: where the solver's points stood on too narrow a line
+            share = np.bincount(owners, np.linalg.norm(forces, axis=1), minlength=len(piece.members))
+            k = int(np.argmax(share))
+            pts, fs = couple_forces(piece.shard_com[k], couple, 0.25 * max(piece.size, 1e-3))
+            out.append((pts, fs, np.array([k, k])))
+        return out
 
     def _resting(self, piece: Piece, v0, w0, contacts, gravity, dt: float) -> bool:
-        """The piece rests on what touches it: it and every body touching it moved slower than
-        gravity (3,) m/s^2 adds in ``QUASI_STATIC_STEPS`` steps of ``dt`` s (at any point of the piece)
-        before the step, and the contacts bore at least ``SUPPORTED_SHARE`` of its weight (a piece
-        that touches something as it comes loose is not held by it): a support, not a hit."""
-        speed = QUASI_STATIC_STEPS * float(np.linalg.norm(gravity)) * dt
+        """The piece rests on what touches it (``statics``): it and every body touching it moved
+        slower than ``resting_speed`` before the step, and the contacts bore its weight."""
+        speed = resting_speed(gravity, dt)
         if not contacts or np.linalg.norm(v0) + np.linalg.norm(w0) * piece.size >= speed:
             return False
-        borne = -sum(f.sum(axis=0) for _, f, *_ in contacts) @ gravity
-        if not borne >= SUPPORTED_SHARE * piece.mass * float(gravity @ gravity):
+        if not supported(sum(f.sum(axis=0) for _, f, *_ in contacts), piece.mass * gravity):
             return False
         pb = pybullet()
         for *_, other, _ in contacts:
@@ -705,20 +708,3 @@ class ClusterModel:
         pb.removeBody(piece.body_id, physicsClientId=self.client)
         self.intact = [p for p in self.intact if p is not piece] + new
         return [self.joints[k] for k in over]
-
-
-def spread_forces(points: np.ndarray, weights: np.ndarray, force: np.ndarray, moment: np.ndarray) -> np.ndarray:
-    """(q, 3) forces at ``points`` (q, 3) with total ``force`` (3,) and total moment ``moment`` (3,)
-    about the origin, least-squares in the weights (q,): f_k = w_k (F / W + mu x r_k), r_k from the
-    weighted centroid, mu = J^-1 M (J = sum w |r|^2 I - w r r^T): a linear pressure field over them.
-
-    How a rigid body's weight is shared among its contact points is the solver's arbitrary choice
-    (measured: PyBullet put 11.6 kN, half the weight of a 1000-shard cube, on one bottom shard); a
-    rigid piece cannot tell, but its bonds can."""
-    total_w = float(weights.sum())
-    centre = weights @ points / total_w
-    r = points - centre
-    about = moment - np.cross(centre, force)
-    j = (weights * (r * r).sum(1)).sum() * np.eye(3) - np.einsum("q,qi,qj->ij", weights, r, r)
-    mu = np.linalg.pinv(j, rcond=1e-9, hermitian=True) @ about
-    return weights[:, None] * (force / total_w + cross(np.broadcast_to(mu, r.shape), r))

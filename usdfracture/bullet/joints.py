@@ -27,6 +27,11 @@ from ..polygons import connected_labels
 from ..stress import BondNetwork, StressSolver, progressive_failure, utilisation
 from .quiet import pybullet
 from .shapes import body_pose
+from .statics import balance_to_rest, resting_speed, supported
+
+#: measured (README, Glue): the largest bond load a supported structure reached in the joint model
+#: over its static load, 50-200 iterations (a 3 m slab of 20 shards on knife edges sagging)
+JOINT_MODEL_STATICS_ERROR = 3.6
 
 MAX_RESOLVES = 8  #: at most this many re-solves of one step (each removes the joints that broke)
 UNBREAKABLE_FORCE = 1e12  #: PyBullet's cap on a joint's force (N); its default is only 500 N
@@ -86,7 +91,9 @@ class JointModel:
         return {j.path: float(u) for joints, util in self._solved for j, u in zip(joints, util)}
 
     def describe(self) -> str:
-        return f"fixed joints; {len(self.filtered)} touching pairs inside pieces do not collide (joint model)"
+        return (f"fixed joints; {len(self.filtered)} touching pairs inside pieces do not collide (joint model: "
+                f"its soft constraints sag, so what breaks a supported structure is off statics, up to "
+                f"{JOINT_MODEL_STATICS_ERROR:g}x measured; the cluster model holds statics)")
 
     def filter_touching(self, bounds: dict, margin: float) -> None:
         """Turn collisions off between touching bodies of the same piece (and between the two
@@ -173,43 +180,85 @@ class JointModel:
         self._networks[key] = entry
         return entry
 
-    def _contact_loads(self) -> dict:
-        """body id -> (force (3,), moment about its centre of mass (3,)) from the last step's contacts, world."""
+    def _contacts(self) -> dict:
+        """body id -> (points (q, 3), forces on the body (q, 3), touching body ids (q,)) of the last
+        step's contacts on each dynamic body, world frame."""
         pb = pybullet()
+        dynamic = {b.body_id for b in self.bodies if b.dynamic}
         out: dict = {}
-        centre = {b.body_id: body_pose(self.client, b.body_id)[0] for b in self.bodies if b.dynamic}
         for c in pb.getContactPoints(physicsClientId=self.client):
             f_on_a = c[9] * np.asarray(c[7]) + c[10] * np.asarray(c[11]) + c[12] * np.asarray(c[13])
-            for body, point, f in ((c[1], c[5], f_on_a), (c[2], c[6], -f_on_a)):
-                if body in centre:
-                    fm = out.setdefault(body, [np.zeros(3), np.zeros(3)])
-                    fm[0] += f
-                    fm[1] += np.cross(np.asarray(point) - centre[body], f)
-        return out
+            for body, other, point, f in ((c[1], c[2], c[5], f_on_a), (c[2], c[1], c[6], -f_on_a)):
+                if body in dynamic:
+                    entry = out.setdefault(body, ([], [], []))
+                    entry[0].append(point)
+                    entry[1].append(f)
+                    entry[2].append(other)
+        return {k: (np.array(p, float), np.array(f, float), np.array(o, int)) for k, (p, f, o) in out.items()}
+
+    def _resting(self, bodies: list, before: dict, touching: dict, weight: np.ndarray, gravity: np.ndarray,
+                 dt: float) -> bool:
+        """A group of jointed bodies rests on what touches it (``statics``): every body of it and
+        every body touching it from outside moved slower than ``resting_speed`` before the step,
+        and the contacts bore its ``weight`` (3,) N."""
+        pb = pybullet()
+        speed = resting_speed(gravity, dt)
+        ids = {b.body_id for b in bodies}
+        size = max(b.half_size for b in bodies)
+        if not touching or not supported(sum(f.sum(axis=0) for _, f, _ in touching.values()), weight):
+            return False
+        for b in bodies:
+            v0, w0 = before.get(b.body_id, (np.zeros(3), np.zeros(3)))
+            if np.linalg.norm(v0) + np.linalg.norm(w0) * size >= speed:
+                return False
+        for other in {int(o) for _, _, others in touching.values() for o in others} - ids:
+            v, w = pb.getBaseVelocity(other, physicsClientId=self.client)
+            if np.linalg.norm(v) + np.linalg.norm(w) * size >= speed:
+                return False
+        return True
 
     def over_limit(self, before: dict, dt: float, gravity: np.ndarray) -> list:
         """Live joints that break under the loads of the last step (``before``: body id -> (v, w) at
         its start): each piece's contacts and gravity, less the inertia of the rigid motion the
         piece took as a whole (its momentum and angular momentum changes). The bodies' own
         accelerations inside a piece are the soft constraints' vibration, not a load: read one by
-        one, a bar suddenly loaded by gravity springs far past its static load (README: Glue)."""
+        one, a bar suddenly loaded by gravity springs far past its static load (README: Glue). A
+        free piece resting on its supports carries statics: its contacts balanced to its weight
+        (``statics``)."""
         pb = pybullet()
-        contacts = self._contact_loads()
+        contacts = self._contacts()
         out = []
         self._solved = []
         for joints in self._jointed_pieces():
             bodies, (mass, inertia), net, capacity, isotropic, solver = self._network(joints)
-            ref_rot = body_pose(self.client, bodies[0].body_id)[1]
-            force, moment = np.zeros((len(bodies), 3)), np.zeros((len(bodies), 3))
+            ref_pos, ref_rot = body_pose(self.client, bodies[0].body_id)
+            touching = {b.body_id: contacts[b.body_id] for b in bodies if b.body_id in contacts}
+            local = {k: ((p - ref_pos) @ ref_rot, f @ ref_rot) for k, (p, f, _) in touching.items()}
+            g = ref_rot.T @ gravity
+            rests = not net.fixed.any() and self._resting(bodies, before, touching, mass.sum() * gravity, gravity, dt)
+            if rests:
+                keys = list(local)
+                points = np.vstack([local[k][0] for k in keys])
+                forces, couple = balance_to_rest(points, np.ones(len(points)), np.vstack([local[k][1] for k in keys]),
+                                                 mass.sum() * g, np.cross(mass @ net.com, g))
+                starts = np.cumsum([0] + [len(local[k][0]) for k in keys])
+                local = {k: (points[a:b], forces[a:b]) for k, a, b in zip(keys, starts[:-1], starts[1:])}
+            force, moment = mass[:, None] * g, np.zeros((len(bodies), 3))
+            if rests:  # what the reported points cannot carry, on the body that bears the most
+                bears = [np.linalg.norm(local[b.body_id][1], axis=1).sum() if b.body_id in local else 0.0
+                         for b in bodies]
+                moment[int(np.argmax(bears))] += couple
             dv, dw = np.zeros((len(bodies), 3)), np.zeros((len(bodies), 3))
             for k, b in enumerate(bodies):
-                f, m = contacts.get(b.body_id, (np.zeros(3), np.zeros(3)))
-                force[k], moment[k] = ref_rot.T @ (f + b.mass * gravity), ref_rot.T @ m
+                if b.body_id in local:
+                    p, f = local[b.body_id]
+                    force[k] += f.sum(axis=0)
+                    moment[k] += np.cross(p - net.com[k], f).sum(axis=0)
                 if b.dynamic:
                     v, w = (np.asarray(x) for x in pb.getBaseVelocity(b.body_id, physicsClientId=self.client))
                     v0, w0 = before[b.body_id]
                     dv[k], dw[k] = ref_rot.T @ (v - v0), ref_rot.T @ (w - w0)
-            if not net.fixed.any():  # a free piece: the inertia of its rigid motion
+            if not net.fixed.any() and not rests:  # a free piece: the inertia of its rigid motion
                 a, alpha = rigid_motion(net.com, mass, inertia, dv / dt, dw / dt)
                 force -= mass[:, None] * (a + np.cross(alpha, net.com))
                 moment -= inertia @ alpha

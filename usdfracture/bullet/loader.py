@@ -33,10 +33,6 @@ from .shapes import build_shape, carried_pose, erode_hulls, set_ccd
 DEFAULT_MARGIN_M = 0.001  #: PyBullet's default collision margin
 GLUE_MODELS = ("cluster", "joints", "none")
 MATERIAL_TOLERANCE = 0.05  #: a pair of materials combined further off PhysX's value than this warns
-#: measured (README): restitution 0.5 dropped 0.5 m bounces at 0.39 (sphere) / 0.46 (box) at 240 Hz and
-#: 0.54 / 0.60 at 60 Hz; Bullet applies restitution to contacts it finds before they touch
-BOUNCE_NOTE = ("restitution: PyBullet's bounce depends on the step and the shapes (measured for 0.5: 0.39-0.60 "
-               "from the next apex), not only on the coefficient; the pair coefficients are PhysX's")
 
 
 class LoaderWarning(UserWarning):
@@ -123,11 +119,12 @@ class Scene:
             v, w = pb.getBaseVelocity(b.body_id, physicsClientId=self.client)
             yield b.body_id, self.material_values.values[b.material][:2], b.half_size, v, w
 
-    def apply_materials(self, tolerance: float = MATERIAL_TOLERANCE) -> MaterialValues:
+    def apply_materials(self, *, warn: bool = True, tolerance: float = MATERIAL_TOLERANCE) -> MaterialValues:
         """Give every body and static collider the values that make each pair of materials that can
-        touch combine as PhysX combines them (``materials.material_values``), and warn when some pair
-        is left more than ``tolerance`` (relative) off. Called by ``load`` and whenever a static
-        collider of its own material joins the scene (``simulate.add_ground``)."""
+        touch combine as PhysX combines them (``materials.material_values``), and, with ``warn``, warn
+        when some pair is left more than ``tolerance`` (relative) off (``MaterialValues.error`` says it
+        either way). Called by ``load`` and whenever a static collider of its own material joins the
+        scene (``simulate.add_ground``, whose caller chose that material)."""
         pb = pybullet()
         table = material_values([b.material for b in self.dynamic],
                                 [b.material for b in self.bodies.values() if not b.dynamic]
@@ -145,14 +142,10 @@ class Scene:
         if self.friction_switch is not None:
             self.friction_switch.resting.clear()  # every body starts again on its static value
         off = {name.replace("_", " "): e for name, e in table.error.items() if e > tolerance}
-        notes = []
-        if off:
+        if off and warn:
             what = ", ".join(f"{name} by up to {100 * e:.0f} %" for name, e in off.items())
-            notes.append(f"{len(table.values)} materials: PyBullet gives every pair the product of two per-body "
-                         f"values and cannot combine every pair of these as PhysX does: {what}")
-        if any(v[2] > 0 for v in table.values.values()):
-            notes.append(BOUNCE_NOTE)
-        for msg in notes:
+            msg = (f"{len(table.values)} materials: PyBullet gives every pair the product of two per-body values "
+                   f"and cannot combine every pair of these as PhysX does: {what}")
             if msg not in self.warnings:
                 self.warnings.append(msg)
                 warnings.warn(msg, LoaderWarning, stacklevel=3)

@@ -93,7 +93,7 @@ def add_ground(scene: Scene, height: float | None = None, *, material: Material 
     body = pb.createMultiBody(0, shape, basePosition=pos, physicsClientId=scene.client)
     scene.static_ids.append(body)
     scene.static_materials[body] = material
-    scene.apply_materials()
+    scene.apply_materials(warn=False)
     return body
 
 

@@ -368,3 +368,23 @@ def _absolute_asset_paths(path) -> list:
     found = [p for p in layer.subLayerPaths if p.startswith("/")]
     found += [str(p) for p in layer.GetExternalReferences() if str(p).startswith("/")]
     return found
+
+
+@pytest.mark.parametrize("kw", [dict(n=1), dict(n=None, sites=[[0.1, -0.2, 0.7]]), dict(n=None, sites=[0.1, -0.2, 0.7]),
+                                dict(n=6, min_volume=0.5), dict(n=1, flatten=True), dict(n=1, noise=0.2)],
+                         ids=["n1", "one-site", "flat-site", "min-volume", "flatten", "noise"])
+def test_a_glued_build_that_ends_with_one_shard_is_one_body_and_no_bonds(tmp_path, kw):
+    """One shard is a valid asset: the whole cube as one body of the source's mass, no joints."""
+    from pxr import Usd, UsdPhysics
+
+    n = kw.pop("n")
+    out = tmp_path / "one.usdc"
+    summary = uf.build(EXAMPLE, n, out=str(out), glue=True, **kw)
+    assert summary["shards"] == 1 and summary["bonds"] == 0
+    stage = Usd.Stage.Open(str(out))
+    bodies = [p for p in stage.Traverse() if p.HasAPI(UsdPhysics.RigidBodyAPI)]
+    joints = [p for p in stage.Traverse() if p.IsA(UsdPhysics.Joint)]
+    assert len(bodies) == 1 and joints == []
+    assert UsdPhysics.MassAPI(bodies[0]).GetMassAttr().Get() == pytest.approx(2400.0, rel=1e-6)
+    if not kw.get("noise"):
+        assert_stage_ok(str(out), 1)

@@ -140,6 +140,10 @@ def shared_faces(fr: Fracture) -> dict:
     polygons (a shard cut from a non-convex mesh): they are integrated as one section."""
     pair_key, pair_of_tri, a, b, c, area_vec, tri_area = _pair_triangles(fr)
     p = len(pair_key)
+    if p == 0:  # one shard, or shards that touch nowhere: no sections
+        e = np.zeros((0, 3))
+        return dict(pairs=np.zeros((0, 2), np.int64), area=np.zeros(0), centroid=e, normal=e, axis=e,
+                    second_moments=e, section_moduli=e)
 
     def sums(w):
         w = w.reshape(len(w), -1)

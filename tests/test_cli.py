@@ -103,3 +103,30 @@ def test_not_a_usd_file(tmp_path):
 def test_debug_shows_the_traceback(tmp_path, args):
     res = run(*args, cwd=tmp_path)
     assert res.returncode != 0 and "Traceback" in res.stderr and "missing.usda: no such file" in res.stderr
+
+
+def test_build_help_states_the_defaults_the_build_uses():
+    """Every default in ``build --help`` is the one a build without that option uses: the parser's
+    values are BuildOptions', and the strengths and density the help names are the constants."""
+    import re
+
+    from usdfracture.bonds import COMPRESSIVE_RATIO, DEFAULT_TENSILE_PA, SHEAR_RATIO, Strength
+    from usdfracture.cli import _parser, build_options
+    from usdfracture.options import DEFAULT_DENSITY_SI, build_options as library_options
+
+    args = _parser().parse_args(["build", "x.usda"])
+    assert library_options(args.n, **build_options(args)) == library_options()
+    env = dict(os.environ, COLUMNS="400")
+    text = subprocess.run([sys.executable, "-m", "usdfracture", "build", "--help"], capture_output=True,
+                          text=True, env=env).stdout
+    text = re.sub(r"\n {20,}", " ", text)  # one line per option, its help after it
+    said = dict(re.findall(r"^ +(--[a-z-]+|-n) \S+ +[^\n]*?[(;] ?default:? ([^);]+)", text, re.M))
+    assert float(said["--strength"]) == DEFAULT_TENSILE_PA == Strength.from_options().tensile
+    assert said["--compressive-strength"] == f"{COMPRESSIVE_RATIO:g}x the tensile"
+    assert said["--shear-strength"] == f"{SHEAR_RATIO:g}x the tensile"
+    assert said["--density"] == f"the source's, else {DEFAULT_DENSITY_SI:g}"
+    for option in ("-n", "--seed", "--noise-frequency", "--noise-octaves", "--noise-roughness",
+                   "--noise-resolution", "--resolution", "--sites", "--noise", "--min-volume"):
+        value = getattr(args, {"-n": "n", "--sites": "sites"}.get(option, option[2:].replace("-", "_")))
+        expected = value if isinstance(value, str) else f"{value:g}"
+        assert said[option].split()[0].rstrip(":") == expected, option

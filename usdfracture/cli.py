@@ -54,42 +54,49 @@ def _progress(enabled: bool, label: str = "writing shards"):
 
 
 def add_build_options(b) -> None:
-    """The options of ``build`` on parser ``b`` (all but the source and the output)."""
-    b.add_argument("-n", type=int, default=50, help="number of shards (default 50)")
-    b.add_argument("--seed", type=int, default=0, help="seed of the site distribution (default 0)")
-    b.add_argument("--noise", type=float, default=0.0, metavar="AMPLITUDE",
+    """The options of ``build`` on parser ``b`` (all but the source and the output). Defaults, in
+    the parser and in the help text, are ``options.BuildOptions``' and the glue constants' own."""
+    from .bonds import COMPRESSIVE_RATIO, DEFAULT_TENSILE_PA, SHEAR_RATIO
+    from .options import DEFAULT_DENSITY_SI, BuildOptions
+
+    d = BuildOptions()
+    b.add_argument("-n", type=int, default=d.n, help="number of shards (default %(default)s)")
+    b.add_argument("--seed", type=int, default=d.seed, help="seed of the site distribution (default %(default)s)")
+    b.add_argument("--noise", type=float, default=d.noise, metavar="AMPLITUDE",
                    help="rough cut faces: largest displacement as a fraction of the typical shard size "
-                        "(e.g. 0.1; default 0: planar cuts); colliders stay the planar cells")
-    b.add_argument("--noise-frequency", type=float, default=1.5, metavar="F",
-                   help="bumps per shard size of the first noise octave (default 1.5)")
-    b.add_argument("--noise-octaves", type=int, default=3, metavar="K", help="noise octaves (default 3)")
-    b.add_argument("--noise-roughness", type=float, default=0.5, metavar="G",
-                   help="amplitude gain per octave (default 0.5)")
-    b.add_argument("--noise-resolution", type=float, default=0.15, metavar="FRACTION",
-                   help="edge length of the refined cut faces, fraction of the shard size (default 0.15)")
-    b.add_argument("--variants", type=int, default=1, metavar="K",
+                        "(e.g. 0.1; default %(default)g: planar cuts); colliders stay the planar cells")
+    b.add_argument("--noise-frequency", type=float, default=d.noise_frequency, metavar="F",
+                   help="bumps per shard size of the first noise octave (default %(default)g)")
+    b.add_argument("--noise-octaves", type=int, default=d.noise_octaves, metavar="K",
+                   help="noise octaves (default %(default)s)")
+    b.add_argument("--noise-roughness", type=float, default=d.noise_roughness, metavar="G",
+                   help="amplitude gain per octave (default %(default)g)")
+    b.add_argument("--noise-resolution", type=float, default=d.noise_resolution, metavar="FRACTION",
+                   help="edge length of the refined cut faces, fraction of the shard size (default %(default)g)")
+    b.add_argument("--variants", type=int, default=d.variants, metavar="K",
                    help="K fracture patterns (seeds SEED..SEED+K-1) in one stage, as the variant set 'pattern'")
     b.add_argument("--prim", help="the solid prim to fracture (default: the only one under the default prim)")
-    b.add_argument("--sites", choices=["uniform", "clustered", "impact"], default="uniform",
-                   help="site distribution (default uniform)")
+    b.add_argument("--sites", choices=["uniform", "clustered", "impact"], default=d.method,
+                   help="site distribution (default %(default)s)")
     b.add_argument("--impact", type=_triple, metavar="X,Y,Z", help="impact point for --sites impact")
     b.add_argument("--density", type=float, metavar="KG_M3",
-                   help="density in kg/m^3 (default: the source's, else 1000)")
+                   help=f"density in kg/m^3 (default: the source's, else {DEFAULT_DENSITY_SI:g})")
     b.add_argument("--flatten", action="store_true", help="write one self-contained layer")
-    b.add_argument("--glue", action=argparse.BooleanOptionalAction, default=True,
+    b.add_argument("--glue", action=argparse.BooleanOptionalAction, default=d.glue,
                    help="bond shards that share a face with breakable PhysicsFixedJoints (default: on)")
     b.add_argument("--strength", type=float, metavar="PA",
-                   help="tensile strength of the glue in pascals (default 3e5); see README: Glue")
+                   help=f"tensile strength of the glue in pascals (default {DEFAULT_TENSILE_PA:g}); see README: Glue")
     b.add_argument("--compressive-strength", type=float, metavar="PA",
-                   help="compressive strength in pascals (default 10x the tensile)")
+                   help=f"compressive strength in pascals (default {COMPRESSIVE_RATIO:g}x the tensile)")
     b.add_argument("--shear-strength", type=float, metavar="PA",
-                   help="shear strength in pascals (default the tensile)")
-    b.add_argument("--min-volume", type=float, default=0.0, metavar="FRACTION",
-                   help="merge shards smaller than this fraction of the solid into a neighbour (default 0: none)")
+                   help=f"shear strength in pascals (default {SHEAR_RATIO:g}x the tensile)")
+    b.add_argument("--min-volume", type=float, default=d.min_volume, metavar="FRACTION",
+                   help="merge shards smaller than this fraction of the solid into a neighbour "
+                        "(default %(default)g: none)")
     b.add_argument("--repair", action="store_true",
                    help="try to close and re-orient a source mesh that is not a closed solid, and say what changed")
-    b.add_argument("--resolution", type=int, default=48,
-                   help="segments around curved primitives (default 48); see the chord error in info")
+    b.add_argument("--resolution", type=int, default=d.resolution,
+                   help="segments around curved primitives (default %(default)s); see the chord error in info")
     b.add_argument("--interior-material", metavar="PATH", help="Material prim in the source for cut faces")
     b.add_argument("--time", type=float, metavar="TIMECODE",
                    help="read an animated source at this time code (default: its default values, or the stage's "

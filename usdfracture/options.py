@@ -14,6 +14,7 @@ from .errors import InputError
 MAX_SHARDS = 1_000_000  #: most shards one build makes (README: Limits has what that costs)
 MAX_RESOLUTION = 1024  #: most segments around a curved primitive (a sphere: half a million triangles)
 MAX_SEED = 2**31 - 1  #: the seed is stored as a USD int
+DEFAULT_DENSITY_SI = 1000.0  #: kg/m^3 when neither --density nor the source gives one: UsdPhysics' own default
 DENSITY_RANGE = (1e-3, 1e6)  #: kg/m^3: from a light foam to far past osmium
 SITE_METHODS = ("uniform", "clustered", "impact")
 MAX_VARIANTS = 100  #: most fracture patterns (seeds) one stage holds

@@ -19,6 +19,7 @@ import numpy as np
 
 from .dedup import indexed
 from .errors import InputError
+from .options import DEFAULT_DENSITY_SI  # noqa: F401 (kg/m^3, UsdPhysics' own default; read from here too)
 from .solids import ConvexSolid, MeshSolid, solid_from_trimesh
 from .surface import interpolated_normals, interpolated_st, surface_locator
 from .tessellate import invert, tessellate
@@ -26,7 +27,6 @@ from .tessellate import invert, tessellate
 USD_EXTENSIONS = (".usd", ".usda", ".usdc", ".usdz")
 MESH_EXTENSIONS = (".obj", ".stl", ".ply", ".glb", ".gltf", ".off")
 SOLID_TYPES = ("Cube", "Sphere", "Cylinder", "Cone", "Capsule", "Mesh")
-DEFAULT_DENSITY_SI = 1000.0  # kg/m^3, UsdPhysics' own default
 
 
 @dataclass(frozen=True)

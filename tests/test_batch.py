@@ -107,6 +107,18 @@ def test_bad_batch_input_is_refused_before_any_build(tmp_path, manifest, message
     assert res.returncode == 2 and res.stderr.count("\n") == 1
 
 
+@pytest.mark.parametrize("name, text", [("m.csv", "source,n,seed\na.usda,5,2\n"),
+                                        ("m.json", '[{"source": "a.usda", "n": 5, "seed": 2}]')])
+def test_a_manifest_with_a_byte_order_mark_reads_as_without(tmp_path, name, text):
+    """Spreadsheets save "CSV UTF-8" with a byte-order mark before the first column's name."""
+    from usdfracture.batch import find_assets
+
+    cube_stage(tmp_path / "a.usda")
+    (tmp_path / name).write_bytes(b"\xef\xbb\xbf" + text.encode())
+    (asset,) = find_assets([str(tmp_path / name)], str(tmp_path / "out"), 50, {})
+    assert asset.src == str(tmp_path / "a.usda") and asset.n == 5 and asset.options["seed"] == 2
+
+
 def test_two_assets_with_one_output_and_missing_inputs_are_refused(tmp_path):
     cube_stage(tmp_path / "a.usda")
     trimesh.creation.box().export(tmp_path / "a.stl")

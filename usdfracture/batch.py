@@ -175,7 +175,8 @@ def _manifest_assets(path: str, outdir: str, n, options: dict) -> list[Asset]:
 
 def _manifest_rows(path: str) -> list:
     try:
-        with open(path, newline="") as f:
+        # utf-8-sig: spreadsheets (Excel's "CSV UTF-8") start the file with a byte-order mark
+        with open(path, newline="", encoding="utf-8-sig") as f:
             if path.lower().endswith(".json"):
                 rows = json.load(f)
                 if not isinstance(rows, list):

@@ -17,7 +17,7 @@ def direct_bodies(fr, client, *, margin: float = 0.001, density: float = 1000.0)
     pb = pybullet()
     from scipy.spatial.transform import Rotation
 
-    from ..bullet.loader import _shrink
+    from ..bullet.shapes import erode_hulls
 
     ids = []
     com, inertia = fr.centers_of_mass, fr.inertia_tensors * density / fr.density
@@ -25,14 +25,14 @@ def direct_bodies(fr, client, *, margin: float = 0.001, density: float = 1000.0)
     axes[np.linalg.det(axes) < 0, :, 2] *= -1
     for i, shard in enumerate(fr.shards):
         local = (shard.points - com[i]) @ axes[i]
-        shrunk, m = _shrink(local, margin)
+        (shrunk,), m, _ = erode_hulls([local], margin)
         shape = pb.createCollisionShape(pb.GEOM_MESH, vertices=shrunk.tolist(), physicsClientId=client)
         mass = float(fr.volumes[i] * density)
         body = pb.createMultiBody(mass, shape, basePosition=com[i].tolist(),
                                   baseOrientation=Rotation.from_matrix(axes[i]).as_quat().tolist(),
                                   useMaximalCoordinates=True, physicsClientId=client)
         pb.changeDynamics(body, -1, mass=mass, localInertiaDiagonal=moments[i].tolist(), linearDamping=0,
-                          angularDamping=0, collisionMargin=m or margin, physicsClientId=client)
+                          angularDamping=0, collisionMargin=m, physicsClientId=client)
         ids.append(body)
     return ids
 

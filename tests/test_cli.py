@@ -62,6 +62,9 @@ def test_default_output_next_to_the_source(tmp_path):
         (["build", EXAMPLE, "-o", "out.txt"], "must end in one of"),
         (["build", EXAMPLE, "--sites", "impact", "--impact", "9,9,9"], "not inside or on the solid"),
         (["build", EXAMPLE, "--impact", "0,0,0"], "--impact needs --sites impact"),
+        (["build", EXAMPLE, "--min-volume", "1"], "--min-volume must be less than 1, got 1.0"),
+        (["build", EXAMPLE, "--seed", "3000000000"], "--seed must be at most 2147483647,"),
+        (["build", EXAMPLE, "-n", "2000000"], "-n must be at most 1000000,"),
         (["info", "missing.usda"], "no such file"),
         (["info", EXAMPLE], "no fractured prim"),
     ],
@@ -130,3 +133,18 @@ def test_build_help_states_the_defaults_the_build_uses():
         value = getattr(args, {"-n": "n", "--sites": "sites"}.get(option, option[2:].replace("-", "_")))
         expected = value if isinstance(value, str) else f"{value:g}"
         assert said[option].split()[0].rstrip(":") == expected, option
+
+
+def test_simulate_at_a_low_rate_samples_every_step_and_blames_only_given_options(tmp_path):
+    """--hz below the default 60 samples per second bakes one sample per step (nothing blames an
+    --fps nobody gave); an --fps above --hz that was given is refused by name."""
+    from pxr import Sdf
+
+    stage = tmp_path / "s.usdc"
+    assert run("build", EXAMPLE, "-n", "3", "-o", str(stage), "-q").returncode == 0
+    res = run("simulate", str(stage), "--hz", "4", "--seconds", "1", "-o", str(tmp_path / "b.usda"), "-q")
+    assert res.returncode == 0, res.stderr
+    layer = Sdf.Layer.FindOrOpen(str(tmp_path / "b.usda"))
+    assert layer.timeCodesPerSecond == 4 and layer.endTimeCode - layer.startTimeCode == 4
+    res = run("simulate", str(stage), "--hz", "30", "--fps", "31", "-o", str(tmp_path / "c.usda"))
+    assert res.returncode == 2 and "--fps must be positive and at most --hz (30), got 31" in res.stderr

@@ -10,6 +10,7 @@ import json
 import sys
 
 from .bullet.loader import GLUE_MODELS
+from .bullet.simulate import DEFAULT_FPS
 from . import __version__
 from .errors import InputError, UsdFractureError
 
@@ -120,7 +121,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("-o", "--out", required=True, help="baked layer (.usda/.usdc); it sublayers STAGE")
     s.add_argument("--seconds", type=float, default=3.0)
     s.add_argument("--hz", type=float, default=240.0, help="physics steps per second")
-    s.add_argument("--fps", type=float, default=60.0, help="time samples per second")
+    s.add_argument("--fps", type=float, help=f"time samples per second (default {DEFAULT_FPS:g}, or --hz when that is lower)")
     s.add_argument("--substeps", type=int, default=1)
     s.add_argument("--iterations", type=int, default=100, help="solver iterations per step")
     s.add_argument("--ground", choices=["auto", "none"], default="auto",

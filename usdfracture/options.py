@@ -20,17 +20,25 @@ SITE_METHODS = ("uniform", "clustered", "impact")
 MAX_VARIANTS = 100  #: most fracture patterns (seeds) one stage holds
 
 
-def _number(name: str, value, low: float, high: float, *, integer: bool = False, inclusive_low: bool = True):
+def _number(name: str, value, low: float, high: float, *, integer: bool = False, inclusive_low: bool = True,
+            inclusive_high: bool = True):
+    """``value`` as an int or float when it is one and lies in [low, high] (ends open when not
+    inclusive), else ``InputError`` naming the option and the bound it passed."""
     ok_type = isinstance(value, (int, np.integer)) if integer else isinstance(value, (int, float, np.number))
     if isinstance(value, bool) or not ok_type:
         raise InputError(f"{name} must be {'an integer' if integer else 'a number'}, got {value!r}")
     if not math.isfinite(float(value)):
         raise InputError(f"{name} must be a finite number, got {value!r}")
     if not (value >= low if inclusive_low else value > low):
-        raise InputError(f"{name} must be {'at least' if inclusive_low else 'more than'} {low:g}, got {value!r}")
-    if value > high:
-        raise InputError(f"{name} must be at most {high:g}, got {value!r}")
+        raise InputError(f"{name} must be {'at least' if inclusive_low else 'more than'} {_shown(low)}, got {value!r}")
+    if not (value <= high if inclusive_high else value < high):
+        raise InputError(f"{name} must be {'at most' if inclusive_high else 'less than'} {_shown(high)}, got {value!r}")
     return int(value) if integer else float(value)
+
+
+def _shown(bound: float) -> str:
+    """A bound as a user reads it: integers in full (2147483647, not 2.14748e+09), else ``%g``."""
+    return str(int(bound)) if float(bound).is_integer() and abs(bound) < 1e15 else f"{bound:g}"
 
 
 @dataclass(frozen=True)
@@ -89,7 +97,7 @@ class BuildOptions:
         if self.density is not None:
             _number("--density", self.density, *DENSITY_RANGE)
         _number("--resolution", self.resolution, 8, MAX_RESOLUTION, integer=True)
-        _number("--min-volume", self.min_volume, 0.0, 1.0 - 1e-12)
+        _number("--min-volume", self.min_volume, 0.0, 1.0, inclusive_high=False)
         if self.time is not None:
             _number("--time", self.time, -1e15, 1e15)
         given = {"--strength": self.strength, "--compressive-strength": self.compressive_strength,

@@ -168,7 +168,10 @@ def run(scene: Scene, seconds: float, settings: Settings, *, every: int = 1, rec
     return steps
 
 
-def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float = 60.0, settings: Settings | None = None,
+DEFAULT_FPS = 60.0  #: time samples per second of a bake, or one per step when the steps are fewer
+
+
+def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float | None = None, settings: Settings | None = None,
          projectile=None, radial=None, progress=None, glue_model: str = "cluster") -> dict:
     """Simulate ``stage_path`` and write the motion to ``out``, a layer that sublayers it (a ``.usdz``
     holds the stage too, so it is self-contained).
@@ -178,11 +181,14 @@ def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float = 60.0, 
     Each rigid body gets ``xformOp:translate:sim`` and ``xformOp:orient:sim`` time samples (and its
     own scale, kept constant) so any USD viewer plays the result; the projectile is baked as a Sphere.
     glue_model: the loader's model of fixed joints (``loader.load``).
+    fps: time samples per second (default ``DEFAULT_FPS``, or ``settings.hz`` when that is lower).
     """
     from ..author import check_output_path
     from ..save import save_layer
 
     settings = (settings or Settings()).check(seconds)
+    if fps is None:
+        fps = min(DEFAULT_FPS, settings.hz)
     if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 0 < fps <= settings.hz):
         raise InputError(f"--fps must be positive and at most --hz ({settings.hz:g}), got {fps}")
     check_output_path(stage_path, out)

@@ -99,7 +99,7 @@ def test_tetgen_duplicates_are_reported_by_index(monkeypatch):
     with pytest.raises(InputError, match="site 4 with site 17|sites 4 and 17"):
         _fracture_with("tetgen", monkeypatch, sites)
     sites[17] = sites[4] + 1e-13
-    with pytest.raises(InputError, match="coincide"):
+    with pytest.raises(InputError, match="coincide|closer than"):
         _fracture_with("tetgen", monkeypatch, sites)
 
 

@@ -9,6 +9,7 @@ from .delaunay import engine_name
 from .detail import roughen
 from .errors import InputError
 from .fracture import fracture
+from .givensites import check_given_sites
 from .merge import merge_small
 from .options import BuildOptions, build_options
 from .source import load_source
@@ -49,6 +50,8 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     if impact is not None and not source.solid.contains(impact[None], tol=1e-9 * source.solid.scale)[0]:
         raise InputError(f"--impact {list(opts.impact)}: the point is not inside or on the solid")
     sites = None if opts.sites is None else source.frame.from_parent(opts.sites)
+    if sites is not None:
+        check_given_sites(source.solid, sites, opts.sites, source.parent_path)
     patterns = []
     for seed in range(opts.seed, opts.seed + opts.variants):
         fr = fracture(source.solid, opts.n, seed=seed, sites=sites, method=opts.method, impact=impact)

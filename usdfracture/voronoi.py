@@ -375,8 +375,9 @@ def _reject_close_sites(points, cells, n_sites, tol, site_ids):
     if len(close):
         i, j = sorted((int(site_ids[lo[close[0]]]), int(site_ids[hi[close[0]]])))
         raise InputError(
-            f"{len(close)} pair(s) of sites coincide within {MIN_SITE_SEPARATION:g} of the solid's size "
-            f"(first: sites {i} and {j}, {np.sqrt(d2[close[0]]):.3g} apart); remove duplicate sites"
+            f"sites {i} and {j} are {np.sqrt(d2[close[0]]):.3g} apart, closer than {tol:.3g} ({MIN_SITE_SEPARATION:g} "
+            f"of the solid's size, where they cannot be cut apart): remove duplicate sites or move them apart "
+            f"({len(close)} such pair(s))"
         )
 
 

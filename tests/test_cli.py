@@ -46,7 +46,7 @@ def test_default_output_next_to_the_source(tmp_path):
     res = run("build", str(src), "-n", "5", "-q")
     assert res.returncode == 0 and res.stdout == ""
     assert (tmp_path / "cube.fractured.usdc").exists()  # binary crate unless text is asked for
-    assert (tmp_path / "cube.fractured.bonds.usdc").exists()
+    assert (tmp_path / "cube.fractured.usdc.bonds.usdc").exists()
 
 
 @pytest.mark.parametrize(

@@ -45,6 +45,7 @@ from .rotations import quaternion
 from .save import save_layer, staging
 from .shardspecs import SHARDS_PER_LAYER, Holder, ShardBlock, author_block, holder_spec_in
 from .shards import Fracture
+from .sidecars import bonds_layer_name, check_not_a_sidecar, remove_stale, shard_layer_name
 from .source import DEFAULT_DENSITY_SI, Source
 from .threads import cores
 
@@ -92,6 +93,7 @@ def check_output_path(source_path: str, out: str) -> str:
         raise InputError(f"-o {out}: the directory {folder} does not exist")
     if not os.access(folder, os.W_OK):
         raise InputError(f"-o {out}: the directory {folder} is not writable")
+    check_not_a_sidecar(out)
     return out
 
 
@@ -99,17 +101,6 @@ def default_output_path(source_path: str, ext: str = ".usdc") -> str:
     """``cube.usda`` -> ``cube.fractured.usdc`` next to the source (crate: text only when asked)."""
     stem = os.path.splitext(source_path)[0]
     return f"{stem}.fractured{ext}"
-
-
-def bonds_layer_name(out: str) -> str:
-    """``cube.fractured.usdc`` -> ``cube.fractured.bonds.usdc``: the joints' layer beside it."""
-    return os.path.splitext(os.path.basename(out))[0] + ".bonds.usdc"
-
-
-def shard_layer_name(out: str, k: int) -> str:
-    """``cube.fractured.usdc`` -> ``cube.fractured.shards-0001.usdc``: the k-th layer of shards of a
-    fracture too large for one (``shardspecs.SHARDS_PER_LAYER``)."""
-    return os.path.splitext(os.path.basename(out))[0] + f".shards-{k:04d}.usdc"
 
 
 def write_stage(source: Source, patterns: list, out: str, *, density_si: float | None = None, flatten: bool = False,
@@ -166,7 +157,7 @@ def write_stage(source: Source, patterns: list, out: str, *, density_si: float |
                                                                    if len(patterns) > 1 else None)
         apart.wait(progress)
         save_layer(layer, out, self_contained, sidecars, tuple(apart.names), tmp)
-    _remove_stale_layers(out, [] if self_contained else [*sidecars, *apart.names])
+    remove_stale(out, [] if self_contained else [*sidecars, *apart.names])
     return dict(out=out, shards=len(patterns[0].fracture), volume=volume, density=density, mass=volume * density,
                 root=str(root), bonds_layer=None if self_contained else bonds_name,
                 shard_layers=[] if self_contained else apart.names,
@@ -178,21 +169,6 @@ def _layers_apart(fr: Fracture) -> int:
     writes them straight to crate), a detailed fracture's only past ``SHARDS_PER_LAYER``."""
     count = -(-len(fr) // SHARDS_PER_LAYER)
     return count if getattr(fr, "planar", None) is None or count > 1 else 0
-
-
-def _remove_stale_layers(out: str, written: list) -> None:
-    """Remove the bonds and shard layers an earlier build left beside ``out`` that this one did
-    not write (a glued build overwritten by a loose one, a larger one by a smaller one, the text
-    joints layer, ``.bonds.usda``, of versions before the crate one)."""
-    import glob
-
-    folder = os.path.dirname(os.path.abspath(out))
-    stem = os.path.splitext(os.path.basename(out))[0]
-    ours = [bonds_layer_name(out), stem + ".bonds.usda", *(os.path.basename(p) for p in glob.glob(
-        os.path.join(glob.escape(folder), glob.escape(stem) + ".shards-[0-9][0-9][0-9][0-9].usdc")))]
-    for name in ours:
-        if name not in written and os.path.exists(os.path.join(folder, name)):
-            os.remove(os.path.join(folder, name))
 
 
 def _asset_layer(source: Source, out: str, self_contained: bool, sidecars: list):

@@ -535,3 +535,27 @@ def test_site_errors_are_in_the_frame_the_sites_were_given_in(tmp_path, mesh):
     same[9] = same[4]
     with pytest.raises(uf.InputError, match="sites 4 and 9 are the same point"):
         uf.build(src, None, sites=same, out=str(tmp_path / "o.usdc"))
+
+
+@pytest.mark.parametrize("mass, density, scale, expected", [
+    (50.0, 7000.0, 1.0, 50.0),    # both authored: the mass, as UsdPhysics has it
+    (50.0, 7000.0, 2.0, 50.0),    # the body's mass whatever its transform
+    (0.0, 7000.0, 2.0, 56000.0),  # mass 0 is "not set": the density times the world volume (8 m^3)
+    (None, 300.0, 1.0, 300.0),
+])
+def test_authored_mass_takes_precedence_over_authored_density(tmp_path, mass, density, scale, expected):
+    from pxr import Usd, UsdPhysics
+
+    from sources import cube_stage
+
+    src = cube_stage(tmp_path / "c.usda", scale=(scale, scale, scale))
+    stage = Usd.Stage.Open(str(src))
+    api = UsdPhysics.MassAPI.Apply(stage.GetPrimAtPath("/World/Cube"))
+    if mass is not None:
+        api.CreateMassAttr(mass)
+    api.CreateDensityAttr(density)
+    stage.Save()
+    out = tmp_path / "o.usdc"
+    summary = uf.build(str(src), 12, out=str(out))
+    assert summary["mass"] == pytest.approx(expected, rel=1e-6)
+    assert sum(m for *_, m in _world_shards(out)) == pytest.approx(expected, rel=1e-6)

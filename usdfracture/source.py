@@ -395,18 +395,19 @@ def _bound_materials(prim):
 
 
 def _source_density(prim, physics_material: str | None, volume: float, stage, time) -> float | None:
-    """Density in stage units from the source's MassAPI (density, else mass / volume), else its
-    physics material's density, else None."""
+    """Density in stage units from the source's MassAPI (mass / volume, else density: UsdPhysics
+    gives an authored mass precedence over an authored density), else its physics material's
+    density, else None."""
     from pxr import UsdPhysics
 
     if prim.HasAPI(UsdPhysics.MassAPI):
         api = UsdPhysics.MassAPI(prim)
-        d = api.GetDensityAttr().Get(time)
-        if d is not None and np.isfinite(d) and d > 0:
-            return float(d)
         m = api.GetMassAttr().Get(time)
         if m is not None and np.isfinite(m) and m > 0:
             return float(m) / volume
+        d = api.GetDensityAttr().Get(time)
+        if d is not None and np.isfinite(d) and d > 0:
+            return float(d)
     if physics_material:
         mat = UsdPhysics.MaterialAPI(stage.GetPrimAtPath(physics_material))
         d = mat.GetDensityAttr().Get(time)

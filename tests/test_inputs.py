@@ -13,6 +13,7 @@ import pytest
 import trimesh
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from pxr import Gf
 
 import usdfracture as uf
 from sources import mesh_stage, new_stage
@@ -559,3 +560,52 @@ def test_authored_mass_takes_precedence_over_authored_density(tmp_path, mass, de
     summary = uf.build(str(src), 12, out=str(out))
     assert summary["mass"] == pytest.approx(expected, rel=1e-6)
     assert sum(m for *_, m in _world_shards(out)) == pytest.approx(expected, rel=1e-6)
+
+
+def _damaged(src, out, name, damage):
+    """``src`` with one body's mass properties changed by ``damage(MassAPI)`` in the root layer."""
+    from pxr import Usd, UsdPhysics
+
+    stage = Usd.Stage.Open(src)
+    damage(UsdPhysics.MassAPI(stage.GetPrimAtPath(f"/World/Cube_fractured/{name}")))
+    stage.GetRootLayer().Export(out)
+    return out
+
+
+@pytest.mark.parametrize("damage, failing", [
+    (lambda m: m.GetMassAttr().Set(m.GetMassAttr().Get() * 10), "shard mass relative error"),
+    (lambda m: m.GetMassAttr().Set(m.GetMassAttr().Get() * 1.001), "shard mass relative error"),
+    (lambda m: m.GetCenterOfMassAttr().Set(m.GetCenterOfMassAttr().Get() + Gf.Vec3f(0.002, 0, 0)),
+     "shard centre of mass error (of its limit)"),
+    (lambda m: m.GetCenterOfMassAttr().Set(Gf.Vec3f(float("nan"), 0, 0)), "mass properties finite"),
+    (lambda m: m.GetDiagonalInertiaAttr().Set(m.GetDiagonalInertiaAttr().Get() * 1.01), "shard inertia relative error"),
+    (lambda m: m.GetPrincipalAxesAttr().Set(Gf.Quatf(0.9238795, 0.3826834, 0, 0) * m.GetPrincipalAxesAttr().Get()),
+     "shard inertia relative error"),
+    (lambda m: m.GetDiagonalInertiaAttr().Set(Gf.Vec3f(-1, 1, 1)), "mass properties finite"),
+], ids=["mass-x10", "mass-0.1%", "com-2mm", "com-nan", "inertia-1%", "axes-45deg", "inertia-negative"])
+def test_mass_checks_fail_one_damaged_shard(tmp_path, damage, failing):
+    """Each body against its own mesh and the recorded density: one shard's damage fails exactly
+    the check of that quantity, naming the shard; the undamaged asset passes them all."""
+    from pxr import Usd
+
+    from usdfracture.masscheck import mass_property_checks
+
+    src = str(tmp_path / "c.usdc")
+    uf.build(EXAMPLE, 20, out=src, seed=3)
+    assert all(c["ok"] for c in mass_property_checks(Usd.Stage.Open(src)))
+    out = _damaged(src, str(tmp_path / "d.usda"), "Shard_0007", damage)
+    checks = mass_property_checks(Usd.Stage.Open(out))
+    assert [c["name"] for c in checks if not c["ok"]] == [failing]
+    assert "Shard_0007" in next(c["note"] for c in checks if not c["ok"])
+
+
+def test_verify_fails_a_shard_ten_times_too_heavy_and_a_nan_centre_of_mass(tmp_path):
+    src = str(tmp_path / "c.usdc")
+    uf.build(EXAMPLE, 6, out=src, seed=1)
+    heavy = _damaged(src, str(tmp_path / "heavy.usda"), "Shard_0002",
+                     lambda m: m.GetMassAttr().Set(m.GetMassAttr().Get() * 10))
+    nan = _damaged(src, str(tmp_path / "nan.usda"), "Shard_0002",
+                   lambda m: m.GetCenterOfMassAttr().Set(Gf.Vec3f(float("nan"), 0, 0)))
+    for stage, line in ((heavy, "FAIL shard mass relative error: 9 "), (nan, "FAIL mass properties finite: 1")):
+        res = run("verify", stage, "--seconds", "0.25")
+        assert res.returncode == 1 and line in res.stdout and res.stdout.rstrip().endswith("FAIL"), res.stdout

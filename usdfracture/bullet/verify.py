@@ -27,6 +27,7 @@ import warnings
 import numpy as np
 
 from ..errors import InputError
+from ..masscheck import mass_property_checks
 from .loader import LoaderWarning, Scene, load, open_stage
 from .materials import Material
 from .quiet import pybullet
@@ -313,6 +314,7 @@ def verify(stage_or_path, *, seconds: float = 2.0, hz: float = 240.0, margin: fl
     if size is None:
         return dict(ok=False, checks=checks, notes=notes)
     checks += _geometry_checks(stage)
+    checks += mass_property_checks(stage)
     with _GluedScene(stage, margin, glue_model) as runs:
         scene = runs.fresh(Settings(hz=hz))
         notes += [n for n in scene.warnings if n not in notes]  # how the glue is simulated, if it could not be

@@ -119,6 +119,47 @@ def test_a_manifest_with_a_byte_order_mark_reads_as_without(tmp_path, name, text
     assert asset.src == str(tmp_path / "a.usda") and asset.n == 5 and asset.options["seed"] == 2
 
 
+@pytest.mark.parametrize("arc", ["references", "payload", "subLayers", "variant"])
+def test_a_change_in_a_layer_the_source_composes_rebuilds_it(tmp_path, arc):
+    """The recorded digest covers every layer the composed source reads: the cube a source
+    references (pays load, sublayers, or references in a variant) grows from 2 to 4, and the next
+    batch rebuilds it to 64 m^3 instead of keeping the 8 m^3 output."""
+    from pxr import Sdf
+
+    from usdfracture.info import stage_info
+
+    lib = tmp_path / "lib"
+    os.makedirs(lib / "parts")
+    cube_stage(lib / "parts" / "cube.usda", size=2.0)
+    src = Sdf.Layer.CreateNew(str(lib / "prop.usda"))
+    src.defaultPrim = "World"
+    if arc == "subLayers":
+        src.subLayerPaths.append("./parts/cube.usda")
+    else:
+        world = Sdf.PrimSpec(src, "World", Sdf.SpecifierDef, "Xform")
+        rock = Sdf.PrimSpec(world, "Rock", Sdf.SpecifierDef)
+        ref = Sdf.Reference("./parts/cube.usda", "/World/Cube")
+        if arc == "payload":
+            rock.payloadList.Prepend(Sdf.Payload("./parts/cube.usda", "/World/Cube"))
+        elif arc == "variant":
+            vset = Sdf.VariantSetSpec(rock, "look")
+            Sdf.VariantSpec(vset, "stone").primSpec.referenceList.Prepend(ref)
+            rock.variantSelections["look"] = "stone"
+            rock.variantSetNameList.Prepend("look")
+        else:
+            rock.referenceList.Prepend(ref)
+    src.Save()
+    out = tmp_path / "out"
+    first = uf.batch([str(lib / "prop.usda")], str(out), 4, workers=1)
+    assert first["built"] == 1, first["results"]
+    assert uf.batch([str(lib / "prop.usda")], str(out), 4, workers=1)["skipped"] == 1
+    cube_stage(lib / "parts" / "cube.usda", size=4.0)
+    again = uf.batch([str(lib / "prop.usda")], str(out), 4, workers=1)
+    assert again["built"] == 1
+    (summary,) = [v for k, v in stage_info(again["results"][0]["out"]).items() if k.endswith("_fractured")]
+    assert summary["volume"] == pytest.approx(64.0, rel=1e-9)
+
+
 def test_two_assets_with_one_output_and_missing_inputs_are_refused(tmp_path):
     cube_stage(tmp_path / "a.usda")
     trimesh.creation.box().export(tmp_path / "a.stl")

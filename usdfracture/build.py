@@ -1,6 +1,7 @@
 """``build``: source file in, fractured USD stage out (the library behind ``usdfracture build``)."""
 from __future__ import annotations
 
+import os
 from typing import Any, Callable
 
 from .author import Pattern, check_output_path, default_output_path, write_stage
@@ -86,8 +87,10 @@ def variant_name(seed: int) -> str:
 
 def recorded_inputs(opts: BuildOptions, src: str) -> dict:
     """What an output records of its inputs, by which ``batch`` tells a current output: the
-    options, the source's content and the Delaunay engine (the engines number the cells apart)."""
-    return {**opts.record(), "source_sha256": file_digest(src), "delaunay": engine_name()}
+    options, the source's content and that of every layer and asset its composition reads, and the
+    Delaunay engine (the engines number the cells apart)."""
+    return {**opts.record(), "source_sha256": file_digest(src), "dependencies_sha256": dependencies_digest(src),
+            "delaunay": engine_name()}
 
 
 def file_digest(path: str) -> str:
@@ -99,6 +102,30 @@ def file_digest(path: str) -> str:
     with open(path, "rb") as f:
         for chunk in iter(lambda: f.read(1 << 20), b""):
             digest.update(chunk)
+    return "sha256:" + digest.hexdigest()
+
+
+def dependencies_digest(src: str) -> str:
+    """``sha256:<hex>`` of every file a USD source's composition reads besides itself (sublayers,
+    references, payloads, in every variant; and assets), by its path relative to the source's folder
+    and its content; a path that does not resolve counts by its name, so its appearing changes the
+    digest too. Layers inside a ``.usdz`` are in the package's own digest. Mesh files: no others."""
+    import hashlib
+
+    from .source import USD_EXTENSIONS
+
+    digest = hashlib.sha256()
+    if src.lower().endswith(USD_EXTENSIONS):
+        from pxr import UsdUtils
+
+        layers, assets, unresolved = UsdUtils.ComputeAllDependencies(src)
+        base = os.path.dirname(os.path.abspath(src))
+        files = {os.path.realpath(p) for p in [*(layer.realPath for layer in layers), *assets]
+                 if p and "[" not in p and os.path.isfile(p)} - {os.path.realpath(src)}
+        for path in sorted(files):
+            digest.update(f"{os.path.relpath(path, base)}\0{file_digest(path)}\n".encode())
+        for path in sorted(unresolved):
+            digest.update(f"missing {path}\n".encode())
     return "sha256:" + digest.hexdigest()
 
 

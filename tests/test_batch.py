@@ -195,6 +195,66 @@ def test_killed_mid_batch_leaves_no_partial_output_and_resumes(tmp_path):
         assert recorded_build(str(out / f"cube{k}.fractured.usdc"))["n"] == 150
 
 
+def _children(pid):
+    """Pids of the live processes whose parent is ``pid`` (Linux /proc)."""
+    found = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                stat = open(f"/proc/{entry}/stat").read()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid and stat.rsplit(")", 1)[1].split()[0] != "Z":
+                found.append(int(entry))
+    return found
+
+
+def _alive(pid):
+    try:
+        state = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_workers_die_with_their_batch_and_leave_nothing(tmp_path, sig):
+    """The batch alone is signalled mid-way (not its process group): its workers stop within a
+    second or two, remove their staging folders, and write no output after it is gone."""
+    lib = tmp_path / "lib"
+    os.makedirs(lib)
+    for k in range(6):
+        cube_stage(lib / f"cube{k}.usda")
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "usdfracture", "batch", str(lib), "-o", str(out), "-n", "400",
+                             "--workers", "2", "-q"], start_new_session=True)
+    deadline = time.time() + 120
+    workers = []
+    while time.time() < deadline and proc.poll() is None and len(workers) < 2:
+        workers = _children(proc.pid)
+        time.sleep(0.02)
+    time.sleep(1.5)  # the workers are building
+    assert proc.poll() is None and len(workers) == 2, "the batch finished before the signal"
+    proc.send_signal(sig)
+
+    def outputs_now():
+        return sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) if out.exists() else []
+
+    written = outputs_now()
+    proc.wait(30)
+    stop = time.time() + 3
+    while time.time() < stop and any(_alive(w) for w in workers):
+        time.sleep(0.05)
+    assert not any(_alive(w) for w in workers), "workers outlived their batch"
+    time.sleep(1.0)
+    assert outputs_now() == written  # nothing written after the signal
+    assert not [p for p in os.listdir(out) if p.startswith(".usdfracture-")] if out.exists() else True
+    for name in written:
+        if name.endswith(".fractured.usdc"):
+            assert recorded_build(str(out / name)) is not None
+
+
 def test_the_same_bytes_from_any_number_of_workers_and_from_dask(tmp_path):
     src = library(tmp_path / "lib")
     os.remove(src / "rocks" / "broken.obj")

@@ -10,6 +10,18 @@ from .errors import InputError
 TEMP_PREFIX = ".usdfracture-"  #: temporary folders beside an output: ``.usdfracture-<pid>-<random>``
 
 
+_ACTIVE: set = set()  #: this process's staging folders that exist now (``remove_active_staging``)
+
+
+def remove_active_staging() -> None:
+    """Remove every staging folder this process has open (a worker told to stop at once: its saves
+    will not finish, so what they staged goes)."""
+    import shutil
+
+    for folder in list(_ACTIVE):
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 @contextmanager
 def staging(out: str):
     """A temporary folder beside ``out`` (``TEMP_PREFIX<pid>-<random>``) for the files of one save,
@@ -25,17 +37,21 @@ def staging(out: str):
             # named before it is made, so that a signal the moment it exists (SIGTERM raises
             # cli.Terminated wherever the process is) still finds it to remove
             tmp_dir = os.path.join(folder, f"{TEMP_PREFIX}{os.getpid()}-{secrets.token_hex(6)}")
+            _ACTIVE.add(tmp_dir)
             try:
                 os.mkdir(tmp_dir, 0o700)
             except FileExistsError:  # another save's (a 2^-48 chance): not ours to remove
+                _ACTIVE.discard(tmp_dir)
                 tmp_dir = None
             except OSError as e:
+                _ACTIVE.discard(tmp_dir)
                 tmp_dir = None
                 raise InputError(f"-o {out}: cannot write in {folder} ({e.strerror})") from None
         yield tmp_dir
     finally:
         if tmp_dir is not None:
             shutil.rmtree(tmp_dir, ignore_errors=True)
+            _ACTIVE.discard(tmp_dir)
 
 
 def save_layer(layer, out: str, self_contained: bool = False, sidecars: dict | None = None,

@@ -8,6 +8,14 @@ pool in a broken state.
 
 A call is (module name, function name, args); the function must be importable by name. A worker's
 exception comes back as ``WorkerError`` with the worker's traceback text.
+
+Workers die with their pool's process: on Linux the kernel sends each a SIGTERM when the parent
+dies (``PR_SET_PDEATHSIG``, even a SIGKILLed parent), elsewhere a thread notices the parent gone
+within ``_WATCH_SECONDS``. On SIGTERM a worker removes the staging folders of its unfinished saves
+(``save.remove_active_staging``) and exits at once: not by an exception, which code it runs through
+may swallow (OpenUSD's module import reports one as a warning and goes on), so no output appears
+after its pool is gone. A pool closed early (the parent's own SIGTERM, an error) terminates its
+workers the same way and kills those still running after ``_TERM_GRACE_SECONDS``.
 """
 from __future__ import annotations
 
@@ -21,6 +29,9 @@ import threading
 from concurrent.futures import Future
 
 _HEADER = struct.Struct("<Q")  # length of the pickle that follows
+_PARENT_ENV = "USDFRACTURE_WORKER_PARENT"  #: the pool process's pid, for the worker's watch
+_WATCH_SECONDS = 0.5
+_TERM_GRACE_SECONDS = 10.0
 
 
 class WorkerError(RuntimeError):
@@ -49,7 +60,8 @@ class WorkerPool:
 
     def __init__(self, workers: int, env: dict | None = None):
         self._jobs: queue.Queue = queue.Queue()
-        self._env = {**os.environ, **(env or {})}
+        self._env = {**os.environ, **(env or {}), _PARENT_ENV: str(os.getpid())}
+        self._closing = False
         self._processes = [self._start() for _ in range(max(1, int(workers)))]
         self._threads = []
         for slot in range(len(self._processes)):
@@ -88,6 +100,8 @@ class WorkerPool:
                 future.set_exception(WorkerError(f"the worker process stopped ({why})"))
                 proc.kill()
                 proc.wait()
+                if self._closing:  # stopped by close(): no replacement
+                    return
                 self._processes[slot] = self._start()
             elif reply[0] == "ok":
                 future.set_result(reply[1])
@@ -98,6 +112,7 @@ class WorkerPool:
         """Stop the workers once their queued calls are done (``cancel``: drop the queued ones and
         stop the workers now)."""
         if cancel:
+            self._closing = True
             while True:
                 try:
                     item = self._jobs.get_nowait()
@@ -105,8 +120,7 @@ class WorkerPool:
                     break
                 if item is not None:
                     item[0].cancel()
-            for proc in self._processes:
-                proc.kill()
+            _stop(self._processes)
         for _ in self._threads:
             self._jobs.put(None)
         for thread in self._threads:
@@ -123,6 +137,61 @@ class WorkerPool:
 
     def __exit__(self, kind, value, tb) -> None:
         self.close(cancel=kind is not None)
+
+
+def _stop(processes: list) -> None:
+    """SIGTERM each process (a worker then cleans up as it stops), SIGKILL what still runs after
+    ``_TERM_GRACE_SECONDS``."""
+    import time
+
+    for proc in processes:
+        if proc.poll() is None:
+            proc.terminate()
+    deadline = time.monotonic() + _TERM_GRACE_SECONDS
+    for proc in processes:
+        try:
+            proc.wait(max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
+def _on_sigterm(signum, frame):
+    """SIGTERM in a worker: remove what its unfinished saves staged and exit now."""
+    save = sys.modules.get("usdfracture.save")
+    if save is not None:
+        save.remove_active_staging()
+    os._exit(143)
+
+
+def _die_with_parent() -> None:
+    """Make this worker receive SIGTERM when the pool's process dies: the kernel's parent-death
+    signal on Linux, else a thread watching the parent's pid."""
+    import signal
+
+    parent = int(os.environ.get(_PARENT_ENV, "0") or 0)
+    signal.signal(signal.SIGTERM, _on_sigterm)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            libc = ctypes.CDLL(None, use_errno=True)
+            if libc.prctl(1, signal.SIGTERM, 0, 0, 0) == 0:  # PR_SET_PDEATHSIG
+                if parent and os.getppid() != parent:  # the parent died before the prctl
+                    os._exit(143)
+                return
+        except (OSError, AttributeError):  # no prctl here: watch instead
+            pass
+    if not parent:
+        return
+
+    def watch():
+        import time
+
+        while os.getppid() == parent:
+            time.sleep(_WATCH_SECONDS)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    threading.Thread(target=watch, daemon=True).start()
 
 
 def _serve(stdin, stdout) -> None:
@@ -147,4 +216,5 @@ if __name__ == "__main__":
     # the protocol owns the real stdout; what the jobs print goes to stderr
     channel = os.fdopen(os.dup(sys.stdout.fileno()), "wb")
     os.dup2(sys.stderr.fileno(), sys.stdout.fileno())
+    _die_with_parent()
     _serve(sys.stdin.buffer, channel)

@@ -81,6 +81,22 @@ def test_sites_a_hair_off_a_lattice_build_and_say_they_were_snapped(tmp_path):
     assert any("snapped" in line and f"{summary['sites_moved']:.3g}" in line for line in build_notes(summary))
 
 
+def test_a_jittered_lattice_whose_cells_float32_cannot_store_is_snapped_and_built(tmp_path):
+    """A 10^3 lattice jittered by 1e-6 (seed 1) cuts in float64, but one shard's features are finer
+    than float32 stores: the sites are snapped and cut again, as the README says, not refused."""
+    from usdfracture.meshdata import unstorable_shards
+
+    t = (np.arange(10) + 0.5) / 10 - 0.5
+    lattice = np.stack(np.meshgrid(t, t, t + 0.5, indexing="ij"), -1).reshape(-1, 3)
+    sites = lattice + np.random.default_rng(1).uniform(-1e-6, 1e-6, lattice.shape)
+    fr = uf.fracture(uf.Box(size=(1, 1, 1), center=(0, 0, 0.5)), sites=sites)
+    assert unstorable_shards(fr) == [] and 0 < fr.sites_moved < 2e-5
+    out = tmp_path / "lattice.usdc"
+    summary = uf.build(EXAMPLE, None, sites=sites, out=str(out))
+    assert summary["shards"] == 1000 and 0 < summary["sites_moved"] < 2e-5
+    assert summary["volume"] == pytest.approx(1.0, rel=1e-6)
+
+
 def test_same_inputs_same_bytes(tmp_path):
     (tmp_path / "a").mkdir(), (tmp_path / "b").mkdir()  # same names: the bonds sidecar is named after the output
     for ext in (".usda", ".usdc"):

@@ -7,10 +7,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import sites as site_methods
-from .errors import InputError
+from .errors import FractureError, InputError
 from .shards import ConvexFracture, Fracture
 from .solids import MeshSolid, as_solid
-from .voronoi import sites_moved, voronoi_cells_snapped
+from .voronoi import sites_moved, snap_to_grid, voronoi_cells_snapped
 
 if TYPE_CHECKING:
     import trimesh
@@ -34,9 +34,10 @@ def fracture(solid: Solid | trimesh.Trimesh, n: int | None = None, *, seed: int 
     sites: (n, 3) points inside or on the solid, one shard each, in the given order.
     method: ``uniform``, ``clustered`` or ``impact`` (``impact`` is the point where it hits).
     density: mass per unit volume for the shards' ``mass`` and ``inertia``.
-    Sites a hair off co-spherical (a jittered lattice), whose cells cannot be cut as they are, are
-    snapped to a fine grid first (``voronoi.SNAP_GRID``); the result's ``sites`` are the sites cut
-    and ``sites_moved`` says how far the farthest moved (0 where none did).
+    Sites a hair off co-spherical (a jittered lattice), whose cells cannot be cut as they are, or
+    whose cells cut in float64 have features float32 cannot store (``meshdata.unstorable_shards``),
+    are snapped to a fine grid (``voronoi.SNAP_GRID``) and cut again; the result's ``sites`` are the
+    sites cut and ``sites_moved`` says how far the farthest moved (0 where none did).
     """
     solid = as_solid(solid)
     if not np.isfinite(density) or density <= 0:
@@ -55,11 +56,28 @@ def fracture(solid: Solid | trimesh.Trimesh, n: int | None = None, *, seed: int 
         pts = site_methods.generate(solid, n, method, seed, **options)
         method_name = method
     seed_used = seed if sites is None else None
+    fr = _cut(solid, pts, density, seed_used, method_name)
+    if fr.sites_moved == 0.0:
+        from .meshdata import unstorable_shards
+
+        if unstorable_shards(fr):  # cut in float64, but float32 cannot store it: snapped, it can
+            try:
+                snapped = _cut(solid, snap_to_grid(pts, solid), density, seed_used, method_name)
+            except (FractureError, InputError):  # snapping made it worse: storing says why
+                return fr
+            if not unstorable_shards(snapped):
+                snapped.sites_moved = sites_moved(pts, snapped.sites)
+                return snapped
+    return fr
+
+
+def _cut(solid, pts: np.ndarray, density: float, seed, method: str) -> Fracture:
+    """The fracture of ``solid`` at sites ``pts`` (n, 3), with ``sites_moved`` set."""
     if isinstance(solid, MeshSolid):
         from .clip import clip_fracture
 
-        return clip_fracture(solid, pts, density=density, seed=seed_used, method=method_name)
+        return clip_fracture(solid, pts, density=density, seed=seed, method=method)
     cells, cut_sites = voronoi_cells_snapped(pts, solid)
-    fr = ConvexFracture(solid, cut_sites, cells, density=density, seed=seed_used, method=method_name)
+    fr = ConvexFracture(solid, cut_sites, cells, density=density, seed=seed, method=method)
     fr.sites_moved = sites_moved(pts, cut_sites)
     return fr

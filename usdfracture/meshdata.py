@@ -133,12 +133,32 @@ def _region_normals(v64, faces, slot_face, slot_normal, face_normal, region_norm
     return slot_normal, plane_normal, rough
 
 
+def unstorable_shards(fr: Fracture) -> list:
+    """Shards (indices) that storing the points in float32 would break (``_check_welded``); [] when
+    none, as a rule."""
+    if fr.stored_vertex_map is None:
+        return []
+    return _broken_by_welding(fr.faces.welded(fr.stored_vertex_map), fr.stored_vertex_map,
+                              fr.vertices.astype(np.float32), 0)
+
+
 def _check_welded(faces, vertex_map: np.ndarray, v32: np.ndarray, first: int) -> None:
     """Raise ``FractureError`` when storing some shard's points in float32 (welded by ``vertex_map``)
     left it other than a closed 2-manifold of faces with area (each edge once each way, one fan of
     faces around each point): features finer than float32 resolves at the solid's size, from sites
     too close to degenerate. first: the index of shard 0."""
     from .errors import FractureError
+
+    bad = _broken_by_welding(faces, vertex_map, v32, first)
+    if bad:
+        raise FractureError(
+            f"{len(bad)} shard(s) have features finer than float32 resolves at this size (first: shard {bad[0]}): "
+            "the sites are too close to degenerate (nearly a lattice?); move them apart by more than 1e-7 of the "
+            "solid's size")
+
+
+def _broken_by_welding(faces, vertex_map: np.ndarray, v32: np.ndarray, first: int) -> list:
+    """The shards (numbered from ``first``) that ``_check_welded`` refuses."""
     from .polygons import vector_areas
 
     moved = np.flatnonzero(vertex_map != np.arange(len(vertex_map)))
@@ -152,11 +172,7 @@ def _check_welded(faces, vertex_map: np.ndarray, v32: np.ndarray, first: int) ->
         area = np.linalg.norm(vector_areas(v32.astype(np.float64), offsets, ids), axis=1)
         if not (np.all(area > 0) and _closed_manifold(offsets, ids)):
             bad.append(first + shard)
-    if bad:
-        raise FractureError(
-            f"{len(bad)} shard(s) have features finer than float32 resolves at this size (first: shard {bad[0]}): "
-            "the sites are too close to degenerate (nearly a lattice?); move them apart by more than 1e-7 of the "
-            "solid's size")
+    return bad
 
 
 def _closed_manifold(offsets: np.ndarray, ids: np.ndarray) -> bool:

@@ -97,22 +97,33 @@ def check_sites(sites: np.ndarray, solid: ConvexSolid) -> np.ndarray:
 def voronoi_cells_snapped(sites: np.ndarray, solid: ConvexSolid) -> tuple[CellComplex, np.ndarray]:
     """(the Voronoi cells of ``sites`` (n, 3) clipped to ``solid``, (n, 3) the sites they are the
     cells of): the sites themselves, or, where their cells are too degenerate to cut, the sites
-    snapped to a grid of ``SNAP_GRID`` (a site that snapping would take out of the solid stays put).
-    Raises the first error where snapping does not help."""
+    snapped to a grid of ``SNAP_GRID`` (``snap_to_grid``). Raises the first error where snapping
+    does not help."""
     sites = np.asarray(sites, dtype=np.float64)
     try:
         return voronoi_cells(sites, solid), sites
     except FractureError as error:  # the sites passed check_sites: only their cells failed
         first = error
-    lo = solid.bounds[0]
-    step = 2.0 ** np.floor(np.log2(SNAP_GRID * solid.scale))
-    snapped = lo + np.round((sites - lo) / step) * step
-    outside = solid.signed_distance_bound(snapped) > SNAP_TOL * solid.scale
-    snapped[outside] = sites[outside]
+    snapped = snap_to_grid(sites, solid)
     try:
         return voronoi_cells(snapped, solid), snapped
     except (FractureError, InputError):  # still degenerate, or snapping made duplicates
         raise first from None
+
+
+def snap_to_grid(sites: np.ndarray, solid) -> np.ndarray:
+    """(n, 3) the sites rounded to a grid of ``SNAP_GRID`` times the solid's size (a power of two,
+    from its bounds' low corner); a site that snapping would take out of the solid stays put."""
+    sites = np.asarray(sites, dtype=np.float64)
+    lo = solid.bounds[0]
+    step = 2.0 ** np.floor(np.log2(SNAP_GRID * solid.scale))
+    snapped = lo + np.round((sites - lo) / step) * step
+    if isinstance(solid, ConvexSolid):
+        outside = solid.signed_distance_bound(snapped) > SNAP_TOL * solid.scale
+    else:
+        outside = ~solid.contains(snapped)
+    snapped[outside] = sites[outside]
+    return snapped
 
 
 def sites_moved(given: np.ndarray, cut: np.ndarray) -> float:

@@ -163,7 +163,7 @@ def test_overlapping_and_nested_bodies_are_refused_and_repaired_to_their_union(t
     b = trimesh.creation.box(extents=[1, 1, 2])
     both = trimesh.util.concatenate([a, b])  # volume 4 by the integral, 3 as a solid
     src = mesh_stage(tmp_path / "both.usda", both)
-    with pytest.raises(uf.InputError, match=r"crosses itself .* first near \["):
+    with pytest.raises(uf.InputError, match=r"bodies of the mesh cross each other .* first near \[.*--repair replaces"):
         uf.build(str(src), 10, out=str(tmp_path / "o.usdc"))
     summary = uf.build(str(src), 10, out=str(tmp_path / "o.usdc"), repair=True)
     assert summary["volume"] == pytest.approx(3.0, rel=1e-9)
@@ -177,6 +177,43 @@ def test_overlapping_and_nested_bodies_are_refused_and_repaired_to_their_union(t
                        out=str(tmp_path / "h.usdc"))
     assert summary["volume"] == pytest.approx(8.0 - 0.125, rel=1e-9)
     assert not (tmp_path / "n.usdc").exists()
+
+
+@pytest.mark.parametrize("offset", [(0.5, 0.3, 0.2), (0.3, 0.2, 0.5), (-0.25, 0.5, 0.25), (0.1, 0.1, 0.1)])
+@pytest.mark.parametrize("kind", ["usda", "obj"])
+def test_two_crossing_unit_boxes_are_refused_or_repaired_to_their_union(tmp_path, offset, kind):
+    """A unit box and its copy moved by (a, b, c), |a| + |b| + |c| = 1, have a hull of volume
+    1 + 1 = 2, what their doubled volume integral gives: that coincidence must not pass them as a
+    convex solid. Refused; with --repair, the union: 2 - (1 - a)(1 - b)(1 - c) (1.72 for the first)."""
+    a, b = trimesh.creation.box((1, 1, 1)), trimesh.creation.box((1, 1, 1))
+    b.apply_translation(offset)
+    both = trimesh.util.concatenate([a, b])
+    if kind == "obj":
+        src = str(tmp_path / "boxes.obj")
+        both.export(src)
+    else:
+        src = str(mesh_stage(tmp_path / "boxes.usda", both))
+    with pytest.raises(uf.InputError, match="bodies of the mesh cross each other") as refused:
+        uf.build(src, 8, out=str(tmp_path / "o.usdc"))
+    assert str(refused.value).count(os.path.basename(src)) == 1  # the path once
+    union = 2.0 - float(np.prod(1.0 - np.abs(offset)))
+    summary = uf.build(src, 8, out=str(tmp_path / "o.usdc"), repair=True)
+    assert summary["volume"] == pytest.approx(union, rel=1e-6)  # the boxes are float32 in a USD Mesh
+    assert summary["source_volume"] == pytest.approx(union, rel=1e-6)
+    assert_stage_ok(str(tmp_path / "o.usdc"), 8, convex=False)
+
+
+def test_a_real_mesh_whose_surface_crosses_itself_is_refused_without_a_false_promise(tmp_path):
+    """pybullet_data's duck.obj: one body with two pairs of crossing triangles. Refused, naming the
+    file once, and the error does not say --repair fixes it (with --repair it is refused the same)."""
+    pybullet_data = pytest.importorskip("pybullet_data")
+    duck = os.path.join(pybullet_data.getDataPath(), "duck.obj")
+    for repair in (False, True):
+        with pytest.raises(uf.InputError, match=r"the surface crosses itself \(2 pairs .*2 within one body") as e:
+            uf.build(duck, 5, out=str(tmp_path / "d.usdc"), repair=repair)
+        message = str(e.value)
+        assert message.count("duck.obj") == 1 and "--repair does not untangle" in message
+        assert "--repair replaces" not in message and "may fix" not in message
 
 
 def test_concave_polygons_of_a_source_mesh_are_triangulated_right(tmp_path):

@@ -170,9 +170,18 @@ def solidity_report(vertices: np.ndarray, triangles: np.ndarray, scale: float) -
     where (one line)."""
     crossing = crossing_triangles(vertices, triangles, 1e-9 * scale)
     if len(crossing):
-        where = np.asarray(vertices)[triangles[crossing[0, 0]]].mean(axis=0).round(6).tolist()
-        return (f"the surface crosses itself ({len(crossing)} pairs of triangles intersect, first near {where}): "
-                "overlapping bodies enclose some space twice")
+        from .polygons import connected_labels
+
+        edges = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
+        body = connected_labels(len(vertices), edges)[1][triangles[:, 0]]
+        apart = body[crossing[:, 0]] != body[crossing[:, 1]]
+        first = crossing[np.argmax(apart)] if apart.any() else crossing[0]
+        where = np.asarray(vertices)[triangles[first[0]]].mean(axis=0).round(6).tolist()
+        if apart.all():
+            return (f"bodies of the mesh cross each other ({len(crossing)} pairs of triangles intersect, first near "
+                    f"{where}): overlapping bodies enclose some space twice")
+        return (f"the surface crosses itself ({len(crossing)} pairs of triangles intersect, "
+                f"{int((~apart).sum())} within one body, first near {where}): that space is enclosed twice")
     nested = nesting_errors(vertices, triangles, scale)
     if nested:
         return (f"{len(nested)} bod{'y is' if len(nested) == 1 else 'ies are'} inside another of the same "

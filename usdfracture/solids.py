@@ -336,8 +336,17 @@ def mesh_solid_from_trimesh(mesh) -> MeshSolid:
 
     problem = solidity_report(vertices, triangles, solid.scale)
     if problem:
-        raise InputError(f"{problem}; --repair replaces the bodies by their union")
+        raise InputError(f"{problem}; {_solidity_hint(problem)}")
     return solid
+
+
+def _solidity_hint(problem: str) -> str:
+    """What to do about a ``solidity_report`` problem: --repair makes the union of crossing or
+    nested bodies; a body whose own surface crosses itself is for a modelling tool."""
+    if problem.startswith("the surface crosses itself"):
+        return ("--repair does not untangle a surface that crosses itself: fix those faces in a modelling tool "
+                "(Blender: Mesh > Clean Up, or a boolean union with itself)")
+    return "--repair replaces the bodies by their union"
 
 
 COPLANAR_ANGLE = 1e-5  #: rad: facets whose normals agree this well (and whose planes do) are one face
@@ -389,6 +398,14 @@ def _convex_solid(mesh, rel_tol: float = 1e-6) -> tuple[ConvexSolid | None, floa
 
     hull = ConvexHull(vertices)
     if abs(hull.volume - volume) > rel_tol * hull.volume:
+        return None, volume, float(hull.volume)
+    # a convex surface is its hull's: the same area, around every inner point once. Bodies that
+    # overlap can match the hull's volume by chance (a unit cube and its copy moved by (0.5, 0.3,
+    # 0.2): 1 + 0.5 + 0.3 + 0.2 = 2, the hull's volume), never its area and winding too
+    area = float(np.linalg.norm(cross(vertices[faces[:, 1]] - vertices[faces[:, 0]],
+                                      vertices[faces[:, 2]] - vertices[faces[:, 0]]), axis=1).sum()) / 2.0
+    inner = hull.points[hull.vertices].mean(axis=0)
+    if abs(area - hull.area) > rel_tol * hull.area or abs(winding_number(vertices[faces], inner) - 1.0) >= 0.5:
         return None, volume, float(hull.volume)
     tri = hull.points[hull.simplices]
     area = 0.5 * np.linalg.norm(cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)

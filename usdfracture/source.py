@@ -186,7 +186,10 @@ def _load_mesh_file(path: str, prim: str | None, resolution: int, repair: bool) 
     try:
         src = _source_from_stage(stage, path, f"/World/{name}", resolution, repair, None)
     except InputError as e:  # the prim is ours: name the user's file instead
-        raise InputError(str(e).replace(f"/World/{name}", path, 1)) from None
+        message = str(e)
+        named = message.replace(f"{path}: /World/{name}", path, 1) if message.startswith(f"{path}: /World/{name}") \
+            else message.replace(f"/World/{name}", path, 1)
+        raise InputError(named) from None
     src.is_mesh_file = True
     return src
 

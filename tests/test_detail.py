@@ -208,3 +208,27 @@ def test_preview_draws_the_same_picture_of_surface_and_cut_faces(tmp_path):
         preview([str(src)], str(tmp_path / "c.png"))
     with pytest.raises(uf.InputError, match=r"\.png"):
         preview([plain], str(tmp_path / "c.jpg"))
+
+
+@pytest.mark.parametrize("name, seed", [("l_block", 2), ("l_block", 4), ("holed_block", 0), ("holed_block", 2)])
+def test_rough_shards_of_non_convex_sources_are_closed_manifolds(name, seed):
+    """Where a vertex of the source's surface lies on the edge of a cut face, the refined cut face
+    must still share that vertex: each rough shard of an L-block and of a block with a hole is a
+    closed 2-manifold (every edge once each way; manifold3d accepts it). These seeds left three
+    edges used once on 1-3 shards each."""
+    import manifold3d
+
+    import sources
+
+    planar = uf.fracture(getattr(sources, f"{name}_mesh")(), 25, seed=seed)
+    fr = roughen(planar, Noise(0.2), seed=seed)
+    for i in range(len(fr)):
+        tris = shard_triangles(fr, i)
+        edges = np.concatenate([tris[:, [0, 1]], tris[:, [1, 2]], tris[:, [2, 0]]])
+        forward = {tuple(e) for e in edges.tolist()}
+        assert all((b, a) in forward for a, b in forward), f"shard {i} has edges used once"
+        used = np.unique(tris)
+        local = np.searchsorted(used, tris)
+        mesh = manifold3d.Mesh64(vert_properties=np.array(fr.vertices[used], order="C"),
+                                 tri_verts=np.array(local, dtype=np.uint64, order="C"))
+        assert manifold3d.Manifold(mesh).status() == manifold3d.Error.NoError, f"shard {i}"

@@ -28,6 +28,7 @@ import numpy as np
 from .errors import InputError
 from .polygons import next_in_polygon, offsets_of, polygon_of_slot, unit_normals
 from .clip import ClippedFracture
+from .tjunctions import split_t_junctions
 from .shards import ConvexFracture, Fracture, ShardFaces
 
 MAX_SEGMENTS = 16  #: most pieces a fan triangle's edge is cut into (m); m^2 triangles each
@@ -177,6 +178,7 @@ def roughen(fr: Fracture, noise: Noise, seed: int = 0) -> DetailedFracture:
     vertices = base.copy()
     vertices[moving] += height[:, None] * region_normal[moving_region]
     out = _assemble(faces, flat, flat_region, grid.triangles, sub_region, region_pair, len(fr))
+    out = split_t_junctions(out, vertices, 1e-9 * fr.solid.scale)  # a surface vertex on a cut face's edge
     return DetailedFracture(fr, vertices, out, region_normal, len(clamped), noise)
 
 

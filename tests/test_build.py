@@ -404,3 +404,89 @@ def test_a_glued_build_that_ends_with_one_shard_is_one_body_and_no_bonds(tmp_pat
     assert UsdPhysics.MassAPI(bodies[0]).GetMassAttr().Get() == pytest.approx(2400.0, rel=1e-6)
     if not kw.get("noise"):
         assert_stage_ok(str(out), 1)
+
+
+def _on_triangles(point, tris, tol=1e-6):
+    """Whether ``point`` (3,) lies on one of the triangles (t, 3, 3), within ``tol``."""
+    a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
+    n = np.cross(b - a, c - a)
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    d = np.einsum("ij,ij->i", point - a, n)
+    q = point - d[:, None] * n
+    inside = np.ones(len(tris), bool)
+    for p0, p1 in ((a, b), (b, c), (c, a)):
+        inside &= np.einsum("ij,ij->i", np.cross(p1 - p0, q - p0), n) >= -tol
+    return bool(np.any(inside & (np.abs(d) < tol)))
+
+
+def _materials_stage(path, mesh, groups):
+    """A Mesh source whose faces are bound to materials M0, M1, ... by materialBind GeomSubsets
+    (triangle t to M``groups[t]``), as DCCs export per-face materials."""
+    from pxr import UsdGeom, UsdShade, Vt
+
+    stage = new_stage(path)
+    m = UsdGeom.Mesh.Define(stage, "/World/Rock")
+    m.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(np.asarray(mesh.vertices, np.float32)))
+    m.CreateFaceVertexCountsAttr([3] * len(mesh.faces))
+    m.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(np.asarray(mesh.faces, np.int32).reshape(-1)))
+    m.CreateSubdivisionSchemeAttr("none")
+    UsdShade.MaterialBindingAPI.Apply(m.GetPrim())
+    for k in range(int(groups.max()) + 1):
+        material = UsdShade.Material.Define(stage, f"/World/Looks/M{k}")
+        faces = Vt.IntArray([int(i) for i in np.flatnonzero(groups == k)])
+        subset = UsdGeom.Subset.CreateGeomSubset(m, f"part{k}", "face", faces, "materialBind", "partition")
+        UsdShade.MaterialBindingAPI.Apply(subset.GetPrim()).Bind(material)
+    stage.Save()
+    return str(path)
+
+
+@pytest.mark.parametrize("shape, kw", [("box", {}), ("box", {"noise": 0.2}), ("box", {"flatten": True}),
+                                       ("l_block", {}), ("l_block", {"n": 1})],
+                         ids=["box", "box-noise", "box-flatten", "l-block", "l-block-one-shard"])
+def test_source_per_face_materials_stay_on_the_shards_surface_faces(tmp_path, shape, kw):
+    """A box whose six sides are bound to M0..M5 (an L-block: its faces by their normal's
+    direction): every surface face of every shard is in a subset bound to the material of the
+    source face it lies on (found independently, by the face's centroid and normal); cut faces are
+    Interior; the subsets of each shard are a partition of its faces; the stage passes."""
+    from pxr import Usd, UsdGeom, UsdShade
+
+    from sources import l_block_mesh
+
+    mesh = trimesh.creation.box((1, 1, 1)) if shape == "box" else l_block_mesh()
+    normals = np.asarray(mesh.face_normals)
+    side = np.argmax(np.abs(normals), axis=1) * 2 + (normals.max(axis=1) > 0.5)  # 0..5: -x, +x, -y, ...
+    src = _materials_stage(tmp_path / "src.usda", mesh, side)
+    out = str(tmp_path / ("o.usda" if kw.get("flatten") else "o.usdc"))
+    n = kw.pop("n", 12)
+    uf.build(src, n, out=out, **kw)
+    if not kw.get("noise"):
+        assert_stage_ok(out, n, convex=shape == "box")
+    stage = Usd.Stage.Open(out)
+    meshes = [p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh) and (p.GetName() == "render" or p.GetName().startswith("Shard_"))]
+    assert len(meshes) == n
+    seen = set()
+    for prim in meshes:
+        m = UsdGeom.Mesh(prim)
+        pts = np.asarray(m.GetPointsAttr().Get(), float)
+        counts = np.asarray(m.GetFaceVertexCountsAttr().Get())
+        idx = np.asarray(m.GetFaceVertexIndicesAttr().Get())
+        starts = np.r_[0, np.cumsum(counts)]
+        owner = np.full(len(counts), "", dtype=object)
+        for sub in UsdGeom.Subset.GetGeomSubsets(m, "face", "materialBind"):
+            faces = np.asarray(sub.GetIndicesAttr().Get())
+            assert not any(owner[faces]), f"{prim.GetPath()}: a face in two subsets"
+            owner[faces] = str(UsdShade.MaterialBindingAPI(sub.GetPrim()).ComputeBoundMaterial()[0].GetPath())
+        assert all(owner), f"{prim.GetPath()}: a face in no subset"
+        xf = np.array(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(Usd.TimeCode.Default()))
+        for f in range(len(counts)):
+            corners = pts[idx[starts[f]:starts[f + 1]]] @ xf[:3, :3] + xf[3, :3]
+            normal = np.cross(corners[1] - corners[0], corners[2] - corners[0])
+            centre = corners.mean(axis=0)
+            on = _on_triangles(centre, np.asarray(mesh.triangles))
+            if on and owner[f] != "/World/Rock_fractured/Looks/Interior":
+                k = int(np.argmax(np.abs(normal)) * 2 + (normal[np.argmax(np.abs(normal))] > 0))
+                assert owner[f] == f"/World/Looks/M{k}", (prim.GetPath(), f, owner[f], k)
+                seen.add(k)
+            elif not on:
+                assert owner[f] == "/World/Rock_fractured/Looks/Interior"
+    assert seen == set(range(6))

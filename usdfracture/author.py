@@ -45,6 +45,7 @@ from .rotations import quaternion
 from .save import save_layer, staging
 from .shardspecs import SHARDS_PER_LAYER, Holder, ShardBlock, author_block, holder_spec_in
 from .shards import Fracture
+from .facematerials import author_shard_materials, plan_shard_materials
 from .sidecars import bonds_layer_name, check_not_a_sidecar, remove_stale, shard_layer_name
 from .source import DEFAULT_DENSITY_SI, Source
 from .threads import cores
@@ -132,13 +133,14 @@ def write_stage(source: Source, patterns: list, out: str, *, density_si: float |
         # each pattern's shards: planar ones in crate layers of their own (several written by the
         # workers while the next block is computed); a detailed fracture's in the asset's layer
         # unless there are too many for one
-        in_layer, volumes = [], []
+        in_layer, volumes, own_materials = [], [], []
         for pattern, holder in zip(patterns, holders):
             blocks = _shard_blocks(pattern.fracture, source, density, materials)
             in_layer.append(None)
             volumes.append(0.0)
             for block in blocks:
                 volumes[-1] += float(block.data.volume.sum())
+                own_materials.append((holder, plan_shard_materials(block, source.surface_materials, materials[1])))
                 if _layers_apart(pattern.fracture):
                     apart.submit(holder, block)
                 else:
@@ -148,6 +150,10 @@ def write_stage(source: Source, patterns: list, out: str, *, density_si: float |
         layer = _asset_layer(source, out, self_contained, [bonds_name] * bool(bonds_name) + apart.names)
         joints = _author_asset(layer, source, root, density, record, patterns, holders, in_layer,
                                (interior_material, source.render_material), progress)
+        with Sdf.ChangeBlock():
+            for holder, plans in own_materials:
+                if plans:
+                    author_shard_materials(holder_spec_in(layer, holder), plans)
         sidecars = {}
         if bonds_name:
             from .bondlayer import write_joints_layer

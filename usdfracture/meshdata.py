@@ -42,7 +42,10 @@ class MeshData:
     (n + 1,); indices: (m,) int32 into each shard's own points, sliced by ``face_start`` through
     ``slot_start`` (f + 1,) offsets; extents: (n, 2, 3) float32; is_cut: (f,) bool; normals, st:
     ``Primvar``; uniform_normals: (n,) bool, which shards store one normal per face; volume (n,),
-    com (n, 3), inertia_unit (n, 3, 3): mass properties of the float32 points at unit density.
+    com (n, 3), inertia_unit (n, 3, 3): mass properties of the float32 points at unit density;
+    surface_material: (f,) int the source's own material of each surface face (an index into
+    ``Source.surface_materials``; -1: the prim's, and on cut faces), None when the source binds
+    none to its faces.
     """
 
     points: np.ndarray
@@ -59,6 +62,7 @@ class MeshData:
     volume: np.ndarray
     com: np.ndarray
     inertia_unit: np.ndarray
+    surface_material: np.ndarray | None = None
 
 
 def mesh_data(fr: Fracture, source, a: int = 0, b: int | None = None) -> MeshData:
@@ -98,10 +102,17 @@ def mesh_data(fr: Fracture, source, a: int = 0, b: int | None = None) -> MeshDat
     tris, tri_face = faces.triangles()
     vol, com, inertia = polyhedra_mass_properties(v64.astype(np.float32).astype(np.float64), tris,
                                                   faces.shard[tri_face], n, fr.sites[fr.site_of_shard[a:b]])
+    material = None
+    if getattr(source, "surface_materials", None):
+        material = np.full(len(faces), -1, np.int64)
+        surface = np.flatnonzero(~is_cut)
+        centre = np.stack([np.bincount(slot_face, v64[faces.vertex_ids][:, k], minlength=len(faces))
+                           for k in range(3)], axis=1)[surface] / faces.sizes[surface, None]
+        material[surface] = source.surface_material(centre, faces.surface_id[surface])
     return MeshData(points=points, point_start=sv.start, counts=faces.sizes.astype(np.int32),
                     face_start=faces.shard_start, slot_start=faces.offsets, indices=sv.face_indices.astype(np.int32),
                     extents=extents, is_cut=is_cut, normals=normals, st=st, uniform_normals=uniform, volume=vol,
-                    com=com, inertia_unit=inertia)
+                    com=com, inertia_unit=inertia, surface_material=material)
 
 
 def _region_normals(v64, faces, slot_face, slot_normal, face_normal, region_normals):

@@ -86,8 +86,17 @@ class Source:
     has_collision: bool = False
     has_rigid_body: bool = False
     repairs: list = field(default_factory=list)
+    surface_materials: list = field(default_factory=list)
     _normal_fn: object = field(default=None, repr=False)
     _st_fn: object = field(default=None, repr=False)
+    _material_fn: object = field(default=None, repr=False)
+
+    def surface_material(self, points: np.ndarray, surface_ids: np.ndarray) -> np.ndarray:
+        """(n,) int the source's own material (an index into ``surface_materials``; -1: the
+        source's whole-prim one) of the surface faces through points (n, 3) on ``surface_ids``."""
+        if self._material_fn is None:
+            return np.full(len(points), -1, np.int64)
+        return self._material_fn(points, surface_ids)
 
     @property
     def has_st(self) -> bool:
@@ -342,6 +351,7 @@ def _source_from_stage(stage, path: str, prim_path: str | None, resolution: int,
     chord *= float(np.linalg.norm(lin, 2))  # chord error scales with the transform (its largest stretch)
     surface_normals, surface_st = _surface_functions(mesh, solid, smooth, normal_fn, lin, offset)
     phys_mat, render_mat = _bound_materials(prim)
+    face_materials, material_fn = _face_materials(prim, mesh, solid, code, repairs)
     return Source(
         solid=solid, stage=stage, path=path, prim_path=str(prim.GetPath()), parent_path=str(prim.GetParent().GetPath()),
         frame=frame, up_axis=str(UsdGeom.GetStageUpAxis(stage)), time=recorded,
@@ -350,8 +360,47 @@ def _source_from_stage(stage, path: str, prim_path: str | None, resolution: int,
         density=_source_density(prim, phys_mat, solid.volume, stage, code), physics_material=phys_mat,
         render_material=render_mat, chord_error=chord, smooth=smooth,
         has_collision=prim.HasAPI(UsdPhysics.CollisionAPI), has_rigid_body=prim.HasAPI(UsdPhysics.RigidBodyAPI),
-        repairs=repairs, _normal_fn=surface_normals, _st_fn=surface_st,
+        repairs=repairs, surface_materials=face_materials, _normal_fn=surface_normals, _st_fn=surface_st,
+        _material_fn=material_fn,
     )
+
+
+def _face_materials(prim, mesh, solid, time, repairs: list):
+    """(material paths, material(points, surface_ids) -> (n,) int or None): the materials a Mesh
+    source binds to its faces through ``materialBind`` GeomSubsets, and which one a point on the
+    source's surface has (-1: none, the prim's own binding). A convex source's surface ids are its
+    planes: a point takes the material of the source triangle it lies in."""
+    from pxr import UsdGeom, UsdShade
+
+    if not prim.IsA(UsdGeom.Mesh):
+        return [], None
+    subsets = UsdShade.MaterialBindingAPI(prim).GetMaterialBindSubsets()
+    if not subsets:
+        return [], None
+    polygon = mesh.metadata.get("face_polygon")
+    if polygon is None:  # --repair changed the faces: which material each had is lost
+        repairs.append(f"{prim.GetPath()}: dropped the per-face materials (the faces changed)")
+        return [], None
+    n_faces = len(UsdGeom.Mesh(prim).GetFaceVertexCountsAttr().Get(time) or [])
+    face_material = np.full(n_faces, -1, np.int64)
+    paths = []
+    for subset in subsets:
+        material, _ = UsdShade.MaterialBindingAPI(subset.GetPrim()).ComputeBoundMaterial()
+        if not material:
+            continue
+        path = str(material.GetPath())
+        if path not in paths:
+            paths.append(path)
+        faces = np.asarray(subset.GetIndicesAttr().Get(time) or [], np.int64)
+        faces = faces[(faces >= 0) & (faces < n_faces)]
+        face_material[faces] = paths.index(path)
+    if not paths:
+        return [], None
+    tri_material = face_material[polygon]
+    if isinstance(solid, MeshSolid):
+        return paths, lambda points, triangles: tri_material[np.asarray(triangles, np.int64)]
+    locate = surface_locator(mesh, solid)
+    return paths, lambda points, planes: tri_material[locate(points, planes)[0]]
 
 
 def _surface_functions(mesh, solid, smooth, normal_fn, lin, offset):

@@ -172,8 +172,9 @@ def mesh_prim(prim, time, repairs: list | None = None):
         raise InputError(f"{path}: invalid mesh topology (face counts and indices disagree)")
     if not np.all(np.isfinite(pts)):
         raise InputError(f"{path}: the mesh has points that are not finite numbers")
-    slot_tris, _ = triangulate(pts[idx], counts, np.arange(len(idx)))
+    slot_tris, tri_polygon = triangulate(pts[idx], counts, np.arange(len(idx)))
     mesh = merged_mesh(pts, idx[slot_tris])
+    mesh.metadata["face_polygon"] = tri_polygon  # the source face of each triangle (its materials)
     corner_st = _corner_st(m, slot_tris, idx, time)
     if corner_st is not None and len(corner_st) == len(mesh.faces):
         mesh.metadata["corner_st"] = corner_st
@@ -183,6 +184,8 @@ def mesh_prim(prim, time, repairs: list | None = None):
         if "corner_st" in mesh.metadata and changed:
             del mesh.metadata["corner_st"]
             changed.append("dropped the texture coordinates (the faces changed)")
+        if changed:
+            mesh.metadata.pop("face_polygon", None)
         repairs += [f"{path}: {c}" for c in changed]
         problem = edge_report(mesh)
     if problem:

@@ -646,3 +646,16 @@ def test_verify_fails_a_shard_ten_times_too_heavy_and_a_nan_centre_of_mass(tmp_p
     for stage, line in ((heavy, "FAIL shard mass relative error: 9 "), (nan, "FAIL mass properties finite: 1")):
         res = run("verify", stage, "--seconds", "0.25")
         assert res.returncode == 1 and line in res.stdout and res.stdout.rstrip().endswith("FAIL"), res.stdout
+
+
+def test_crossing_bodies_that_share_a_vertex_are_still_two_bodies(tmp_path):
+    """Two icospheres a radius apart whose surfaces meet at shared points: bodies are joined by
+    edges, not points, so this is two crossing bodies (--repair's union), not one that crosses
+    itself; the union is less than both and more than one."""
+    a, b = trimesh.creation.icosphere(3, 1.0), trimesh.creation.icosphere(3, 1.0)
+    b.apply_translation((1.0, 0, 0))
+    src = str(mesh_stage(tmp_path / "spheres.usda", trimesh.util.concatenate([a, b])))
+    with pytest.raises(uf.InputError, match="bodies of the mesh cross each other.*--repair replaces"):
+        uf.build(src, 6, out=str(tmp_path / "o.usdc"))
+    volume = uf.build(src, 6, out=str(tmp_path / "o.usdc"), repair=True)["volume"]
+    assert a.volume < volume < 2 * a.volume - 1.0  # the lens of two unit spheres 1 apart is 5 pi / 12 = 1.31

@@ -170,10 +170,7 @@ def solidity_report(vertices: np.ndarray, triangles: np.ndarray, scale: float) -
     where (one line)."""
     crossing = crossing_triangles(vertices, triangles, 1e-9 * scale)
     if len(crossing):
-        from .polygons import connected_labels
-
-        edges = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
-        body = connected_labels(len(vertices), edges)[1][triangles[:, 0]]
+        body = _bodies(triangles)
         apart = body[crossing[:, 0]] != body[crossing[:, 1]]
         first = crossing[np.argmax(apart)] if apart.any() else crossing[0]
         where = np.asarray(vertices)[triangles[first[0]]].mean(axis=0).round(6).tolist()
@@ -187,3 +184,17 @@ def solidity_report(vertices: np.ndarray, triangles: np.ndarray, scale: float) -
         return (f"{len(nested)} bod{'y is' if len(nested) == 1 else 'ies are'} inside another of the same "
                 f"orientation (winding number {nested[0][1]} inside): that space is enclosed twice")
     return ""
+
+
+def _bodies(triangles: np.ndarray) -> np.ndarray:
+    """(t,) the body of each triangle: triangles joined through shared edges (bodies that touch at a
+    vertex only are two, as ``trimesh.Trimesh.split`` has them, which ``--repair`` unites)."""
+    from .polygons import connected_labels
+
+    t = len(triangles)
+    edges = np.sort(np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]]), axis=1)
+    owner = np.tile(np.arange(t), 3)
+    order = np.lexsort((edges[:, 1], edges[:, 0]))
+    e, o = edges[order], owner[order]
+    same = np.all(e[1:] == e[:-1], axis=1)
+    return connected_labels(t, np.stack([o[:-1][same], o[1:][same]], axis=1))[1]

@@ -355,7 +355,7 @@ def test_far_from_the_origin_the_shards_keep_their_precision(tmp_path, far):
     (["--density", "1e300"], "--density must be at most"),
     (["--strength", "1e300"], "--strength must be a positive number of pascals below"),
     (["--strength", "nan"], "--strength must be"),
-    (["--min-volume", "1"], "--min-volume must be at most"),
+    (["--min-volume", "1"], "--min-volume must be less than 1"),
 ])
 def test_out_of_range_build_options_are_one_line_before_any_work(tmp_path, args, words):
     t0 = time.perf_counter()

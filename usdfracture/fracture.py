@@ -35,7 +35,7 @@ def fracture(solid: Solid | trimesh.Trimesh, n: int | None = None, *, seed: int 
     method: ``uniform``, ``clustered`` or ``impact`` (``impact`` is the point where it hits).
     density: mass per unit volume for the shards' ``mass`` and ``inertia``.
     Sites a hair off co-spherical (a jittered lattice), whose cells cannot be cut as they are, or
-    whose cells cut in float64 have features float32 cannot store (``meshdata.unstorable_shards``),
+    given sites whose cells cut in float64 have features float32 cannot store (``meshdata.unstorable_shards``),
     are snapped to a fine grid (``voronoi.SNAP_GRID``) and cut again; the result's ``sites`` are the
     sites cut and ``sites_moved`` says how far the farthest moved (0 where none did).
     """
@@ -57,7 +57,7 @@ def fracture(solid: Solid | trimesh.Trimesh, n: int | None = None, *, seed: int 
         method_name = method
     seed_used = seed if sites is None else None
     fr = _cut(solid, pts, density, seed_used, method_name)
-    if fr.sites_moved == 0.0:
+    if sites is not None and fr.sites_moved == 0.0:  # drawn sites are never a hair off a lattice
         from .meshdata import unstorable_shards
 
         if unstorable_shards(fr):  # cut in float64, but float32 cannot store it: snapped, it can

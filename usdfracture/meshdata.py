@@ -77,7 +77,7 @@ def mesh_data(fr: Fracture, source, a: int = 0, b: int | None = None) -> MeshDat
     if fr.stored_vertex_map is not None:  # points that are one in float32 are stored once
         faces = faces.welded(fr.stored_vertex_map)
         sv = shard_vertices(faces, len(fr.vertices), n)
-        _check_welded(faces, fr.stored_vertex_map, fr.vertices.astype(np.float32), a)
+        _refuse([i for i in unstorable_shards(fr) if a <= i < b])  # computed once per fracture
     v64 = fr.vertices
     slot_face = polygon_of_slot(faces.offsets)
     face_normal = unit_normals(v64, faces.offsets, faces.vertex_ids)  # outward for its shard
@@ -146,11 +146,13 @@ def _region_normals(v64, faces, slot_face, slot_normal, face_normal, region_norm
 
 def unstorable_shards(fr: Fracture) -> list:
     """Shards (indices) that storing the points in float32 would break (``_check_welded``); [] when
-    none, as a rule."""
-    if fr.stored_vertex_map is None:
-        return []
-    return _broken_by_welding(fr.faces.welded(fr.stored_vertex_map), fr.stored_vertex_map,
-                              fr.vertices.astype(np.float32), 0)
+    none, as a rule. Computed once per fracture (``fracture`` asks it of given sites, ``mesh_data``
+    of every fracture it writes)."""
+    if "_unstorable" not in fr.__dict__:
+        vertex_map = fr.stored_vertex_map
+        fr.__dict__["_unstorable"] = [] if vertex_map is None else _broken_by_welding(
+            fr.faces.welded(vertex_map), vertex_map, fr.vertices.astype(np.float32), 0)
+    return fr.__dict__["_unstorable"]
 
 
 def _check_welded(faces, vertex_map: np.ndarray, v32: np.ndarray, first: int) -> None:
@@ -158,9 +160,13 @@ def _check_welded(faces, vertex_map: np.ndarray, v32: np.ndarray, first: int) ->
     left it other than a closed 2-manifold of faces with area (each edge once each way, one fan of
     faces around each point): features finer than float32 resolves at the solid's size, from sites
     too close to degenerate. first: the index of shard 0."""
+    _refuse(_broken_by_welding(faces, vertex_map, v32, first))
+
+
+def _refuse(bad: list) -> None:
+    """``_check_welded``'s error for the shards ``bad``, if any."""
     from .errors import FractureError
 
-    bad = _broken_by_welding(faces, vertex_map, v32, first)
     if bad:
         raise FractureError(
             f"{len(bad)} shard(s) have features finer than float32 resolves at this size (first: shard {bad[0]}): "

@@ -107,6 +107,59 @@ def test_bad_batch_input_is_refused_before_any_build(tmp_path, manifest, message
     assert res.returncode == 2 and res.stderr.count("\n") == 1
 
 
+@pytest.mark.parametrize("name, text", [("m.csv", "source,n,seed\na.usda,5,2\n"),
+                                        ("m.json", '[{"source": "a.usda", "n": 5, "seed": 2}]')])
+def test_a_manifest_with_a_byte_order_mark_reads_as_without(tmp_path, name, text):
+    """Spreadsheets save "CSV UTF-8" with a byte-order mark before the first column's name."""
+    from usdfracture.batch import find_assets
+
+    cube_stage(tmp_path / "a.usda")
+    (tmp_path / name).write_bytes(b"\xef\xbb\xbf" + text.encode())
+    (asset,) = find_assets([str(tmp_path / name)], str(tmp_path / "out"), 50, {})
+    assert asset.src == str(tmp_path / "a.usda") and asset.n == 5 and asset.options["seed"] == 2
+
+
+@pytest.mark.parametrize("arc", ["references", "payload", "subLayers", "variant"])
+def test_a_change_in_a_layer_the_source_composes_rebuilds_it(tmp_path, arc):
+    """The recorded digest covers every layer the composed source reads: the cube a source
+    references (pays load, sublayers, or references in a variant) grows from 2 to 4, and the next
+    batch rebuilds it to 64 m^3 instead of keeping the 8 m^3 output."""
+    from pxr import Sdf
+
+    from usdfracture.info import stage_info
+
+    lib = tmp_path / "lib"
+    os.makedirs(lib / "parts")
+    cube_stage(lib / "parts" / "cube.usda", size=2.0)
+    src = Sdf.Layer.CreateNew(str(lib / "prop.usda"))
+    src.defaultPrim = "World"
+    if arc == "subLayers":
+        src.subLayerPaths.append("./parts/cube.usda")
+    else:
+        world = Sdf.PrimSpec(src, "World", Sdf.SpecifierDef, "Xform")
+        rock = Sdf.PrimSpec(world, "Rock", Sdf.SpecifierDef)
+        ref = Sdf.Reference("./parts/cube.usda", "/World/Cube")
+        if arc == "payload":
+            rock.payloadList.Prepend(Sdf.Payload("./parts/cube.usda", "/World/Cube"))
+        elif arc == "variant":
+            vset = Sdf.VariantSetSpec(rock, "look")
+            Sdf.VariantSpec(vset, "stone").primSpec.referenceList.Prepend(ref)
+            rock.variantSelections["look"] = "stone"
+            rock.variantSetNameList.Prepend("look")
+        else:
+            rock.referenceList.Prepend(ref)
+    src.Save()
+    out = tmp_path / "out"
+    first = uf.batch([str(lib / "prop.usda")], str(out), 4, workers=1)
+    assert first["built"] == 1, first["results"]
+    assert uf.batch([str(lib / "prop.usda")], str(out), 4, workers=1)["skipped"] == 1
+    cube_stage(lib / "parts" / "cube.usda", size=4.0)
+    again = uf.batch([str(lib / "prop.usda")], str(out), 4, workers=1)
+    assert again["built"] == 1
+    (summary,) = [v for k, v in stage_info(again["results"][0]["out"]).items() if k.endswith("_fractured")]
+    assert summary["volume"] == pytest.approx(64.0, rel=1e-9)
+
+
 def test_two_assets_with_one_output_and_missing_inputs_are_refused(tmp_path):
     cube_stage(tmp_path / "a.usda")
     trimesh.creation.box().export(tmp_path / "a.stl")
@@ -140,6 +193,66 @@ def test_killed_mid_batch_leaves_no_partial_output_and_resumes(tmp_path):
     assert not [p for p in os.listdir(out) if p.startswith(".usdfracture-")]  # the killed saves' leftovers
     for k in range(8):
         assert recorded_build(str(out / f"cube{k}.fractured.usdc"))["n"] == 150
+
+
+def _children(pid):
+    """Pids of the live processes whose parent is ``pid`` (Linux /proc)."""
+    found = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                stat = open(f"/proc/{entry}/stat").read()
+            except OSError:
+                continue
+            if int(stat.rsplit(")", 1)[1].split()[1]) == pid and stat.rsplit(")", 1)[1].split()[0] != "Z":
+                found.append(int(entry))
+    return found
+
+
+def _alive(pid):
+    try:
+        state = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_workers_die_with_their_batch_and_leave_nothing(tmp_path, sig):
+    """The batch alone is signalled mid-way (not its process group): its workers stop within a
+    second or two, remove their staging folders, and write no output after it is gone."""
+    lib = tmp_path / "lib"
+    os.makedirs(lib)
+    for k in range(6):
+        cube_stage(lib / f"cube{k}.usda")
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "usdfracture", "batch", str(lib), "-o", str(out), "-n", "400",
+                             "--workers", "2", "-q"], start_new_session=True)
+    deadline = time.time() + 120
+    workers = []
+    while time.time() < deadline and proc.poll() is None and len(workers) < 2:
+        workers = _children(proc.pid)
+        time.sleep(0.02)
+    time.sleep(1.5)  # the workers are building
+    assert proc.poll() is None and len(workers) == 2, "the batch finished before the signal"
+    proc.send_signal(sig)
+
+    def outputs_now():
+        return sorted(p.name for p in out.iterdir() if not p.name.startswith(".")) if out.exists() else []
+
+    written = outputs_now()
+    proc.wait(30)
+    stop = time.time() + 3
+    while time.time() < stop and any(_alive(w) for w in workers):
+        time.sleep(0.05)
+    assert not any(_alive(w) for w in workers), "workers outlived their batch"
+    time.sleep(1.0)
+    assert outputs_now() == written  # nothing written after the signal
+    assert not [p for p in os.listdir(out) if p.startswith(".usdfracture-")] if out.exists() else True
+    for name in written:
+        if name.endswith(".fractured.usdc"):
+            assert recorded_build(str(out / name)) is not None
 
 
 def test_the_same_bytes_from_any_number_of_workers_and_from_dask(tmp_path):

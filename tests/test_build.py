@@ -81,6 +81,22 @@ def test_sites_a_hair_off_a_lattice_build_and_say_they_were_snapped(tmp_path):
     assert any("snapped" in line and f"{summary['sites_moved']:.3g}" in line for line in build_notes(summary))
 
 
+def test_a_jittered_lattice_whose_cells_float32_cannot_store_is_snapped_and_built(tmp_path):
+    """A 10^3 lattice jittered by 1e-6 (seed 1) cuts in float64, but one shard's features are finer
+    than float32 stores: the sites are snapped and cut again, as the README says, not refused."""
+    from usdfracture.meshdata import unstorable_shards
+
+    t = (np.arange(10) + 0.5) / 10 - 0.5
+    lattice = np.stack(np.meshgrid(t, t, t + 0.5, indexing="ij"), -1).reshape(-1, 3)
+    sites = lattice + np.random.default_rng(1).uniform(-1e-6, 1e-6, lattice.shape)
+    fr = uf.fracture(uf.Box(size=(1, 1, 1), center=(0, 0, 0.5)), sites=sites)
+    assert unstorable_shards(fr) == [] and 0 < fr.sites_moved < 2e-5
+    out = tmp_path / "lattice.usdc"
+    summary = uf.build(EXAMPLE, None, sites=sites, out=str(out))
+    assert summary["shards"] == 1000 and 0 < summary["sites_moved"] < 2e-5
+    assert summary["volume"] == pytest.approx(1.0, rel=1e-6)
+
+
 def test_same_inputs_same_bytes(tmp_path):
     (tmp_path / "a").mkdir(), (tmp_path / "b").mkdir()  # same names: the bonds sidecar is named after the output
     for ext in (".usda", ".usdc"):
@@ -368,3 +384,109 @@ def _absolute_asset_paths(path) -> list:
     found = [p for p in layer.subLayerPaths if p.startswith("/")]
     found += [str(p) for p in layer.GetExternalReferences() if str(p).startswith("/")]
     return found
+
+
+@pytest.mark.parametrize("kw", [dict(n=1), dict(n=None, sites=[[0.1, -0.2, 0.7]]), dict(n=None, sites=[0.1, -0.2, 0.7]),
+                                dict(n=6, min_volume=0.5), dict(n=1, flatten=True), dict(n=1, noise=0.2)],
+                         ids=["n1", "one-site", "flat-site", "min-volume", "flatten", "noise"])
+def test_a_glued_build_that_ends_with_one_shard_is_one_body_and_no_bonds(tmp_path, kw):
+    """One shard is a valid asset: the whole cube as one body of the source's mass, no joints."""
+    from pxr import Usd, UsdPhysics
+
+    n = kw.pop("n")
+    out = tmp_path / "one.usdc"
+    summary = uf.build(EXAMPLE, n, out=str(out), glue=True, **kw)
+    assert summary["shards"] == 1 and summary["bonds"] == 0
+    stage = Usd.Stage.Open(str(out))
+    bodies = [p for p in stage.Traverse() if p.HasAPI(UsdPhysics.RigidBodyAPI)]
+    joints = [p for p in stage.Traverse() if p.IsA(UsdPhysics.Joint)]
+    assert len(bodies) == 1 and joints == []
+    assert UsdPhysics.MassAPI(bodies[0]).GetMassAttr().Get() == pytest.approx(2400.0, rel=1e-6)
+    if not kw.get("noise"):
+        assert_stage_ok(str(out), 1)
+
+
+def _on_triangles(point, tris, tol=1e-6):
+    """Whether ``point`` (3,) lies on one of the triangles (t, 3, 3), within ``tol``."""
+    a, b, c = tris[:, 0], tris[:, 1], tris[:, 2]
+    n = np.cross(b - a, c - a)
+    n /= np.linalg.norm(n, axis=1)[:, None]
+    d = np.einsum("ij,ij->i", point - a, n)
+    q = point - d[:, None] * n
+    inside = np.ones(len(tris), bool)
+    for p0, p1 in ((a, b), (b, c), (c, a)):
+        inside &= np.einsum("ij,ij->i", np.cross(p1 - p0, q - p0), n) >= -tol
+    return bool(np.any(inside & (np.abs(d) < tol)))
+
+
+def _materials_stage(path, mesh, groups):
+    """A Mesh source whose faces are bound to materials M0, M1, ... by materialBind GeomSubsets
+    (triangle t to M``groups[t]``), as DCCs export per-face materials."""
+    from pxr import UsdGeom, UsdShade, Vt
+
+    stage = new_stage(path)
+    m = UsdGeom.Mesh.Define(stage, "/World/Rock")
+    m.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(np.asarray(mesh.vertices, np.float32)))
+    m.CreateFaceVertexCountsAttr([3] * len(mesh.faces))
+    m.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(np.asarray(mesh.faces, np.int32).reshape(-1)))
+    m.CreateSubdivisionSchemeAttr("none")
+    UsdShade.MaterialBindingAPI.Apply(m.GetPrim())
+    for k in range(int(groups.max()) + 1):
+        material = UsdShade.Material.Define(stage, f"/World/Looks/M{k}")
+        faces = Vt.IntArray([int(i) for i in np.flatnonzero(groups == k)])
+        subset = UsdGeom.Subset.CreateGeomSubset(m, f"part{k}", "face", faces, "materialBind", "partition")
+        UsdShade.MaterialBindingAPI.Apply(subset.GetPrim()).Bind(material)
+    stage.Save()
+    return str(path)
+
+
+@pytest.mark.parametrize("shape, kw", [("box", {}), ("box", {"noise": 0.2}), ("box", {"flatten": True}),
+                                       ("l_block", {}), ("l_block", {"n": 1})],
+                         ids=["box", "box-noise", "box-flatten", "l-block", "l-block-one-shard"])
+def test_source_per_face_materials_stay_on_the_shards_surface_faces(tmp_path, shape, kw):
+    """A box whose six sides are bound to M0..M5 (an L-block: its faces by their normal's
+    direction): every surface face of every shard is in a subset bound to the material of the
+    source face it lies on (found independently, by the face's centroid and normal); cut faces are
+    Interior; the subsets of each shard are a partition of its faces; the stage passes."""
+    from pxr import Usd, UsdGeom, UsdShade
+
+    from sources import l_block_mesh
+
+    mesh = trimesh.creation.box((1, 1, 1)) if shape == "box" else l_block_mesh()
+    normals = np.asarray(mesh.face_normals)
+    side = np.argmax(np.abs(normals), axis=1) * 2 + (normals.max(axis=1) > 0.5)  # 0..5: -x, +x, -y, ...
+    src = _materials_stage(tmp_path / "src.usda", mesh, side)
+    out = str(tmp_path / ("o.usda" if kw.get("flatten") else "o.usdc"))
+    n = kw.pop("n", 12)
+    uf.build(src, n, out=out, **kw)
+    if not kw.get("noise"):
+        assert_stage_ok(out, n, convex=shape == "box")
+    stage = Usd.Stage.Open(out)
+    meshes = [p for p in stage.Traverse() if p.IsA(UsdGeom.Mesh) and (p.GetName() == "render" or p.GetName().startswith("Shard_"))]
+    assert len(meshes) == n
+    seen = set()
+    for prim in meshes:
+        m = UsdGeom.Mesh(prim)
+        pts = np.asarray(m.GetPointsAttr().Get(), float)
+        counts = np.asarray(m.GetFaceVertexCountsAttr().Get())
+        idx = np.asarray(m.GetFaceVertexIndicesAttr().Get())
+        starts = np.r_[0, np.cumsum(counts)]
+        owner = np.full(len(counts), "", dtype=object)
+        for sub in UsdGeom.Subset.GetGeomSubsets(m, "face", "materialBind"):
+            faces = np.asarray(sub.GetIndicesAttr().Get())
+            assert not any(owner[faces]), f"{prim.GetPath()}: a face in two subsets"
+            owner[faces] = str(UsdShade.MaterialBindingAPI(sub.GetPrim()).ComputeBoundMaterial()[0].GetPath())
+        assert all(owner), f"{prim.GetPath()}: a face in no subset"
+        xf = np.array(UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(Usd.TimeCode.Default()))
+        for f in range(len(counts)):
+            corners = pts[idx[starts[f]:starts[f + 1]]] @ xf[:3, :3] + xf[3, :3]
+            normal = np.cross(corners[1] - corners[0], corners[2] - corners[0])
+            centre = corners.mean(axis=0)
+            on = _on_triangles(centre, np.asarray(mesh.triangles))
+            if on and owner[f] != "/World/Rock_fractured/Looks/Interior":
+                k = int(np.argmax(np.abs(normal)) * 2 + (normal[np.argmax(np.abs(normal))] > 0))
+                assert owner[f] == f"/World/Looks/M{k}", (prim.GetPath(), f, owner[f], k)
+                seen.add(k)
+            elif not on:
+                assert owner[f] == "/World/Rock_fractured/Looks/Interior"
+    assert seen == set(range(6))

@@ -46,7 +46,7 @@ def test_default_output_next_to_the_source(tmp_path):
     res = run("build", str(src), "-n", "5", "-q")
     assert res.returncode == 0 and res.stdout == ""
     assert (tmp_path / "cube.fractured.usdc").exists()  # binary crate unless text is asked for
-    assert (tmp_path / "cube.fractured.bonds.usdc").exists()
+    assert (tmp_path / "cube.fractured.usdc.bonds.usdc").exists()
 
 
 @pytest.mark.parametrize(
@@ -62,6 +62,9 @@ def test_default_output_next_to_the_source(tmp_path):
         (["build", EXAMPLE, "-o", "out.txt"], "must end in one of"),
         (["build", EXAMPLE, "--sites", "impact", "--impact", "9,9,9"], "not inside or on the solid"),
         (["build", EXAMPLE, "--impact", "0,0,0"], "--impact needs --sites impact"),
+        (["build", EXAMPLE, "--min-volume", "1"], "--min-volume must be less than 1, got 1.0"),
+        (["build", EXAMPLE, "--seed", "3000000000"], "--seed must be at most 2147483647,"),
+        (["build", EXAMPLE, "-n", "2000000"], "-n must be at most 1000000,"),
         (["info", "missing.usda"], "no such file"),
         (["info", EXAMPLE], "no fractured prim"),
     ],
@@ -103,3 +106,45 @@ def test_not_a_usd_file(tmp_path):
 def test_debug_shows_the_traceback(tmp_path, args):
     res = run(*args, cwd=tmp_path)
     assert res.returncode != 0 and "Traceback" in res.stderr and "missing.usda: no such file" in res.stderr
+
+
+def test_build_help_states_the_defaults_the_build_uses():
+    """Every default in ``build --help`` is the one a build without that option uses: the parser's
+    values are BuildOptions', and the strengths and density the help names are the constants."""
+    import re
+
+    from usdfracture.bonds import COMPRESSIVE_RATIO, DEFAULT_TENSILE_PA, SHEAR_RATIO, Strength
+    from usdfracture.cli import _parser, build_options
+    from usdfracture.options import DEFAULT_DENSITY_SI, build_options as library_options
+
+    args = _parser().parse_args(["build", "x.usda"])
+    assert library_options(args.n, **build_options(args)) == library_options()
+    env = dict(os.environ, COLUMNS="400")
+    text = subprocess.run([sys.executable, "-m", "usdfracture", "build", "--help"], capture_output=True,
+                          text=True, env=env).stdout
+    text = re.sub(r"\n {20,}", " ", text)  # one line per option, its help after it
+    said = dict(re.findall(r"^ +(--[a-z-]+|-n) \S+ +[^\n]*?[(;] ?default:? ([^);]+)", text, re.M))
+    assert float(said["--strength"]) == DEFAULT_TENSILE_PA == Strength.from_options().tensile
+    assert said["--compressive-strength"] == f"{COMPRESSIVE_RATIO:g}x the tensile"
+    assert said["--shear-strength"] == f"{SHEAR_RATIO:g}x the tensile"
+    assert said["--density"] == f"the source's, else {DEFAULT_DENSITY_SI:g}"
+    for option in ("-n", "--seed", "--noise-frequency", "--noise-octaves", "--noise-roughness",
+                   "--noise-resolution", "--resolution", "--sites", "--noise", "--min-volume"):
+        value = getattr(args, {"-n": "n", "--sites": "sites"}.get(option, option[2:].replace("-", "_")))
+        expected = value if isinstance(value, str) else f"{value:g}"
+        assert said[option].split()[0].rstrip(":") == expected, option
+
+
+def test_simulate_at_a_low_rate_samples_every_step_and_blames_only_given_options(tmp_path):
+    """--hz below the default 60 samples per second bakes one sample per step (nothing blames an
+    --fps nobody gave); an --fps above --hz that was given is refused by name."""
+    from pxr import Sdf
+
+    stage = tmp_path / "s.usdc"
+    assert run("build", EXAMPLE, "-n", "3", "-o", str(stage), "-q").returncode == 0
+    res = run("simulate", str(stage), "--hz", "4", "--seconds", "1", "-o", str(tmp_path / "b.usda"), "-q")
+    assert res.returncode == 0, res.stderr
+    layer = Sdf.Layer.FindOrOpen(str(tmp_path / "b.usda"))
+    assert layer.timeCodesPerSecond == 4 and layer.endTimeCode - layer.startTimeCode == 4
+    res = run("simulate", str(stage), "--hz", "30", "--fps", "31", "-o", str(tmp_path / "c.usda"))
+    assert res.returncode == 2 and "--fps must be positive and at most --hz (30), got 31" in res.stderr

@@ -13,6 +13,7 @@ import pytest
 import trimesh
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from pxr import Gf
 
 import usdfracture as uf
 from sources import mesh_stage, new_stage
@@ -162,7 +163,7 @@ def test_overlapping_and_nested_bodies_are_refused_and_repaired_to_their_union(t
     b = trimesh.creation.box(extents=[1, 1, 2])
     both = trimesh.util.concatenate([a, b])  # volume 4 by the integral, 3 as a solid
     src = mesh_stage(tmp_path / "both.usda", both)
-    with pytest.raises(uf.InputError, match=r"crosses itself .* first near \["):
+    with pytest.raises(uf.InputError, match=r"bodies of the mesh cross each other .* first near \[.*--repair replaces"):
         uf.build(str(src), 10, out=str(tmp_path / "o.usdc"))
     summary = uf.build(str(src), 10, out=str(tmp_path / "o.usdc"), repair=True)
     assert summary["volume"] == pytest.approx(3.0, rel=1e-9)
@@ -176,6 +177,43 @@ def test_overlapping_and_nested_bodies_are_refused_and_repaired_to_their_union(t
                        out=str(tmp_path / "h.usdc"))
     assert summary["volume"] == pytest.approx(8.0 - 0.125, rel=1e-9)
     assert not (tmp_path / "n.usdc").exists()
+
+
+@pytest.mark.parametrize("offset", [(0.5, 0.3, 0.2), (0.3, 0.2, 0.5), (-0.25, 0.5, 0.25), (0.1, 0.1, 0.1)])
+@pytest.mark.parametrize("kind", ["usda", "obj"])
+def test_two_crossing_unit_boxes_are_refused_or_repaired_to_their_union(tmp_path, offset, kind):
+    """A unit box and its copy moved by (a, b, c), |a| + |b| + |c| = 1, have a hull of volume
+    1 + 1 = 2, what their doubled volume integral gives: that coincidence must not pass them as a
+    convex solid. Refused; with --repair, the union: 2 - (1 - a)(1 - b)(1 - c) (1.72 for the first)."""
+    a, b = trimesh.creation.box((1, 1, 1)), trimesh.creation.box((1, 1, 1))
+    b.apply_translation(offset)
+    both = trimesh.util.concatenate([a, b])
+    if kind == "obj":
+        src = str(tmp_path / "boxes.obj")
+        both.export(src)
+    else:
+        src = str(mesh_stage(tmp_path / "boxes.usda", both))
+    with pytest.raises(uf.InputError, match="bodies of the mesh cross each other") as refused:
+        uf.build(src, 8, out=str(tmp_path / "o.usdc"))
+    assert str(refused.value).count(os.path.basename(src)) == 1  # the path once
+    union = 2.0 - float(np.prod(1.0 - np.abs(offset)))
+    summary = uf.build(src, 8, out=str(tmp_path / "o.usdc"), repair=True)
+    assert summary["volume"] == pytest.approx(union, rel=1e-6)  # the boxes are float32 in a USD Mesh
+    assert summary["source_volume"] == pytest.approx(union, rel=1e-6)
+    assert_stage_ok(str(tmp_path / "o.usdc"), 8, convex=False)
+
+
+def test_a_real_mesh_whose_surface_crosses_itself_is_refused_without_a_false_promise(tmp_path):
+    """pybullet_data's duck.obj: one body with two pairs of crossing triangles. Refused, naming the
+    file once, and the error does not say --repair fixes it (with --repair it is refused the same)."""
+    pybullet_data = pytest.importorskip("pybullet_data")
+    duck = os.path.join(pybullet_data.getDataPath(), "duck.obj")
+    for repair in (False, True):
+        with pytest.raises(uf.InputError, match=r"the surface crosses itself \(2 pairs .*2 within one body") as e:
+            uf.build(duck, 5, out=str(tmp_path / "d.usdc"), repair=repair)
+        message = str(e.value)
+        assert message.count("duck.obj") == 1 and "--repair does not untangle" in message
+        assert "--repair replaces" not in message and "may fix" not in message
 
 
 def test_concave_polygons_of_a_source_mesh_are_triangulated_right(tmp_path):
@@ -317,7 +355,7 @@ def test_far_from_the_origin_the_shards_keep_their_precision(tmp_path, far):
     (["--density", "1e300"], "--density must be at most"),
     (["--strength", "1e300"], "--strength must be a positive number of pascals below"),
     (["--strength", "nan"], "--strength must be"),
-    (["--min-volume", "1"], "--min-volume must be at most"),
+    (["--min-volume", "1"], "--min-volume must be less than 1"),
 ])
 def test_out_of_range_build_options_are_one_line_before_any_work(tmp_path, args, words):
     t0 = time.perf_counter()
@@ -487,3 +525,137 @@ def test_a_clean_build_writes_nothing_on_stderr(tmp_path):
     res = run("build", EXAMPLE, "-n", "30", "-o", str(tmp_path / "o.usdc"), "--min-volume", "0.01",
               "--sites", "impact")
     assert res.returncode == 0 and res.stderr == "", res.stderr
+
+
+def _held_cube(path, mesh=False):
+    """A cube 100 units across under /World/Holder, which scales by 0.01, turns 90 degrees about z
+    and moves: 1 m across in the world, and sites are given in the holder's frame."""
+    from pxr import Gf, UsdGeom
+
+    from sources import new_stage
+
+    stage = new_stage(path)
+    holder = UsdGeom.Xform.Define(stage, "/World/Holder")
+    holder.AddTranslateOp().Set(Gf.Vec3d(5, -3, 2))
+    holder.AddRotateZOp().Set(90.0)
+    holder.AddScaleOp().Set(Gf.Vec3f(0.01, 0.01, 0.01))
+    if mesh:
+        box = trimesh.creation.box((100, 100, 100))
+        m = UsdGeom.Mesh.Define(stage, "/World/Holder/Cube")
+        m.CreatePointsAttr([Gf.Vec3f(*p) for p in box.vertices.tolist()])
+        m.CreateFaceVertexCountsAttr([3] * len(box.faces))
+        m.CreateFaceVertexIndicesAttr(box.faces.reshape(-1).tolist())
+    else:
+        UsdGeom.Cube.Define(stage, "/World/Holder/Cube").CreateSizeAttr(100.0)
+    stage.Save()
+    return str(path)
+
+
+@pytest.mark.parametrize("mesh", [False, True], ids=["cube", "mesh"])
+def test_site_errors_are_in_the_frame_the_sites_were_given_in(tmp_path, mesh):
+    """Outside and too-close sites are reported with the coordinates and distances the user wrote
+    (the holder's frame), and the limit in those units: 1e-9 of the solid's size, 1.73e-7 here."""
+    src = _held_cube(tmp_path / "held.usda", mesh)
+    sites = np.random.default_rng(0).uniform(-40, 40, (12, 3))
+    uf.build(src, None, sites=sites, out=str(tmp_path / "ok.usdc"))
+    far = sites.copy()
+    far[3] = (60.0, 1.5, -2.25)
+    with pytest.raises(uf.InputError, match=r"site 3 at \[60.0, 1.5, -2.25\] in the frame of /World/Holder"):
+        uf.build(src, None, sites=far, out=str(tmp_path / "o.usdc"))
+    near = sites.copy()
+    near[7] = near[2] + (1e-7, 0, 0)  # 1e-9 m in the world: below the limit of 1.73e-9 m
+    with pytest.raises(uf.InputError, match=r"sites 2 and 7 are 1e-07 apart in the frame of /World/Holder, "
+                                            r"closer than 1.73e-07 \(1e-09 of the solid's size"):
+        uf.build(src, None, sites=near, out=str(tmp_path / "o.usdc"))
+    near[7] = near[2] + (2.5e-7, 0, 0)  # above the limit: cut apart
+    assert uf.build(src, None, sites=near, out=str(tmp_path / "o.usdc"))["shards"] == 12
+    same = sites.copy()
+    same[9] = same[4]
+    with pytest.raises(uf.InputError, match="sites 4 and 9 are the same point"):
+        uf.build(src, None, sites=same, out=str(tmp_path / "o.usdc"))
+
+
+@pytest.mark.parametrize("mass, density, scale, expected", [
+    (50.0, 7000.0, 1.0, 50.0),    # both authored: the mass, as UsdPhysics has it
+    (50.0, 7000.0, 2.0, 50.0),    # the body's mass whatever its transform
+    (0.0, 7000.0, 2.0, 56000.0),  # mass 0 is "not set": the density times the world volume (8 m^3)
+    (None, 300.0, 1.0, 300.0),
+])
+def test_authored_mass_takes_precedence_over_authored_density(tmp_path, mass, density, scale, expected):
+    from pxr import Usd, UsdPhysics
+
+    from sources import cube_stage
+
+    src = cube_stage(tmp_path / "c.usda", scale=(scale, scale, scale))
+    stage = Usd.Stage.Open(str(src))
+    api = UsdPhysics.MassAPI.Apply(stage.GetPrimAtPath("/World/Cube"))
+    if mass is not None:
+        api.CreateMassAttr(mass)
+    api.CreateDensityAttr(density)
+    stage.Save()
+    out = tmp_path / "o.usdc"
+    summary = uf.build(str(src), 12, out=str(out))
+    assert summary["mass"] == pytest.approx(expected, rel=1e-6)
+    assert sum(m for *_, m in _world_shards(out)) == pytest.approx(expected, rel=1e-6)
+
+
+def _damaged(src, out, name, damage):
+    """``src`` with one body's mass properties changed by ``damage(MassAPI)`` in the root layer."""
+    from pxr import Usd, UsdPhysics
+
+    stage = Usd.Stage.Open(src)
+    damage(UsdPhysics.MassAPI(stage.GetPrimAtPath(f"/World/Cube_fractured/{name}")))
+    stage.GetRootLayer().Export(out)
+    return out
+
+
+@pytest.mark.parametrize("damage, failing", [
+    (lambda m: m.GetMassAttr().Set(m.GetMassAttr().Get() * 10), "shard mass relative error"),
+    (lambda m: m.GetMassAttr().Set(m.GetMassAttr().Get() * 1.001), "shard mass relative error"),
+    (lambda m: m.GetCenterOfMassAttr().Set(m.GetCenterOfMassAttr().Get() + Gf.Vec3f(0.002, 0, 0)),
+     "shard centre of mass error (of its limit)"),
+    (lambda m: m.GetCenterOfMassAttr().Set(Gf.Vec3f(float("nan"), 0, 0)), "mass properties finite"),
+    (lambda m: m.GetDiagonalInertiaAttr().Set(m.GetDiagonalInertiaAttr().Get() * 1.01), "shard inertia relative error"),
+    (lambda m: m.GetPrincipalAxesAttr().Set(Gf.Quatf(0.9238795, 0.3826834, 0, 0) * m.GetPrincipalAxesAttr().Get()),
+     "shard inertia relative error"),
+    (lambda m: m.GetDiagonalInertiaAttr().Set(Gf.Vec3f(-1, 1, 1)), "mass properties finite"),
+], ids=["mass-x10", "mass-0.1%", "com-2mm", "com-nan", "inertia-1%", "axes-45deg", "inertia-negative"])
+def test_mass_checks_fail_one_damaged_shard(tmp_path, damage, failing):
+    """Each body against its own mesh and the recorded density: one shard's damage fails exactly
+    the check of that quantity, naming the shard; the undamaged asset passes them all."""
+    from pxr import Usd
+
+    from usdfracture.masscheck import mass_property_checks
+
+    src = str(tmp_path / "c.usdc")
+    uf.build(EXAMPLE, 20, out=src, seed=3)
+    assert all(c["ok"] for c in mass_property_checks(Usd.Stage.Open(src)))
+    out = _damaged(src, str(tmp_path / "d.usda"), "Shard_0007", damage)
+    checks = mass_property_checks(Usd.Stage.Open(out))
+    assert [c["name"] for c in checks if not c["ok"]] == [failing]
+    assert "Shard_0007" in next(c["note"] for c in checks if not c["ok"])
+
+
+def test_verify_fails_a_shard_ten_times_too_heavy_and_a_nan_centre_of_mass(tmp_path):
+    src = str(tmp_path / "c.usdc")
+    uf.build(EXAMPLE, 6, out=src, seed=1)
+    heavy = _damaged(src, str(tmp_path / "heavy.usda"), "Shard_0002",
+                     lambda m: m.GetMassAttr().Set(m.GetMassAttr().Get() * 10))
+    nan = _damaged(src, str(tmp_path / "nan.usda"), "Shard_0002",
+                   lambda m: m.GetCenterOfMassAttr().Set(Gf.Vec3f(float("nan"), 0, 0)))
+    for stage, line in ((heavy, "FAIL shard mass relative error: 9 "), (nan, "FAIL mass properties finite: 1")):
+        res = run("verify", stage, "--seconds", "0.25")
+        assert res.returncode == 1 and line in res.stdout and res.stdout.rstrip().endswith("FAIL"), res.stdout
+
+
+def test_crossing_bodies_that_share_a_vertex_are_still_two_bodies(tmp_path):
+    """Two icospheres a radius apart whose surfaces meet at shared points: bodies are joined by
+    edges, not points, so this is two crossing bodies (--repair's union), not one that crosses
+    itself; the union is less than both and more than one."""
+    a, b = trimesh.creation.icosphere(3, 1.0), trimesh.creation.icosphere(3, 1.0)
+    b.apply_translation((1.0, 0, 0))
+    src = str(mesh_stage(tmp_path / "spheres.usda", trimesh.util.concatenate([a, b])))
+    with pytest.raises(uf.InputError, match="bodies of the mesh cross each other.*--repair replaces"):
+        uf.build(src, 6, out=str(tmp_path / "o.usdc"))
+    volume = uf.build(src, 6, out=str(tmp_path / "o.usdc"), repair=True)["volume"]
+    assert a.volume < volume < 2 * a.volume - 1.0  # the lens of two unit spheres 1 apart is 5 pi / 12 = 1.31

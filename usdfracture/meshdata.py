@@ -42,7 +42,10 @@ class MeshData:
     (n + 1,); indices: (m,) int32 into each shard's own points, sliced by ``face_start`` through
     ``slot_start`` (f + 1,) offsets; extents: (n, 2, 3) float32; is_cut: (f,) bool; normals, st:
     ``Primvar``; uniform_normals: (n,) bool, which shards store one normal per face; volume (n,),
-    com (n, 3), inertia_unit (n, 3, 3): mass properties of the float32 points at unit density.
+    com (n, 3), inertia_unit (n, 3, 3): mass properties of the float32 points at unit density;
+    surface_material: (f,) int the source's own material of each surface face (an index into
+    ``Source.surface_materials``; -1: the prim's, and on cut faces), None when the source binds
+    none to its faces.
     """
 
     points: np.ndarray
@@ -59,6 +62,7 @@ class MeshData:
     volume: np.ndarray
     com: np.ndarray
     inertia_unit: np.ndarray
+    surface_material: np.ndarray | None = None
 
 
 def mesh_data(fr: Fracture, source, a: int = 0, b: int | None = None) -> MeshData:
@@ -73,7 +77,7 @@ def mesh_data(fr: Fracture, source, a: int = 0, b: int | None = None) -> MeshDat
     if fr.stored_vertex_map is not None:  # points that are one in float32 are stored once
         faces = faces.welded(fr.stored_vertex_map)
         sv = shard_vertices(faces, len(fr.vertices), n)
-        _check_welded(faces, fr.stored_vertex_map, fr.vertices.astype(np.float32), a)
+        _refuse([i for i in unstorable_shards(fr) if a <= i < b])  # computed once per fracture
     v64 = fr.vertices
     slot_face = polygon_of_slot(faces.offsets)
     face_normal = unit_normals(v64, faces.offsets, faces.vertex_ids)  # outward for its shard
@@ -98,10 +102,17 @@ def mesh_data(fr: Fracture, source, a: int = 0, b: int | None = None) -> MeshDat
     tris, tri_face = faces.triangles()
     vol, com, inertia = polyhedra_mass_properties(v64.astype(np.float32).astype(np.float64), tris,
                                                   faces.shard[tri_face], n, fr.sites[fr.site_of_shard[a:b]])
+    material = None
+    if getattr(source, "surface_materials", None):
+        material = np.full(len(faces), -1, np.int64)
+        surface = np.flatnonzero(~is_cut)
+        centre = np.stack([np.bincount(slot_face, v64[faces.vertex_ids][:, k], minlength=len(faces))
+                           for k in range(3)], axis=1)[surface] / faces.sizes[surface, None]
+        material[surface] = source.surface_material(centre, faces.surface_id[surface])
     return MeshData(points=points, point_start=sv.start, counts=faces.sizes.astype(np.int32),
                     face_start=faces.shard_start, slot_start=faces.offsets, indices=sv.face_indices.astype(np.int32),
                     extents=extents, is_cut=is_cut, normals=normals, st=st, uniform_normals=uniform, volume=vol,
-                    com=com, inertia_unit=inertia)
+                    com=com, inertia_unit=inertia, surface_material=material)
 
 
 def _region_normals(v64, faces, slot_face, slot_normal, face_normal, region_normals):
@@ -133,12 +144,38 @@ def _region_normals(v64, faces, slot_face, slot_normal, face_normal, region_norm
     return slot_normal, plane_normal, rough
 
 
+def unstorable_shards(fr: Fracture) -> list:
+    """Shards (indices) that storing the points in float32 would break (``_check_welded``); [] when
+    none, as a rule. Computed once per fracture (``fracture`` asks it of given sites, ``mesh_data``
+    of every fracture it writes)."""
+    if "_unstorable" not in fr.__dict__:
+        vertex_map = fr.stored_vertex_map
+        fr.__dict__["_unstorable"] = [] if vertex_map is None else _broken_by_welding(
+            fr.faces.welded(vertex_map), vertex_map, fr.vertices.astype(np.float32), 0)
+    return fr.__dict__["_unstorable"]
+
+
 def _check_welded(faces, vertex_map: np.ndarray, v32: np.ndarray, first: int) -> None:
     """Raise ``FractureError`` when storing some shard's points in float32 (welded by ``vertex_map``)
     left it other than a closed 2-manifold of faces with area (each edge once each way, one fan of
     faces around each point): features finer than float32 resolves at the solid's size, from sites
     too close to degenerate. first: the index of shard 0."""
+    _refuse(_broken_by_welding(faces, vertex_map, v32, first))
+
+
+def _refuse(bad: list) -> None:
+    """``_check_welded``'s error for the shards ``bad``, if any."""
     from .errors import FractureError
+
+    if bad:
+        raise FractureError(
+            f"{len(bad)} shard(s) have features finer than float32 resolves at this size (first: shard {bad[0]}): "
+            "the sites are too close to degenerate (nearly a lattice?); move them apart by more than 1e-7 of the "
+            "solid's size")
+
+
+def _broken_by_welding(faces, vertex_map: np.ndarray, v32: np.ndarray, first: int) -> list:
+    """The shards (numbered from ``first``) that ``_check_welded`` refuses."""
     from .polygons import vector_areas
 
     moved = np.flatnonzero(vertex_map != np.arange(len(vertex_map)))
@@ -152,11 +189,7 @@ def _check_welded(faces, vertex_map: np.ndarray, v32: np.ndarray, first: int) ->
         area = np.linalg.norm(vector_areas(v32.astype(np.float64), offsets, ids), axis=1)
         if not (np.all(area > 0) and _closed_manifold(offsets, ids)):
             bad.append(first + shard)
-    if bad:
-        raise FractureError(
-            f"{len(bad)} shard(s) have features finer than float32 resolves at this size (first: shard {bad[0]}): "
-            "the sites are too close to degenerate (nearly a lattice?); move them apart by more than 1e-7 of the "
-            "solid's size")
+    return bad
 
 
 def _closed_manifold(offsets: np.ndarray, ids: np.ndarray) -> bool:

@@ -164,14 +164,14 @@ def shared_face_areas(fr: Fracture) -> tuple[np.ndarray, np.ndarray]:
 def shared_faces(fr: Fracture) -> dict:
     """Section properties of every pair of shards that share cut faces, seen from the lower-numbered
     shard: dict of pairs (p, 2), area (p,), centroid (p, 3), normal (p, 3), axis (p, 3),
-    second_moments (p, 3), section_moduli (p, 3) (see ``Bonds``). A pair's faces may be several
+    second_moments (p, 3), section_moduli (p, 3), diagonal_moduli (p, 2) (see ``Bonds``). A pair's faces may be several
     polygons (a shard cut from a non-convex mesh): they are integrated as one section."""
     pair_key, pair_of_tri, a, b, c, area_vec, tri_area = _pair_triangles(fr)
     p = len(pair_key)
     if p == 0:  # one shard, or shards that touch nowhere: no sections
         e = np.zeros((0, 3))
         return dict(pairs=np.zeros((0, 2), np.int64), area=np.zeros(0), centroid=e, normal=e, axis=e,
-                    second_moments=e, section_moduli=e)
+                    second_moments=e, section_moduli=e, diagonal_moduli=np.zeros((0, 2)))
 
     def sums(w):
         w = w.reshape(len(w), -1)

@@ -16,6 +16,10 @@ from .errors import InputError, UsdFractureError
 GLUE_HELP = ("fixed joints as: cluster (an intact piece is one body; bonds break from the loads it carries; "
              "default), joints (one constraint per joint: slow), none (ignored: loose bodies)")
 
+ENGINES = ("bullet", "physx")
+ENGINE_HELP = ("bullet: PyBullet with the glue model (default); physx: NVIDIA PhysX on the CPU, the stage as written, "
+               "its own joints (pip install 'usdfracture[physx]')")
+
 
 class _Parser(argparse.ArgumentParser):
     """argparse that reports usage errors as one line and exit code 2."""
@@ -108,14 +112,15 @@ def _parser() -> argparse.ArgumentParser:
     add_build_options(b)
     b.add_argument("--json", action="store_true", help="print the summary as JSON")
     b.add_argument("-q", "--quiet", action="store_true", help="print nothing but errors")
-    s = sub.add_parser("simulate", help="simulate a UsdPhysics stage in PyBullet and bake the motion to USD")
+    s = sub.add_parser("simulate", help="simulate a UsdPhysics stage in PyBullet (or PhysX) and bake the motion to USD")
     s.add_argument("stage")
     s.add_argument("-o", "--out", required=True, help="baked layer (.usda/.usdc); it sublayers STAGE")
     s.add_argument("--seconds", type=float, default=3.0)
     s.add_argument("--hz", type=float, default=240.0, help="physics steps per second")
     s.add_argument("--fps", type=float, default=60.0, help="time samples per second")
     s.add_argument("--substeps", type=int, default=1)
-    s.add_argument("--iterations", type=int, default=100, help="solver iterations per step")
+    s.add_argument("--iterations", type=int, default=None,
+                   help="solver iterations per step (default 100; PhysX: its position iterations, default 16, at most 255)")
     s.add_argument("--ground", choices=["auto", "none"], default="auto",
                    help="auto: a plane under the asset when the stage has no static collider")
     s.add_argument("--impact", type=_triple, metavar="X,Y,Z", help="impact point (stage units)")
@@ -125,7 +130,8 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--impact-mass", type=float, default=5.0, help="projectile mass in kg")
     s.add_argument("--impact-radius", type=float, default=0.1, help="projectile radius in m")
     s.add_argument("--impulse", type=float, default=50.0, help="radial impulse at the centre, N s")
-    s.add_argument("--glue-model", choices=GLUE_MODELS, default="cluster", help=GLUE_HELP)
+    s.add_argument("--glue-model", choices=GLUE_MODELS, default=None, help=GLUE_HELP)
+    s.add_argument("--engine", choices=ENGINES, default="bullet", help=ENGINE_HELP)
     s.add_argument("-q", "--quiet", action="store_true")
 
     a = sub.add_parser("batch", help="fracture many assets (files, folders, CSV/JSON manifests) into a folder, "
@@ -146,7 +152,8 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--json", action="store_true")
     v.add_argument("--seconds", type=float, default=2.0)
     v.add_argument("--hz", type=float, default=240.0)
-    v.add_argument("--glue-model", choices=GLUE_MODELS, default="cluster", help=GLUE_HELP)
+    v.add_argument("--glue-model", choices=GLUE_MODELS, default=None, help=GLUE_HELP)
+    v.add_argument("--engine", choices=ENGINES, default="bullet", help=ENGINE_HELP)
 
     w = sub.add_parser("preview", help="an exploded view of fractured stages (side by side) as a PNG")
     w.add_argument("stages", nargs="+", metavar="STAGE")
@@ -249,19 +256,39 @@ def _cmd_simulate(args) -> int:
             projectile = dict(target=point, velocity=velocity, mass=args.impact_mass, radius=args.impact_radius)
         else:
             radial = dict(centre=point, impulse=args.impulse, radius=1.0)
-    settings = Settings(hz=args.hz, substeps=args.substeps, iterations=args.iterations, ground=args.ground)
-    summary = bake(args.stage, args.out, seconds=args.seconds, fps=args.fps, settings=settings,
-                   projectile=projectile, radial=radial, progress=_progress(not args.quiet, "simulating"),
-                   glue_model=args.glue_model)
+    physx = args.engine == "physx"
+    iterations = args.iterations if args.iterations is not None else 16 if physx else 100
+    settings = Settings(hz=args.hz, substeps=args.substeps, iterations=iterations, ground=args.ground)
+    if physx:
+        if args.glue_model is not None:
+            raise InputError("--glue-model is PyBullet's; PhysX simulates the stage's own joints (drop --glue-model)")
+        from .physx.simulate import bake as bake_physx
+
+        summary = bake_physx(args.stage, args.out, seconds=args.seconds, fps=args.fps, settings=settings,
+                             projectile=projectile, radial=radial, progress=_progress(not args.quiet, "simulating"))
+    else:
+        summary = bake(args.stage, args.out, seconds=args.seconds, fps=args.fps, settings=settings,
+                       projectile=projectile, radial=radial, progress=_progress(not args.quiet, "simulating"),
+                       glue_model=args.glue_model or "cluster")
     if not args.quiet:
-        print(f"wrote {summary['out']}: {summary['bodies']} bodies, {summary['frames']} frames over {args.seconds:g} s")
+        broken = (f"; PhysX: {summary['bonds_broken']} bonds broken, {summary['pieces']} pieces"
+                  if "bonds_broken" in summary else "")
+        print(f"wrote {summary['out']}: {summary['bodies']} bodies, {summary['frames']} frames over {args.seconds:g} s"
+              f"{broken}")
     return 0
 
 
 def _cmd_verify(args) -> int:
     from .bullet.verify import format_report, verify
 
-    report = verify(args.stage, seconds=args.seconds, hz=args.hz, glue_model=args.glue_model)
+    if args.engine == "physx":
+        if args.glue_model is not None:
+            raise InputError("--glue-model is PyBullet's; PhysX simulates the stage's own joints (drop --glue-model)")
+        from .physx.verify import verify as verify_physx
+
+        report = verify_physx(args.stage, seconds=args.seconds, hz=args.hz)
+    else:
+        report = verify(args.stage, seconds=args.seconds, hz=args.hz, glue_model=args.glue_model or "cluster")
     print(json.dumps(report, indent=1) if args.json else format_report(report))
     return 0 if report["ok"] else 1
 
@@ -288,7 +315,9 @@ def _cmd_info(args) -> int:
 #: optional packages and what to install for them (the one line a missing one gets)
 OPTIONAL = {"pybullet": "pip install 'usdfracture[bullet]' (PyBullet has wheels for CPython 3.8-3.11)",
             "matplotlib": "pip install 'usdfracture[preview]' (pictures) or 'usdfracture[bench]'", "pyvoro": "pip install 'usdfracture[bench]'",
-            "dask": "pip install 'usdfracture[dask]'", "distributed": "pip install 'usdfracture[dask]'"}
+            "dask": "pip install 'usdfracture[dask]'", "distributed": "pip install 'usdfracture[dask]'",
+            "ovphysx": "pip install 'usdfracture[physx]' (NVIDIA PhysX: ovphysx and ovstage)",
+            "ovstage": "pip install 'usdfracture[physx]' (NVIDIA PhysX: ovphysx and ovstage)"}
 
 
 class Terminated(BaseException):

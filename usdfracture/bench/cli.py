@@ -11,7 +11,8 @@ def add_bench_command(sub) -> None:
     b.set_defaults(handler=_run)
 
 
-SECTIONS = ("fracture", "accuracy", "authoring", "loader", "stability", "meshes", "glue", "mechanics", "batch", "detail")
+SECTIONS = ("fracture", "accuracy", "authoring", "loader", "stability", "meshes", "glue", "mechanics", "batch", "detail",
+            "engines")
 
 
 def _run(args) -> int:
@@ -45,6 +46,8 @@ def _run(args) -> int:
             from .batch import run_batch_bench as run
         elif section == "detail":
             from .detail import run_detail_bench as run
+        elif section == "engines":
+            from .engines import run_engines_bench as run
         else:
             from .stability import run_stability_bench as run
         run(args.out, quick=args.quick, repeat=args.repeat, echo=print)

@@ -68,7 +68,7 @@ def test_the_run_layer_sublayers_the_stage_and_carries_the_setup_in_stage_units(
     UsdPhysics.CollisionAPI.Apply(box.GetPrim())
     stage.Save()
     setup = Setup(ground=0.25, friction=0.4, velocities={"/World/Box": ((1.0, 0, 0), (0, 0, math.pi))},
-                  projectile=Projectile((0, 1.0, 0), (0, -5.0, 0), mass=2.0, radius=0.1), position_iterations=32)
+                  projectile=Projectile((0, 1.0, 0), (0, -5.0, 0), mass=2.0, radius=0.1), position_iterations=32, velocity_iterations=4)
     out = write_setup(stage, str(src), setup, str(tmp_path / "run.usda"), ["/World/Box"])
     run = Usd.Stage.Open(out)
     assert UsdGeom.GetStageMetersPerUnit(run) == 0.01 and UsdGeom.GetStageUpAxis(run) == "Y"
@@ -79,6 +79,7 @@ def test_the_run_layer_sublayers_the_stage_and_carries_the_setup_in_stage_units(
     assert tuple(body.GetAttribute("physics:velocity").Get()) == pytest.approx((100.0, 0, 0))
     assert tuple(body.GetAttribute("physics:angularVelocity").Get()) == pytest.approx((0, 0, 180.0))
     assert body.GetAttribute("physxRigidBody:solverPositionIterationCount").Get() == 32
+    assert body.GetAttribute("physxRigidBody:solverVelocityIterationCount").Get() == 4
     material = UsdPhysics.MaterialAPI(run.GetPrimAtPath(ROOT + "/Material"))
     assert material.GetStaticFrictionAttr().Get() == pytest.approx(0.4)
     assert body.GetRelationship("material:binding:physics").GetTargets()[0] == material.GetPrim().GetPath()

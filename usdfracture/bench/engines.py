@@ -96,8 +96,9 @@ def run_bullet(path: str, model: str, kind: str, amount: float, seconds: float =
 
 
 def run_physx(path: str, kind: str, amount: float, seconds: float = SECONDS, iterations: int | None = None,
-              every: int = 4):
-    """(bonds broken, pieces, energy J, wall seconds, [(t s, broken)]) of the hit in PhysX."""
+              every: int = 4, velocity_iterations: int | None = None):
+    """(bonds broken, pieces, energy J, wall seconds, [(t s, broken)]) of the hit in PhysX (solver
+    iterations: the stage's, or these)."""
     from ..physx.scene import PhysxScene
     from ..physx.simulate import impact_setup
 
@@ -105,7 +106,7 @@ def run_physx(path: str, kind: str, amount: float, seconds: float = SECONDS, ite
     ground = probe.lowest - (amount if kind == "drop" else 0.0)
     projectile = _ball(probe.bounds, amount) if kind == "ball" else None
     radial = dict(centre=probe.bounds.mean(axis=0), impulse=amount, radius=probe.size) if kind == "radial" else None
-    setup = impact_setup(probe, ground, projectile, radial, iterations)
+    setup = impact_setup(probe, ground, projectile, radial, iterations, velocity_iterations)
     with PhysxScene(path, setup, hz=HZ, stage=probe.stage) as run:
         mass = float(run.mass.sum())
         energy = hit_energy(kind, amount, mass, run.bounds)
@@ -137,13 +138,14 @@ def stand_bullet(path: str, model: str, seconds: float):
         return drift, len(scene.glue.broken_log) if scene.glue is not None else 0, wall
 
 
-def stand_physx(path: str, seconds: float, iterations: int | None = None):
+def stand_physx(path: str, seconds: float, iterations: int | None = None, velocity_iterations: int | None = None):
     """(largest drift m, bonds broken, wall seconds) of the glued asset standing on the ground in PhysX."""
     from ..physx.scene import PhysxScene
     from ..physx.setup import Setup
 
     probe = PhysxScene(path, hz=HZ)
-    with PhysxScene(path, Setup(ground=probe.lowest, position_iterations=iterations), hz=HZ, stage=probe.stage) as run:
+    setup = Setup(ground=probe.lowest, position_iterations=iterations, velocity_iterations=velocity_iterations)
+    with PhysxScene(path, setup, hz=HZ, stage=probe.stage) as run:
         t0 = time.perf_counter()
         state = run.step(int(round(seconds * HZ)))
         wall = time.perf_counter() - t0

@@ -39,9 +39,10 @@ class Setup:
     when it has none); ground: height (m along the up axis) of the top of a static ground box, or
     None for none; friction: every dynamic body and the ground made of one material of this static
     and dynamic friction (restitution 0), or None to keep the materials as bound; velocities:
-    {body path: (linear (3,) m/s, angular (3,) rad/s)} at the start; position_iterations: PhysX's
-    solver position iterations on every dynamic body (``physxRigidBody:solverPositionIterationCount``,
-    PhysX's default 16), or None to keep what the stage says.
+    {body path: (linear (3,) m/s, angular (3,) rad/s)} at the start; position_iterations,
+    velocity_iterations: PhysX's solver iterations on every dynamic body
+    (``physxRigidBody:solverPositionIterationCount``, default 16, and
+    ``physxRigidBody:solverVelocityIterationCount``, default 1), or None to keep what the stage says.
     """
 
     gravity: tuple | None = None
@@ -50,6 +51,7 @@ class Setup:
     velocities: dict = field(default_factory=dict)
     projectile: Projectile | None = None
     position_iterations: int | None = None
+    velocity_iterations: int | None = None
 
 
 def stage_units(stage) -> tuple[float, float, str]:
@@ -65,8 +67,9 @@ def write_setup(stage, stage_path: str, setup: Setup, out: str, bodies: list) ->
     usd-core) and adds ``setup`` for the dynamic rigid bodies ``bodies`` (prim paths). Returns ``out``."""
     from pxr import Sdf
 
-    if setup.position_iterations is not None and not 1 <= int(setup.position_iterations) <= 255:
-        raise InputError(f"PhysX solver position iterations must be 1 to 255, got {setup.position_iterations}")
+    for what, n in (("position", setup.position_iterations), ("velocity", setup.velocity_iterations)):
+        if n is not None and not (isinstance(n, int) and 1 <= n <= 255):
+            raise InputError(f"PhysX solver {what} iterations must be an integer from 1 to 255, got {n}")
     mpu, kpu, up = stage_units(stage)
     layer = Sdf.Layer.CreateNew(out)
     layer.subLayerPaths.append(os.path.abspath(stage_path).replace(os.sep, "/"))
@@ -186,10 +189,13 @@ def _body_overrides(layer, path: str, setup: Setup, material: str | None, mpu: f
 
     T = Sdf.ValueTypeNames
     v = setup.velocities.get(path)
-    if material is None and v is None and setup.position_iterations is None:
+    iterations = {"physxRigidBody:solverPositionIterationCount": setup.position_iterations,
+                  "physxRigidBody:solverVelocityIterationCount": setup.velocity_iterations}
+    iterations = {k: n for k, n in iterations.items() if n is not None}
+    if material is None and v is None and not iterations:
         return
     spec = _over(layer, path)
-    schemas = (["MaterialBindingAPI"] if material else []) + (["PhysxRigidBodyAPI"] if setup.position_iterations else [])
+    schemas = (["MaterialBindingAPI"] if material else []) + (["PhysxRigidBodyAPI"] if iterations else [])
     if schemas:
         _apply(spec, *schemas)
     if material:
@@ -198,8 +204,8 @@ def _body_overrides(layer, path: str, setup: Setup, material: str | None, mpu: f
         lin, ang = (np.asarray(x, float) for x in v)
         _attr(spec, "physics:velocity", T.Vector3f, Gf.Vec3f(*(lin / mpu).tolist()))
         _attr(spec, "physics:angularVelocity", T.Vector3f, Gf.Vec3f(*np.degrees(ang).tolist()))
-    if setup.position_iterations is not None:
-        _attr(spec, "physxRigidBody:solverPositionIterationCount", T.Int, int(setup.position_iterations))
+    for name, n in iterations.items():
+        _attr(spec, name, T.Int, int(n))
 
 
 def _projectile(layer, shot: Projectile, mpu: float, kpu: float) -> None:

@@ -12,13 +12,15 @@ from .scene import PhysxScene, open_stage
 from .setup import Projectile, Setup
 
 
-def impact_setup(run: PhysxScene, ground, projectile=None, radial=None, iterations=None) -> Setup:
+def impact_setup(run: PhysxScene, ground, projectile=None, radial=None, iterations=None,
+                 velocity_iterations=None) -> Setup:
     """The ``Setup`` of a hit on ``run``'s asset (before it opens): ``ground`` height (m) or None;
     projectile: dict(target=(3,) m, velocity=(3,) m/s, mass=kg, radius=m), the sphere starting where
     it clears the asset's bounds on the line to the target (``bullet.simulate.fire_projectile``
     starts it a shard's size away: the same hit); radial: dict(centre=(3,) m, impulse=N s,
     radius=m), every body's velocity changed by an impulse away from the centre falling off
-    linearly to 0 at the radius (as ``bullet.simulate.radial_impulse``)."""
+    linearly to 0 at the radius (as ``bullet.simulate.radial_impulse``); iterations,
+    velocity_iterations: PhysX's solver iterations (``Setup``), None to keep the stage's."""
     shot = velocities = None
     if projectile is not None:
         target = np.asarray(projectile["target"], float)
@@ -36,7 +38,8 @@ def impact_setup(run: PhysxScene, ground, projectile=None, radial=None, iteratio
         shot = Projectile(tuple(start.tolist()), tuple(velocity.tolist()), mass, radius)
     if radial is not None:
         velocities = radial_velocities(run, radial["centre"], radial["impulse"], radial["radius"])
-    return Setup(ground=ground, projectile=shot, velocities=velocities or {}, position_iterations=iterations)
+    return Setup(ground=ground, projectile=shot, velocities=velocities or {}, position_iterations=iterations,
+                 velocity_iterations=velocity_iterations)
 
 
 def _exit_distance(point, direction, bounds, radius) -> float:

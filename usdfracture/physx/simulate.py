@@ -119,11 +119,11 @@ def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float = 60.0, 
 
 
 def _has_static_collider(stage) -> bool:
-    """A collider that is not part of a rigid body (a ground the stage brings)."""
+    """An enabled collider that is not part of an enabled rigid body (a ground the stage brings)."""
     from pxr import UsdPhysics
 
     for prim in stage.Traverse():
-        if prim.HasAPI(UsdPhysics.CollisionAPI):
+        if prim.HasAPI(UsdPhysics.CollisionAPI) and UsdPhysics.CollisionAPI(prim).GetCollisionEnabledAttr().Get() is not False:
             p = prim
             while p and not p.IsPseudoRoot() and not p.HasAPI(UsdPhysics.RigidBodyAPI):
                 p = p.GetParent()

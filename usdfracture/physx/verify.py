@@ -50,17 +50,18 @@ def watch(run: PhysxScene, seconds: float, limit: float, give_up: float = np.inf
 
 
 def _bodies(stage_path, stage, hz):
-    """The bodies, joints and mass checks, and the asset's size (m)."""
+    """(the bodies, joints and mass checks, the asset's size m, its fixed joints between dynamic bodies)."""
     with PhysxScene(stage_path, Setup(gravity=(0.0, 0.0, 0.0)), hz=hz, stage=stage) as run:
         n, joints, mass = len(run.paths), run.joint_count(), float(run.mass.sum())
-        size = run.size
+        size, bonds = run.size, len(run.frames)
     authored = _authored_mass(stage)
     ok = authored is None or abs(mass - authored) <= 1e-6 * authored
     return [_check("bodies", n, None, True, f"{n} dynamic bodies in PhysX"),
-            _check("joints", joints, len(run.frames), joints >= len(run.frames),
-                   f"PhysX joints against the {len(run.frames)} enabled fixed joints between dynamic bodies"),
+            _check("joints", joints, bonds, joints >= bonds,
+                   f"PhysX joints against the {bonds} enabled fixed joints between dynamic bodies"),
             _check("total mass kg", mass, authored, ok,
-                   "no masses authored" if authored is None else "as PhysX holds it, against the authored masses")], size
+                   "no masses authored" if authored is None else "as PhysX holds it, against the authored masses")], \
+        size, bonds
 
 
 def _zero_g(stage_path, stage, seconds, hz, size):
@@ -136,9 +137,9 @@ def verify(stage_path, *, seconds: float = 2.0, hz: float = 240.0, drop_height: 
     if drop_height is not None and not (math.isfinite(drop_height) and drop_height > 0):
         raise InputError(f"the drop height must be a positive number of metres, got {drop_height}")
     stage = open_stage(stage_path)
-    checks, size = _bodies(stage_path, stage, hz)
+    checks, size, bonds = _bodies(stage_path, stage, hz)
     checks += _geometry_checks(stage)
-    glued = checks[1]["limit"] > 0
+    glued = bonds > 0
     notes = ["engine: NVIDIA PhysX (ovphysx, CPU); initial interpenetration not measured (no closest-point "
              "query; verify with the PyBullet engine measures it)"]
     if glued:

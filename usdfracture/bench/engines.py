@@ -213,8 +213,11 @@ def _chart(rows, path):
         r = [x for x in rows if x["engine"] == engine and x["asset"] == rows[0]["asset"] and x["hit"] != "standing"]
         ax[0].plot([x["energy_j"] for x in r], [x["broken"] for x in r], marker, label=engine)
         ax[1].plot([x["energy_j"] for x in r], [x["pieces"] for x in r], marker, label=engine)
+    from matplotlib.ticker import NullFormatter
+
     for a, what in zip(ax, ("bonds broken", "pieces")):
         a.set_xscale("log")
+        a.xaxis.set_minor_formatter(NullFormatter())
         a.set_xlabel("energy of the hit (J)")
         a.set_ylabel(what)
         a.set_title(f"{rows[0]['asset']} shards: {what} after a hit")

@@ -7,7 +7,7 @@ on body0, ``localPos1/localRot1`` on body1, placed by the bodies' poses) are mor
 ``BREAK_DISTANCE_PER_M`` x the asset's size apart, or turned more than ``BREAK_ANGLE_DEG`` from each
 other; it stays counted (a broken PhysX joint never holds again, even where two pieces happen to
 line up later). An intact PhysX joint is a stiff constraint: it stays within a fraction of a
-millimetre on a 1 m asset at rest (``verify``'s "bond opening" reports the largest).
+millimetre on a 1 m asset at rest (``verify`` reports the widest opening of an intact joint standing).
 """
 from __future__ import annotations
 

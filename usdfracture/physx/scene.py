@@ -60,13 +60,15 @@ def world_points(stage, paths: list) -> np.ndarray:
 
 
 class PhysxScene:
-    """The stage at ``stage_path`` with ``setup`` in PhysX, stepped at ``hz``; a context manager
-    (the run's layer lives in a temporary folder removed on exit)."""
+    """The stage at ``stage_path`` (``stage``: it opened with usd-core, if the caller has it) with
+    ``setup`` (default: nothing added) in PhysX, stepped at ``hz``; a context manager (the run's layer
+    lives in a temporary folder removed on exit). Constructing it reads the stage only; the bodies,
+    their bounds and joints are known before PhysX opens."""
 
-    def __init__(self, stage_path: str, setup: Setup = Setup(), *, hz: float = 240.0, stage=None):
+    def __init__(self, stage_path: str, setup: Setup | None = None, *, hz: float = 240.0, stage=None):
         self.stage_path = os.fspath(stage_path)
         self.stage = stage if stage is not None else open_stage(self.stage_path)
-        self.setup, self.hz = setup, float(hz)
+        self.setup, self.hz = setup or Setup(), float(hz)
         self.mpu, self.kpu, self.up = stage_units(self.stage)
         self.paths = dynamic_bodies(self.stage)
         if not self.paths:

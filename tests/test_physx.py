@@ -177,3 +177,29 @@ def test_verify_and_simulate_with_physx_on_the_command_line(glued_cube, tmp_path
     xs = [ball.Get(f)[0] for f in range(16)]
     assert xs[0] == pytest.approx(0.5 + 0.1 + 0.1, abs=1e-6)  # clear of the +X face by one radius
     assert min(xs) < 0.5 + 0.1 + 0.01  # it reached the face (and came back off the 2.4 t cube)
+
+
+def test_the_projectile_starts_where_it_clears_the_asset_and_bad_iterations_are_refused(tmp_path):
+    from usdfracture.errors import InputError
+    from usdfracture.physx.setup import Setup, write_setup
+    from usdfracture.physx.simulate import _exit_distance
+
+    box = np.array([[-0.5, -0.5, 0.0], [0.5, 0.5, 1.0]])
+    # from the middle of the +X face, backwards along +X: the face plus a radius, plus a radius of room
+    assert _exit_distance(np.array([0.5, 0, 0.5]), np.array([1.0, 0, 0]), box, 0.1) == pytest.approx(0.2)
+    # from the centre along a diagonal in the XY plane: out through the nearer side
+    d = np.array([1.0, 1.0, 0]) / math.sqrt(2)
+    assert _exit_distance(np.array([0, 0, 0.5]), d, box, 0.1) == pytest.approx(0.6 * math.sqrt(2) + 0.1)
+    from pxr import Usd
+
+    stage = Usd.Stage.CreateInMemory()
+    for bad in (0, 256, 2.5):
+        with pytest.raises(InputError, match="iterations"):
+            write_setup(stage, str(tmp_path / "s.usda"), Setup(velocity_iterations=bad), str(tmp_path / f"r{bad}.usda"), [])
+
+
+def test_the_radial_energy_is_that_of_the_impulses_on_free_bodies():
+    from usdfracture.bench.engines import radial_energy
+
+    com = np.array([[0.5, 0, 0], [0, 2.0, 0], [0, 0, 0]])  # inside, outside the radius, at the centre
+    assert radial_energy(com, np.array([2.0, 1.0, 1.0]), np.zeros(3), 10.0, 1.0) == pytest.approx(0.5 * 5.0 ** 2 / 2.0)

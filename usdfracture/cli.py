@@ -317,7 +317,8 @@ OPTIONAL = {"pybullet": "pip install 'usdfracture[bullet]' (PyBullet has wheels 
             "matplotlib": "pip install 'usdfracture[preview]' (pictures) or 'usdfracture[bench]'", "pyvoro": "pip install 'usdfracture[bench]'",
             "dask": "pip install 'usdfracture[dask]'", "distributed": "pip install 'usdfracture[dask]'",
             "ovphysx": "pip install 'usdfracture[physx]' (NVIDIA PhysX: ovphysx and ovstage)",
-            "ovstage": "pip install 'usdfracture[physx]' (NVIDIA PhysX: ovphysx and ovstage)"}
+            "ovstage": "pip install 'usdfracture[physx]' (NVIDIA PhysX: ovphysx and ovstage)",
+            "warp": "pip install 'usdfracture[physx]' (ovphysx needs warp-lang)"}
 
 
 class Terminated(BaseException):

@@ -102,7 +102,6 @@ def test_glued_stage_has_one_fixed_joint_per_bond_and_passes_the_validators(tmp_
     assert table.HasAPI("UsdFractureBondsAPI")
     get = lambda name: np.array(table.GetAttribute(f"usdfracture:bonds:{name}").Get())  # noqa: E731
     pairs, area, moduli = get("shards"), get("area"), get("sectionModuli")
-    moduli = np.c_[moduli, get("diagonalModuli")]  # bending at any angle: the weakest of four (and torsion)
     st, sc, ss = (table.GetAttribute(f"usdfracture:bonds:{k}Strength").Get() for k in ("tensile", "compressive", "shear"))
     assert (st, sc, ss) == (2e5, 2e6, 2e5)  # the default ratios
     bodies = [str(p) for p in table.GetRelationship("usdfracture:bonds:bodies").GetTargets()]

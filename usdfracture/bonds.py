@@ -115,9 +115,11 @@ class Bonds:
         """(breakForce (b,), breakTorque (b,)) for engines that know only a force and a torque
         magnitude (PhysX): the weakest of the force capacities a load of unknown direction may meet
         (tension or shear; compression, 10x stronger, is not told apart) and the weakest moment
-        capacity. Conservative: such an engine breaks a bond no later than the component model."""
+        capacity about the face's axes (bending about e1 or e2, torsion). Each is what breaks the
+        bond under that load alone; loads acting together break the component model's bond earlier
+        (``stress.utilisation``), which such an engine cannot tell (README: PhysX)."""
         cap = self.capacities(s)
-        return np.minimum(cap[:, 0], cap[:, 2]), cap[:, [3, 4, 5, 7, 8]].min(axis=1)
+        return np.minimum(cap[:, 0], cap[:, 2]), cap[:, 3:6].min(axis=1)
 
 
 def _pair_triangles(fr: Fracture):

@@ -181,7 +181,7 @@ def _bond_tables(stage, scopes: set, mpu: float, kpu: float) -> dict:
                                   1) / length[:, None]
         # what the joints say in stage units, computed as the builder did (float32 areas and moduli)
         force = np.minimum(capacity[:, 0], capacity[:, 2])
-        torque = capacity[:, [3, 4, 5, 7, 8]].min(axis=1)
+        torque = capacity[:, 3:6].min(axis=1)
         for k, (a, b) in enumerate(pairs.tolist()):
             out[(paths[a], paths[b])] = dict(capacity=capacity[k], stiffness=stiffness[k], normal=normal[k],
                                              axis=axis[k], break_force=force[k], break_torque=torque[k])

@@ -47,7 +47,8 @@ from .shardspecs import SHARDS_PER_LAYER, Holder, ShardBlock, author_block, hold
 from .shards import Fracture
 from .facematerials import author_shard_materials, plan_shard_materials
 from .sidecars import bonds_layer_name, check_not_a_sidecar, remove_stale, shard_layer_name
-from .source import DEFAULT_DENSITY_SI, Source
+from .options import DEFAULT_DENSITY_SI
+from .source import Source
 from .threads import cores
 
 OUTPUT_EXTENSIONS = (".usdc", ".usda", ".usd", ".usdz")

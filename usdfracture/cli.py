@@ -326,7 +326,9 @@ OPTIONAL = {"pybullet": "pip install 'usdfracture[bullet]' (PyBullet has wheels 
             "dask": "pip install 'usdfracture[dask]'", "distributed": "pip install 'usdfracture[dask]'",
             "ovphysx": "pip install 'usdfracture[physx]' (NVIDIA PhysX: ovphysx and ovstage)",
             "ovstage": "pip install 'usdfracture[physx]' (NVIDIA PhysX: ovphysx and ovstage)",
-            "warp": "pip install 'usdfracture[physx]' (ovphysx needs warp-lang)"}
+            "warp": "pip install 'usdfracture[physx]' (ovphysx needs warp-lang)",
+            "physx_usd_schemas": "pip install 'usdfracture[physx]' (ovphysx reads the PhysX schemas from "
+                                 "physx-usd-schemas)"}
 
 
 class Terminated(BaseException):

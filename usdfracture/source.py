@@ -19,7 +19,6 @@ import numpy as np
 
 from .dedup import indexed
 from .errors import InputError
-from .options import DEFAULT_DENSITY_SI  # noqa: F401 (kg/m^3, UsdPhysics' own default; read from here too)
 from .solids import ConvexSolid, MeshSolid, solid_from_trimesh
 from .surface import interpolated_normals, interpolated_st, surface_locator
 from .tessellate import invert, tessellate

@@ -169,6 +169,16 @@ def run(scene: Scene, seconds: float, settings: Settings, *, every: int = 1, rec
 DEFAULT_FPS = 60.0  #: time samples per second of a bake, or one per step when the steps are fewer
 
 
+def sample_rate(fps: float | None, hz: float) -> float:
+    """The time samples per second a bake writes: ``fps``, or ``DEFAULT_FPS`` (``hz`` when that is
+    lower) when None; refused unless positive and at most the simulation's ``hz``."""
+    if fps is None:
+        fps = min(DEFAULT_FPS, hz)
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 0 < fps <= hz):
+        raise InputError(f"--fps must be positive and at most --hz ({hz:g}), got {fps}")
+    return float(fps)
+
+
 def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float | None = None, settings: Settings | None = None,
          projectile=None, radial=None, progress=None, glue_model: str = "cluster") -> dict:
     """Simulate ``stage_path`` and write the motion to ``out``, a layer that sublayers it (a ``.usdz``
@@ -185,10 +195,7 @@ def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float | None =
     from ..save import save_layer
 
     settings = (settings or Settings()).check(seconds)
-    if fps is None:
-        fps = min(DEFAULT_FPS, settings.hz)
-    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 0 < fps <= settings.hz):
-        raise InputError(f"--fps must be positive and at most --hz ({settings.hz:g}), got {fps}")
+    fps = sample_rate(fps, settings.hz)
     check_output_path(stage_path, out)
     stage = open_stage(stage_path)
     with load(stage, glue_model=glue_model) as scene:
@@ -221,13 +228,13 @@ def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float | None =
         mpu = scene.meters_per_unit
     positions = np.stack([p for p, _ in poses], axis=1)  # (bodies, frames, 3)
     quats = np.stack([q for _, q in poses], axis=1)  # (bodies, frames, 4)
-    layer = _baked_layer(stage, stage_path, out, [b.path for b in bodies], frames, positions, quats,
+    layer = baked_layer(stage, stage_path, out, [b.path for b in bodies], frames, positions, quats,
                          np.array(shots) / mpu if shots else None, projectile, mpu, fps)
     save_layer(layer, out, self_contained=out.lower().endswith(".usdz"))
     return dict(out=out, bodies=len(bodies), frames=len(frames), seconds=seconds)
 
 
-def _baked_layer(stage, stage_path, out, paths, frames, positions, quats, shots, projectile, mpu, fps):
+def baked_layer(stage, stage_path, out, paths, frames, positions, quats, shots, projectile, mpu, fps):
     """The bake: per body the world poses (positions (n, f, 3) stage units, quaternions (n, f, 4)
     wxyz) turned into its parent's frame, all frames of a body at once."""
     from pxr import Gf, Sdf, Usd, UsdGeom

@@ -47,7 +47,8 @@ def _output_silenced():
 
 def modules():
     """(ovphysx, ovstage, SimObjectType, ObjectScope), imported once in CPU mode with the PhysX
-    schemas registered. ``ModuleNotFoundError`` (name ``ovphysx``) when the extra is missing."""
+    schemas registered. ``ModuleNotFoundError`` (name ``ovphysx``, ``ovstage``, ``warp`` or
+    ``physx_usd_schemas``) when the extra is missing."""
     global _modules
     if _modules is None:
         os.environ.setdefault("OVPHYSX_DISABLE_GPU", "1")
@@ -62,7 +63,12 @@ def modules():
             from ovphysx.types import ObjectScope, SimObjectType
 
             ovphysx.PhysX.set_cpu_mode(True)
-            ovstage.population.register_usd_schemas([str(p) for p in physx_schema_paths()])
+            try:
+                paths = physx_schema_paths()
+            except FileNotFoundError as e:  # ovphysx does not depend on the package it reads them from
+                raise ModuleNotFoundError("the PhysX schemas (physx-usd-schemas) are not installed",
+                                          name="physx_usd_schemas") from e
+            ovstage.population.register_usd_schemas([str(p) for p in paths])
         _modules = (ovphysx, ovstage, SimObjectType, ObjectScope)
     return _modules
 

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from ..bullet.simulate import Settings, _baked_layer
+from ..bullet.simulate import Settings, baked_layer, sample_rate
 from ..errors import InputError
 from .scene import PhysxScene, open_stage
 from .setup import Projectile, Setup
@@ -71,7 +71,7 @@ def radial_velocities(run: PhysxScene, centre, impulse: float, radius: float) ->
     return out
 
 
-def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float = 60.0, settings: Settings | None = None,
+def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float | None = None, settings: Settings | None = None,
          projectile=None, radial=None, progress=None) -> dict:
     """Simulate ``stage_path`` in PhysX and write the motion to ``out`` (``bullet.simulate.bake``'s
     arguments and layer; ``settings.iterations`` is PhysX's position iterations, at most 255, and
@@ -84,8 +84,7 @@ def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float = 60.0, 
         raise InputError("--substeps is not offered with --engine physx; raise --hz instead")
     if settings.iterations > 255:
         raise InputError(f"--iterations is at most 255 with --engine physx, got {settings.iterations}")
-    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 0 < fps <= settings.hz):
-        raise InputError(f"--fps must be positive and at most --hz ({settings.hz:g}), got {fps}")
+    fps = sample_rate(fps, settings.hz)
     check_output_path(stage_path, out)
     stage = open_stage(stage_path)
     probe = PhysxScene(stage_path, hz=settings.hz, stage=stage)
@@ -111,7 +110,7 @@ def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float = 60.0, 
             done += min(every, total - done)
         mpu, paths, broken, pieces = run.mpu, run.paths, run.broken(), run.pieces()
     shot = None if setup.projectile is None else dict(radius=setup.projectile.radius)
-    layer = _baked_layer(stage, stage_path, out, paths, frames, np.stack(positions, axis=1), np.stack(quats, axis=1),
+    layer = baked_layer(stage, stage_path, out, paths, frames, np.stack(positions, axis=1), np.stack(quats, axis=1),
                          np.array(shots) / mpu if shots else None, shot, mpu, fps)
     save_layer(layer, out, self_contained=out.lower().endswith(".usdz"))
     return dict(out=out, bodies=len(paths), frames=len(frames), seconds=seconds, engine="physx",

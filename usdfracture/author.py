@@ -120,7 +120,8 @@ def write_stage(source: Source, patterns: list, out: str, *, density_si: float |
     patterns: ``Pattern`` list (one, or several written as the variants of ``PATTERN_SET``).
     record: what the build records on the root (``usdfracture:options``, JSON: its options, the
     source's sha256, the shard and bond counts), or None.
-    workers: processes writing the shard layers when there are several (default: one per core)."""
+    workers: processes writing the shard layers when there are several (default: one per core).
+    progress(done, total[, what]): shards written, then (0, 0, "saving") while the layers are saved."""
     from pxr import Sdf
 
     check_output_path(source.path, out)
@@ -165,6 +166,8 @@ def write_stage(source: Source, patterns: list, out: str, *, density_si: float |
             sidecars[bonds_name] = lambda path: write_joints_layer(path, meta, str(root), joints, PATTERN_SET
                                                                    if len(patterns) > 1 else None)
         apart.wait(progress)
+        if progress is not None:
+            progress(0, 0, "saving")
         save_layer(layer, out, self_contained, sidecars, tuple(apart.names), tmp)
     _remove_stale_layers(out, [] if self_contained else [*sidecars, *apart.names])
     return dict(out=out, shards=len(patterns[0].fracture), volume=volume, density=density, mass=volume * density,

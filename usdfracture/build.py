@@ -15,7 +15,7 @@ from .source import load_source
 
 
 def build(src: str, n: int | None = 50, *, out: str | None = None,
-          progress: Callable[[int, int], None] | None = None, **options: Any) -> dict:
+          progress: Callable[..., None] | None = None, **options: Any) -> dict:
     """Fracture the solid in ``src`` into ``n`` shards and write the stage to ``out``.
 
     src: a USD layer or a mesh file; out: default ``<src stem>.fractured.usdc`` next to the source.
@@ -33,6 +33,8 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     rough cut faces (``detail``: amplitude as a fraction of the shard size; noise_frequency,
     noise_octaves, noise_roughness, noise_resolution), the planar cells kept as the colliders and
     for the bonds (their areas and centroids are the planar faces').
+    progress(done, total, what): the step running (cutting cells, finding bonds, writing shards,
+    saving; total 0 when it cannot tell how far it is) and how far it is.
     Returns a summary: output path, shard count, total volume and mass (stage units), bonds,
     ``delaunay`` (the engine, ``delaunay.engine_name``), ``sites_moved`` (how far, in stage units, the
     farthest site was snapped to cut sites a hair off a lattice; 0 as a rule), and ``repairs``, what ``repair`` changed
@@ -50,9 +52,13 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
         raise InputError(f"--impact {list(opts.impact)}: the point is not inside or on the solid")
     sites = None if opts.sites is None else source.frame.from_parent(opts.sites)
     patterns = []
-    for seed in range(opts.seed, opts.seed + opts.variants):
+    say = progress or (lambda done, total, what=None: None)
+    for k, seed in enumerate(range(opts.seed, opts.seed + opts.variants)):
+        say(k, opts.variants, "cutting cells")
         fr = fracture(source.solid, opts.n, seed=seed, sites=sites, method=opts.method, impact=impact)
         fr = merge_small(fr, opts.min_volume)
+        if opts.glue:
+            say(k, opts.variants, "finding bonds")
         bonds = find_bonds(fr) if opts.glue else None  # of the planar faces (the colliders)
         if opts.noise:
             fr = roughen(fr, opts.detail(), seed)
@@ -60,7 +66,9 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
         patterns.append(Pattern(fr, bonds, opts.strengths() if opts.glue else None, name))
     record = {**inputs, "result": dict(shards=len(patterns[0].fracture), bonds=_bond_count(patterns[0]))}
     summary = write_stage(source, patterns, out, density_si=opts.density, flatten=opts.flatten,
-                          interior_material=opts.interior_material, progress=progress, record=record)
+                          interior_material=opts.interior_material, record=record,
+                          progress=None if progress is None else lambda done, total, what="writing shards":
+                          progress(done, total, what))
     summary["source_volume"] = float(source.solid.volume)
     summary["chord_error"] = float(source.chord_error)
     summary["repairs"] = list(source.repairs)

@@ -34,23 +34,26 @@ def _triple(text: str):
     return values
 
 
-def _progress(enabled: bool, label: str = "writing shards"):
-    """A one-line progress bar on stderr when it is a terminal, else None."""
-    if not enabled or not sys.stderr.isatty():
-        return None
-    state = {"last": -1}
+def _progress(enabled: bool, label: str):
+    """A progress line on stderr when ``enabled`` and stderr is a terminal, else None
+    (``progress.line``); close it with ``_closing``."""
+    from .progress import line
 
-    def update(done: int, total: int) -> None:
-        pct = int(100 * done / total)
-        if pct != state["last"]:
-            state["last"] = pct
-            bar = "#" * (pct // 4)
-            sys.stderr.write(f"\r{label} [{bar:<25}] {pct:3d}% ({done}/{total})")
-            if done == total:
-                sys.stderr.write("\n")
-            sys.stderr.flush()
+    return line(enabled, label)
 
-    return update
+
+class _closing:
+    """``with _closing(bar):`` ends a progress line (or None) however the command ends."""
+
+    def __init__(self, bar):
+        self.bar = bar
+
+    def __enter__(self):
+        return self.bar
+
+    def __exit__(self, *exc):
+        if self.bar is not None:
+            self.bar.close()
 
 
 def add_build_options(b) -> None:
@@ -147,6 +150,7 @@ def _parser() -> argparse.ArgumentParser:
     v.add_argument("--seconds", type=float, default=2.0)
     v.add_argument("--hz", type=float, default=240.0)
     v.add_argument("--glue-model", choices=GLUE_MODELS, default="cluster", help=GLUE_HELP)
+    v.add_argument("-q", "--quiet", action="store_true", help="no progress line (the report is still printed)")
 
     w = sub.add_parser("preview", help="an exploded view of fractured stages (side by side) as a PNG")
     w.add_argument("stages", nargs="+", metavar="STAGE")
@@ -175,8 +179,8 @@ def _extra_commands():
 def _cmd_build(args) -> int:
     from .build import build
 
-    summary = build(args.src, args.n, out=args.out, progress=_progress(not (args.quiet or args.json)),
-                    **build_options(args))
+    with _closing(_progress(not (args.quiet or args.json), "build")) as bar:
+        summary = build(args.src, args.n, out=args.out, progress=bar, **build_options(args))
     for line in build_notes(summary):
         print(line, file=sys.stderr)
     if args.json:
@@ -209,9 +213,9 @@ def _cmd_batch(args) -> int:
 
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers must be at least 1, got {args.workers}")
-    report = batch(args.inputs, args.out, args.n, workers=args.workers, scheduler=args.scheduler, force=args.force,
-                   verify=args.verify, progress=_progress(not (args.quiet or args.json), "assets"),
-                   **build_options(args))
+    with _closing(_progress(not (args.quiet or args.json), "batch")) as bar:
+        report = batch(args.inputs, args.out, args.n, workers=args.workers, scheduler=args.scheduler,
+                       force=args.force, verify=args.verify, progress=bar, **build_options(args))
     if args.json:
         print(json.dumps(report, indent=1))
     elif not args.quiet:
@@ -250,9 +254,9 @@ def _cmd_simulate(args) -> int:
         else:
             radial = dict(centre=point, impulse=args.impulse, radius=1.0)
     settings = Settings(hz=args.hz, substeps=args.substeps, iterations=args.iterations, ground=args.ground)
-    summary = bake(args.stage, args.out, seconds=args.seconds, fps=args.fps, settings=settings,
-                   projectile=projectile, radial=radial, progress=_progress(not args.quiet, "simulating"),
-                   glue_model=args.glue_model)
+    with _closing(_progress(not args.quiet, "simulate")) as bar:
+        summary = bake(args.stage, args.out, seconds=args.seconds, fps=args.fps, settings=settings,
+                       projectile=projectile, radial=radial, progress=bar, glue_model=args.glue_model)
     if not args.quiet:
         print(f"wrote {summary['out']}: {summary['bodies']} bodies, {summary['frames']} frames over {args.seconds:g} s")
     return 0
@@ -261,7 +265,8 @@ def _cmd_simulate(args) -> int:
 def _cmd_verify(args) -> int:
     from .bullet.verify import format_report, verify
 
-    report = verify(args.stage, seconds=args.seconds, hz=args.hz, glue_model=args.glue_model)
+    with _closing(_progress(not (args.quiet or args.json), "verify")) as bar:
+        report = verify(args.stage, seconds=args.seconds, hz=args.hz, glue_model=args.glue_model, progress=bar)
     print(json.dumps(report, indent=1) if args.json else format_report(report))
     return 0 if report["ok"] else 1
 

@@ -178,6 +178,7 @@ def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float = 60.0, 
     Each rigid body gets ``xformOp:translate:sim`` and ``xformOp:orient:sim`` time samples (and its
     own scale, kept constant) so any USD viewer plays the result; the projectile is baked as a Sphere.
     glue_model: the loader's model of fixed joints (``loader.load``).
+    progress(done, total, what): loading, simulating (steps done of total), saving.
     """
     from ..author import check_output_path
     from ..save import save_layer
@@ -186,6 +187,8 @@ def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float = 60.0, 
     if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 0 < fps <= settings.hz):
         raise InputError(f"--fps must be positive and at most --hz ({settings.hz:g}), got {fps}")
     check_output_path(stage_path, out)
+    say = progress or (lambda done, total, what=None: None)
+    say(0, 0, "loading")
     stage = open_stage(stage_path)
     with load(stage, glue_model=glue_model) as scene:
         if not scene.dynamic:
@@ -210,13 +213,13 @@ def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float = 60.0, 
             poses.append(scene.prim_poses(bodies))
             if shot is not None:
                 shots.append(np.asarray(pybullet().getBasePositionAndOrientation(shot, physicsClientId=scene.client)[0]))
-            if progress is not None:
-                progress(step, total)
+            say(step, total, "simulating")
 
         run(scene, seconds, settings, every=every, record=record)
         mpu = scene.meters_per_unit
     positions = np.stack([p for p, _ in poses], axis=1)  # (bodies, frames, 3)
     quats = np.stack([q for _, q in poses], axis=1)  # (bodies, frames, 4)
+    say(0, 0, "saving")
     layer = _baked_layer(stage, stage_path, out, [b.path for b in bodies], frames, positions, quats,
                          np.array(shots) / mpu if shots else None, projectile, mpu, fps)
     save_layer(layer, out, self_contained=out.lower().endswith(".usdz"))

@@ -7,17 +7,21 @@ Checks, each with its value, limit and verdict:
   what the fracture root recorded (a deleted or edited shard fails);
 - interpenetration: deepest initial overlap between two bodies (closest-point distance);
 - zero-g drift: the intact asset floating for ``seconds`` must not move (numerical artefacts only);
-- standing: on a ground plane under gravity with friction 1 the asset must stand; solver iterations
-  are raised (10, 25, 50, 100, 200, 400) until it does, and the fewest that pass are reported;
+- standing: on a ground plane under gravity with friction 1 the asset must stand; the fewest solver
+  iterations of (10, 25, 50, 100, 200, 400) that hold are searched for, starting where the search
+  is expected to end (``start_rung``) and stepping down while it stands, up while it does not;
 - sliding: the same at friction 0.5, reported, never failed (unbonded shards really slide apart);
   a glued asset (fixed joints) must stand there too, and no bond may break standing;
 - drop: dropped from a height, the total energy must not grow (a glued asset: pieces reported);
 - finite: every body stays finite.
 Limits scale with the asset's size (the largest side of its bounding box, in metres). One scene is
 loaded loose (bodies, masses, overlaps) and one with the glue model; the latter is reset to its
-initial state between the physics checks instead of loaded again, and a run stops as soon as every
-body has rested for ``REST_SECONDS`` (what is left of it could not move the asset past a tenth of
-its limit).
+initial state between the physics checks instead of loaded again. A run stops as soon as its
+verdict is known: a drift past its limit fails; for ``REST_SECONDS`` on end, every body at rest (what
+is left of the run could not move it a tenth of the limit), or the drift so far plus what the
+fastest point of any body would add at its speed over the time left under ``SETTLED_SHARE`` of the
+limit, passes (``_settled``); a drop ends once every body rests or the energy has stayed at least
+half the drop's below where it started, falling (``_drop``).
 """
 from __future__ import annotations
 
@@ -38,8 +42,14 @@ PENETRATION_PER_M = 1e-4
 ENERGY_GAIN = 0.01  # of the potential energy released by the drop
 ITERATION_LADDER = (10, 25, 50, 100, 200, 400)  # glued (cluster) assets stand at 10, loose ones need 50+
 VOLUME_TOLERANCE = 1e-5  # shard volumes (float32 points) against the recorded source volume
-REST_SECONDS = 0.25  # a run stops once every body has been at rest this long
+REST_SECONDS = 0.25  # a run stops once its verdict has held this long
+SETTLED_SHARE = 0.5  # a run stops when drift so far + fastest point speed x time left stays under this share
+DISSIPATED_SHARE = 0.5  # a drop stops when this share of the energy it released is gone, and still going
 CHECKS_PER_SECOND = 40
+#: a run stops once a body has moved this many times its limit: the verdict is then certain (a loose
+#: 50-shard pile at 50 iterations ends 2 s at 2.3 mm per m, having been past 5 on the way: measured)
+GIVE_UP = 4.0
+LOOSE_SHARDS_PER_ITERATION = 1.0  # loose piles stand at about one iteration per shard (bench: stability)
 
 
 def _check(name, value, limit, ok, note=""):
@@ -127,6 +137,22 @@ def _authored_mass(stage) -> float | None:
     return total * UsdPhysics.GetStageKilogramsPerUnit(stage) if any_mass else None
 
 
+def _point_speeds(scene: Scene) -> np.ndarray:
+    """(n,) for each PyBullet body carrying dynamic shards, the fastest any point of it can move,
+    m/s: |v| + |w| x its reach (the largest ``half_size`` of the shards it carries, plus the
+    distance of their centres from its own for an intact piece)."""
+    pb = pybullet()
+    reach: dict = {}
+    for b in scene.dynamic:
+        lever = float(np.linalg.norm(b.offset[0])) if b.offset is not None else 0.0
+        reach[b.body_id] = max(reach.get(b.body_id, 0.0), b.half_size + lever)
+    out = np.empty(len(reach))
+    for k, (body_id, r) in enumerate(sorted(reach.items())):
+        v, w = pb.getBaseVelocity(body_id, physicsClientId=scene.client)
+        out[k] = math.hypot(*v) + math.hypot(*w) * r
+    return out
+
+
 def _at_rest(scene: Scene, speed: float) -> bool:
     """Every dynamic body moves slower than ``speed`` m/s (and turns slower than that over its size)."""
     pb = pybullet()
@@ -137,14 +163,23 @@ def _at_rest(scene: Scene, speed: float) -> bool:
     return True
 
 
-def _drift(scene: Scene, seconds: float, settings: Settings, limit: float, *, give_up: float = np.inf):
+def _settled(drift: float, fastest: float, left: float, limit: float) -> bool:
+    """The drift (m) after the run can be told now: what is left of it (``left`` s) at the fastest
+    point speed (m/s) keeps it under ``SETTLED_SHARE`` of the limit (m)."""
+    return left <= 0 or drift + fastest * left <= SETTLED_SHARE * limit
+
+
+def _drift(scene: Scene, seconds: float, settings: Settings, limit: float, *, give_up: float = np.inf,
+           progress=None, what: str = ""):
     """(largest centre-of-mass displacement in m, all finite, seconds run) after ``seconds``, or as
-    soon as a body has moved more than ``give_up`` m (the verdict is then certain) or everything has
-    rested ``REST_SECONDS`` slower than a tenth of ``limit`` over the time that was left."""
+    soon as a body has moved more than ``give_up`` m (the verdict is then certain) or the verdict
+    has held ``REST_SECONDS``: everything at rest (slower than a tenth of ``limit`` over the time
+    that was left) or ``_settled``. progress(done, total, what) in simulated steps."""
     p0 = scene.com_positions()
     state = dict(finite=True, still=0, drift=0.0, stop=0.0)
     every = max(1, int(settings.hz // CHECKS_PER_SECOND))
     need = max(1, int(math.ceil(REST_SECONDS * settings.hz / every)))
+    total = int(round(seconds * settings.hz))
 
     def watch(step):
         p = scene.com_positions()
@@ -152,8 +187,12 @@ def _drift(scene: Scene, seconds: float, settings: Settings, limit: float, *, gi
         state["drift"] = float(np.linalg.norm(p - p0, axis=1).max()) if len(p) else 0.0
         state["stop"] = step / settings.hz
         left = seconds - step / settings.hz
-        rest = left <= 0 or _at_rest(scene, 0.1 * limit / max(left, 1e-9))
+        fastest = float(_point_speeds(scene).max(initial=0.0))
+        rest = (left <= 0 or _at_rest(scene, 0.1 * limit / max(left, 1e-9))
+                or _settled(state["drift"], fastest, left, limit))
         state["still"] = state["still"] + 1 if rest else 0
+        if progress is not None:
+            progress(step, total, what)
         return not state["finite"] or state["drift"] > give_up or (step > 0 and state["still"] >= need)
 
     run(scene, seconds, settings, every=every, record=watch)
@@ -230,46 +269,104 @@ def _loose_checks(stage, margin: float):
                        "between any two bodies (loaded loose)")], notes, size
 
 
-def _zero_g(runs: _GluedScene, seconds, hz, size):
+def _zero_g(runs: _GluedScene, seconds, hz, size, progress=None):
     scene = runs.fresh(Settings(hz=hz), gravity=np.zeros(3))
     limit = ZERO_G_DRIFT_PER_M * size
-    drift, finite, _ = _drift(scene, seconds, Settings(hz=hz), limit)
-    return _check("zero-g drift m", drift, limit, finite and drift <= limit, f"{seconds:g} s floating")
+    drift, finite, stop = _drift(scene, seconds, Settings(hz=hz), limit, give_up=GIVE_UP * limit, progress=progress,
+                                 what="zero-g drift")
+    return _check("zero-g drift m", drift, limit, finite and drift <= limit, f"{seconds:g} s floating{_ended(stop, seconds)}")
 
 
-def _on_ground(runs: _GluedScene, settings: Settings, friction: float, seconds: float, size: float, give_up=np.inf):
-    """(drift m, finite, bonds broken) of the asset standing on a ground plane, every pair at ``friction``."""
+def _ended(stop: float, seconds: float) -> str:
+    """How a run that stopped early says so in its note."""
+    return f" (verdict known at {stop:.3g} s)" if stop < seconds else ""
+
+
+def _on_ground(runs: _GluedScene, settings: Settings, friction: float, seconds: float, size: float, give_up=np.inf,
+               progress=None, what=""):
+    """(drift m, finite, bonds broken, seconds run) of the asset standing on a ground plane, every
+    pair at ``friction``."""
     scene = runs.fresh(settings)
     add_ground(scene, material=Material(friction, friction, 0.0))
     set_friction(scene, friction)
-    drift, finite, _ = _drift(scene, seconds, settings, STANDING_DRIFT_PER_M * size, give_up=give_up)
-    return drift, finite, _broken(scene)
+    drift, finite, stop = _drift(scene, seconds, settings, STANDING_DRIFT_PER_M * size, give_up=give_up,
+                                 progress=progress, what=what)
+    return drift, finite, _broken(scene), stop
 
 
-def _standing(runs: _GluedScene, seconds, hz, size, glued: bool):
-    """Standing at friction 1 with the fewest solver iterations that hold, then sliding at 0.5."""
+def start_rung(shards: int, glued: bool) -> int:
+    """Index into ``ITERATION_LADDER`` where the search for the fewest solver iterations that hold
+    starts: the first rung for a glued asset (the cluster model stands at 10), and for loose shards
+    the rung nearest ``LOOSE_SHARDS_PER_ITERATION`` iterations per shard (measured, bench
+    ``stability``: 50 shards stand at 50, 200 at 200; past 400 the top rung)."""
+    if glued:
+        return 0
+    want = shards / LOOSE_SHARDS_PER_ITERATION
+    return int(np.argmin([abs(math.log(r / want)) for r in ITERATION_LADDER]))
+
+
+def fewest_passing(stands, start: int, rungs: int) -> tuple:
+    """(rung index, its result) of the fewest rungs that pass, searched from ``start``: down while
+    ``stands(i)`` passes, else up until it does (the top rung when none does). stands(i) returns a
+    result whose ``[0]`` is True when rung i passes. Each rung is tried at most once."""
+    tried = {start: stands(start)}
+    i = start
+    if tried[i][0]:
+        while i > 0:
+            tried[i - 1] = stands(i - 1)
+            if not tried[i - 1][0]:
+                break
+            i -= 1
+        return i, tried[i]
+    while i + 1 < rungs and not tried[i][0]:
+        i += 1
+        tried[i] = stands(i)
+    return i, tried[i]
+
+
+def _standing(runs: _GluedScene, seconds, hz, size, glued: bool, shards: int, progress=None):
+    """Standing at friction 1 with the fewest solver iterations that hold (``fewest_passing``), then
+    sliding at 0.5; a run ``GIVE_UP`` times past the limit stops there (it fails, or for loose shards
+    slides apart)."""
     limit = STANDING_DRIFT_PER_M * size
-    for iterations in ITERATION_LADDER:
-        drift, finite, broken = _on_ground(runs, Settings(hz=hz, iterations=iterations), 1.0, seconds, size,
-                                           give_up=4 * limit)
-        if finite and drift <= limit:
-            break
-    checks = [_check("standing drift m", drift, limit, finite and drift <= limit,
-                     f"friction 1, {iterations} solver iterations")]
+
+    def stands(i):
+        iterations = ITERATION_LADDER[i]
+        drift, finite, broken, stop = _on_ground(runs, Settings(hz=hz, iterations=iterations), 1.0, seconds, size,
+                                                 give_up=GIVE_UP * limit, progress=progress,
+                                                 what=f"standing, {iterations} iterations")
+        return finite and drift <= limit, drift, finite, broken, stop
+
+    i, (ok, drift, finite, broken, stop) = fewest_passing(stands, start_rung(shards, glued), len(ITERATION_LADDER))
+    iterations = ITERATION_LADDER[i]
+    checks = [_check("standing drift m", drift, limit, ok,
+                     f"friction 1, {iterations} solver iterations{_ended(stop, seconds)}")]
     if glued:
         checks.append(_check("bonds broken standing", broken, 0, broken == 0, "a glued asset stands intact"))
     settings = Settings(hz=hz, iterations=iterations)
-    slide, _, broken = _on_ground(runs, settings, 0.5, seconds, size)
+    slide, _, broken, stop = _on_ground(runs, settings, 0.5, seconds, size, give_up=GIVE_UP * limit, progress=progress,
+                                        what="sliding at friction 0.5")
     if glued:
         checks.append(_check("sliding drift m (friction 0.5)", slide, limit, slide <= limit and broken == 0,
-                             f"glued: must stand; {broken} bonds broke"))
+                             f"glued: must stand; {broken} bonds broke{_ended(stop, seconds)}"))
     else:
         checks.append(_check("sliding drift m (friction 0.5)", slide, None, True,
-                             "reported, not failed: unbonded shards slide apart"))
+                             "reported, not failed: unbonded shards slide apart"
+                             + (f" ({GIVE_UP:g}x past the limit at {stop:.3g} s)" if slide > GIVE_UP * limit else "")))
     return checks, settings
 
 
-def _drop(runs: _GluedScene, settings: Settings, seconds, size, height, glued: bool):
+def _dissipating(energies: list, e0: float, released: float) -> bool:
+    """A landed drop's energies (J, one per check over ``REST_SECONDS``) have all stayed
+    ``DISSIPATED_SHARE`` of the released energy below the start ``e0`` and fallen or held from each
+    check to the next (within a thousandth of ``released``): what could still appear would have to
+    undo that much dissipation."""
+    floor = e0 - DISSIPATED_SHARE * released
+    tol = 1e-3 * released
+    return all(e <= floor for e in energies) and all(b <= a + tol for a, b in zip(energies, energies[1:]))
+
+
+def _drop(runs: _GluedScene, settings: Settings, seconds, size, height, glued: bool, progress=None):
     """Dropped ``height`` m (default a fifth of its size) on rigid ground: no energy may appear."""
     h = height if height is not None else 0.2 * size
     scene = runs.fresh(settings)
@@ -277,23 +374,31 @@ def _drop(runs: _GluedScene, settings: Settings, seconds, size, height, glued: b
     set_friction(scene, 1.0)
     e0 = _energy(scene)
     released = sum(b.mass for b in scene.dynamic) * float(np.linalg.norm(scene.gravity)) * h
-    state = dict(peak=-np.inf, finite=True, still=0)
+    state = dict(peak=-np.inf, finite=True, still=0, stop=seconds, recent=[])
     every = max(1, int(settings.hz // CHECKS_PER_SECOND))
     need = max(1, int(math.ceil(REST_SECONDS * settings.hz / every)))
     fall = math.sqrt(2 * h / max(float(np.linalg.norm(scene.gravity)), 1e-9))
+    total = int(round(seconds * settings.hz))
 
     def watch(step):
         e = _energy(scene)
         state["finite"] &= bool(np.isfinite(e))
         state["peak"] = max(state["peak"], e)
         landed = step / settings.hz > fall
+        state["recent"] = (state["recent"] + [e])[-need:] if landed else []
         state["still"] = state["still"] + 1 if landed and _at_rest(scene, 1e-3 * size) else 0
-        return not state["finite"] or state["still"] >= need
+        if progress is not None:
+            progress(step, total, "drop")
+        done = state["still"] >= need or (len(state["recent"]) == need and _dissipating(state["recent"], e0, released))
+        if done or not state["finite"]:
+            state["stop"] = step / settings.hz
+        return not state["finite"] or done
 
     run(scene, seconds, settings, every=every, record=watch)
     gain = state["peak"] - e0
     checks = [_check("drop energy gain J", gain, ENERGY_GAIN * released,
-                     state["finite"] and gain <= ENERGY_GAIN * released, f"dropped {h:.3g} m, released {released:.4g} J")]
+                     state["finite"] and gain <= ENERGY_GAIN * released,
+                     f"dropped {h:.3g} m, released {released:.4g} J{_ended(state['stop'], seconds)}")]
     if glued:
         pieces = len(scene.glue.pieces()) if scene.glue is not None else None
         checks.append(_check("pieces after the drop", pieces, None, True,
@@ -302,27 +407,33 @@ def _drop(runs: _GluedScene, settings: Settings, seconds, size, height, glued: b
 
 
 def verify(stage_or_path, *, seconds: float = 2.0, hz: float = 240.0, margin: float = 0.001,
-           drop_height: float | None = None, glue_model: str = "cluster") -> dict:
+           drop_height: float | None = None, glue_model: str = "cluster", progress=None) -> dict:
     """Run the checks; ``report["ok"]`` is False when any failing check fails. glue_model: the
-    loader's model of fixed joints (``load``); bodies, masses and initial overlaps are measured loose."""
+    loader's model of fixed joints (``load``); bodies, masses and initial overlaps are measured loose.
+    progress(done, total, what): the step running (what) and how far it is (done of total
+    simulated steps; a run may stop before its total, when its verdict is known)."""
     Settings(hz=hz).check(seconds)
     if drop_height is not None and not (math.isfinite(drop_height) and drop_height > 0):
         raise InputError(f"the drop height must be a positive number of metres, got {drop_height}")
+    say = progress or (lambda done, total, what: None)
     stage = open_stage(stage_or_path)
+    say(0, 1, "loading, overlaps")
     checks, notes, size = _loose_checks(stage, margin)
     if size is None:
         return dict(ok=False, checks=checks, notes=notes)
+    shards = checks[0]["value"]
     checks += _geometry_checks(stage)
+    say(0, 1, "loading the glue model")
     with _GluedScene(stage, margin, glue_model) as runs:
         scene = runs.fresh(Settings(hz=hz))
         notes += [n for n in scene.warnings if n not in notes]  # how the glue is simulated, if it could not be
         bonds = len(scene.glue.joints) if scene.glue is not None else 0
         if bonds:
             checks.append(_check("bonds", bonds, None, True, scene.glue.describe()))
-        checks.append(_zero_g(runs, seconds, hz, size))
-        standing, settings = _standing(runs, seconds, hz, size, bool(bonds))
+        checks.append(_zero_g(runs, seconds, hz, size, say))
+        standing, settings = _standing(runs, seconds, hz, size, bool(bonds), shards, say)
         checks += standing
-        dropped, finite = _drop(runs, settings, seconds, size, drop_height, bool(bonds))
+        dropped, finite = _drop(runs, settings, seconds, size, drop_height, bool(bonds), say)
         checks += dropped
     checks.append(_check("finite", finite, True, finite))
     return dict(ok=all(c["ok"] for c in checks), size_m=size, checks=checks, notes=notes)

@@ -8,17 +8,21 @@ def add_bench_command(sub) -> None:
     b.add_argument("-o", "--out", default="bench-out", help="output directory (default bench-out)")
     b.add_argument("--repeat", type=int, default=3, help="timed repetitions per size (median reported)")
     b.add_argument("--only", choices=SECTIONS, action="append", help="run only these sections (repeatable)")
+    b.add_argument("-q", "--quiet", action="store_true", help="no progress line (the tables are still printed)")
     b.set_defaults(handler=_run)
 
 
-SECTIONS = ("fracture", "accuracy", "authoring", "loader", "stability", "meshes", "glue", "mechanics", "batch", "detail")
+SECTIONS = ("fracture", "accuracy", "authoring", "loader", "stability", "meshes", "glue", "mechanics", "batch", "detail",
+            "scale")
 
 
 def _run(args) -> int:
+    import inspect
     import os
     import time
 
     from ..errors import InputError
+    from ..progress import line
 
     if args.repeat < 1:
         raise InputError("--repeat must be at least 1")
@@ -45,9 +49,16 @@ def _run(args) -> int:
             from .batch import run_batch_bench as run
         elif section == "detail":
             from .detail import run_detail_bench as run
+        elif section == "scale":
+            from .scale import run_scale_bench as run
         else:
             from .stability import run_stability_bench as run
-        run(args.out, quick=args.quick, repeat=args.repeat, echo=print)
+        bar = line(not args.quiet and "progress" in inspect.signature(run).parameters, f"bench {section}")
+        try:
+            run(args.out, quick=args.quick, repeat=args.repeat, echo=print, **({"progress": bar} if bar else {}))
+        finally:
+            if bar is not None:
+                bar.close()
         print(f"   ({section}: {time.perf_counter() - t0:.1f} s)")
     print(f"bench done in {time.perf_counter() - started:.1f} s")
     return 0

@@ -222,7 +222,7 @@ class _Loading:
 
 
 def load(stage_or_path, client=None, *, margin: float = DEFAULT_MARGIN_M, maximal_coordinates: bool = True,
-         gravity=None, glue_model: str = "cluster") -> Scene:
+         gravity=None, glue_model: str = "cluster", inspect=None) -> Scene:
     """Load every UsdPhysics rigid body and collider of a stage into PyBullet.
 
     client: a PyBullet client id (default: a new DIRECT client owned by the scene).
@@ -232,6 +232,8 @@ def load(stage_or_path, client=None, *, margin: float = DEFAULT_MARGIN_M, maxima
         body until their joints break, ``cluster.ClusterModel``), "joints" (one PyBullet constraint
         per joint, ``joints.JointModel``; bodies with round colliders are always jointed), or
         "none" (fixed joints ignored: every body loose).
+    inspect(scene): called with the scene once every body is loaded, each its own PyBullet body,
+        before the glue model joins any (``verify`` measures the loose bodies on the same load).
     Warnings (``LoaderWarning``) name the prims the loader cannot model.
     """
     pb = pybullet()
@@ -281,6 +283,8 @@ def load(stage_or_path, client=None, *, margin: float = DEFAULT_MARGIN_M, maxima
         scene = Scene(client, bodies, [], mpu, ctx.kpu, up, g, notes, owns_client=owns)
         for kind, path, desc in static_shapes:
             _load_static(ctx, scene, kind, path, desc)
+        if inspect is not None:
+            inspect(scene)
         if parsed.get("FixedJoint") and glue_model != "none":
             scene.glue = _glue(ctx, parsed, bodies, glue_model)
         if any(b.material.static_friction != b.material.dynamic_friction for b in bodies.values() if b.dynamic):

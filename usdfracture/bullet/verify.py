@@ -59,10 +59,12 @@ def _check(name, value, limit, ok, note=""):
 class _GluedScene:
     """The stage loaded once with the glue model and put back to its initial state for each check
     (poses, velocities, friction, gravity; a ground added since is removed); loaded afresh only
-    when a check broke bonds (the bodies are then other ones)."""
+    when a check broke bonds (the bodies are then other ones). inspect(scene): run on the first
+    load's bodies, each its own, before the glue joins them (``load``); that load's warnings are
+    the user's, later ones are silent."""
 
-    def __init__(self, stage, margin: float, glue_model: str):
-        self.stage, self.margin, self.glue_model = stage, margin, glue_model
+    def __init__(self, stage, margin: float, glue_model: str, inspect=None):
+        self.stage, self.margin, self.glue_model, self.inspect = stage, margin, glue_model, inspect
         self.scene = None
 
     def __enter__(self):
@@ -79,8 +81,10 @@ class _GluedScene:
             if self.scene is not None:
                 self.scene.disconnect()
             with warnings.catch_warnings():
-                warnings.simplefilter("ignore", LoaderWarning)
-                self.scene = load(self.stage, margin=self.margin, glue_model=self.glue_model)
+                if self.inspect is None:
+                    warnings.simplefilter("ignore", LoaderWarning)
+                self.scene = load(self.stage, margin=self.margin, glue_model=self.glue_model, inspect=self.inspect)
+            self.inspect = None
             self.initial = _state(self.scene)
         else:
             _restore(self.scene, self.initial)
@@ -251,22 +255,21 @@ def _geometry_checks(stage) -> list:
     return checks
 
 
-def _loose_checks(stage, margin: float):
-    """(checks, notes, size m) from the stage loaded loose: bodies, mass, interpenetration."""
-    with load(stage, margin=margin, glue_model="none") as scene:
-        notes = list(scene.warnings)
-        if not scene.dynamic:
-            return [_check("bodies", 0, ">= 1", False, "no dynamic rigid body")], notes, None
-        size = _asset_size(scene)
-        mass = sum(b.mass for b in scene.dynamic)
-        authored = _authored_mass(stage)
-        mass_ok = authored is None or abs(mass - authored) <= 1e-6 * authored
-        pen = _max_penetration(scene, size)
-        return [_check("bodies", len(scene.dynamic), None, True, f"{len(scene.dynamic)} dynamic bodies"),
-                _check("total mass kg", mass, authored, mass_ok,
-                       "no masses authored" if authored is None else "against the authored masses"),
-                _check("initial interpenetration m", pen, PENETRATION_PER_M * size, pen <= PENETRATION_PER_M * size,
-                       "between any two bodies (loaded loose)")], notes, size
+def _loose_checks(stage, scene: Scene):
+    """(checks, size m) of the stage's bodies as loaded, each its own (before any glue joins them):
+    bodies, mass, interpenetration."""
+    if not scene.dynamic:
+        return [_check("bodies", 0, ">= 1", False, "no dynamic rigid body")], None
+    size = _asset_size(scene)
+    mass = sum(b.mass for b in scene.dynamic)
+    authored = _authored_mass(stage)
+    mass_ok = authored is None or abs(mass - authored) <= 1e-6 * authored
+    pen = _max_penetration(scene, size)
+    return [_check("bodies", len(scene.dynamic), None, True, f"{len(scene.dynamic)} dynamic bodies"),
+            _check("total mass kg", mass, authored, mass_ok,
+                   "no masses authored" if authored is None else "against the authored masses"),
+            _check("initial interpenetration m", pen, PENETRATION_PER_M * size, pen <= PENETRATION_PER_M * size,
+                   "between any two bodies (loaded loose)")], size
 
 
 def _zero_g(runs: _GluedScene, seconds, hz, size, progress=None):
@@ -326,8 +329,9 @@ def fewest_passing(stands, start: int, rungs: int) -> tuple:
 
 def _standing(runs: _GluedScene, seconds, hz, size, glued: bool, shards: int, progress=None):
     """Standing at friction 1 with the fewest solver iterations that hold (``fewest_passing``), then
-    sliding at 0.5; a run ``GIVE_UP`` times past the limit stops there (it fails, or for loose shards
-    slides apart)."""
+    sliding at 0.5 (not run when it did not stand at 1: a glued asset then fails it); a run
+    ``GIVE_UP`` times past the limit stops there (it fails, or for loose shards slides apart).
+    Returns (checks, the settings that stood (else the top rung's), whether it stood, finite)."""
     limit = STANDING_DRIFT_PER_M * size
 
     def stands(i):
@@ -344,6 +348,10 @@ def _standing(runs: _GluedScene, seconds, hz, size, glued: bool, shards: int, pr
     if glued:
         checks.append(_check("bonds broken standing", broken, 0, broken == 0, "a glued asset stands intact"))
     settings = Settings(hz=hz, iterations=iterations)
+    if not ok:  # less friction cannot make it stand: not run
+        checks.append(_check("sliding drift m (friction 0.5)", None, limit if glued else None, not glued,
+                             "not run: the asset did not stand at friction 1"))
+        return checks, settings, False, finite
     slide, _, broken, stop = _on_ground(runs, settings, 0.5, seconds, size, give_up=GIVE_UP * limit, progress=progress,
                                         what="sliding at friction 0.5")
     if glued:
@@ -353,7 +361,7 @@ def _standing(runs: _GluedScene, seconds, hz, size, glued: bool, shards: int, pr
         checks.append(_check("sliding drift m (friction 0.5)", slide, None, True,
                              "reported, not failed: unbonded shards slide apart"
                              + (f" ({GIVE_UP:g}x past the limit at {stop:.3g} s)" if slide > GIVE_UP * limit else "")))
-    return checks, settings
+    return checks, settings, True, finite
 
 
 def _dissipating(energies: list, e0: float, released: float) -> bool:
@@ -409,7 +417,8 @@ def _drop(runs: _GluedScene, settings: Settings, seconds, size, height, glued: b
 def verify(stage_or_path, *, seconds: float = 2.0, hz: float = 240.0, margin: float = 0.001,
            drop_height: float | None = None, glue_model: str = "cluster", progress=None) -> dict:
     """Run the checks; ``report["ok"]`` is False when any failing check fails. glue_model: the
-    loader's model of fixed joints (``load``); bodies, masses and initial overlaps are measured loose.
+    loader's model of fixed joints (``load``); bodies, masses and initial overlaps are measured on
+    the bodies as loaded, before the glue model joins them (one load serves both).
     progress(done, total, what): the step running (what) and how far it is (done of total
     simulated steps; a run may stop before its total, when its verdict is known)."""
     Settings(hz=hz).check(seconds)
@@ -417,24 +426,34 @@ def verify(stage_or_path, *, seconds: float = 2.0, hz: float = 240.0, margin: fl
         raise InputError(f"the drop height must be a positive number of metres, got {drop_height}")
     say = progress or (lambda done, total, what: None)
     stage = open_stage(stage_or_path)
-    say(0, 1, "loading, overlaps")
-    checks, notes, size = _loose_checks(stage, margin)
-    if size is None:
-        return dict(ok=False, checks=checks, notes=notes)
-    shards = checks[0]["value"]
-    checks += _geometry_checks(stage)
-    say(0, 1, "loading the glue model")
-    with _GluedScene(stage, margin, glue_model) as runs:
+    say(0, 0, "loading, overlaps")
+    loose = {}
+
+    def inspect(scene):
+        loose["checks"], loose["size"] = _loose_checks(stage, scene)
+        loose["notes"] = list(scene.warnings)
+
+    with _GluedScene(stage, margin, glue_model, inspect) as runs:
         scene = runs.fresh(Settings(hz=hz))
+        checks, size, notes = loose["checks"], loose["size"], loose["notes"]
+        if size is None:
+            return dict(ok=False, checks=checks, notes=notes)
+        shards = checks[0]["value"]
+        checks += _geometry_checks(stage)
         notes += [n for n in scene.warnings if n not in notes]  # how the glue is simulated, if it could not be
         bonds = len(scene.glue.joints) if scene.glue is not None else 0
         if bonds:
             checks.append(_check("bonds", bonds, None, True, scene.glue.describe()))
-        checks.append(_zero_g(runs, seconds, hz, size, say))
-        standing, settings = _standing(runs, seconds, hz, size, bool(bonds), shards, say)
-        checks += standing
-        dropped, finite = _drop(runs, settings, seconds, size, drop_height, bool(bonds), say)
-        checks += dropped
+        # standing first, from the scene as loaded: the runs are not independent (PyBullet keeps its
+        # contacts across a reset), and a loose pile stood worse after floating (50 shards, 50
+        # iterations: 5.5 mm per m after the zero-g run, 3.3 as loaded; measured)
+        standing, settings, stood, finite = _standing(runs, seconds, hz, size, bool(bonds), shards, say)
+        checks += [_zero_g(runs, seconds, hz, size, say)] + standing
+        if stood:
+            dropped, finite = _drop(runs, settings, seconds, size, drop_height, bool(bonds), say)
+            checks += dropped
+        else:  # no solver setting holds it: there is none to drop it with (and it has failed already)
+            checks.append(_check("drop energy gain J", None, None, True, "not run: the asset did not stand"))
     checks.append(_check("finite", finite, True, finite))
     return dict(ok=all(c["ok"] for c in checks), size_m=size, checks=checks, notes=notes)
 

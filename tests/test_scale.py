@@ -121,3 +121,21 @@ def test_verify_reports_its_steps_and_stops_runs_whose_verdict_is_known(tmp_path
     assert "verdict known at 0.225 s" in checks["zero-g drift m"]["note"]
     assert "verdict known" in checks["standing drift m"]["note"]
     assert max(done for w, done, _ in seen if w == "zero-g drift") < 0.2 * 480
+
+
+def test_the_loader_shows_the_bodies_each_its_own_before_the_glue_joins_them(tmp_path):
+    pytest.importorskip("pybullet")
+    import usdfracture as uf
+    from usdfracture.bullet import load
+
+    out = tmp_path / "c.usdc"
+    uf.build(EXAMPLE, 12, out=str(out), seed=1)
+    seen = {}
+
+    def inspect(scene):
+        seen["bodies"] = len({b.body_id for b in scene.dynamic})
+        seen["glue"] = scene.glue
+
+    with load(str(out), inspect=inspect) as scene:
+        assert seen == {"bodies": 12, "glue": None}  # twelve bodies, nothing joined yet
+        assert len({b.body_id for b in scene.dynamic}) == 1  # then one intact piece carries them all

@@ -139,3 +139,25 @@ def test_the_loader_shows_the_bodies_each_its_own_before_the_glue_joins_them(tmp
     with load(str(out), inspect=inspect) as scene:
         assert seen == {"bodies": 12, "glue": None}  # twelve bodies, nothing joined yet
         assert len({b.body_id for b in scene.dynamic}) == 1  # then one intact piece carries them all
+
+
+@pytest.mark.parametrize("glued", [False, True])
+def test_an_asset_that_stands_at_no_setting_fails_and_its_sliding_is_not_run(monkeypatch, glued):
+    from usdfracture.bullet import verify as v
+
+    tried = []
+
+    def falls(runs, settings, friction, seconds, size, give_up=None, progress=None, what=""):
+        tried.append((settings.iterations, friction))
+        return 0.5 * size, True, 0, 0.1  # half its size in 0.1 s: 100x the limit
+
+    monkeypatch.setattr(v, "_on_ground", falls)
+    checks, settings, stood, finite = v._standing(None, 2.0, 240.0, 1.0, glued, 50)
+    by_name = {c["name"]: c for c in checks}
+    assert not stood and not by_name["standing drift m"]["ok"]
+    assert settings.iterations == 400 and "400 solver iterations" in by_name["standing drift m"]["note"]
+    assert all(f == 1.0 for _, f in tried)  # nothing run at friction 0.5
+    assert [i for i, _ in tried] == ([10, 25, 50, 100, 200, 400] if glued else [50, 100, 200, 400])
+    slide = by_name["sliding drift m (friction 0.5)"]
+    assert slide["value"] is None and "not run" in slide["note"]
+    assert slide["ok"] is (not glued)  # a glued asset must stand there too: it fails

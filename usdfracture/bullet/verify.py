@@ -444,11 +444,13 @@ def verify(stage_or_path, *, seconds: float = 2.0, hz: float = 240.0, margin: fl
         bonds = len(scene.glue.joints) if scene.glue is not None else 0
         if bonds:
             checks.append(_check("bonds", bonds, None, True, scene.glue.describe()))
-        # standing first, from the scene as loaded: the runs are not independent (PyBullet keeps its
-        # contacts across a reset), and a loose pile stood worse after floating (50 shards, 50
-        # iterations: 5.5 mm per m after the zero-g run, 3.3 as loaded; measured)
+        # in this order: the runs share one world, reset between them, and PyBullet keeps its contacts
+        # across a reset, so a run depends on the one before (measured, loose 50 shards: standing at
+        # 50 iterations 3.3 mm per m as loaded, 5.5 after floating; floating after standing 1.7 mm
+        # per m, over its limit, and 0.5 before it)
+        checks.append(_zero_g(runs, seconds, hz, size, say))
         standing, settings, stood, finite = _standing(runs, seconds, hz, size, bool(bonds), shards, say)
-        checks += [_zero_g(runs, seconds, hz, size, say)] + standing
+        checks += standing
         if stood:
             dropped, finite = _drop(runs, settings, seconds, size, drop_height, bool(bonds), say)
             checks += dropped

@@ -161,3 +161,21 @@ def test_an_asset_that_stands_at_no_setting_fails_and_its_sliding_is_not_run(mon
     slide = by_name["sliding drift m (friction 0.5)"]
     assert slide["value"] is None and "not run" in slide["note"]
     assert slide["ok"] is (not glued)  # a glued asset must stand there too: it fails
+
+
+def test_a_glued_asset_loaded_loose_is_free_bodies_not_multibodies(tmp_path):
+    """With its joints ignored a shard is a free body (maximal coordinates): as a multibody base
+    1 000 of them stepped 20x slower."""
+    pytest.importorskip("pybullet")
+    import pybullet as pb
+
+    import usdfracture as uf
+    from usdfracture.bullet import load
+
+    out = tmp_path / "c.usdc"
+    uf.build(EXAMPLE, 12, out=str(out), seed=1)
+    kinds = {}
+    for glue in ("none", "joints"):
+        with load(str(out), glue_model=glue) as scene:
+            kinds[glue] = {pb.getDynamicsInfo(b.body_id, -1, physicsClientId=scene.client)[10] for b in scene.dynamic}
+    assert kinds == {"none": {1}, "joints": {2}}  # 1: rigid body, 2: multibody (PyBullet's body types)

@@ -267,7 +267,9 @@ def load(stage_or_path, client=None, *, margin: float = DEFAULT_MARGIN_M, maxima
         shapes_of, static_shapes = _shapes_by_body(parsed, warn)
         from .joints import jointed_bodies
 
-        jointed = jointed_bodies(parsed)
+        # with the joints ignored a jointed body is a free one: maximal coordinates (measured: 1 000
+        # loose shards as multibody bases stepped 28 s a step, as free bodies 1 s, on a loaded machine)
+        jointed = jointed_bodies(parsed) if glue_model != "none" else set()
         bodies: dict[str, Body] = {}
         for path, desc in parsed.get("RigidBody", []):
             if not desc.rigidBodyEnabled:

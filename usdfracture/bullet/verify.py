@@ -14,14 +14,16 @@ Checks, each with its value, limit and verdict:
   a glued asset (fixed joints) must stand there too, and no bond may break standing;
 - drop: dropped from a height, the total energy must not grow (a glued asset: pieces reported);
 - finite: every body stays finite.
-Limits scale with the asset's size (the largest side of its bounding box, in metres). One scene is
-loaded loose (bodies, masses, overlaps) and one with the glue model; the latter is reset to its
-initial state between the physics checks instead of loaded again. A run stops as soon as its
-verdict is known: a drift past its limit fails; for ``REST_SECONDS`` on end, every body at rest (what
-is left of the run could not move it a tenth of the limit), or the drift so far plus what the
-fastest point of any body would add at its speed over the time left under ``SETTLED_SHARE`` of the
-limit, passes (``_settled``); a drop ends once every body rests or the energy has stayed at least
-half the drop's below where it started, falling (``_drop``).
+Limits scale with the asset's size (the largest side of its bounding box, in metres). The stage is
+loaded once: bodies, masses and overlaps are measured on its bodies before the glue model joins
+them, and the glued scene is reset to its initial state between the physics checks instead of
+loaded again. An asset that stands at no setting fails, and its sliding and drop are not run. A run
+stops as soon as its verdict is known: a drift ``GIVE_UP`` times its limit fails; for
+``REST_SECONDS`` on end, every body at rest (what is left of the run could not move it a tenth of
+the limit), or the drift so far plus what the fastest point of any body would add at its speed over
+the time left under ``SETTLED_SHARE`` of the limit, passes (``_settled``); a drop ends once every
+body rests or the energy has stayed at least half the drop's below where it started, falling
+(``_dissipating``).
 """
 from __future__ import annotations
 

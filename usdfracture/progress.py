@@ -10,6 +10,7 @@ import time
 
 SHOW_AFTER = 1.0  #: seconds a step runs before its line appears: quick steps stay silent
 REDRAW = 0.5  #: seconds between redraws of a step that reports nothing new (a blocking call)
+SPACING = 0.1  #: fewest seconds between two draws of a step that reports often
 WIDTH = 20  #: characters of the bar
 
 
@@ -50,7 +51,7 @@ class Line:
         self.label, self.stream, self.clock = label, stream or sys.stderr, clock
         self.lock = threading.Lock()
         self.what, self.done, self.total, self.start, self.shown = None, 0.0, 0.0, 0.0, False
-        self.width = 0
+        self.width, self.drawn = 0, -float("inf")
         self.stop = threading.Event()
         self.timer = threading.Thread(target=self._tick, daemon=True)
         self.timer.start()
@@ -77,9 +78,11 @@ class Line:
                     self._draw()
 
     def _draw(self, final: bool = False) -> None:
-        elapsed = self.clock() - self.start
-        if not self.shown and elapsed < SHOW_AFTER:
+        now = self.clock()
+        elapsed = now - self.start
+        if (not self.shown and elapsed < SHOW_AFTER) or (not final and now - self.drawn < SPACING):
             return
+        self.drawn = now
         text = render(self.label, self.what, self.done, self.total, elapsed)
         pad = " " * max(0, self.width - len(text))
         self.stream.write(f"\r{text}{pad}")

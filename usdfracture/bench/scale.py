@@ -1,6 +1,7 @@
 """Simulation cost against size: seconds of compute per simulated second of a built cube standing on
 the ground, from 50 to 10 000 shards, loose (fixed joints ignored) and glued with each glue model,
-on each engine installed (``scale.csv``, ``scale.png``). The physics engines run single-threaded
+on each engine installed (``scale.csv``, ``scale.png``); and what ``verify`` takes and says on the
+stability cases, loose and glued (``scale_verify.csv``). The physics engines run single-threaded
 here; the numbers are wall time per step times the rate."""
 from __future__ import annotations
 
@@ -50,6 +51,45 @@ def step_cost(path: str, glue: str, *, steps: int = STEPS, repeat: int = 1) -> d
     return dict(load_s=loaded, step_ms=1000 * step, compute_s_per_sim_s=step * HZ)
 
 
+#: (shards, glued) of the verify cases: the stability bench's sizes, and 1 000 loose (quick: the first two)
+VERIFY_CASES = ((50, False), (50, True), (200, False), (1000, True), (1000, False))
+
+
+def verify_case(path: str) -> dict:
+    """seconds, verdict and the iterations that stood (or were tried last) of ``verify(path)``."""
+    from ..bullet.verify import verify
+
+    t0 = time.perf_counter()
+    report = verify(path)
+    seconds = time.perf_counter() - t0
+    standing = next(c for c in report["checks"] if c["name"] == "standing drift m")
+    iterations = int(standing["note"].split(",")[1].split()[0])
+    failed = [c["name"] for c in report["checks"] if not c["ok"]]
+    return dict(verify_s=seconds, ok=report["ok"], iterations=iterations, failed=";".join(failed))
+
+
+def run_verify_cases(out_dir: str, *, quick: bool = False, echo=print, progress=None) -> list[dict]:
+    from .. import build
+    from .report import concrete_cube, write_csv
+
+    cases = VERIFY_CASES[:2] if quick else VERIFY_CASES
+    say = progress or (lambda done, total, what=None: None)
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        example = concrete_cube(tmp)
+        for k, (n, glued) in enumerate(cases):
+            kind = "glued" if glued else "loose"
+            say(k, len(cases), f"verify {n} {kind} shards")
+            path = os.path.join(tmp, f"{kind}{n}.usdc")
+            build(example, n, out=path, seed=0, glue=glued)
+            rows.append(dict(shards=n, glue="cluster" if glued else "none", **verify_case(path)))
+            r = rows[-1]
+            echo(f"verify {n:5d} {kind} shards: {'PASS' if r['ok'] else 'FAIL'} in {r['verify_s']:.1f} s, "
+                 f"standing at {r['iterations']} iterations{'; failed: ' + r['failed'] if r['failed'] else ''}")
+    write_csv(os.path.join(out_dir, "scale_verify.csv"), rows)
+    return rows
+
+
 def run_scale_bench(out_dir: str, *, quick: bool = False, repeat: int = 1, echo=print, progress=None) -> list[dict]:
     from .. import build
     from .report import concrete_cube, write_csv
@@ -78,7 +118,7 @@ def run_scale_bench(out_dir: str, *, quick: bool = False, repeat: int = 1, echo=
         say(len(sizes), len(sizes), "done")
     write_csv(os.path.join(out_dir, "scale.csv"), rows)
     _chart(os.path.join(out_dir, "scale.png"), rows)
-    return rows
+    return rows + run_verify_cases(out_dir, quick=quick, echo=echo, progress=progress)
 
 
 def _chart(path: str, rows: list[dict]) -> None:

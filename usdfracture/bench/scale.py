@@ -19,6 +19,9 @@ STEPS = 12  #: steps timed per case, after WARMUP (the pile starts to settle at 
 WARMUP = 2
 #: a series stops once one of its steps takes this long (s): the next size would take minutes
 SLOWEST_STEP = 10.0
+#: the largest asset each glue model is loaded for: 10 000 shards as fixed joints (57 000 PyBullet
+#: constraints) had not finished loading after 15 min here (3 000: 68 s)
+LARGEST = {"joints": 3000}
 
 
 def step_cost(path: str, glue: str, *, steps: int = STEPS, repeat: int = 1) -> dict:
@@ -104,7 +107,7 @@ def run_scale_bench(out_dir: str, *, quick: bool = False, repeat: int = 1, echo=
             say(k, len(sizes), f"building {n} shards")
             build(example, n, out=path, seed=0)  # glued; loaded loose it is the same bodies without joints
             for glue, label, _ in MODELS:
-                if glue in stopped:
+                if glue in stopped or n > LARGEST.get(glue, n):
                     continue
                 say(k, len(sizes), f"{n} shards, {label}")
                 row = dict(engine="pybullet", shards=n, glue=glue, hz=HZ, iterations=ITERATIONS,
@@ -133,5 +136,6 @@ def _chart(path: str, rows: list[dict]) -> None:
                           label=f"{engine}: {label}")
     ax.axhline(1.0, color="k", ls=":", lw=0.8, label="real time")
     ax.set_xlabel("shards")
-    ax.set_ylabel(f"compute per simulated second [s] ({HZ:g} Hz, {ITERATIONS} iterations)")
+    ax.set_ylabel("compute per simulated second [s]")
+    ax.set_title(f"a cube standing on the ground, PyBullet at {HZ:g} Hz, {ITERATIONS} iterations", fontsize=8)
     save(fig, ax, path, legend_size=7)

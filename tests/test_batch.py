@@ -224,10 +224,10 @@ def test_workers_die_with_their_batch_and_leave_nothing(tmp_path, sig):
     second or two, remove their staging folders, and write no output after it is gone."""
     lib = tmp_path / "lib"
     os.makedirs(lib)
-    for k in range(6):
+    for k in range(12):  # about 20 s of work on 2 quiet cores: far more than the 1.5 s before the signal
         cube_stage(lib / f"cube{k}.usda")
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "usdfracture", "batch", str(lib), "-o", str(out), "-n", "400",
+    proc = subprocess.Popen([sys.executable, "-m", "usdfracture", "batch", str(lib), "-o", str(out), "-n", "2000",
                              "--workers", "2", "-q"], start_new_session=True)
     deadline = time.time() + 120
     workers = []

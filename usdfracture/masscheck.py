@@ -18,14 +18,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from .checks import check
+
 MASS_TOLERANCE = 1e-5
 COM_TOLERANCE = 1e-5
 INERTIA_TOLERANCE = 1e-4
 _F32 = float(np.finfo(np.float32).eps)
-
-
-def _check(name, value, limit, ok, note=""):
-    return dict(name=name, value=value, limit=limit, ok=bool(ok), note=note)
 
 
 def mass_property_checks(stage) -> list:
@@ -37,7 +35,7 @@ def mass_property_checks(stage) -> list:
     bodies = [p for p in stage.Traverse(Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate))
               if p.HasAPI(UsdPhysics.RigidBodyAPI) and p.HasAPI(UsdPhysics.MassAPI)]
     bad = [(p, what) for p in bodies for what in _bad_values(p)]
-    checks = [_check("mass properties finite", len(bad), 0, not bad,
+    checks = [check("mass properties finite", len(bad), 0, not bad,
                      f"{bad[0][0].GetPath()}: {bad[0][1]}" if bad else f"{len(bodies)} bodies' authored mass, centre "
                      "of mass and inertia")]
     broken = {p.GetPath() for p, _ in bad}
@@ -101,7 +99,7 @@ def _shard_checks(root, broken: set) -> list:
 
     def worst(name, err, limit, what):
         k = int(np.argmax(err))
-        return _check(name, float(err[k]), limit, bool(np.all(err <= limit)),
+        return check(name, float(err[k]), limit, bool(np.all(err <= limit)),
                       f"{path}: worst {names[k]}, {what}")
 
     return [worst("shard mass relative error", mass_err, MASS_TOLERANCE,

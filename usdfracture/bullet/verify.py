@@ -32,6 +32,7 @@ import warnings
 
 import numpy as np
 
+from ..checks import check
 from ..errors import InputError
 from ..masscheck import mass_property_checks
 from .loader import LoaderWarning, Scene, load, open_stage
@@ -53,10 +54,6 @@ CHECKS_PER_SECOND = 40
 #: 50-shard pile at 50 iterations ends 2 s at 2.3 mm per m, having been past 5 on the way: measured)
 GIVE_UP = 4.0
 LOOSE_SHARDS_PER_ITERATION = 1.0  # loose piles stand at about one iteration per shard (bench: stability)
-
-
-def _check(name, value, limit, ok, note=""):
-    return dict(name=name, value=value, limit=limit, ok=bool(ok), note=note)
 
 
 class _GluedScene:
@@ -130,7 +127,7 @@ def _asset_size(scene: Scene) -> float:
     return float(np.max(hi - lo))
 
 
-def _authored_mass(stage) -> float | None:
+def authored_mass(stage) -> float | None:
     from pxr import UsdPhysics
 
     total, any_mass = 0.0, False
@@ -241,7 +238,7 @@ def _energy(scene: Scene) -> float:
     return e
 
 
-def _geometry_checks(stage) -> list:
+def geometry_checks(stage) -> list:
     """Shard count and volume of each fracture root against what it recorded."""
     from ..info import fracture_summary, fracture_roots
 
@@ -249,10 +246,10 @@ def _geometry_checks(stage) -> list:
     for root in fracture_roots(stage):
         s = fracture_summary(stage, root)
         if s["recorded_shards"] is not None:
-            checks.append(_check("shards", s["shards"], s["recorded_shards"], s["shards"] == s["recorded_shards"],
+            checks.append(check("shards", s["shards"], s["recorded_shards"], s["shards"] == s["recorded_shards"],
                                  f"{root.GetPath()}: against the count it recorded"))
         if s["volume_error"] is not None:
-            checks.append(_check("volume error", s["volume_error"], VOLUME_TOLERANCE,
+            checks.append(check("volume error", s["volume_error"], VOLUME_TOLERANCE,
                                  s["volume_error"] <= VOLUME_TOLERANCE,
                                  f"{root.GetPath()}: shard meshes against the recorded source volume"))
     return checks
@@ -262,16 +259,16 @@ def _loose_checks(stage, scene: Scene):
     """(checks, size m) of the stage's bodies as loaded, each its own (before any glue joins them):
     bodies, mass, interpenetration."""
     if not scene.dynamic:
-        return [_check("bodies", 0, ">= 1", False, "no dynamic rigid body")], None
+        return [check("bodies", 0, ">= 1", False, "no dynamic rigid body")], None
     size = _asset_size(scene)
     mass = sum(b.mass for b in scene.dynamic)
-    authored = _authored_mass(stage)
+    authored = authored_mass(stage)
     mass_ok = authored is None or abs(mass - authored) <= 1e-6 * authored
     pen = _max_penetration(scene, size)
-    return [_check("bodies", len(scene.dynamic), None, True, f"{len(scene.dynamic)} dynamic bodies"),
-            _check("total mass kg", mass, authored, mass_ok,
+    return [check("bodies", len(scene.dynamic), None, True, f"{len(scene.dynamic)} dynamic bodies"),
+            check("total mass kg", mass, authored, mass_ok,
                    "no masses authored" if authored is None else "against the authored masses"),
-            _check("initial interpenetration m", pen, PENETRATION_PER_M * size, pen <= PENETRATION_PER_M * size,
+            check("initial interpenetration m", pen, PENETRATION_PER_M * size, pen <= PENETRATION_PER_M * size,
                    "between any two bodies (loaded loose)")], size
 
 
@@ -280,7 +277,7 @@ def _zero_g(runs: _GluedScene, seconds, hz, size, progress=None):
     limit = ZERO_G_DRIFT_PER_M * size
     drift, finite, stop = _drift(scene, seconds, Settings(hz=hz), limit, give_up=GIVE_UP * limit, progress=progress,
                                  what="zero-g drift")
-    return _check("zero-g drift m", drift, limit, finite and drift <= limit, f"{seconds:g} s floating{_ended(stop, seconds)}")
+    return check("zero-g drift m", drift, limit, finite and drift <= limit, f"{seconds:g} s floating{_ended(stop, seconds)}")
 
 
 def _ended(stop: float, seconds: float) -> str:
@@ -346,25 +343,30 @@ def _standing(runs: _GluedScene, seconds, hz, size, glued: bool, shards: int, pr
 
     i, (ok, drift, finite, broken, stop) = fewest_passing(stands, start_rung(shards, glued), len(ITERATION_LADDER))
     iterations = ITERATION_LADDER[i]
-    checks = [_check("standing drift m", drift, limit, ok,
+    checks = [check("standing drift m", drift, limit, ok,
                      f"friction 1, {iterations} solver iterations{_ended(stop, seconds)}")]
     if glued:
-        checks.append(_check("bonds broken standing", broken, 0, broken == 0, "a glued asset stands intact"))
+        checks.append(check("bonds broken standing", broken, 0, broken == 0, "a glued asset stands intact"))
     settings = Settings(hz=hz, iterations=iterations)
     if not ok:  # less friction cannot make it stand: not run
-        checks.append(_check("sliding drift m (friction 0.5)", None, limit if glued else None, not glued,
+        checks.append(check("sliding drift m (friction 0.5)", None, limit if glued else None, not glued,
                              "not run: the asset did not stand at friction 1"))
         return checks, settings, False, finite
     slide, _, broken, stop = _on_ground(runs, settings, 0.5, seconds, size, give_up=GIVE_UP * limit, progress=progress,
                                         what="sliding at friction 0.5")
-    if glued:
-        checks.append(_check("sliding drift m (friction 0.5)", slide, limit, slide <= limit and broken == 0,
-                             f"glued: must stand; {broken} bonds broke{_ended(stop, seconds)}"))
-    else:
-        checks.append(_check("sliding drift m (friction 0.5)", slide, None, True,
-                             "reported, not failed: unbonded shards slide apart"
-                             + (f" ({GIVE_UP:g}x past the limit at {stop:.3g} s)" if slide > GIVE_UP * limit else "")))
+    gave_up = f" ({GIVE_UP:g}x past the limit at {stop:.3g} s)" if slide > GIVE_UP * limit else ""
+    checks.append(sliding_check(slide, limit, glued, broken, _ended(stop, seconds) if glued else gave_up))
     return checks, settings, True, finite
+
+
+def sliding_check(slide: float, limit: float, glued: bool, broken: int, note: str = "") -> dict:
+    """The sliding row (drift m at friction 0.5 against ``limit`` m): a glued asset must stand with
+    no bond broken, loose shards are reported only (they really slide apart); ``note`` is added."""
+    if glued:
+        return check("sliding drift m (friction 0.5)", slide, limit, slide <= limit and broken == 0,
+                     f"glued: must stand; {broken} bonds broke{note}")
+    return check("sliding drift m (friction 0.5)", slide, None, True,
+                 f"reported, not failed: unbonded shards slide apart{note}")
 
 
 def _dissipating(energies: list, e0: float, released: float) -> bool:
@@ -407,12 +409,12 @@ def _drop(runs: _GluedScene, settings: Settings, seconds, size, height, glued: b
 
     run(scene, seconds, settings, every=every, record=watch)
     gain = state["peak"] - e0
-    checks = [_check("drop energy gain J", gain, ENERGY_GAIN * released,
+    checks = [check("drop energy gain J", gain, ENERGY_GAIN * released,
                      state["finite"] and gain <= ENERGY_GAIN * released,
                      f"dropped {h:.3g} m, released {released:.4g} J{_ended(state['stop'], seconds)}")]
     if glued:
         pieces = len(scene.glue.pieces()) if scene.glue is not None else None
-        checks.append(_check("pieces after the drop", pieces, None, True,
+        checks.append(check("pieces after the drop", pieces, None, True,
                              f"reported: {_broken(scene)} bonds broke landing"))
     return checks, state["finite"]
 
@@ -442,12 +444,12 @@ def verify(stage_or_path, *, seconds: float = 2.0, hz: float = 240.0, margin: fl
         if size is None:
             return dict(ok=False, checks=checks, notes=notes)
         shards = checks[0]["value"]
-        checks += _geometry_checks(stage)
+        checks += geometry_checks(stage)
         checks += mass_property_checks(stage)
         notes += [n for n in scene.warnings if n not in notes]  # how the glue is simulated, if it could not be
         bonds = len(scene.glue.joints) if scene.glue is not None else 0
         if bonds:
-            checks.append(_check("bonds", bonds, None, True, scene.glue.describe()))
+            checks.append(check("bonds", bonds, None, True, scene.glue.describe()))
         # in this order: the runs share one world, reset between them, and PyBullet keeps its contacts
         # across a reset, so a run depends on the one before (measured, loose 50 shards: standing at
         # 50 iterations 3.3 mm per m as loaded, 5.5 after floating; floating after standing 1.7 mm
@@ -459,8 +461,8 @@ def verify(stage_or_path, *, seconds: float = 2.0, hz: float = 240.0, margin: fl
             dropped, finite = _drop(runs, settings, seconds, size, drop_height, bool(bonds), say)
             checks += dropped
         else:  # no solver setting holds it: there is none to drop it with (and it has failed already)
-            checks.append(_check("drop energy gain J", None, None, True, "not run: the asset did not stand"))
-    checks.append(_check("finite", finite, True, finite))
+            checks.append(check("drop energy gain J", None, None, True, "not run: the asset did not stand"))
+    checks.append(check("finite", finite, True, finite))
     return dict(ok=all(c["ok"] for c in checks), size_m=size, checks=checks, notes=notes)
 
 

@@ -3,7 +3,7 @@ written (ovphysx reads the file itself), with the same limits and report.
 
 - bodies: PhysX's rigid bodies against the stage's dynamic bodies, and its joints against the
   enabled fixed joints; total mass as PhysX holds it against the authored masses;
-- shards and volume (fractured stages), from the stage (``bullet.verify._geometry_checks``);
+- shards and volume (fractured stages), from the stage (``bullet.verify.geometry_checks``);
 - zero-g drift, standing (friction 1; PhysX's solver position iterations raised from its default
   16 to 32, 64, 128, 255 until it stands), sliding (friction 0.5), drop (energy), finite;
 - bonds: broken bonds are inferred (``physx.joints``: a joint's two frames more than 1 % of the
@@ -17,9 +17,10 @@ import math
 
 import numpy as np
 
-from ..bullet.verify import (CHECKS_PER_SECOND, ENERGY_GAIN, REST_SECONDS, STANDING_DRIFT_PER_M, ZERO_G_DRIFT_PER_M,
-                             _authored_mass, _check, _geometry_checks)
 from ..bullet.simulate import Settings
+from ..bullet.verify import (CHECKS_PER_SECOND, ENERGY_GAIN, REST_SECONDS, STANDING_DRIFT_PER_M, ZERO_G_DRIFT_PER_M,
+                             authored_mass, geometry_checks, sliding_check)
+from ..checks import check
 from ..errors import InputError
 from .joints import BREAK_ANGLE_DEG, BREAK_DISTANCE_PER_M
 from .scene import PhysxScene, open_stage, run_gravity
@@ -54,12 +55,12 @@ def _bodies(stage_path, stage, hz):
     with PhysxScene(stage_path, Setup(gravity=(0.0, 0.0, 0.0)), hz=hz, stage=stage) as run:
         n, joints, mass = len(run.paths), run.joint_count(), float(run.mass.sum())
         size, bonds = run.size, len(run.frames)
-    authored = _authored_mass(stage)
+    authored = authored_mass(stage)
     ok = authored is None or abs(mass - authored) <= 1e-6 * authored
-    return [_check("bodies", n, None, True, f"{n} dynamic bodies in PhysX"),
-            _check("joints", joints, bonds, joints >= bonds,
+    return [check("bodies", n, None, True, f"{n} dynamic bodies in PhysX"),
+            check("joints", joints, bonds, joints >= bonds,
                    f"PhysX joints against the {bonds} enabled fixed joints between dynamic bodies"),
-            _check("total mass kg", mass, authored, ok,
+            check("total mass kg", mass, authored, ok,
                    "no masses authored" if authored is None else "as PhysX holds it, against the authored masses")], \
         size, bonds
 
@@ -68,7 +69,7 @@ def _zero_g(stage_path, stage, seconds, hz, size):
     limit = ZERO_G_DRIFT_PER_M * size
     with PhysxScene(stage_path, Setup(gravity=(0.0, 0.0, 0.0)), hz=hz, stage=stage) as run:
         drift, finite, _ = watch(run, seconds, limit)
-    return _check("zero-g drift m", drift, limit, finite and drift <= limit, f"{seconds:g} s floating")
+    return check("zero-g drift m", drift, limit, finite and drift <= limit, f"{seconds:g} s floating")
 
 
 def _on_ground(stage_path, stage, seconds, hz, size, friction, iterations, give_up=np.inf):
@@ -87,18 +88,13 @@ def _standing(stage_path, stage, seconds, hz, size, glued):
         drift, finite, broken, opening = _on_ground(stage_path, stage, seconds, hz, size, 1.0, iterations, 4 * limit)
         if finite and drift <= limit:
             break
-    checks = [_check("standing drift m", drift, limit, finite and drift <= limit,
+    checks = [check("standing drift m", drift, limit, finite and drift <= limit,
                      f"friction 1, {iterations} PhysX position iterations")]
     if glued:
-        checks.append(_check("bonds broken standing", broken, 0, broken == 0,
+        checks.append(check("bonds broken standing", broken, 0, broken == 0,
                              f"a glued asset stands intact; widest intact joint opening {opening:.3g} m"))
     slide, _, broken, _ = _on_ground(stage_path, stage, seconds, hz, size, 0.5, iterations)
-    if glued:
-        checks.append(_check("sliding drift m (friction 0.5)", slide, limit, slide <= limit and broken == 0,
-                             f"glued: must stand; {broken} bonds broke"))
-    else:
-        checks.append(_check("sliding drift m (friction 0.5)", slide, None, True,
-                             "reported, not failed: unbonded shards slide apart"))
+    checks.append(sliding_check(slide, limit, glued, broken))
     return checks, iterations
 
 
@@ -124,10 +120,10 @@ def _drop(stage_path, stage, seconds, hz, size, height, iterations, glued):
                 break
         broken, pieces = run.broken(), run.pieces()
     gain = peak - e0
-    checks = [_check("drop energy gain J", gain, ENERGY_GAIN * released, finite and gain <= ENERGY_GAIN * released,
+    checks = [check("drop energy gain J", gain, ENERGY_GAIN * released, finite and gain <= ENERGY_GAIN * released,
                      f"dropped {h:.3g} m, released {released:.4g} J")]
     if glued:
-        checks.append(_check("pieces after the drop", pieces, None, True, f"reported: {broken} bonds broke landing"))
+        checks.append(check("pieces after the drop", pieces, None, True, f"reported: {broken} bonds broke landing"))
     return checks, finite
 
 
@@ -138,7 +134,7 @@ def verify(stage_path, *, seconds: float = 2.0, hz: float = 240.0, drop_height: 
         raise InputError(f"the drop height must be a positive number of metres, got {drop_height}")
     stage = open_stage(stage_path)
     checks, size, bonds = _bodies(stage_path, stage, hz)
-    checks += _geometry_checks(stage)
+    checks += geometry_checks(stage)
     glued = bonds > 0
     notes = ["engine: NVIDIA PhysX (ovphysx, CPU); initial interpenetration not measured (no closest-point "
              "query; verify with the PyBullet engine measures it)"]
@@ -152,5 +148,5 @@ def verify(stage_path, *, seconds: float = 2.0, hz: float = 240.0, drop_height: 
     checks += standing
     dropped, finite = _drop(stage_path, stage, seconds, hz, size, drop_height, iterations, glued)
     checks += dropped
-    checks.append(_check("finite", finite, True, finite))
+    checks.append(check("finite", finite, True, finite))
     return dict(ok=all(c["ok"] for c in checks), size_m=size, checks=checks, notes=notes, engine="physx")

@@ -1,5 +1,5 @@
 """Bond loads of an intact piece (usdfracture.stress) against statics worked by hand and an
-independent dense least-squares solve; capacities component by component; progressive failure."""
+independent dense least-squares solve; capacities and the combined criterion; progressive failure."""
 import numpy as np
 
 import usdfracture as uf

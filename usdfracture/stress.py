@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: columns of a bond's capacity: what breaks it, component by component, the Coulomb friction
+#: columns of a bond's capacity: what breaks it under each load alone, the Coulomb friction
 #: coefficient by which compression across it raises its shear capacity, and the bending capacities
 #: for moments halfway between e1 and e2 and between e2 and -e1 (``bonds.diagonal_moduli``)
 CAPACITY_COLUMNS = ("tension", "compression", "shear", "bending1", "bending2", "torsion", "friction",

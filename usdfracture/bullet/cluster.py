@@ -31,7 +31,7 @@ from ..stress import (CAPACITY_COLUMNS, BondNetwork, StressSolver, coulomb_frict
                       with_diagonals)
 from .quiet import pybullet
 from .shapes import body_pose, carried_pose, hull_compound, offset_hull, set_ccd
-from .statics import balance_to_rest, couple_forces, resting_speed, spread_forces, supported
+from .statics import at_rest, balance_to_rest, couple_forces, spread_forces
 
 NEAREST_HULLS = 8  #: candidate hulls tried per contact point without a patch (nearest by centre)
 MAX_RESOLVES = 8  #: at most this many re-solves of one step (each after the pieces that broke split)
@@ -574,19 +574,14 @@ class ClusterModel:
         return out
 
     def _resting(self, piece: Piece, v0, w0, contacts, gravity, dt: float) -> bool:
-        """The piece rests on what touches it (``statics``): it and every body touching it moved
-        slower than ``resting_speed`` before the step, and the contacts bore its weight."""
-        speed = resting_speed(gravity, dt)
-        if not contacts or np.linalg.norm(v0) + np.linalg.norm(w0) * piece.size >= speed:
-            return False
-        if not supported(sum(f.sum(axis=0) for _, f, *_ in contacts), piece.mass * gravity):
+        """The piece rests on what touches it (``statics.at_rest``), from its motion (v0, w0) before
+        the step and that of every body touching it."""
+        if not contacts:
             return False
         pb = pybullet()
-        for *_, other, _ in contacts:
-            v, w = pb.getBaseVelocity(other, physicsClientId=self.client)
-            if np.linalg.norm(v) + np.linalg.norm(w) * piece.size >= speed:
-                return False
-        return True
+        others = [pb.getBaseVelocity(other, physicsClientId=self.client) for *_, other, _ in contacts]
+        return at_rest([(v0, w0)] + others, piece.size, sum(f.sum(axis=0) for _, f, *_ in contacts),
+                       piece.mass * gravity, gravity, dt)
 
     def _snapshot(self) -> list:
         """Pose and velocity of every body in the world. (PyBullet's own saveState / restoreState

@@ -8,7 +8,8 @@ joint is not the constraint force PyBullet reports: that is the solver's unconve
 corrected impulse, well above the static load on a hanging chain. After every step each piece's
 load is read instead (contacts and gravity on its bodies, less the inertia of the rigid motion the
 piece took), and the joints carry the loads that balance it, found the same way as in the cluster
-model (``stress``: elastic least squares, component-by-component capacities, progressive failure). Joints that break are removed, the state restored, and the step
+model (``stress``: elastic least squares, the combined failure criterion, progressive failure; a resting piece's
+contacts balanced to statics, ``statics``). Joints that break are removed, the state restored, and the step
 solved again without them (up to ``MAX_RESOLVES`` times).
 
 Shards that touch inside one intact piece would fight the joints holding them (they are not
@@ -27,7 +28,7 @@ from ..polygons import connected_labels
 from ..stress import BondNetwork, StressSolver, progressive_failure, utilisation
 from .quiet import pybullet
 from .shapes import body_pose
-from .statics import balance_to_rest, resting_speed, supported
+from .statics import at_rest, balance_to_rest
 
 #: measured (README, Glue): the largest bond load a supported structure reached in the joint model
 #: over its static load, 50-200 iterations (a 3 m slab of 20 shards on knife edges sagging)
@@ -198,24 +199,17 @@ class JointModel:
 
     def _resting(self, bodies: list, before: dict, touching: dict, weight: np.ndarray, gravity: np.ndarray,
                  dt: float) -> bool:
-        """A group of jointed bodies rests on what touches it (``statics``): every body of it and
-        every body touching it from outside moved slower than ``resting_speed`` before the step,
-        and the contacts bore its ``weight`` (3,) N."""
-        pb = pybullet()
-        speed = resting_speed(gravity, dt)
-        ids = {b.body_id for b in bodies}
-        size = max(b.half_size for b in bodies)
-        if not touching or not supported(sum(f.sum(axis=0) for _, f, _ in touching.values()), weight):
+        """A group of jointed bodies rests on what touches it (``statics.at_rest``): from the motion
+        of each of them before the step (``before``) and of every body touching them from outside."""
+        if not touching:
             return False
-        for b in bodies:
-            v0, w0 = before.get(b.body_id, (np.zeros(3), np.zeros(3)))
-            if np.linalg.norm(v0) + np.linalg.norm(w0) * size >= speed:
-                return False
-        for other in {int(o) for _, _, others in touching.values() for o in others} - ids:
-            v, w = pb.getBaseVelocity(other, physicsClientId=self.client)
-            if np.linalg.norm(v) + np.linalg.norm(w) * size >= speed:
-                return False
-        return True
+        pb = pybullet()
+        ids = {b.body_id for b in bodies}
+        mine = [before.get(b.body_id, (np.zeros(3), np.zeros(3))) for b in bodies]
+        outside = sorted({int(o) for _, _, others in touching.values() for o in others} - ids)
+        others = [pb.getBaseVelocity(o, physicsClientId=self.client) for o in outside]
+        return at_rest(mine + others, max(b.half_size for b in bodies),
+                       sum(f.sum(axis=0) for _, f, _ in touching.values()), weight, gravity, dt)
 
     def over_limit(self, before: dict, dt: float, gravity: np.ndarray) -> list:
         """Live joints that break under the loads of the last step (``before``: body id -> (v, w) at

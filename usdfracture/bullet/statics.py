@@ -28,6 +28,18 @@ def resting_speed(gravity: np.ndarray, dt: float) -> float:
     return QUASI_STATIC_STEPS * float(np.linalg.norm(gravity)) * dt
 
 
+def at_rest(motions: list, size: float, contact_force: np.ndarray, weight: np.ndarray, gravity: np.ndarray,
+            dt: float) -> bool:
+    """A body (or glued piece) rests on what touches it: every one of ``motions`` [(v (3,) m/s,
+    w (3,) rad/s)] (its own and those of the bodies touching it, before the step) is slower than
+    ``resting_speed`` at ``size`` m from its centre, and the ``contact_force`` (3,) N bears its
+    ``weight`` (3,) N (``supported``)."""
+    speed = resting_speed(gravity, dt)
+    if not supported(contact_force, weight):
+        return False
+    return all(np.linalg.norm(v) + np.linalg.norm(w) * size < speed for v, w in motions)
+
+
 def supported(contact_force: np.ndarray, weight: np.ndarray) -> bool:
     """The total contact force (3,) N bears at least ``SUPPORTED_SHARE`` of the ``weight`` (3,) N
     (a body that touches something as it comes loose is not held by it)."""

@@ -6,14 +6,14 @@ import pytest
 
 sys.path.insert(0, os.path.dirname(__file__))
 
-#: the Delaunay engines installed here (usdfracture.delaunay)
+#: the Delaunay engines installed here (usdfracture.geometry.delaunay)
 ENGINES = ["qhull"] + (["tetgen"] if importlib.util.find_spec("tetgen") is not None else [])
 
 
 @pytest.fixture(scope="module", params=ENGINES)
 def each_engine(request):
     """Run a module's tests once per installed Delaunay engine (``pytestmark = usefixtures``)."""
-    from usdfracture.delaunay import use_engine
+    from usdfracture.geometry.delaunay import use_engine
 
     with use_engine(request.param):
         yield request.param

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from usdfracture.dedup import indexed
+from usdfracture.geometry.dedup import indexed
 
 
 @settings(max_examples=60, deadline=None)
@@ -67,7 +67,7 @@ def test_many_shards_go_to_layers_written_by_workers(tmp_path, monkeypatch):
     ``SHARDS_PER_LAYER`` several, by worker processes; the composed stage holds the same shards
     either way, and runs give the same bytes."""
     import usdfracture as uf
-    import usdfracture.author as author
+    import usdfracture.usd.author as author
     from sources import cube_stage
     from usdcheck import assert_stage_ok
 
@@ -104,11 +104,11 @@ def test_workers_need_no_main_guard_and_report_errors(tmp_path):
     import sys
 
     from sources import cube_stage
-    from usdfracture.workers import WorkerError, WorkerPool
+    from usdfracture.usd.workers import WorkerError, WorkerPool
 
     src = cube_stage(tmp_path / "cube.usda")
     script = tmp_path / "plain.py"
-    script.write_text("import usdfracture as uf, usdfracture.author as a\n"
+    script.write_text("import usdfracture as uf, usdfracture.usd.author as a\n"
                       "a.SHARDS_PER_LAYER = 10\n"
                       f"print(uf.build({str(src)!r}, 30, out={str(tmp_path / 'o.usdc')!r})['shard_layers'])\n")
     res = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)

@@ -126,7 +126,7 @@ def test_a_change_in_a_layer_the_source_composes_rebuilds_it(tmp_path, arc):
     batch rebuilds it to 64 m^3 instead of keeping the 8 m^3 output."""
     from pxr import Sdf
 
-    from usdfracture.info import stage_info
+    from usdfracture.usd.info import stage_info
 
     lib = tmp_path / "lib"
     os.makedirs(lib / "parts")

@@ -29,7 +29,7 @@ def shard_prims(path):
 def world_volume(stage, prims):
     from pxr import Usd, UsdGeom
 
-    from usdfracture.info import polyhedron_volume
+    from usdfracture.usd.info import polyhedron_volume
 
     total = 0.0
     for p in prims:
@@ -84,7 +84,7 @@ def test_sites_a_hair_off_a_lattice_build_and_say_they_were_snapped(tmp_path):
 def test_a_jittered_lattice_whose_cells_float32_cannot_store_is_snapped_and_built(tmp_path):
     """A 10^3 lattice jittered by 1e-6 (seed 1) cuts in float64, but one shard's features are finer
     than float32 stores: the sites are snapped and cut again, as the README says, not refused."""
-    from usdfracture.meshdata import unstorable_shards
+    from usdfracture.usd.meshdata import unstorable_shards
 
     t = (np.arange(10) + 0.5) / 10 - 0.5
     lattice = np.stack(np.meshgrid(t, t, t + 0.5, indexing="ij"), -1).reshape(-1, 3)

@@ -113,7 +113,7 @@ def test_build_help_states_the_defaults_the_build_uses():
     values are BuildOptions', and the strengths and density the help names are the constants."""
     import re
 
-    from usdfracture.bonds import COMPRESSIVE_RATIO, DEFAULT_TENSILE_PA, SHEAR_RATIO, Strength
+    from usdfracture.mechanics.bonds import COMPRESSIVE_RATIO, DEFAULT_TENSILE_PA, SHEAR_RATIO, Strength
     from usdfracture.cli import _parser, build_options
     from usdfracture.options import DEFAULT_DENSITY_SI, build_options as library_options
 

@@ -16,10 +16,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import usdfracture as uf
-from usdfracture import delaunay, solids
-from usdfracture.polygons import connected_labels
-from usdfracture.trianglemesh import TriangleMesh
-from usdfracture.voronoi import _sentinels
+from usdfracture.geometry import delaunay, solids
+from usdfracture.geometry.polygons import connected_labels
+from usdfracture.geometry.trianglemesh import TriangleMesh
+from usdfracture.geometry.voronoi import _sentinels
 
 
 def _by_qhull(mesh, monkeypatch):
@@ -75,7 +75,7 @@ def test_usd_primitives_are_their_own_hulls(kind, tmp_path, monkeypatch):
     from pxr import Usd
     from sources import prim_stage
 
-    from usdfracture.tessellate import tessellate
+    from usdfracture.usd.tessellate import tessellate
 
     stage = Usd.Stage.Open(str(prim_stage(tmp_path / "p.usda", kind)))
     mesh = tessellate(stage.GetPrimAtPath(f"/World/{kind}"), 48, Usd.TimeCode.Default())[0]

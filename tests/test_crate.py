@@ -10,11 +10,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from sources import l_block_mesh, mesh_stage, prim_stage, torus_mesh
 
-from usdfracture import author, crate
+from usdfracture.usd import author, crate
 from usdfracture.fracture import fracture
-from usdfracture.shardcrate import write_block_crate
-from usdfracture.shardspecs import Holder, holder_spec_in, write_block_layer
-from usdfracture.source import load_source
+from usdfracture.usd.shardcrate import write_block_crate
+from usdfracture.usd.shardspecs import Holder, holder_spec_in, write_block_layer
+from usdfracture.usd.source import load_source
 
 EXAMPLE = "examples/cube.usda"
 META = {"metersPerUnit": 0.01, "kilogramsPerUnit": 1.0, "upAxis": "Y"}
@@ -70,7 +70,7 @@ def test_same_layer_for_a_few_shards(tmp_path, n):
 
 
 def _kinds_of(block):
-    from usdfracture.shardcrate import _Faces
+    from usdfracture.usd.shardcrate import _Faces
 
     return _Faces.of(block).kinds(block.convex)
 
@@ -150,7 +150,7 @@ def _sdf_joints_layer(path, metadata, root, blocks, variant_set):
     """The joints layer authored through Sdf: the reference ``bondlayer`` is held to."""
     from pxr import Gf, Sdf
 
-    from usdfracture.bondlayer import bond_names
+    from usdfracture.usd.bondlayer import bond_names
 
     layer = Sdf.Layer.CreateAnonymous(".usdc")
     for key, value in metadata.items():
@@ -174,7 +174,7 @@ def _sdf_joints_layer(path, metadata, root, blocks, variant_set):
 
 @pytest.mark.parametrize("variant_set", [None, "pattern"])
 def test_joints_layer_is_the_layer_sdf_writes(tmp_path, variant_set):
-    from usdfracture.bondlayer import Joints, write_joints_layer
+    from usdfracture.usd.bondlayer import Joints, write_joints_layer
 
     rng = np.random.default_rng(4)
     blocks = []

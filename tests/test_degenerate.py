@@ -5,7 +5,7 @@ from hypothesis import given, settings, strategies as st, HealthCheck
 
 import usdfracture as uf
 from checks import assert_valid_tiling
-from usdfracture import voronoi
+from usdfracture.geometry import voronoi
 
 pytestmark = pytest.mark.usefixtures("each_engine")  # every case on each Delaunay engine
 
@@ -188,7 +188,7 @@ def test_sites_snapping_cannot_help_keep_the_first_error(monkeypatch):
 
 
 def test_degenerate_repairs_leave_closed_cells():
-    from usdfracture import voronoi
+    from usdfracture.geometry import voronoi
 
     sites = grid(5)
     fr = uf.fracture(UNIT, sites=sites)
@@ -243,8 +243,8 @@ def test_a_weld_that_would_break_a_shard_is_refused():
     """Should float32 make one point of two that no edge joins, the shard would pinch: a clear
     error instead of a broken mesh."""
     from usdfracture.errors import FractureError
-    from usdfracture.meshdata import _check_welded
-    from usdfracture.polygons import next_in_polygon
+    from usdfracture.usd.meshdata import _check_welded
+    from usdfracture.geometry.polygons import next_in_polygon
 
     fr = uf.fracture(UNIT, n=8, seed=0)
     faces = fr.faces.block(0, 1)
@@ -260,8 +260,8 @@ def test_a_weld_that_would_break_a_shard_is_refused():
 
 
 def test_closed_manifold_tells_a_pinch_from_a_closed_surface():
-    from usdfracture.meshdata import _closed_manifold
-    from usdfracture.polygons import offsets_of
+    from usdfracture.usd.meshdata import _closed_manifold
+    from usdfracture.geometry.polygons import offsets_of
 
     tet = [[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]]
     pinched = tet + [[a + 3 if a else 0 for a in f] for f in tet]  # a second tetrahedron sharing point 0

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 import usdfracture as uf
-from usdfracture import delaunay
+from usdfracture.geometry import delaunay
 from usdfracture.errors import InputError
 from usdfracture.fracture import fracture
-from usdfracture.voronoi import _sentinels, cell_edges_closed, cell_volumes
+from usdfracture.geometry.voronoi import _sentinels, cell_edges_closed, cell_volumes
 
 needs_tetgen = pytest.mark.skipif(importlib.util.find_spec("tetgen") is None, reason="tetgen not installed")
 BOX = uf.Box(center=(0.5, 0.5, 0.5))

@@ -7,10 +7,10 @@ from sources import cube_stage, l_block_mesh, mesh_stage, torus_mesh
 from usdcheck import assert_stage_ok, corner_values
 
 import usdfracture as uf
-from usdfracture.detail import Noise, gradient_noise, roughen, typical_size
-from usdfracture.intersect import crossing_triangles
-from usdfracture.polygons import fan_triangles
-from usdfracture.solids import ray_winding
+from usdfracture.geometry.detail import Noise, gradient_noise, roughen, typical_size
+from usdfracture.geometry.intersect import crossing_triangles
+from usdfracture.geometry.polygons import fan_triangles
+from usdfracture.geometry.intersect import ray_winding
 
 
 def shard_triangles(fr, i):
@@ -191,7 +191,7 @@ def test_bad_noise_options_are_refused_before_any_work(tmp_path, options, messag
 def test_preview_draws_the_same_picture_of_surface_and_cut_faces(tmp_path):
     import matplotlib.image
 
-    from usdfracture.preview import INTERIOR_RGB, preview
+    from usdfracture.usd.preview import INTERIOR_RGB, preview
 
     src = cube_stage(tmp_path / "cube.usda")
     plain = uf.build(str(src), 8, seed=1, out=str(tmp_path / "plain.usdc"))["out"]

@@ -6,7 +6,7 @@ import pytest
 
 import usdfracture as uf
 from sources import cube_stage
-from usdfracture.delaunay import use_engine
+from usdfracture.geometry.delaunay import use_engine
 from usdcheck import STAGECHECK, parsed_physics, stagecheck_available, validator_errors
 
 G = 9.81
@@ -32,8 +32,8 @@ def _polygon_section(p, n):
 
 def test_bonds_are_the_shared_faces_of_the_fracture():
     fr = uf.fracture(uf.Box(), 40, seed=2)
-    from usdfracture.bonds import find_bonds, shared_faces
-    from usdfracture.torsion import torsion_section
+    from usdfracture.mechanics.bonds import find_bonds, shared_faces
+    from usdfracture.mechanics.torsion import torsion_section
 
     faces = shared_faces(fr)
     for k, (a, b) in enumerate(faces["pairs"]):
@@ -72,8 +72,8 @@ def test_a_rectangular_bond_has_the_beam_section_of_a_rectangle():
     """Two shards of a 2 x 0.3 x 0.1 bar meet on a 0.3 x 0.1 rectangle: I = b h^3 / 12, Z = b h^2 / 6,
     and Saint-Venant's torsion of a 3:1 rectangle (Timoshenko & Goodier's table: J = 0.263 b h^3,
     T / tau_max = 0.267 b h^2)."""
-    from usdfracture.bonds import Strength, find_bonds
-    from usdfracture.stress import coulomb_friction
+    from usdfracture.mechanics.bonds import Strength, find_bonds
+    from usdfracture.mechanics.stress import coulomb_friction
 
     fr = uf.fracture(uf.Box(size=(2.0, 0.3, 0.1)), sites=[[-0.5, 0, 0], [0.5, 0, 0]])
     bonds = find_bonds(fr)

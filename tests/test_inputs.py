@@ -625,7 +625,7 @@ def test_mass_checks_fail_one_damaged_shard(tmp_path, damage, failing):
     the check of that quantity, naming the shard; the undamaged asset passes them all."""
     from pxr import Usd
 
-    from usdfracture.masscheck import mass_property_checks
+    from usdfracture.checks.masses import mass_property_checks
 
     src = str(tmp_path / "c.usdc")
     uf.build(EXAMPLE, 20, out=src, seed=3)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import usdfracture as uf
-from usdfracture.merge import merge_groups, merge_small
+from usdfracture.mechanics.merge import merge_groups, merge_small
 from usdcheck import assert_stage_ok
 
 EXAMPLE = os.path.join(os.path.dirname(__file__), "..", "examples", "cube.usda")

@@ -6,7 +6,7 @@ import pytest
 import trimesh
 
 import usdfracture as uf
-from usdfracture.collision import hull_quality
+from usdfracture.geometry.collision import hull_quality
 from sources import (holed_block_mesh, l_block_mesh, mesh_stage, shipped_scan_path, torus_mesh,
                      two_bodies_mesh)
 from checks import closed_outward
@@ -273,7 +273,7 @@ def test_glued_scanned_mesh_passes_verify(tmp_path):
 def test_triangle_mesh_agrees_with_trimesh(make):
     """The light mesh of USD prims against trimesh's own computation of the same arrays: closed,
     consistently and outward wound, same volume and vertex normals."""
-    from usdfracture import trianglemesh
+    from usdfracture.geometry import trianglemesh
 
     mesh = make(trianglemesh)
     other = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
@@ -292,7 +292,7 @@ def test_triangle_mesh_agrees_with_trimesh(make):
 def test_a_boolean_that_loses_face_ids_is_an_error_not_an_asset_without_bonds():
     """manifold3d 3.0.x returned triangles without the ids of the faces they lie on: the bonds and
     the interior material are read from those ids, so wrong ids must stop the build."""
-    from usdfracture.clip import _check_face_ids, triangle_normals
+    from usdfracture.geometry.clip import _check_face_ids, triangle_normals
     from usdfracture.errors import FractureError
 
     box = trimesh.creation.box()

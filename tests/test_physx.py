@@ -2,14 +2,13 @@
 (skipped where ``usdfracture[physx]`` is not installed)."""
 import importlib.util
 import math
-import os
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 
-from usdfracture import rotations
+from usdfracture.geometry import rotations
 from usdfracture.physx.joints import BreakWatch, JointFrames, openings
 
 HAS_PHYSX = importlib.util.find_spec("ovphysx") is not None

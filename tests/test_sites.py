@@ -4,7 +4,7 @@ import pytest
 import trimesh
 
 import usdfracture as uf
-from usdfracture import sites
+from usdfracture.geometry import sites
 
 
 @pytest.fixture(scope="module")

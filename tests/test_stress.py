@@ -1,11 +1,11 @@
-"""Bond loads of an intact piece (usdfracture.stress) against statics worked by hand and an
+"""Bond loads of an intact piece (usdfracture.mechanics.stress) against statics worked by hand and an
 independent dense least-squares solve; capacities and the combined criterion; progressive failure."""
 import numpy as np
 
 import usdfracture as uf
 import pytest
 
-from usdfracture.stress import (BondNetwork, StressSolver, coulomb_friction, equilibrium_matrix,
+from usdfracture.mechanics.stress import (BondNetwork, StressSolver, coulomb_friction, equilibrium_matrix,
                                 progressive_failure, round_share, stiffness_matrix, utilisation)
 
 G = 9.81
@@ -132,7 +132,7 @@ def test_bending_and_torsion_together_break_a_face_at_its_peak_principal_stress(
     (Saint-Venant's series, written out here). Where they meet, the largest principal stress is
     sigma / 2 + sqrt(sigma^2 / 4 + tau^2): the bond breaks when that reaches the tensile strength
     (the shear strength equal to it), neither load alone near its own capacity."""
-    from usdfracture.bonds import Strength, find_bonds
+    from usdfracture.mechanics.bonds import Strength, find_bonds
 
     a, b = sides
     fr = uf.fracture(uf.Box(size=(2.0, a, b)), sites=[[-0.5, 0, 0], [0.5, 0, 0]])
@@ -212,8 +212,8 @@ def test_bending_at_any_angle_is_bounded_by_the_extreme_corner_and_the_sum_of_bo
     """A face's peak bending stress under a moment (M1, M2) about its axes is the largest of
     |M1 y / I1 - M2 x / I2| over its corners; read off the four moduli (about e1, e2 and the two
     diagonals) it is never lower, exact at the four angles, and never above adding the two bendings."""
-    from usdfracture.bonds import diagonal_moduli
-    from usdfracture.stress import bending_ratio
+    from usdfracture.mechanics.bonds import diagonal_moduli
+    from usdfracture.mechanics.stress import bending_ratio
 
     rng = np.random.default_rng(seed)
     k = int(rng.integers(3, 9))

@@ -1,8 +1,8 @@
-"""Saint-Venant torsion of bond faces (usdfracture.torsion) against the closed forms of elasticity."""
+"""Saint-Venant torsion of bond faces (usdfracture.mechanics.torsion) against the closed forms of elasticity."""
 import numpy as np
 import pytest
 
-from usdfracture.torsion import torsion_section
+from usdfracture.mechanics.torsion import torsion_section
 
 
 def _regular(n, r=1.0):

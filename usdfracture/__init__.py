@@ -6,11 +6,11 @@
 """
 from .batch import batch
 from .build import build
-from .clip import ClippedFracture
+from .geometry.clip import ClippedFracture
 from .errors import FractureError, InputError, UsdFractureError
 from .fracture import fracture
-from .shards import SOURCE_SURFACE, ConvexFracture, Fracture, Shard, ShardFaces, ShardVertices
-from .solids import Box, ConvexSolid, MeshSolid, convex_from_planes, convex_from_trimesh, solid_from_trimesh
+from .geometry.shards import SOURCE_SURFACE, ConvexFracture, Fracture, Shard, ShardFaces, ShardVertices
+from .geometry.solids import Box, ConvexSolid, MeshSolid, convex_from_planes, convex_from_trimesh, solid_from_trimesh
 
 __all__ = [
     "Box",

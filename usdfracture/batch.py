@@ -117,7 +117,7 @@ def find_assets(inputs: list[str], outdir: str, n: int | None, options: dict) ->
 
 
 def _is_source(name: str) -> bool:
-    from .source import MESH_EXTENSIONS
+    from .usd.source import MESH_EXTENSIONS
 
     lower = name.lower()
     ours = ".fractured." in lower or lower.endswith((".bonds.usdc", ".bonds.usda")) or ".shards-" in lower
@@ -134,7 +134,7 @@ def _sources_in(folder: str, outdir: str) -> list[str]:
 
 
 def _asset(src: str, relative: str, outdir: str, n, options: dict) -> Asset:
-    from .author import default_output_path
+    from .usd.author import default_output_path
 
     out = os.path.join(outdir, os.path.dirname(relative), os.path.basename(default_output_path(src)))
     return Asset(relative.replace(os.sep, "/"), src, out, n, dict(options))
@@ -288,9 +288,9 @@ def _run(assets: list[Asset], workers: int | None, scheduler: str | None, verify
         return
     from concurrent.futures import as_completed
 
-    from .workers import WorkerError, WorkerPool
+    from .usd.workers import WorkerError, WorkerPool
 
-    from .threads import cores
+    from .geometry.threads import cores
 
     count = workers or cores()
     with WorkerPool(min(count, len(tasks))) as pool:

@@ -4,16 +4,16 @@ from __future__ import annotations
 import os
 from typing import Any, Callable
 
-from .author import Pattern, check_output_path, default_output_path, write_stage
-from .bonds import find_bonds
-from .delaunay import engine_name
-from .detail import roughen
+from .usd.author import Pattern, check_output_path, default_output_path, write_stage
+from .mechanics.bonds import find_bonds
+from .geometry.delaunay import engine_name
+from .geometry.detail import roughen
 from .errors import InputError
 from .fracture import fracture
-from .givensites import check_given_sites
-from .merge import merge_small
+from .geometry.givensites import check_given_sites
+from .mechanics.merge import merge_small
 from .options import BuildOptions, build_options
-from .source import load_source
+from .usd.source import load_source
 
 
 def build(src: str, n: int | None = 50, *, out: str | None = None,
@@ -120,7 +120,7 @@ def dependencies_digest(src: str) -> str:
     digest too. Layers inside a ``.usdz`` are in the package's own digest. Mesh files: no others."""
     import hashlib
 
-    from .source import USD_EXTENSIONS
+    from .usd.source import USD_EXTENSIONS
 
     digest = hashlib.sha256()
     if src.lower().endswith(USD_EXTENSIONS):

@@ -64,7 +64,7 @@ class _closing:
 def add_build_options(b) -> None:
     """The options of ``build`` on parser ``b`` (all but the source and the output). Defaults, in
     the parser and in the help text, are ``options.BuildOptions``' and the glue constants' own."""
-    from .bonds import COMPRESSIVE_RATIO, DEFAULT_TENSILE_PA, SHEAR_RATIO
+    from .mechanics.bonds import COMPRESSIVE_RATIO, DEFAULT_TENSILE_PA, SHEAR_RATIO
     from .options import DEFAULT_DENSITY_SI, BuildOptions
 
     d = BuildOptions()
@@ -308,14 +308,14 @@ def _cmd_verify(args) -> int:
 
 
 def _cmd_preview(args) -> int:
-    from .preview import preview
+    from .usd.preview import preview
 
     print(f"wrote {preview(args.stages, args.out, explode=args.explode)}")
     return 0
 
 
 def _cmd_info(args) -> int:
-    from .info import stage_info
+    from .usd.info import stage_info
 
     report = stage_info(args.stage)
     if args.json:

@@ -6,16 +6,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import sites as site_methods
+from .geometry import sites as site_methods
 from .errors import FractureError, InputError
-from .shards import ConvexFracture, Fracture
-from .solids import MeshSolid, as_solid
-from .voronoi import sites_moved, snap_to_grid, voronoi_cells_snapped
+from .geometry.shards import ConvexFracture, Fracture
+from .geometry.solids import MeshSolid, as_solid
+from .geometry.voronoi import sites_moved, snap_to_grid, voronoi_cells_snapped
 
 if TYPE_CHECKING:
     import trimesh
 
-    from .solids import ConvexSolid
+    from .geometry.solids import ConvexSolid
 
     Solid = ConvexSolid | MeshSolid
 
@@ -58,7 +58,7 @@ def fracture(solid: Solid | trimesh.Trimesh, n: int | None = None, *, seed: int 
     seed_used = seed if sites is None else None
     fr = _cut(solid, pts, density, seed_used, method_name)
     if sites is not None and fr.sites_moved == 0.0:  # drawn sites are never a hair off a lattice
-        from .meshdata import unstorable_shards
+        from .usd.meshdata import unstorable_shards
 
         if unstorable_shards(fr):  # cut in float64, but float32 cannot store it: snapped, it can
             try:
@@ -74,7 +74,7 @@ def fracture(solid: Solid | trimesh.Trimesh, n: int | None = None, *, seed: int 
 def _cut(solid, pts: np.ndarray, density: float, seed, method: str) -> Fracture:
     """The fracture of ``solid`` at sites ``pts`` (n, 3), with ``sites_moved`` set."""
     if isinstance(solid, MeshSolid):
-        from .clip import clip_fracture
+        from .geometry.clip import clip_fracture
 
         return clip_fracture(solid, pts, density=density, seed=seed, method=method)
     cells, cut_sites = voronoi_cells_snapped(pts, solid)

@@ -119,7 +119,7 @@ class BuildOptions:
 
     def detail(self):
         """The cut-face ``detail.Noise`` (checked), or None without ``noise``."""
-        from .detail import Noise
+        from .geometry.detail import Noise
 
         if self.noise == 0.0:
             return None
@@ -128,7 +128,7 @@ class BuildOptions:
 
     def strengths(self):
         """The glue's ``bonds.Strength`` (Pa), defaults filled in."""
-        from .bonds import Strength
+        from .mechanics.bonds import Strength
 
         return Strength.from_options(self.strength, self.compressive_strength, self.shear_strength)
 

@@ -49,7 +49,7 @@ def run_accuracy_bench(out_dir: str, *, quick: bool = False, repeat: int = 1, ec
     from pxr import Usd, UsdGeom
 
     from .. import build
-    from ..info import stage_info
+    from ..usd.info import stage_info
 
     resolutions = [8, 16, 32] if quick else [8, 16, 32, 64, 128]
     rows = []

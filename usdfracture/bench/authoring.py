@@ -61,7 +61,7 @@ def _high_water_mb(pid: int) -> float:
 
 
 def run_authoring_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo=print) -> list[dict]:
-    from ..delaunay import engine_name
+    from ..geometry.delaunay import engine_name
     from .report import concrete_cube, write_csv
 
     from .speed import unit_cube_sites

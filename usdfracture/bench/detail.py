@@ -19,7 +19,7 @@ def _folder_bytes(folder: str, stem: str) -> int:
 
 def run_detail_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo=print) -> list[dict]:
     from .. import build
-    from ..preview import preview
+    from ..usd.preview import preview
     from .report import concrete_cube, figure, save, write_csv
 
     rows = []

@@ -11,9 +11,9 @@ import time
 
 
 def run_glue_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo=print) -> list[dict]:
-    from ..bonds import find_bonds
+    from ..mechanics.bonds import find_bonds
     from ..fracture import fracture
-    from ..solids import Box
+    from ..geometry.solids import Box
     from .report import write_csv
 
     rows = []

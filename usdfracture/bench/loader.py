@@ -44,7 +44,7 @@ def run_loader_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo
     from ..bullet.loader import load
     from ..bullet.simulate import Settings, add_ground, configure, run
     from ..fracture import fracture
-    from ..source import load_source
+    from ..usd.source import load_source
 
     from .report import concrete_cube
 

@@ -30,7 +30,7 @@ def torus(triangles: int):
 
 def run_mesh_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo=print) -> list[dict]:
     from ..fracture import fracture
-    from ..solids import solid_from_trimesh
+    from ..geometry.solids import solid_from_trimesh
     from .report import write_csv
 
     rows = []
@@ -71,12 +71,12 @@ def decomposition_study(*, quick: bool = False, echo=print) -> list[dict]:
     seconds per shard, hull excess (union of hulls over the shard, 0 is exact), coverage
     (shard volume inside the hulls: 1 means nothing of the shard is left without a collider)
     and hulls per shard."""
-    from ..collision import convex_pieces, hull_quality
+    from ..geometry.collision import convex_pieces, hull_quality
     from ..fracture import fracture
 
     fr = fracture(torus(10_000), 50, seed=0)
     shards = [s for s in fr.shards if not s.convex][: 3 if quick else 40]  # V-HACD: 3 s a shard
-    from ..polygons import fan_triangles_of_counts
+    from ..geometry.polygons import fan_triangles_of_counts
 
     meshes = [(s.points, fan_triangles_of_counts(s.face_counts, s.face_indices)[0]) for s in shards]
     methods = [(f"split {tol:g}", lambda p, t, tol=tol: convex_pieces(p, t, max_excess=tol))

@@ -29,9 +29,9 @@ def unit_cube_sites(n: int, seed: int = 0) -> np.ndarray:
 def time_ours(sites: np.ndarray, engine: str | None = None) -> tuple[float, float]:
     """(seconds, relative volume error) of one fracture of the unit cube with these sites, by the
     Delaunay ``engine`` (None: the one ``delaunay.engine_name`` picks)."""
-    from ..delaunay import engine_name, use_engine
+    from ..geometry.delaunay import engine_name, use_engine
     from ..fracture import fracture
-    from ..solids import Box
+    from ..geometry.solids import Box
 
     box = Box(center=(0.5, 0.5, 0.5))
     with use_engine(engine or engine_name()):
@@ -79,7 +79,7 @@ def peak_memory_mb(n: int) -> float:
 def run_fracture_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo=print) -> list[dict]:
     """Time ours and the anchors for each size, write ``fracture_speed.csv`` and a chart (time and
     ratio to voro++ against N), return the rows."""
-    from ..delaunay import engine_name
+    from ..geometry.delaunay import engine_name
     from .voropp import anchor_binary, time_voropp
 
     os.makedirs(out_dir, exist_ok=True)

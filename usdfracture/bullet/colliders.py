@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import rotations
+from ..geometry import rotations
 
 HULL_APPROXIMATIONS = ("convexHull", "convexDecomposition", "boundingCube", "boundingSphere")
 ROUND_KINDS = {"SphereShape": "sphere", "CapsuleShape": "capsule", "CylinderShape": "cylinder"}
@@ -123,8 +123,8 @@ def _decomposition(stage, path, desc) -> list:
         if counts.sum() == len(pts) and np.all(counts >= 4):
             pieces = np.split(pts, np.cumsum(counts)[:-1])
     if pieces is None:
-        from ..collision import convex_pieces
-        from ..polygons import fan_triangles_of_counts
+        from ..geometry.collision import convex_pieces
+        from ..geometry.polygons import fan_triangles_of_counts
 
         mesh = UsdGeom.Mesh(prim)
         tris, _ = fan_triangles_of_counts(mesh.GetFaceVertexCountsAttr().Get(), mesh.GetFaceVertexIndicesAttr().Get())
@@ -136,8 +136,8 @@ def _mesh_mass(stage, path, points):
     """Mass integrals of a closed Mesh collider's own polyhedron (points (k, 3) in the body frame)."""
     from pxr import UsdGeom
 
-    from ..mass import polyhedra_mass_properties
-    from ..polygons import fan_triangles_of_counts
+    from ..geometry.mass import polyhedra_mass_properties
+    from ..geometry.polygons import fan_triangles_of_counts
 
     mesh = UsdGeom.Mesh(stage.GetPrimAtPath(path))
     tris, _ = fan_triangles_of_counts(mesh.GetFaceVertexCountsAttr().Get(), mesh.GetFaceVertexIndicesAttr().Get())
@@ -151,8 +151,8 @@ def convex_mass(points: np.ndarray):
     """Mass integrals (volume, centre (3,), inertia (3, 3) unit density) of the hull of points (k, 3)."""
     from scipy.spatial import ConvexHull
 
-    from ..mass import polyhedra_mass_properties
-    from ..polygons import cross, dot
+    from ..geometry.mass import polyhedra_mass_properties
+    from ..geometry.polygons import cross, dot
 
     hull = ConvexHull(points)
     tris = hull.simplices.copy()

@@ -18,16 +18,16 @@ touching bodies of a piece, and enabled again when the piece splits and they end
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import rotations
-from ..polygons import connected_labels
-from ..stress import BondNetwork, StressSolver, progressive_failure, utilisation
+from ..geometry import rotations
+from ..geometry.polygons import connected_labels
+from ..mechanics.stress import BondNetwork, StressSolver, progressive_failure, utilisation
 from .quiet import pybullet
 from .shapes import body_pose
+from .jointbonds import bonds_from_joints
 from .statics import at_rest, balance_to_rest
 
 #: measured (README, Glue): the largest bond load a supported structure reached in the joint model
@@ -320,14 +320,6 @@ def fixed_joints(parsed: dict, bodies: dict, warn) -> list:
     return out
 
 
-def break_limits(desc, mpu: float, kpu: float) -> tuple[float, float]:
-    """(force N, torque N m) of a joint's breakForce / breakTorque, from stage units:
-    F_N = F_stage * kilogramsPerUnit * metersPerUnit, torque times metersPerUnit once more.
-    A negative or NaN limit (the parser passes it on) means unbreakable that way."""
-    force, torque = float(desc.breakForce) * kpu * mpu, float(desc.breakTorque) * kpu * mpu * mpu
-    return (force if force >= 0 else math.inf), (torque if torque >= 0 else math.inf)
-
-
 def base_frame(body, pos, rot, mpu: float):
     """A frame given in a body prim's frame (position in stage units, Gf quaternion) in the body's
     PyBullet base frame (centre of mass, principal axes, metres): (position (3,), rotation (3, 3))."""
@@ -339,8 +331,6 @@ def base_frame(body, pos, rot, mpu: float):
 def load_fixed_joints(stage, parsed: dict, bodies: dict, client: int, mpu: float, kpu: float, warn) -> list:
     """A PyBullet fixed constraint per enabled FixedJoint between two loaded bodies, each side's
     frame expressed in its body's base frame, with the ``cluster.Bond`` that says what breaks it."""
-    from .cluster import bonds_from_joints
-
     pb = pybullet()
     found = fixed_joints(parsed, bodies, warn)
     order = sorted({id(b): b for _, _, b0, b1 in found for b in (b0, b1)}.values(), key=lambda b: b.path)

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .. import rotations
+from ..geometry import rotations
 from ..errors import InputError
 from .colliders import body_colliders
 from .materials import DEFAULT_MATERIAL, FrictionSwitch, Material, MaterialValues, material_values, read_material
@@ -229,7 +229,7 @@ class Scene:
 
 def open_stage(stage_or_path):
     """A ``Usd.Stage`` from a stage or a path (``InputError`` for a missing or unreadable file)."""
-    from ..source import open_usd
+    from ..usd.source import open_usd
 
     if isinstance(stage_or_path, (str, os.PathLike)):
         return open_usd(os.fspath(stage_or_path))
@@ -495,7 +495,7 @@ def _load_static(ctx: _Loading, scene: Scene, kind, path, desc) -> None:
             (collider,) = body_colliders(ctx.stage, [(kind, path, desc)], ctx.warn)
             world = collider.hulls[0] * ctx.mpu  # the parser's frame is the world for static colliders
         if kind == "MeshShape" and desc.approximation == "none":
-            from ..polygons import fan_triangles_of_counts
+            from ..geometry.polygons import fan_triangles_of_counts
 
             tris, _ = fan_triangles_of_counts(m.GetFaceVertexCountsAttr().Get(), m.GetFaceVertexIndicesAttr().Get())
             shape = pb.createCollisionShape(pb.GEOM_MESH, vertices=world.tolist(), indices=tris.reshape(-1).tolist(),
@@ -514,7 +514,8 @@ def _load_static(ctx: _Loading, scene: Scene, kind, path, desc) -> None:
 def _glue(ctx: _Loading, parsed, bodies: dict, model: str):
     """The scene's fixed joints as a ``ClusterModel`` or a ``JointModel`` (None when none joins two
     loaded bodies)."""
-    from .cluster import ClusterModel, bonds_from_joints
+    from .cluster import ClusterModel
+    from .jointbonds import bonds_from_joints
     from .joints import JointModel, fixed_joints, load_fixed_joints
 
     if model == "cluster":

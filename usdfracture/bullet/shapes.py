@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import rotations
+from ..geometry import rotations
 from .quiet import pybullet
 
 #: PyBullet's capsules and cylinders run along their local Z: the rotation (wxyz) taking Z to X / Y / Z

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import rotations
+from ..geometry import rotations
 from ..errors import InputError
 from .loader import Scene, load, open_stage
 from .materials import Material
@@ -192,8 +192,8 @@ def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float | None =
     fps: time samples per second (default ``DEFAULT_FPS``, or ``settings.hz`` when that is lower).
     progress(done, total, what): loading, simulating (steps done of total), saving.
     """
-    from ..author import check_output_path
-    from ..save import save_layer
+    from ..usd.author import check_output_path
+    from ..usd.save import save_layer
 
     settings = (settings or Settings()).check(seconds)
     fps = sample_rate(fps, settings.hz)

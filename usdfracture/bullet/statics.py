@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..polygons import cross
+from ..geometry.polygons import cross
 
 #: a body rests on its supports when it and what touches it moved slower than what gravity adds in
 #: this many steps (0.08 m/s at 240 Hz)

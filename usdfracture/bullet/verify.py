@@ -32,9 +32,9 @@ import warnings
 
 import numpy as np
 
-from ..checks import check
+from ..checks.report import check
 from ..errors import InputError
-from ..masscheck import mass_property_checks
+from ..checks.masses import mass_property_checks
 from .loader import LoaderWarning, Scene, load, open_stage
 from .materials import Material
 from .quiet import pybullet
@@ -240,7 +240,7 @@ def _energy(scene: Scene) -> float:
 
 def geometry_checks(stage) -> list:
     """Shard count and volume of each fracture root against what it recorded."""
-    from ..info import fracture_summary, fracture_roots
+    from ..usd.info import fracture_summary, fracture_roots
 
     checks = []
     for root in fracture_roots(stage):

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import rotations
-from ..polygons import connected_labels
+from ..geometry import rotations
+from ..geometry.polygons import connected_labels
 
 BREAK_DISTANCE_PER_M = 0.01  #: a joint whose frames are this far apart, x the asset's size, is broken
 BREAK_ANGLE_DEG = 2.0  #: or whose frames are turned this far apart

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import rotations
+from ..geometry import rotations
 
 _modules = None
 

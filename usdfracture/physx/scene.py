@@ -13,7 +13,7 @@ import tempfile
 
 import numpy as np
 
-from .. import rotations
+from ..geometry import rotations
 from ..errors import InputError
 from .joints import BreakWatch, joint_frames
 from .runtime import BodyState, Session
@@ -22,7 +22,7 @@ from .setup import PROJECTILE, Setup, stage_units, write_setup
 
 def open_stage(stage_path: str):
     """The stage at ``stage_path`` (usd-core; ``InputError`` when it cannot be read)."""
-    from ..source import open_usd
+    from ..usd.source import open_usd
 
     return open_usd(os.fspath(stage_path))
 

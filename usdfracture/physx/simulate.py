@@ -76,8 +76,8 @@ def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float | None =
     """Simulate ``stage_path`` in PhysX and write the motion to ``out`` (``bullet.simulate.bake``'s
     arguments and layer; ``settings.iterations`` is PhysX's position iterations, at most 255, and
     substeps are not offered: PhysX steps at ``hz``)."""
-    from ..author import check_output_path
-    from ..save import save_layer
+    from ..usd.author import check_output_path
+    from ..usd.save import save_layer
 
     settings = (settings or Settings(iterations=16)).check(seconds)
     if settings.substeps != 1:

@@ -20,7 +20,7 @@ import numpy as np
 from ..bullet.simulate import Settings
 from ..bullet.verify import (CHECKS_PER_SECOND, ENERGY_GAIN, REST_SECONDS, STANDING_DRIFT_PER_M, ZERO_G_DRIFT_PER_M,
                              authored_mass, geometry_checks, sliding_check)
-from ..checks import check
+from ..checks.report import check
 from ..errors import InputError
 from .joints import BREAK_ANGLE_DEG, BREAK_DISTANCE_PER_M
 from .scene import PhysxScene, open_stage, run_gravity

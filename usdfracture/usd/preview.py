@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 
 SURFACE_RGB = np.array([0.74, 0.72, 0.68])
 INTERIOR_RGB = np.array([0.85, 0.42, 0.26])
@@ -117,6 +117,6 @@ def _exploded(shards, explode: float):
 
 def _newell(points: np.ndarray, counts: np.ndarray, indices: np.ndarray) -> np.ndarray:
     """(f, 3) unit normals of polygon faces (Newell's method)."""
-    from .polygons import unit_normals
+    from ..geometry.polygons import unit_normals
 
     return unit_normals(points, np.r_[0, np.cumsum(counts)], indices)

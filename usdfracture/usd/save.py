@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 from contextlib import contextmanager
 
-from .errors import InputError
+from ..errors import InputError
 
 TEMP_PREFIX = ".usdfracture-"  #: temporary folders beside an output: ``.usdfracture-<pid>-<random>``
 

@@ -1,6 +1,6 @@
 """A pool of Python worker processes for jobs that hold the GIL or a core (writing layers, builds).
 
-Each worker is ``python -m usdfracture.workers``, fed pickled calls on its stdin and answering on
+Each worker is ``python -m usdfracture.usd.workers``, fed pickled calls on its stdin and answering on
 its stdout, one call at a time; a thread of the parent feeds each. Unlike ``multiprocessing``'s
 spawn start, nothing re-imports the caller's main module, so a script that calls the library
 needs no ``if __name__ == "__main__"`` guard; unlike fork, no worker inherits OpenUSD's thread
@@ -70,7 +70,7 @@ class WorkerPool:
             self._threads.append(thread)
 
     def _start(self) -> subprocess.Popen:
-        return subprocess.Popen([sys.executable, "-m", "usdfracture.workers"], stdin=subprocess.PIPE,
+        return subprocess.Popen([sys.executable, "-m", "usdfracture.usd.workers"], stdin=subprocess.PIPE,
                                 stdout=subprocess.PIPE, env=self._env)
 
     def submit(self, module: str, function: str, *args) -> Future:
@@ -157,7 +157,7 @@ def _stop(processes: list) -> None:
 
 def _on_sigterm(signum, frame):
     """SIGTERM in a worker: remove what its unfinished saves staged and exit now."""
-    save = sys.modules.get("usdfracture.save")
+    save = sys.modules.get("usdfracture.usd.save")
     if save is not None:
         save.remove_active_staging()
     os._exit(143)

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import InputError
-from .solids import edge_report, repair_mesh
+from ..errors import InputError
+from ..geometry.solids import edge_report, repair_mesh
 
 MERGE_RELATIVE = 1e-12  #: points of a Mesh closer than this fraction of its size are one point
 
@@ -27,7 +27,7 @@ def tessellate(prim, resolution: int, time, repairs: list | None = None):
 
     The normal function takes (points (n, 3), face normals (n, 3)) in the prim's frame and gives the
     primitive's exact outward normals there (a face normal tells a cap from a side on a rim)."""
-    from . import trianglemesh
+    from ..geometry import trianglemesh
 
     kind = prim.GetTypeName()
     path = prim.GetPath()
@@ -139,7 +139,7 @@ def _corner_st(mesh_schema, slot_tris, idx, time) -> np.ndarray | None:
 def merged_mesh(points: np.ndarray, triangles: np.ndarray):
     """A ``TriangleMesh`` of points (n, 3) and triangles (t, 3) with the points that coincide to
     ``MERGE_RELATIVE`` of the size made one (faces kept in order; no other processing)."""
-    from .trianglemesh import TriangleMesh
+    from ..geometry.trianglemesh import TriangleMesh
 
     size = float(np.ptp(points, axis=0).max()) if len(points) else 1.0
     step = MERGE_RELATIVE * max(size, np.finfo(float).tiny)
@@ -159,7 +159,7 @@ def mesh_prim(prim, time, repairs: list | None = None):
     what it changed."""
     from pxr import UsdGeom
 
-    from .polygons import triangulate
+    from ..geometry.polygons import triangulate
 
     m = UsdGeom.Mesh(prim)
     pts = np.asarray(m.GetPointsAttr().Get(time) or [], dtype=np.float64).reshape(-1, 3)
@@ -201,7 +201,7 @@ def mesh_prim(prim, time, repairs: list | None = None):
 
 def _not_solid(mesh) -> bool:
     """A closed mesh whose bodies overlap or nest (``intersect.solidity_report``)."""
-    from .intersect import solidity_report
+    from ..geometry.intersect import solidity_report
 
     scale = float(np.linalg.norm(np.ptp(np.asarray(mesh.vertices), axis=0)))
     return bool(solidity_report(np.asarray(mesh.vertices), np.asarray(mesh.faces), scale))

@@ -17,10 +17,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .dedup import indexed
-from .errors import InputError
-from .solids import ConvexSolid, MeshSolid, solid_from_trimesh
-from .surface import interpolated_normals, interpolated_st, surface_locator
+from ..geometry.dedup import indexed
+from ..errors import InputError
+from ..geometry.solids import ConvexSolid, MeshSolid, solid_from_trimesh
+from ..geometry.surface import interpolated_normals, interpolated_st, surface_locator
 from .tessellate import invert, tessellate
 
 USD_EXTENSIONS = (".usd", ".usda", ".usdc", ".usdz")

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 from .source import open_usd
 
 
@@ -21,8 +21,8 @@ def fracture_roots(stage) -> list:
 
 def polyhedron_volume(points: np.ndarray, counts, indices) -> float:
     """Signed volume of a closed polygon mesh (points (k, 3), USD face counts and indices)."""
-    from .mass import polyhedra_mass_properties
-    from .polygons import fan_triangles_of_counts
+    from ..geometry.mass import polyhedra_mass_properties
+    from ..geometry.polygons import fan_triangles_of_counts
 
     tris, _ = fan_triangles_of_counts(counts, indices)
     volume, _, _ = polyhedra_mass_properties(points, tris, np.zeros(len(tris), np.int64), 1, points.mean(0)[None])

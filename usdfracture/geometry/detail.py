@@ -25,7 +25,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 from .polygons import next_in_polygon, offsets_of, polygon_of_slot, unit_normals
 from .clip import ClippedFracture
 from .tjunctions import split_t_junctions

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 from .solids import ConvexSolid
 from .voronoi import MIN_SITE_SEPARATION, SNAP_TOL
 

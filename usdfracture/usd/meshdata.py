@@ -15,10 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .dedup import indexed
-from .mass import polyhedra_mass_properties
-from .polygons import polygon_of_slot, unit_normals
-from .shards import Fracture, shard_vertices
+from ..geometry.dedup import indexed
+from ..geometry.mass import polyhedra_mass_properties
+from ..geometry.polygons import polygon_of_slot, unit_normals
+from ..geometry.shards import Fracture, shard_vertices
 
 
 @dataclass(frozen=True)
@@ -121,7 +121,7 @@ def _region_normals(v64, faces, slot_face, slot_normal, face_normal, region_norm
     the triangles of the same planar face around the vertex, oriented for the corner's shard; the
     box projection of the texture coordinates follows the planar face (no seams across it).
     region_normals: (r, 3) each planar face's normal for its lower shard."""
-    from .polygons import vector_areas
+    from ..geometry.polygons import vector_areas
 
     rough = faces.region >= 0
     plane_normal = face_normal.copy()
@@ -165,7 +165,7 @@ def _check_welded(faces, vertex_map: np.ndarray, v32: np.ndarray, first: int) ->
 
 def _refuse(bad: list) -> None:
     """``_check_welded``'s error for the shards ``bad``, if any."""
-    from .errors import FractureError
+    from ..errors import FractureError
 
     if bad:
         raise FractureError(
@@ -176,7 +176,7 @@ def _refuse(bad: list) -> None:
 
 def _broken_by_welding(faces, vertex_map: np.ndarray, v32: np.ndarray, first: int) -> list:
     """The shards (numbered from ``first``) that ``_check_welded`` refuses."""
-    from .polygons import vector_areas
+    from ..geometry.polygons import vector_areas
 
     moved = np.flatnonzero(vertex_map != np.arange(len(vertex_map)))
     slot_face = polygon_of_slot(faces.offsets)
@@ -196,7 +196,7 @@ def _closed_manifold(offsets: np.ndarray, ids: np.ndarray) -> bool:
     """Whether polygons (CSR ``offsets`` (f + 1,), ``ids`` (m,)) are a closed 2-manifold: every
     directed edge once and its reverse once, and the corners at each point one cycle (two points
     made one give two fans at it, a pinch that the edges alone do not show)."""
-    from .polygons import connected_labels, next_in_polygon
+    from ..geometry.polygons import connected_labels, next_in_polygon
 
     nxt = next_in_polygon(offsets)
     prev = np.empty_like(nxt)

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .delaunay import Tetrahedra, qhull, triangulate
-from .errors import FractureError, InputError
+from ..errors import FractureError, InputError
 from .polygons import (connected_labels, cross, group_starts, next_in_polygon, offsets_of, perimeters,
                        polygon_of_slot, rows, sort_with_index, vector_areas)
 from .solids import ConvexSolid

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .checks import check
+from .report import check
 
 MASS_TOLERANCE = 1e-5
 COM_TOLERANCE = 1e-5
@@ -45,7 +45,7 @@ def mass_property_checks(stage) -> list:
 
 
 def _roots(stage) -> list:
-    from .info import fracture_roots
+    from ..usd.info import fracture_roots
 
     return fracture_roots(stage)
 
@@ -76,7 +76,7 @@ def _bad_values(prim) -> list:
 
 def _shard_checks(root, broken: set) -> list:
     """Mass, centre of mass and inertia of each shard under ``root`` against its mesh."""
-    from .info import shard_meshes
+    from ..usd.info import shard_meshes
 
     density_attr = root.GetAttribute("usdfracture:density")
     density = density_attr.Get() if density_attr and density_attr.HasAuthoredValue() else None
@@ -115,8 +115,8 @@ def _integrals(shards):
     each shard's render mesh, in its body's frame."""
     from pxr import Usd, UsdGeom
 
-    from .mass import polyhedra_mass_properties
-    from .polygons import fan_triangles_of_counts
+    from ..geometry.mass import polyhedra_mass_properties
+    from ..geometry.polygons import fan_triangles_of_counts
 
     cache = UsdGeom.XformCache(Usd.TimeCode.Default())
     points, tris, owner, origins, size, base = [], [], [], [], [], 0
@@ -144,7 +144,7 @@ def _authored(shards):
     (missing values as NaN, which fail)."""
     from pxr import UsdPhysics
 
-    from .rotations import matrix
+    from ..geometry.rotations import matrix
 
     n = len(shards)
     mass, com, diag, quat = np.full(n, np.nan), np.full((n, 3), np.nan), np.full((n, 3), np.nan), np.zeros((n, 4))

@@ -14,7 +14,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .errors import FractureError, InputError
+from ..errors import FractureError, InputError
 from .polygons import offsets_of
 from .shards import SOURCE_SURFACE, ConvexFracture, Fracture, ShardFaces
 from .solids import Box, MeshSolid, barycentric, to_manifold

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 from .polygons import sort_with_index
 from .threads import map_ranges, ranges
 

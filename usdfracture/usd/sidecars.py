@@ -14,7 +14,7 @@ import glob
 import os
 import re
 
-from .errors import InputError
+from ..errors import InputError
 
 #: a sidecar's name: its owner's file name, then what it holds
 _SIDECAR = re.compile(r"^(?P<owner>.+)\.(?:bonds|shards-\d{4})\.usd[ac]$")

@@ -241,7 +241,7 @@ def progressive_failure(net: BondNetwork, capacity: np.ndarray, isotropic: np.nd
     0.998, 0.996, ...), so a statically loaded structure breaks exactly where it is weakest while a
     shattering one needs at most ``rounds`` factorisations; after the last, every bond still over
     its capacity goes at once. ``solver``: a factorisation of ``net`` to start from."""
-    from .polygons import connected_labels
+    from ..geometry.polygons import connected_labels
 
     live = np.arange(len(net.pairs))
     broken: list = []

@@ -38,18 +38,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InputError
-from .mass import principal_axes
+from ..errors import InputError
+from ..geometry.mass import principal_axes
 from .meshdata import mesh_data
-from .rotations import quaternion
+from ..geometry.rotations import quaternion
 from .save import save_layer, staging
 from .shardspecs import SHARDS_PER_LAYER, Holder, ShardBlock, author_block, holder_spec_in
-from .shards import Fracture
+from ..geometry.shards import Fracture
 from .facematerials import author_shard_materials, plan_shard_materials
 from .sidecars import bonds_layer_name, check_not_a_sidecar, remove_stale, shard_layer_name
-from .options import DEFAULT_DENSITY_SI
+from ..options import DEFAULT_DENSITY_SI
 from .source import Source
-from .threads import cores
+from ..geometry.threads import cores
 
 OUTPUT_EXTENSIONS = (".usdc", ".usda", ".usd", ".usdz")
 INTERIOR_COLOR = (0.55, 0.5, 0.45)
@@ -308,8 +308,8 @@ class _ShardLayers:
         name = shard_layer_name(self._out, len(self.names) + 1)
         self.names.append(name)
         # planar shards go straight to crate; a detailed block's Xform bodies through Sdf
-        module, function = (("usdfracture.shardcrate", "write_block_crate") if block.collider is None
-                            else ("usdfracture.shardspecs", "write_block_layer"))
+        module, function = (("usdfracture.usd.shardcrate", "write_block_crate") if block.collider is None
+                            else ("usdfracture.usd.shardspecs", "write_block_layer"))
         args = block, holder, self._meta, os.path.join(self._tmp, name)
         if self._pool is None:
             import importlib

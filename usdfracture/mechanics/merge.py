@@ -15,8 +15,8 @@ from functools import cached_property
 import numpy as np
 
 from .bonds import shared_face_areas
-from .errors import InputError
-from .shards import SOURCE_SURFACE, Fracture, ShardFaces
+from ..errors import InputError
+from ..geometry.shards import SOURCE_SURFACE, Fracture, ShardFaces
 
 
 def merge_groups(volumes: np.ndarray, pairs: np.ndarray, area: np.ndarray, threshold: float) -> np.ndarray:
@@ -98,7 +98,7 @@ class MergedFracture(Fracture):
     def convex(self) -> np.ndarray:
         """(n,) bool: single shards keep their own verdict; merged ones are tested on their stored
         points like any non-convex source's shards."""
-        from .clip import CONVEX_TOL, shard_is_convex
+        from ..geometry.clip import CONVEX_TOL, shard_is_convex
 
         out = np.empty(len(self._members), dtype=bool)
         stored = self.vertices.astype(np.float32).astype(np.float64)

@@ -16,6 +16,63 @@ import numpy as np
 from .polygons import cross, offsets_of
 
 
+# the ray direction is tilted off +z by these slopes (x and y per unit z), so that rays from points
+# on a regular grid do not run along mesh edges laid out on the same grid
+_SHEAR = (0.0123456789, 0.00765432198)
+
+
+def ray_winding(points: np.ndarray, vertices: np.ndarray, triangles: np.ndarray) -> np.ndarray:
+    """(n,) int winding number of a closed outward mesh about each point: crossings of a ray from
+    the point (upwards, slightly tilted) counted +1 where the ray leaves through a face, -1 where
+    it enters; 1 inside, 0 outside.
+
+    Vectorised: the triangles are bucketed on a 2D grid of the sheared x, y plane, and each point
+    is tested against the triangles of its own grid cell only."""
+    sx, sy = _SHEAR
+    shear = lambda p: np.stack([p[:, 0] - sx * p[:, 2], p[:, 1] - sy * p[:, 2], p[:, 2]], axis=1)  # noqa: E731
+    v = shear(np.asarray(vertices, dtype=np.float64))
+    p = shear(points)
+    tri = v[np.asarray(triangles)]  # (t, 3, 3)
+    lo, hi = v[:, :2].min(axis=0), v[:, :2].max(axis=0)
+    grid = int(np.clip(np.sqrt(len(tri) / 4.0), 1, 1024))
+    cell = (hi - lo) / grid
+    cell[cell <= 0] = 1.0
+    cmin = np.clip(((tri[:, :, :2].min(axis=1) - lo) / cell).astype(np.int64), 0, grid - 1)
+    cmax = np.clip(((tri[:, :, :2].max(axis=1) - lo) / cell).astype(np.int64), 0, grid - 1)
+    # (triangle, cell) pairs, sorted by cell: the triangles of every grid cell
+    span = (cmax - cmin + 1)
+    per_tri = span[:, 0] * span[:, 1]
+    t_of = np.repeat(np.arange(len(tri)), per_tri)
+    k = np.arange(len(t_of)) - np.repeat(np.cumsum(per_tri) - per_tri, per_tri)
+    cx = cmin[t_of, 0] + k % span[t_of, 0]
+    cy = cmin[t_of, 1] + k // span[t_of, 0]
+    key = cx * grid + cy
+    order = np.argsort(key, kind="stable")
+    t_sorted = t_of[order]
+    starts = np.searchsorted(key[order], np.arange(grid * grid + 1))
+    winding = np.zeros(len(p), dtype=np.int64)
+    pc = np.floor((p[:, :2] - lo) / cell).astype(np.int64)
+    ok = np.all((pc >= 0) & (pc < grid), axis=1)  # outside the grid: no triangle above or below
+    pid = np.flatnonzero(ok)
+    pk = pc[pid, 0] * grid + pc[pid, 1]
+    n_cand = starts[pk + 1] - starts[pk]
+    pair_p = np.repeat(pid, n_cand)
+    first = np.repeat(starts[pk] - (np.cumsum(n_cand) - n_cand), n_cand)
+    pair_t = t_sorted[first + np.arange(len(pair_p))]
+    a, b, c = tri[pair_t, 0], tri[pair_t, 1], tri[pair_t, 2]
+    q = p[pair_p]
+    d = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1])  # 2 x signed xy area
+    w1 = ((q[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (c[:, 0] - a[:, 0]) * (q[:, 1] - a[:, 1]))
+    w2 = ((b[:, 0] - a[:, 0]) * (q[:, 1] - a[:, 1]) - (q[:, 0] - a[:, 0]) * (b[:, 1] - a[:, 1]))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w1, w2 = w1 / d, w2 / d
+        w0 = 1.0 - w1 - w2
+        z = w0 * a[:, 2] + w1 * b[:, 2] + w2 * c[:, 2]
+    hit = (d != 0) & (w0 >= 0) & (w1 >= 0) & (w2 >= 0) & (z > q[:, 2])
+    np.add.at(winding, pair_p[hit], np.sign(d[hit]).astype(np.int64))  # d > 0: the face looks up
+    return winding
+
+
 def _candidate_pairs(tri: np.ndarray) -> np.ndarray:
     """(p, 2) pairs i < j of triangles (t, 3, 3) whose bounding boxes overlap: pairs of centroids
     closer than the sum of their triangles' radii (a k-d tree), the few triangles far larger than
@@ -144,7 +201,6 @@ def nesting_errors(vertices: np.ndarray, triangles: np.ndarray, scale: float) ->
     """[(component, winding just inside, winding just outside)] of the bodies (connected components
     of the surface) that are not inside exactly once: a mesh whose surfaces do not cross."""
     from .polygons import connected_labels
-    from .solids import ray_winding
 
     tri = np.asarray(vertices, dtype=np.float64)[triangles]
     edges = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])

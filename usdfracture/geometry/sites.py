@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 from .solids import ConvexSolid
 
 METHODS = ("uniform", "clustered", "impact")

@@ -24,9 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InputError
-from .polygons import cross, dot, next_in_polygon, polygon_of_slot, rows
-from .shards import Fracture
+from ..errors import InputError
+from ..geometry.polygons import cross, dot, next_in_polygon, polygon_of_slot, rows
+from ..geometry.shards import Fracture
 from .stress import coulomb_friction
 from .torsion import torsion_section
 

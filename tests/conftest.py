@@ -12,8 +12,5 @@ ENGINES = ["qhull"] + (["tetgen"] if importlib.util.find_spec("tetgen") is not N
 
 @pytest.fixture(scope="module", params=ENGINES)
 def each_engine(request):
-    """Run a module's tests once per installed Delaunay engine (``pytestmark = usefixtures``)."""
-    from usdfracture.geometry.delaunay import use_engine
-
-    with use_engine(request.param):
-        yield request.param
+    """Each installed Delaunay engine in turn, for a test to pass as ``engine=``."""
+    return request.param

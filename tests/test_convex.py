@@ -5,7 +5,6 @@ that is not the boundary of one convex solid (dents, several bodies, a surface t
 hull twice), and a convex source must then build without importing SciPy at all; plus the two
 numpy stand-ins for SciPy on that path: connected components and the sentinels' box."""
 import importlib.util
-import os
 import subprocess
 import sys
 
@@ -195,11 +194,10 @@ def test_a_convex_source_builds_without_scipy(tmp_path):
     script = (
         "import sys\n"
         "from usdfracture.build import build\n"
-        f"build({str(source)!r}, n=200, seed=0, out={str(tmp_path / 'out.usdc')!r})\n"
+        f"build({str(source)!r}, n=200, seed=0, out={str(tmp_path / 'out.usdc')!r}, engine='tetgen')\n"
         "print(sorted(m for m in sys.modules if m.split('.')[0] == 'scipy'))\n"
     )
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=False,
-                          env={**os.environ, delaunay.ENV: "tetgen"})
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=False)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip().splitlines()[-1] == "[]"
 

@@ -1,6 +1,7 @@
 """The two Delaunay engines: the same tetrahedra and neighbours, and the same cells from each, on
 the inputs where engines differ (random, co-spherical grids, duplicates, near-duplicates, mesh
-sources); the engine is recorded and chosen by USDFRACTURE_DELAUNAY."""
+sources); the engine is a parameter, resolved once and recorded (the command line's default comes from
+USDFRACTURE_DELAUNAY)."""
 import importlib.util
 import os
 
@@ -25,9 +26,8 @@ def _tet_set(simplices):
     return {tuple(r) for r in np.sort(simplices, axis=1).tolist()}
 
 
-def _fracture_with(engine, monkeypatch, sites, solid=BOX):
-    monkeypatch.setenv(delaunay.ENV, engine)
-    return fracture(solid, sites=sites)
+def _fracture_with(engine, sites, solid=BOX):
+    return fracture(solid, sites=sites, engine=engine)
 
 
 @needs_tetgen
@@ -68,8 +68,8 @@ def test_engines_give_the_same_cells(kind, monkeypatch):
         sites = np.stack(np.meshgrid(*[np.linspace(0, 1, 5)] * 3, indexing="ij"), -1).reshape(-1, 3)
     else:
         sites = np.clip(0.5 + 0.02 * rng.standard_normal((1500, 3)), 0, 1)
-    q = _fracture_with("qhull", monkeypatch, sites)
-    t = _fracture_with("tetgen", monkeypatch, sites)
+    q = _fracture_with("qhull", sites)
+    t = _fracture_with("tetgen", sites)
     vq, vt = cell_volumes(q.complex, sites), cell_volumes(t.complex, sites)
     np.testing.assert_allclose(vt, vq, rtol=1e-9, atol=1e-15)
     assert abs(vt.sum() - 1.0) < 1e-12
@@ -85,8 +85,8 @@ def test_engines_give_the_same_cells(kind, monkeypatch):
 @needs_tetgen
 def test_tetgen_is_deterministic(monkeypatch):
     sites = np.random.default_rng(5).random((3000, 3))
-    a = _fracture_with("tetgen", monkeypatch, sites).complex
-    b = _fracture_with("tetgen", monkeypatch, sites).complex
+    a = _fracture_with("tetgen", sites).complex
+    b = _fracture_with("tetgen", sites).complex
     for name in ("vertices", "face_offsets", "face_vertices", "face_cells"):
         assert np.array_equal(getattr(a, name), getattr(b, name))
 
@@ -97,10 +97,10 @@ def test_tetgen_duplicates_are_reported_by_index(monkeypatch):
     sites = np.random.default_rng(2).random((50, 3))
     sites[17] = sites[4]
     with pytest.raises(InputError, match="site 4 with site 17|sites 4 and 17"):
-        _fracture_with("tetgen", monkeypatch, sites)
+        _fracture_with("tetgen", sites)
     sites[17] = sites[4] + 1e-13
     with pytest.raises(InputError, match="coincide|closer than"):
-        _fracture_with("tetgen", monkeypatch, sites)
+        _fracture_with("tetgen", sites)
 
 
 @needs_tetgen
@@ -110,39 +110,88 @@ def test_engines_agree_on_a_mesh_source(monkeypatch):
     mesh = trimesh.creation.torus(major_radius=1.0, minor_radius=0.4, major_sections=24, minor_sections=12)
     volumes = {}
     for engine in ("qhull", "tetgen"):
-        monkeypatch.setenv(delaunay.ENV, engine)
-        fr = fracture(mesh, 12, seed=1)
+        fr = fracture(mesh, 12, seed=1, engine=engine)
+        assert fr.delaunay == engine
         volumes[engine] = np.sort(fr.volumes)
     np.testing.assert_allclose(volumes["tetgen"], volumes["qhull"], rtol=1e-9)
 
 
 def test_engine_choice(monkeypatch):
-    monkeypatch.setenv(delaunay.ENV, "qhull")
-    assert delaunay.engine_name() == "qhull"
-    monkeypatch.setenv(delaunay.ENV, "voro")
-    with pytest.raises(InputError, match="USDFRACTURE_DELAUNAY='voro' is not one of auto, qhull, tetgen"):
-        delaunay.engine_name()
+    assert delaunay.resolve_engine("qhull") == "qhull"
+    assert delaunay.resolve_engine(" QHull ") == "qhull"
+    with pytest.raises(InputError, match="Delaunay engine 'voro' is not one of auto, qhull, tetgen"):
+        delaunay.resolve_engine("voro")
+    with pytest.raises(InputError, match="Delaunay engine 'voro'"):
+        fracture(BOX, 5, engine="voro")
     real_find_spec = importlib.util.find_spec
     monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "tetgen" else real_find_spec(name, *a))
-    monkeypatch.setenv(delaunay.ENV, "auto")
-    assert delaunay.engine_name() == "qhull"
-    monkeypatch.setenv(delaunay.ENV, "tetgen")
+    assert delaunay.resolve_engine("auto") == "qhull"
+    assert fracture(BOX, 5).delaunay == "qhull"
     with pytest.raises(InputError, match="usdfracture\\[tetgen\\]"):
-        delaunay.engine_name()
+        delaunay.resolve_engine("tetgen")
 
 
-def test_build_records_the_engine(tmp_path, monkeypatch):
+def test_the_environment_does_not_choose_the_engine_of_the_library(monkeypatch):
+    """Only the command line reads USDFRACTURE_DELAUNAY: the library's engine is its argument."""
+    monkeypatch.setenv("USDFRACTURE_DELAUNAY", "bogus")
+    assert fracture(BOX, 5, engine="qhull").delaunay == "qhull"
+    assert fracture(BOX, 5).delaunay == delaunay.resolve_engine("auto")
+
+
+def test_build_records_the_engine(tmp_path):
     from usdfracture.batch import recorded_build
 
     src = tmp_path / "cube.usda"
     src.write_text(open(os.path.join(os.path.dirname(__file__), "..", "examples", "cube.usda")).read())
-    monkeypatch.setenv(delaunay.ENV, "qhull")
-    uf.build(str(src), 5, out=str(tmp_path / "a.usdc"))
-    assert recorded_build(str(tmp_path / "a.usdc"))["delaunay"] == "qhull"
-    monkeypatch.setenv(delaunay.ENV, "bogus")
-    with pytest.raises(InputError, match="USDFRACTURE_DELAUNAY"):
-        uf.build(str(src), 5, out=str(tmp_path / "b.usdc"))
+    summary = uf.build(str(src), 5, out=str(tmp_path / "a.usdc"), engine="qhull")
+    assert summary["delaunay"] == "qhull" and recorded_build(str(tmp_path / "a.usdc"))["delaunay"] == "qhull"
+    with pytest.raises(InputError, match="Delaunay engine 'bogus'"):
+        uf.build(str(src), 5, out=str(tmp_path / "b.usdc"), engine="bogus")
     assert not (tmp_path / "b.usdc").exists()
+
+
+@needs_tetgen
+def test_a_tetgen_fallback_is_recorded_as_the_engine_used(tmp_path, monkeypatch):
+    """Where TetGen makes no mesh, the cells are Qhull's and the output says so (the inputs keep the
+    engine asked for, so batch does not rebuild it every run)."""
+    import tetgen
+
+    from usdfracture.batch import recorded_build
+
+    def no_mesh(*args, **kwargs):
+        raise RuntimeError("no mesh")
+
+    monkeypatch.setattr(tetgen, "TetGen", no_mesh)
+    src = tmp_path / "cube.usda"
+    src.write_text(open(os.path.join(os.path.dirname(__file__), "..", "examples", "cube.usda")).read())
+    summary = uf.build(str(src), 5, out=str(tmp_path / "a.usdc"), engine="tetgen")
+    record = recorded_build(str(tmp_path / "a.usdc"))
+    assert summary["delaunay"] == "qhull" and record["result"]["delaunay"] == "qhull"
+    assert record["delaunay"] == "tetgen"
+
+
+def test_the_command_line_takes_the_engine_from_its_option_or_the_environment(tmp_path):
+    import subprocess
+    import sys
+
+    src = os.path.join(os.path.dirname(__file__), "..", "examples", "cube.usda")
+    env = {k: v for k, v in os.environ.items() if k != "USDFRACTURE_DELAUNAY"}
+
+    def run(*args, **extra):
+        return subprocess.run([sys.executable, "-m", "usdfracture", "build", src, "-n", "4", "--json", *args],
+                              capture_output=True, text=True, env={**env, **extra})
+
+    import json
+
+    done = run("-o", str(tmp_path / "a.usdc"), "--delaunay", "qhull", USDFRACTURE_DELAUNAY="bogus")
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)["delaunay"] == "qhull"
+    done = run("-o", str(tmp_path / "b.usdc"), USDFRACTURE_DELAUNAY="qhull")
+    assert done.returncode == 0 and json.loads(done.stdout)["delaunay"] == "qhull"
+    done = run("-o", str(tmp_path / "c.usdc"), USDFRACTURE_DELAUNAY="voro")
+    assert done.returncode == 2 and done.stderr.strip().endswith(
+        "USDFRACTURE_DELAUNAY='voro' is not one of auto, qhull, tetgen") and len(done.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "c.usdc").exists()
 
 
 def test_neighbors_of_agrees_with_qhull_and_on_both_key_paths():

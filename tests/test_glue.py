@@ -6,7 +6,6 @@ import pytest
 
 import usdfracture as uf
 from sources import cube_stage
-from usdfracture.geometry.delaunay import use_engine
 from usdcheck import STAGECHECK, parsed_physics, stagecheck_available, validator_errors
 
 G = 9.81
@@ -230,8 +229,7 @@ def small_glued_cube(tmp_path_factory):
     out = str(folder / "cube.glued.usda")
     # Qhull's cells, which these trajectories were measured on: TetGen numbers the same cells apart, and
     # on its numbering the 10 m/s hit breaks nothing and the joints drift 0.22 mm (README, stability)
-    with use_engine("qhull"):
-        uf.build(str(src), 50, out=out, density=2400, seed=0, strength=3e5)
+    uf.build(str(src), 50, out=out, density=2400, seed=0, strength=3e5, engine="qhull")
     return out
 
 
@@ -276,9 +274,8 @@ def test_glued_cube_dropped_stays_in_one_piece(small_glued_cube, model, strength
     path = small_glued_cube
     if strength != 3e5:
         path = small_glued_cube.replace(".glued.", f".glued{strength:g}.")
-        with use_engine("qhull"):
-            uf.build(small_glued_cube.replace(".glued.usda", ".usda"), 50, out=path, density=2400, seed=0,
-                     strength=strength)
+        uf.build(small_glued_cube.replace(".glued.usda", ".usda"), 50, out=path, density=2400, seed=0,
+                 strength=strength, engine="qhull")
     scene = _scene(path, ground_at=-0.2, model=model)  # 0.2 m below it
     worst = []
     run(scene, 1.5, Settings(iterations=50), record=lambda i: worst.append(max(scene.glue.bond_utilisation().values(),

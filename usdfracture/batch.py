@@ -32,7 +32,7 @@ MANIFEST_OPTIONS = {"n": int, "seed": int, "prim": str, "method": str, "density"
                     "resolution": int, "interior_material": str, "repair": bool, "glue": bool, "strength": float,
                     "compressive_strength": float, "shear_strength": float, "min_volume": float, "time": float,
                     "variants": int, "noise": float, "noise_frequency": float, "noise_octaves": int,
-                    "noise_roughness": float, "noise_resolution": float}
+                    "noise_roughness": float, "noise_resolution": float, "engine": str}
 
 
 @dataclass(frozen=True)

@@ -6,7 +6,6 @@ from typing import Any, Callable
 
 from .usd.author import Pattern, check_output_path, default_output_path, write_stage
 from .mechanics.bonds import find_bonds
-from .geometry.delaunay import engine_name
 from .geometry.detail import roughen
 from .errors import InputError
 from .fracture import fracture
@@ -34,11 +33,12 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     seed + K - 1) in one stage, switched by the fracture root's ``pattern`` variant set; noise:
     rough cut faces (``detail``: amplitude as a fraction of the shard size; noise_frequency,
     noise_octaves, noise_roughness, noise_resolution), the planar cells kept as the colliders and
-    for the bonds (their areas and centroids are the planar faces').
+    for the bonds (their areas and centroids are the planar faces'); engine: the Delaunay engine
+    (``auto``: TetGen when installed, ``qhull``, ``tetgen``).
     progress(done, total, what): the step running (cutting cells, finding bonds, writing shards,
     saving; total 0 when it cannot tell how far it is) and how far it is.
     Returns a summary: output path, shard count, total volume and mass (stage units), bonds,
-    ``delaunay`` (the engine, ``delaunay.engine_name``), ``sites_moved`` (how far, in stage units, the
+    ``delaunay`` (the engine the cells came from: ``qhull`` where TetGen's tetrahedra failed), ``sites_moved`` (how far, in stage units, the
     farthest site was snapped to cut sites a hair off a lattice; 0 as a rule), and ``repairs``, what ``repair`` changed
     (with variants, ``patterns``: name, shards, bonds of each;
     with noise, ``detail``: triangles, cut faces, and how many had their amplitude lowered).
@@ -59,7 +59,8 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     say = progress or (lambda done, total, what=None: None)
     for k, seed in enumerate(range(opts.seed, opts.seed + opts.variants)):
         say(k, opts.variants, "cutting cells")
-        fr = fracture(source.solid, opts.n, seed=seed, sites=sites, method=opts.method, impact=impact)
+        fr = fracture(source.solid, opts.n, seed=seed, sites=sites, method=opts.method, impact=impact,
+                      engine=inputs["delaunay"])
         fr = merge_small(fr, opts.min_volume)
         if opts.glue:
             say(k, opts.variants, "finding bonds")
@@ -68,7 +69,10 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
             fr = roughen(fr, opts.detail(), seed)
         name = variant_name(seed) if opts.variants > 1 else None
         patterns.append(Pattern(fr, bonds, opts.strengths() if opts.glue else None, name))
+    used = _engine_used(patterns)
     record = {**inputs, "result": dict(shards=len(patterns[0].fracture), bonds=_bond_count(patterns[0]))}
+    if used != inputs["delaunay"]:  # TetGen's tetrahedra failed, Qhull's were cut
+        record["result"]["delaunay"] = used
     summary = write_stage(source, patterns, out, density_si=opts.density, flatten=opts.flatten,
                           interior_material=opts.interior_material, record=record,
                           progress=None if progress is None else lambda done, total, what="writing shards":
@@ -77,7 +81,7 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     summary["chord_error"] = float(source.chord_error)
     summary["repairs"] = list(source.repairs)
     summary["bonds"] = _bond_count(patterns[0])
-    summary["delaunay"] = inputs["delaunay"]
+    summary["delaunay"] = used
     summary["sites_moved"] = max(p.fracture.sites_moved for p in patterns)  # snapped to be cut (stage units)
     if opts.noise:
         detailed = patterns[0].fracture
@@ -96,9 +100,15 @@ def variant_name(seed: int) -> str:
 def recorded_inputs(opts: BuildOptions, src: str) -> dict:
     """What an output records of its inputs, by which ``batch`` tells a current output: the
     options, the source's content and that of every layer and asset its composition reads, and the
-    Delaunay engine (the engines number the cells apart)."""
+    Delaunay engine it resolves to (the engines number the cells apart)."""
     return {**opts.record(), "source_sha256": file_digest(src), "dependencies_sha256": dependencies_digest(src),
-            "delaunay": engine_name()}
+            "delaunay": opts.delaunay_engine()}
+
+
+def _engine_used(patterns: list) -> str:
+    """The Delaunay engine the patterns' cells came from (``qhull``, ``tetgen``, or ``qhull+tetgen``
+    where the fallback struck some patterns and not others)."""
+    return "+".join(sorted({p.fracture.delaunay for p in patterns}))
 
 
 def file_digest(path: str) -> str:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 
 from .bullet.loader import GLUE_MODELS
@@ -65,6 +66,7 @@ def add_build_options(b) -> None:
     """The options of ``build`` on parser ``b`` (all but the source and the output). Defaults, in
     the parser and in the help text, are ``options.BuildOptions``' and the glue constants' own."""
     from .mechanics.bonds import COMPRESSIVE_RATIO, DEFAULT_TENSILE_PA, SHEAR_RATIO
+    from .geometry.delaunay import ENGINES as DELAUNAY_ENGINES
     from .options import DEFAULT_DENSITY_SI, BuildOptions
 
     d = BuildOptions()
@@ -106,6 +108,9 @@ def add_build_options(b) -> None:
     b.add_argument("--resolution", type=int, default=d.resolution,
                    help="segments around curved primitives (default %(default)s); see the chord error in info")
     b.add_argument("--interior-material", metavar="PATH", help="Material prim in the source for cut faces")
+    b.add_argument("--delaunay", choices=DELAUNAY_ENGINES,
+                   help=f"Delaunay engine of the cells (default ${DELAUNAY_ENV}, else {d.engine}: TetGen when "
+                        "installed; the engines number the cells apart)")
     b.add_argument("--time", type=float, metavar="TIMECODE",
                    help="read an animated source at this time code (default: its default values, or the stage's "
                         "start time code when the source or its transforms are animated)")
@@ -195,7 +200,7 @@ def _cmd_build(args) -> int:
     from .build import build
 
     with _closing(_progress(not (args.quiet or args.json), "build")) as bar:
-        summary = build(args.src, args.n, out=args.out, progress=bar, **build_options(args))
+        summary = build(args.src, args.n, out=args.out, progress=bar, **build_keywords(args))
     for line in build_notes(summary):
         print(line, file=sys.stderr)
     if args.json:
@@ -230,7 +235,7 @@ def _cmd_batch(args) -> int:
         raise InputError(f"--workers must be at least 1, got {args.workers}")
     with _closing(_progress(not (args.quiet or args.json), "batch")) as bar:
         report = batch(args.inputs, args.out, args.n, workers=args.workers, scheduler=args.scheduler,
-                       force=args.force, verify=args.verify, progress=bar, **build_options(args))
+                       force=args.force, verify=args.verify, progress=bar, **build_keywords(args))
     if args.json:
         print(json.dumps(report, indent=1))
     elif not args.quiet:
@@ -243,15 +248,32 @@ def _cmd_batch(args) -> int:
     return 1 if report["failed"] else 0
 
 
-def build_options(args) -> dict:
-    """``build``'s keyword options from arguments parsed by ``add_build_options`` (all but n)."""
-    return dict(seed=args.seed, prim=args.prim, method=args.sites, impact=args.impact, density=args.density,
+def build_keywords(args) -> dict:
+    """``build``'s keyword options from arguments parsed by ``add_build_options`` (all but n); the
+    Delaunay engine from ``--delaunay``, else ``$USDFRACTURE_DELAUNAY``, else ``auto``."""
+    return dict(engine=_delaunay_engine(args.delaunay), seed=args.seed, prim=args.prim, method=args.sites, impact=args.impact, density=args.density,
                 flatten=args.flatten, resolution=args.resolution, interior_material=args.interior_material,
                 repair=args.repair, glue=args.glue, strength=args.strength,
                 compressive_strength=args.compressive_strength, shear_strength=args.shear_strength,
                 min_volume=args.min_volume, time=args.time, variants=args.variants, noise=args.noise,
                 noise_frequency=args.noise_frequency, noise_octaves=args.noise_octaves,
                 noise_roughness=args.noise_roughness, noise_resolution=args.noise_resolution)
+
+
+#: the environment variable that picks the Delaunay engine where ``--delaunay`` is not given
+DELAUNAY_ENV = "USDFRACTURE_DELAUNAY"
+
+
+def _delaunay_engine(given: str | None) -> str:
+    """``--delaunay``, else ``$USDFRACTURE_DELAUNAY`` (checked), else ``auto``."""
+    from .geometry.delaunay import ENGINES as DELAUNAY_ENGINES
+
+    if given is not None:
+        return given
+    value = os.environ.get(DELAUNAY_ENV, "").strip().lower()
+    if value and value not in DELAUNAY_ENGINES:
+        raise InputError(f"{DELAUNAY_ENV}={value!r} is not one of {', '.join(DELAUNAY_ENGINES)}")
+    return value or "auto"
 
 
 def _cmd_simulate(args) -> int:

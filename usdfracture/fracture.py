@@ -6,8 +6,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .geometry import sites as site_methods
 from .errors import FractureError, InputError
+from .geometry import sites as site_methods
+from .geometry.delaunay import resolve_engine
 from .geometry.shards import ConvexFracture, Fracture
 from .geometry.solids import MeshSolid, as_solid
 from .geometry.voronoi import sites_moved, snap_to_grid, voronoi_cells_snapped
@@ -22,7 +23,7 @@ if TYPE_CHECKING:
 
 def fracture(solid: Solid | trimesh.Trimesh, n: int | None = None, *, seed: int = 0, sites: ArrayLike | None = None,
              method: str = "uniform", impact: ArrayLike | None = None,
-             density: float = 1.0) -> Fracture:
+             density: float = 1.0, engine: str = "auto") -> Fracture:
     """Cut a solid into Voronoi shards.
 
     solid: ``usdfracture.Box(...)``, a closed ``trimesh.Trimesh`` (convex or not, any genus,
@@ -34,12 +35,15 @@ def fracture(solid: Solid | trimesh.Trimesh, n: int | None = None, *, seed: int 
     sites: (n, 3) points inside or on the solid, one shard each, in the given order.
     method: ``uniform``, ``clustered`` or ``impact`` (``impact`` is the point where it hits).
     density: mass per unit volume for the shards' ``mass`` and ``inertia``.
+    engine: the Delaunay engine, ``auto`` (TetGen when installed), ``qhull`` or ``tetgen``; the one the
+    cells came from is the result's ``delaunay`` (``qhull`` where TetGen's tetrahedra failed).
     Sites a hair off co-spherical (a jittered lattice), whose cells cannot be cut as they are, or
     given sites whose cells cut in float64 have features float32 cannot store (``meshdata.unstorable_shards``),
     are snapped to a fine grid (``voronoi.SNAP_GRID``) and cut again; the result's ``sites`` are the
     sites cut and ``sites_moved`` says how far the farthest moved (0 where none did).
     """
     solid = as_solid(solid)
+    engine = resolve_engine(engine)
     if not np.isfinite(density) or density <= 0:
         raise InputError(f"density must be a positive number, got {density!r}")
     if sites is not None:
@@ -56,13 +60,13 @@ def fracture(solid: Solid | trimesh.Trimesh, n: int | None = None, *, seed: int 
         pts = site_methods.generate(solid, n, method, seed, **options)
         method_name = method
     seed_used = seed if sites is None else None
-    fr = _cut(solid, pts, density, seed_used, method_name)
+    fr = _cut(solid, pts, density, seed_used, method_name, engine)
     if sites is not None and fr.sites_moved == 0.0:  # drawn sites are never a hair off a lattice
         from .usd.meshdata import unstorable_shards
 
         if unstorable_shards(fr):  # cut in float64, but float32 cannot store it: snapped, it can
             try:
-                snapped = _cut(solid, snap_to_grid(pts, solid), density, seed_used, method_name)
+                snapped = _cut(solid, snap_to_grid(pts, solid), density, seed_used, method_name, engine)
             except (FractureError, InputError):  # snapping made it worse: storing says why
                 return fr
             if not unstorable_shards(snapped):
@@ -71,13 +75,14 @@ def fracture(solid: Solid | trimesh.Trimesh, n: int | None = None, *, seed: int 
     return fr
 
 
-def _cut(solid, pts: np.ndarray, density: float, seed, method: str) -> Fracture:
-    """The fracture of ``solid`` at sites ``pts`` (n, 3), with ``sites_moved`` set."""
+def _cut(solid, pts: np.ndarray, density: float, seed, method: str, engine: str) -> Fracture:
+    """The fracture of ``solid`` at sites ``pts`` (n, 3), with ``sites_moved`` and ``delaunay`` set."""
     if isinstance(solid, MeshSolid):
         from .geometry.clip import clip_fracture
 
-        return clip_fracture(solid, pts, density=density, seed=seed, method=method)
-    cells, cut_sites = voronoi_cells_snapped(pts, solid)
+        return clip_fracture(solid, pts, density=density, seed=seed, method=method, engine=engine)
+    cells, cut_sites, used = voronoi_cells_snapped(pts, solid, engine)
     fr = ConvexFracture(solid, cut_sites, cells, density=density, seed=seed, method=method)
     fr.sites_moved = sites_moved(pts, cut_sites)
+    fr.delaunay = used
     return fr

@@ -69,6 +69,7 @@ class BuildOptions:
     noise_octaves: int = 3
     noise_roughness: float = 0.5
     noise_resolution: float = 0.15
+    engine: str = "auto"  # the Delaunay engine (``delaunay.ENGINES``); recorded as the one it resolves to
 
     def check(self) -> "BuildOptions":
         if self.sites is not None:
@@ -107,6 +108,7 @@ class BuildOptions:
             raise InputError(f"{names} only applies with glue; drop --no-glue or {names}")
         if self.glue:
             self.strengths()
+        self.delaunay_engine()
         if self.noise != 0.0:
             self.detail()
         else:
@@ -126,6 +128,12 @@ class BuildOptions:
         return Noise(self.noise, self.noise_frequency, self.noise_octaves, self.noise_roughness,
                      self.noise_resolution).check()
 
+    def delaunay_engine(self) -> str:
+        """The Delaunay engine ``engine`` resolves to here (``qhull`` or ``tetgen``), checked."""
+        from .geometry.delaunay import resolve_engine
+
+        return resolve_engine(self.engine)
+
     def strengths(self):
         """The glue's ``bonds.Strength`` (Pa), defaults filled in."""
         from .mechanics.bonds import Strength
@@ -133,9 +141,12 @@ class BuildOptions:
         return Strength.from_options(self.strength, self.compressive_strength, self.shear_strength)
 
     def record(self) -> dict:
-        """The options as plain JSON values (given sites by their hash), for recording in an output."""
+        """The options as plain JSON values (given sites by their hash), for recording in an output;
+        not ``engine``, which an output records as the engine it resolved to (``build.recorded_inputs``)."""
         out = {}
         for f in fields(self):
+            if f.name == "engine":
+                continue
             v = getattr(self, f.name)
             if f.name == "sites" and v is not None:
                 v = "sha256:" + hashlib.sha256(np.asarray(v, dtype=np.float64).tobytes()).hexdigest()

@@ -61,7 +61,7 @@ def _high_water_mb(pid: int) -> float:
 
 
 def run_authoring_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo=print) -> list[dict]:
-    from ..geometry.delaunay import engine_name
+    from ..geometry.delaunay import resolve_engine
     from .report import concrete_cube, write_csv
 
     from .speed import unit_cube_sites
@@ -84,7 +84,7 @@ def run_authoring_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, e
                                if f.startswith(os.path.splitext(os.path.basename(out))[0] + "."))
             row = dict(shards=n, glued=glued, seconds=statistics.median(w for w, _ in runs),
                        runs=len(runs), peak_mb=max(m for _, m in runs), bytes_per_shard=folder_bytes / n,
-                       target_s=target_s, target_peak_mb=target_mb, voropp_10k_s=machine, delaunay=engine_name())
+                       target_s=target_s, target_peak_mb=target_mb, voropp_10k_s=machine, delaunay=resolve_engine())
             row["meets_target"] = (target_s is None or row["seconds"] <= target_s) and (
                 target_mb is None or row["peak_mb"] <= target_mb)
             rows.append(row)

@@ -26,19 +26,17 @@ def unit_cube_sites(n: int, seed: int = 0) -> np.ndarray:
     return np.random.default_rng(seed).random((n, 3))
 
 
-def time_ours(sites: np.ndarray, engine: str | None = None) -> tuple[float, float]:
+def time_ours(sites: np.ndarray, engine: str = "auto") -> tuple[float, float]:
     """(seconds, relative volume error) of one fracture of the unit cube with these sites, by the
-    Delaunay ``engine`` (None: the one ``delaunay.engine_name`` picks)."""
-    from ..geometry.delaunay import engine_name, use_engine
+    Delaunay ``engine`` (``delaunay.resolve_engine``)."""
     from ..fracture import fracture
     from ..geometry.solids import Box
 
     box = Box(center=(0.5, 0.5, 0.5))
-    with use_engine(engine or engine_name()):
-        t0 = time.perf_counter()
-        fr = fracture(box, sites=sites)
-        volume = fr.volumes.sum()
-        return time.perf_counter() - t0, abs(volume - 1.0)
+    t0 = time.perf_counter()
+    fr = fracture(box, sites=sites, engine=engine)
+    volume = fr.volumes.sum()
+    return time.perf_counter() - t0, abs(volume - 1.0)
 
 
 def time_pyvoro(sites: np.ndarray):
@@ -79,11 +77,11 @@ def peak_memory_mb(n: int) -> float:
 def run_fracture_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo=print) -> list[dict]:
     """Time ours and the anchors for each size, write ``fracture_speed.csv`` and a chart (time and
     ratio to voro++ against N), return the rows."""
-    from ..geometry.delaunay import engine_name
+    from ..geometry.delaunay import resolve_engine
     from .voropp import anchor_binary, time_voropp
 
     os.makedirs(out_dir, exist_ok=True)
-    engine = engine_name()
+    engine = resolve_engine()
     sizes = [10, 100, 1000, 10000] if quick else [10, 100, 1000, 10000, 100000]
     voropp, why = anchor_binary()
     if voropp is None:

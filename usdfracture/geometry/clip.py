@@ -103,9 +103,9 @@ def check_sites_inside(solid: MeshSolid, sites: np.ndarray) -> None:
 
 
 def clip_fracture(solid: MeshSolid, sites: np.ndarray, *, density: float = 1.0, seed=None,
-                  method: str = "given") -> ClippedFracture:
+                  method: str = "given", engine: str = "auto") -> ClippedFracture:
     """Voronoi shards of ``sites`` (n, 3), all inside the closed mesh ``solid`` (checked for given
-    sites; generated ones are drawn inside)."""
+    sites; generated ones are drawn inside); engine: the Delaunay engine (``delaunay.resolve_engine``)."""
     import time
 
     if method == "given":
@@ -114,7 +114,7 @@ def clip_fracture(solid: MeshSolid, sites: np.ndarray, *, density: float = 1.0, 
     pad = 1e-3 * solid.scale
     box = Box(hi - lo + 2 * pad, (hi + lo) / 2)
     given = sites
-    complex_, sites = voronoi_cells_snapped(sites, box)
+    complex_, sites, engine = voronoi_cells_snapped(sites, box, engine)
     cells = ConvexFracture(box, sites, complex_)
     t0 = time.perf_counter()
     pieces = _cut_cells(solid, cells)
@@ -125,6 +125,7 @@ def clip_fracture(solid: MeshSolid, sites: np.ndarray, *, density: float = 1.0, 
     fr = ClippedFracture(solid, sites, vertices, site_of_shard, faces, density=density, seed=seed,
                          method=method, boolean_seconds=boolean_seconds)
     fr.sites_moved = sites_moved(given, sites)
+    fr.delaunay = engine
     return fr
 
 

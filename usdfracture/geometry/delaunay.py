@@ -10,16 +10,15 @@
   tetrahedron, or one where TetGen merged duplicate points, is made again by Qhull (which reports
   duplicates by index).
 
-``USDFRACTURE_DELAUNAY`` picks the engine: ``auto`` (the default: TetGen when installed), ``qhull``
-or ``tetgen``. Both give the same tetrahedra for points in general position, but in another order,
-so the cells' vertices and faces are numbered differently (the same geometry to rounding): the
-engine is part of what a build records (``engine_name``).
+The engine is a parameter (``engine=``: ``auto``, the default, is TetGen when installed; ``qhull`` or
+``tetgen``), resolved once by ``resolve_engine``. Both give the same tetrahedra for points in general
+position, but in another order, so the cells' vertices and faces are numbered differently (the same
+geometry to rounding): the engine a fracture's cells came from (``Fracture.delaunay``) is part of
+what a build records.
 """
 from __future__ import annotations
 
 import importlib.util
-import os
-from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,8 +27,7 @@ from ..errors import InputError
 from .polygons import sort_with_index
 from .threads import map_ranges, ranges
 
-ENGINES = ("auto", "qhull", "tetgen")
-ENV = "USDFRACTURE_DELAUNAY"
+ENGINES = ("auto", "qhull", "tetgen")  #: what ``engine=`` takes
 _SENTINEL_BOX_QUADS = np.array([[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]])
 #: (12, 3) int32: a closed surface through the 8 sentinels (``voronoi._sentinels``: corner
 #: 4 (x > 0) + 2 (y > 0) + (z > 0)), each side of their box as two triangles counter-clockwise seen
@@ -58,40 +56,25 @@ class Tetrahedra:
     engine: str
 
 
-def engine_name() -> str:
-    """The engine ``triangulate`` uses here: ``USDFRACTURE_DELAUNAY`` resolved against what is installed."""
-    choice = os.environ.get(ENV, "auto").strip().lower() or "auto"
+def resolve_engine(engine: str = "auto") -> str:
+    """The engine ``engine`` (one of ``ENGINES``) stands for here: ``qhull`` or ``tetgen``, ``auto``
+    being TetGen when it is installed. InputError for any other name, or ``tetgen`` not installed."""
+    choice = str(engine).strip().lower()
     if choice not in ENGINES:
-        raise InputError(f"{ENV}={choice!r} is not one of {', '.join(ENGINES)}")
+        raise InputError(f"Delaunay engine {engine!r} is not one of {', '.join(ENGINES)}")
     have_tetgen = importlib.util.find_spec("tetgen") is not None
     if choice == "tetgen" and not have_tetgen:
-        raise InputError(f"{ENV}=tetgen, but the tetgen package is not installed "
-                         "(pip install 'usdfracture[tetgen]')")
+        raise InputError("the tetgen Delaunay engine is not installed (pip install 'usdfracture[tetgen]')")
     if choice == "auto":
         return "tetgen" if have_tetgen else "qhull"
     return choice
 
 
-@contextmanager
-def use_engine(engine: str):
-    """Set ``USDFRACTURE_DELAUNAY`` to ``engine`` inside the ``with`` block, as it was after."""
-    before = os.environ.get(ENV)
-    os.environ[ENV] = engine
-    try:
-        yield engine
-    finally:
-        if before is None:
-            os.environ.pop(ENV, None)
-        else:
-            os.environ[ENV] = before
-
-
-def triangulate(points: np.ndarray, engine: str | None = None) -> Tetrahedra | None:
+def triangulate(points: np.ndarray, engine: str) -> Tetrahedra | None:
     """Delaunay tetrahedra of ``points`` (n, 3) float64, whose last 8 enclose the others (the
-    Voronoi sentinels), by ``engine`` (None: ``engine_name()``).
+    Voronoi sentinels), by ``engine`` (``qhull`` or ``tetgen``, as ``resolve_engine`` gives).
     TetGen returns None where its result cannot stand in for Qhull's (duplicate points merged, or
     no mesh made)."""
-    engine = engine or engine_name()
     if engine == "tetgen":
         return _tetgen(points)
     return qhull(points)

@@ -152,7 +152,8 @@ class Fracture:
     non-convex solid into separate pieces) and ``faces`` (``ShardFaces``).
     sites: (s, 3) float64 Voronoi sites; density: mass per unit volume for ``mass`` and ``inertia``;
     seed, method: how the sites were drawn (seed None for given sites); sites_moved: how far (solid
-    units) ``fracture`` snapped the farthest site to cut a jittered lattice (0: not at all).
+    units) ``fracture`` snapped the farthest site to cut a jittered lattice (0: not at all);
+    delaunay: the Delaunay engine the cells came from (``qhull`` or ``tetgen``).
     """
 
     solid: object
@@ -161,6 +162,7 @@ class Fracture:
     seed: object
     method: str
     sites_moved: float = 0.0
+    delaunay: str = ""
     vertices: np.ndarray
     site_of_shard: np.ndarray
     faces: ShardFaces
@@ -173,6 +175,7 @@ class Fracture:
         made from another one: merged, detailed)."""
         self.solid, self.sites, self.density = base.solid, base.sites, base.density
         self.seed, self.method, self.sites_moved = base.seed, base.method, base.sites_moved
+        self.delaunay = base.delaunay
 
     @property
     def shards(self) -> "ShardList":

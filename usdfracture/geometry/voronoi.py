@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .delaunay import Tetrahedra, qhull, triangulate
+from .delaunay import Tetrahedra, qhull, resolve_engine, triangulate
 from ..errors import FractureError, InputError
 from .polygons import (connected_labels, cross, group_starts, next_in_polygon, offsets_of, perimeters,
                        polygon_of_slot, rows, sort_with_index, vector_areas)
@@ -94,19 +94,23 @@ def check_sites(sites: np.ndarray, solid: ConvexSolid) -> np.ndarray:
     return sites
 
 
-def voronoi_cells_snapped(sites: np.ndarray, solid: ConvexSolid) -> tuple[CellComplex, np.ndarray]:
+def voronoi_cells_snapped(sites: np.ndarray, solid: ConvexSolid,
+                          engine: str = "auto") -> tuple[CellComplex, np.ndarray, str]:
     """(the Voronoi cells of ``sites`` (n, 3) clipped to ``solid``, (n, 3) the sites they are the
-    cells of): the sites themselves, or, where their cells are too degenerate to cut, the sites
-    snapped to a grid of ``SNAP_GRID`` (``snap_to_grid``). Raises the first error where snapping
-    does not help."""
+    cells of, the Delaunay engine they came from): the sites themselves, or, where their cells are
+    too degenerate to cut, the sites snapped to a grid of ``SNAP_GRID`` (``snap_to_grid``). Raises
+    the first error where snapping does not help. engine: as ``delaunay.resolve_engine`` takes."""
     sites = np.asarray(sites, dtype=np.float64)
+    engine = resolve_engine(engine)
     try:
-        return voronoi_cells(sites, solid), sites
+        cells, used = voronoi_cells(sites, solid, engine)
+        return cells, sites, used
     except FractureError as error:  # the sites passed check_sites: only their cells failed
         first = error
     snapped = snap_to_grid(sites, solid)
     try:
-        return voronoi_cells(snapped, solid), snapped
+        cells, used = voronoi_cells(snapped, solid, engine)
+        return cells, snapped, used
     except (FractureError, InputError):  # still degenerate, or snapping made duplicates
         raise first from None
 
@@ -131,13 +135,16 @@ def sites_moved(given: np.ndarray, cut: np.ndarray) -> float:
     return float(np.linalg.norm(np.asarray(cut, float) - np.asarray(given, float), axis=1).max()) if len(given) else 0.0
 
 
-def voronoi_cells(sites: np.ndarray, solid: ConvexSolid) -> CellComplex:
-    """The Voronoi cells of ``sites`` (n, 3) clipped to ``solid``; cell ``i`` belongs to site ``i``."""
+def voronoi_cells(sites: np.ndarray, solid: ConvexSolid, engine: str = "auto") -> tuple[CellComplex, str]:
+    """(the Voronoi cells of ``sites`` (n, 3) clipped to ``solid``, cell ``i`` the one of site ``i``;
+    the Delaunay engine they came from: ``engine`` (as ``delaunay.resolve_engine`` takes), or
+    ``qhull`` where TetGen's tetrahedra could not stand in for Qhull's)."""
     sites = check_sites(sites, solid)
+    engine = resolve_engine(engine)
     scale = solid.scale
     # work in a space-filling-curve order: Qhull and every gather after it get cache-friendly
     order = spatial_order(sites)
-    cx = _delaunay_dual(sites[order], solid, order)
+    cx, engine = _delaunay_dual(sites[order], solid, order, engine)
     inner, boundary = _split_at_boundary(cx, solid, SNAP_TOL * scale)
     normals, offsets = solid.normals, solid.offsets
     stages = [np.arange(len(normals))]
@@ -159,7 +166,7 @@ def voronoi_cells(sites: np.ndarray, solid: ConvexSolid) -> CellComplex:
         raise FractureError("internal error: a sentinel cell or a support polytope face reaches into the solid")
     cells = cx.face_cells
     cx.face_cells = np.where(cells >= 0, order[np.maximum(cells, 0)], cells)
-    return cx
+    return cx, engine
 
 
 # --------------------------------------------------------------------------- Delaunay dual
@@ -253,14 +260,16 @@ def _merge_labels(cc: np.ndarray, neighbors: np.ndarray, tol: float):
     return labels
 
 
-def _delaunay_dual(sites: np.ndarray, solid: ConvexSolid, site_ids: np.ndarray) -> CellComplex:
-    """The unclipped Voronoi complex of the sites (cells of sentinels appear only as neighbours).
+def _delaunay_dual(sites: np.ndarray, solid: ConvexSolid, site_ids: np.ndarray,
+                   engine: str) -> tuple[CellComplex, str]:
+    """(the unclipped Voronoi complex of the sites (cells of sentinels appear only as neighbours),
+    the engine whose tetrahedra it is the dual of: ``engine``, or ``qhull`` where TetGen's failed).
 
     site_ids: (n,) the caller's index of each site, for error messages.
     """
     n = len(sites)
     points = np.vstack([sites, _sentinels(solid)])
-    tri = triangulate(points)
+    tri = triangulate(points, engine)
     found = None if tri is None else _circumcentres(points, tri)
     if found is None:  # TetGen merged duplicates or made a flat tetrahedron: Qhull says which, or merges facets
         tri = qhull(points)
@@ -292,7 +301,7 @@ def _delaunay_dual(sites: np.ndarray, solid: ConvexSolid, site_ids: np.ndarray) 
     if merged:
         cx = _select_faces(cx, np.diff(offsets) >= 3)
         cx = _remove_flat_faces(cx, MERGE_TOL * solid.scale, n)
-    return cx
+    return cx, tri.engine
 
 
 def _edge_rings(simplices, neighbors, orient, n_sites, n_pts):

@@ -111,7 +111,7 @@ points = st.lists(
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(points)
-def test_random_sites_tile_or_refuse(pts, each_engine):
+def test_random_sites_tile_or_refuse(each_engine, pts):
     sites = np.array(pts, dtype=float)
     try:
         fr = uf.fracture(UNIT, sites=sites, engine=each_engine)
@@ -123,7 +123,7 @@ def test_random_sites_tile_or_refuse(pts, each_engine):
 
 @settings(max_examples=40, deadline=None)
 @given(st.integers(1, 4), st.integers(0, 2**31 - 1), st.floats(0.0, 1.0))
-def test_snapped_lattice_sites_tile(k, seed, keep, each_engine):
+def test_snapped_lattice_sites_tile(each_engine, k, seed, keep):
     """Sites drawn from a coarse lattice (ties everywhere: co-spherical, co-planar, on the surface)."""
     rng = np.random.default_rng(seed)
     g = grid(k + 1)

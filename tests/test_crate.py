@@ -14,6 +14,7 @@ from usdfracture.usd import author, crate
 from usdfracture.fracture import fracture
 from usdfracture.usd.shardcrate import write_block_crate
 from usdfracture.usd.shardspecs import Holder, holder_spec_in, write_block_layer
+from usdfracture.usd.shardtable import shard_kinds
 from usdfracture.usd.source import load_source
 
 EXAMPLE = "examples/cube.usda"
@@ -51,12 +52,13 @@ def test_same_layer_as_openusd_writes(tmp_path, holder):
     kinds = set()
     for name, path in _sources(tmp_path).items():
         block = _block(path, 60)
-        kinds |= set(np.unique(_kinds_of(block)).tolist())
+        kinds |= set(shard_kinds(block.data, block.convex, block.physics is not None))
         ours, theirs = tmp_path / "ours.usdc", tmp_path / "theirs.usdc"
         write_block_crate(block, holder, META, str(ours))
         write_block_layer(block, holder, META, str(theirs))
         assert _text(ours) == _text(theirs), name
-    assert {0, 1, 2, 4, 8} <= {k & bit for k in kinds for bit in (1, 2, 4, 8)}  # each property kind was met
+    for flag in ("hulls", "mixed", "face_varying", "indexed", "physics"):  # each property kind was met
+        assert {getattr(k, flag) for k in kinds} == {False, True}, flag
 
 
 @pytest.mark.parametrize("n", [1, 2, 5])
@@ -67,12 +69,6 @@ def test_same_layer_for_a_few_shards(tmp_path, n):
     write_block_crate(block, Holder("/World/X_fractured"), META, str(ours))
     write_block_layer(block, Holder("/World/X_fractured"), META, str(theirs))
     assert _text(ours) == _text(theirs)
-
-
-def _kinds_of(block):
-    from usdfracture.usd.shardcrate import _Faces
-
-    return _Faces.of(block).kinds(block.convex)
 
 
 def test_layer_bytes_repeat_and_open_in_a_stage(tmp_path):

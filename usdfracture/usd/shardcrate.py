@@ -1,30 +1,19 @@
 """The layer of a ``ShardBlock`` of planar shards written straight to crate (``crate.CrateWriter``):
-the same specs ``shardspecs.author_block`` authors through Sdf, 13-19 times faster.
+the specs ``shardtable.SHARD_PROPERTIES`` lists for a planar shard, which ``Sdf`` writes the same
+(``tests/sdfshards.py``).
 
-Each property of the block's shards is one column: its values are written for every shard at
-once, and the shards are grouped by the properties they have (normals indexed or not, both
-materials or one, convex or hull-decomposed), each group's specs and paths made as arrays.
+Each source of values (``shardtable.shard_sources``) is written for every shard that carries it at
+once, and the shards are grouped by their ``ShardKind`` (normals indexed or not, both materials or
+one, convex or hull-decomposed), each group's specs and paths made as arrays from one template.
 """
 from __future__ import annotations
-
-from dataclasses import dataclass
 
 import numpy as np
 
 from . import crate
-from .crate import (
-    ATTRIBUTE,
-    DEF,
-    INT,
-    PRIM,
-    QUATF,
-    RELATIONSHIP,
-    UNIFORM,
-    VEC2F,
-    VEC3F,
-    rep,
-)
-from .shardspecs import APIS, Holder, ShardBlock
+from .crate import ATTRIBUTE, DEF, FLOAT, PRIM, QUATF, RELATIONSHIP, UNIFORM, rep
+from .shardspecs import Holder, ShardBlock
+from .shardtable import PARTS, PerShard, ShardKind, properties_of, shard_kinds, shard_sources
 
 _UNIFORM = ("variability", rep(crate.VARIABILITY, UNIFORM, inlined=True))
 
@@ -32,7 +21,7 @@ _UNIFORM = ("variability", rep(crate.VARIABILITY, UNIFORM, inlined=True))
 def write_block_crate(block: ShardBlock, holder: Holder, metadata: dict, path: str) -> str:
     """Write ``block``'s shards (planar: ``block.collider`` is None) into a crate layer of their own
     at ``path``; returns the path. metadata: the asset layer's (upAxis, metersPerUnit,
-    kilogramsPerUnit). The layer holds what ``shardspecs.write_block_layer`` writes."""
+    kilogramsPerUnit)."""
     if block.collider is not None:
         raise ValueError("write_block_crate writes planar shards; a detailed block goes through Sdf")
     from pxr import Sdf
@@ -44,172 +33,93 @@ def write_block_crate(block: ShardBlock, holder: Holder, metadata: dict, path: s
     parent = w.overs({str(inner): block.names}, metadata)[str(inner)]
     targets = {name: w.path(target) for name, target in (
         ("interior", block.interior), ("surface", block.surface), ("physics", block.physics)) if target}
-    faces = _Faces.of(block)
-    columns = _columns(w, block, faces)
-    kinds = faces.kinds(block.convex)
+    kinds = shard_kinds(block.data, block.convex, block.physics is not None)
+    columns = _columns(w, shard_sources(block.data, block), kinds)
     names = w.tokens(block.names)
-    for key in sorted(set(kinds.tolist())):
-        members = np.flatnonzero(kinds == key)
-        template = _template(w, key, columns, faces.all_cut, targets, block.physics is not None)
-        _write_group(w, parent, names[members], template, members)
+    for kind in sorted(set(kinds)):
+        members = np.flatnonzero([k == kind for k in kinds])
+        _write_group(w, parent, names[members], _template(w, kind, columns, targets), members)
     w.save(path)
     return path
 
 
-@dataclass(frozen=True)
-class _Faces:
-    """What sets each of k shards' properties apart: all_cut (k,) (only interior faces), mixed
-    (k,) (surface and interior faces: subsets), repeats (k,) (one normal per face, some shared:
-    indexed), face_varying (k,) (smooth normals)."""
-
-    all_cut: np.ndarray
-    mixed: np.ndarray
-    repeats: np.ndarray
-    face_varying: np.ndarray
-
-    @staticmethod
-    def of(block: ShardBlock) -> _Faces:
-        d = block.data
-        fs = d.face_start
-        faces_per_shard = np.diff(fs)
-        cut_count = np.add.reduceat(d.is_cut.astype(np.int64), fs[:-1]) if len(block.names) else np.zeros(0, np.int64)
-        return _Faces(all_cut=cut_count == faces_per_shard, mixed=(cut_count > 0) & (cut_count < faces_per_shard),
-                      repeats=d.uniform_normals & (np.diff(d.normals.value_start) < faces_per_shard),
-                      face_varying=~d.uniform_normals)
-
-    def kinds(self, convex: np.ndarray) -> np.ndarray:
-        """(k,) int: which properties each shard has (bit 0: indexed uniform normals, bit 1:
-        face-varying normals, bit 2: both materials (subsets), bit 3: hull-decomposed)."""
-        return (self.repeats.astype(np.int64) | self.face_varying.astype(np.int64) << 1
-                | self.mixed.astype(np.int64) << 2 | (~np.asarray(convex, bool)).astype(np.int64) << 3)
-
-
-def _arrays_of(w, value_type, flat, rows, run, members, k) -> np.ndarray:
-    """(k,) reps: ``members``' arrays ``flat[rows]`` cut by ``run``; 0 for the other shards."""
-    out = np.zeros(k, np.uint64)
-    if len(members):
-        out[members] = w.arrays(value_type, flat[rows], run)
-    return out
-
-
-def _columns(w, block: ShardBlock, faces: _Faces) -> dict:
-    """Every value of the block's shards, written: {property: (k,) uint64 reps}."""
-    d, k = block.data, len(block.names)
-    fs, ss = d.face_start, d.slot_start
-    slot_of_shard = ss[fs]
-    n, st = d.normals, d.st
-    cols = {
-        "points": w.arrays(VEC3F, d.points, d.point_start),
-        "faceVertexCounts": w.arrays(INT, d.counts, fs),
-        "faceVertexIndices": w.arrays(INT, d.indices, slot_of_shard),
-        "extent": w.arrays(VEC3F, d.extents.reshape(-1, 3), 2 * np.arange(k + 1)),
-        "primvars:normals": w.arrays(VEC3F, n.values, n.value_start),
-        "primvars:st": w.arrays(VEC2F, st.values, st.value_start),
-        "primvars:st:indices": w.arrays(INT, st.indices, slot_of_shard),
-        "physics:mass": crate.inline_floats(block.mass),
-        "physics:centerOfMass": w.scalars(VEC3F, block.com),
-        "physics:diagonalInertia": w.scalars(VEC3F, block.moments),
-        "physics:principalAxes": w.scalars(QUATF, np.asarray(block.quats)[:, [1, 2, 3, 0]]),
-    }
-    normal_indices = np.zeros(k, np.uint64)
-    members = np.flatnonzero(faces.repeats)
-    normal_indices += _arrays_of(w, INT, n.face_indices, *crate.segments(fs, members), members, k)
-    members = np.flatnonzero(faces.face_varying)
-    normal_indices += _arrays_of(w, INT, n.indices, *crate.segments(slot_of_shard, members), members, k)
-    cols["primvars:normals:indices"] = normal_indices
-    members = np.flatnonzero(faces.mixed)
-    rows, run = crate.segments(fs, members)
-    local = (rows - np.repeat(fs[members], np.diff(run))).astype(np.int32)
-    cut = d.is_cut[rows]
-    for name, keep in (("surface", ~cut), ("interior", cut)):
-        kept_run = np.zeros(len(members) + 1, np.int64)
-        np.cumsum(np.add.reduceat(keep.astype(np.int64), run[:-1]) if len(members) else [], out=kept_run[1:])
-        cols[f"{name}.indices"] = _arrays_of(w, INT, local[keep], np.arange(int(kept_run[-1])), kept_run, members, k)
-    hull_members = np.flatnonzero(~np.asarray(block.convex, bool))
-    points = [block.hulls[int(i)][0] for i in hull_members]
-    counts = [block.hulls[int(i)][1] for i in hull_members]
-    for name, parts, value_type in (("usdfracture:hulls:points", points, VEC3F),
-                                    ("usdfracture:hulls:counts", counts, INT)):
+def _columns(w, sources: dict, kinds: list) -> dict:
+    """Every value the shards carry, written: {source name: (k,) uint64 reps (0 for a shard that
+    does not carry it)}, in the order of ``sources``."""
+    k = len(kinds)
+    users = {}  # source -> the shards that carry a property reading it
+    for kind in set(kinds):
+        members = [i for i, other in enumerate(kinds) if other == kind]
+        for part, subset in [("m", None), *[("s", name) for name, _ in PARTS["m"].children(kind)]]:
+            for _, source, _ in properties_of(part, kind, subset):
+                if source is not None:
+                    users.setdefault(source, set()).update(members)
+    cols = {}
+    for name, source in sources.items():
+        members = np.array(sorted(users.get(name, ())), np.int64)
+        if isinstance(source, PerShard):
+            cols[name] = _per_shard(w, source) if source.value_type is not None else source.values
+            continue
         out = np.zeros(k, np.uint64)
-        if len(hull_members):
-            starts = np.zeros(len(parts) + 1, np.int64)
-            np.cumsum([len(p) for p in parts], out=starts[1:])
-            out[hull_members] = w.arrays(value_type, np.concatenate(parts), starts)
+        if len(members) == k:
+            out[:] = w.arrays(source.value_type, source.flat, source.starts)
+        elif len(members):
+            rows, run = crate.segments(source.starts, members)
+            out[members] = w.arrays(source.value_type, source.flat[rows], run)
         cols[name] = out
     return cols
 
 
-def _template(w, key: int, cols: dict, all_cut: np.ndarray, targets: dict, has_physics: bool) -> list:
+def _per_shard(w, source: PerShard) -> np.ndarray:
+    """(k,) reps of one value per shard: floats inlined, vectors and quaternions written back to back."""
+    if source.value_type == FLOAT:
+        return crate.inline_floats(source.values)
+    values = np.asarray(source.values)
+    if source.value_type == QUATF:  # (w, x, y, z) -> GfQuatf's memory order (i, j, k, real)
+        values = values[:, [1, 2, 3, 0]]
+    return w.scalars(source.value_type, values)
+
+
+def _template(w, kind: ShardKind, cols: dict, targets: dict) -> list:
     """The nodes of one kind of shard, depth first: [(local parent (-1: the holder), name,
     is property, spec type, fields [(field, scalar rep or (k,) reps)])]; the first is the shard."""
-    indexed, face_varying, mixed, hulls = bool(key & 1), bool(key & 2), bool(key & 4), bool(key & 8)
     token = w.token_rep
     binding = {name: w.path_list_op([node]) for name, node in targets.items()}
-    # a shard of one kind of face binds its material on the mesh; a mixed one the surface material
-    whole = np.where(all_cut, np.uint64(binding["interior"]), np.uint64(binding["surface"]))
+    nodes = []
 
-    def attr(name, type_name, value, *extra):
-        fields = [("typeName", token(type_name))]
-        if type_name == "token":
-            fields.append(_UNIFORM)
-        fields.append(("default", value))
-        fields.extend(extra)
-        return (0, name, True, ATTRIBUTE, fields)
+    def prim(parent: int, name, part: str, subset: str | None) -> None:
+        # tokens are numbered as first asked for, so the order they are asked in is part of the
+        # bytes: each property's value and interpolation before its type, the properties before
+        # the prim's own fields, a child after its parent
+        here = len(nodes)
+        props = properties_of(part, kind, subset)
+        specs = []
+        for p, source, value in props:
+            if p.type_name == "rel":
+                target = binding[value] if source is None else np.array([binding[t] for t in cols[source]], np.uint64)
+                specs.append((here, p.name, True, RELATIONSHIP, [_UNIFORM, ("targetPaths", target)]))
+                continue
+            default = token(value) if source is None else cols[source]
+            interpolation = None if p.interpolation is None else token(p.interpolation(kind))
+            fields = [("typeName", token(p.type_name))]
+            if p.uniform:
+                fields.append(_UNIFORM)
+            fields.append(("default", default))
+            if interpolation is not None:
+                fields.append(("interpolation", interpolation))
+            specs.append((here, p.name, True, ATTRIBUTE, fields))
+        children = PARTS[part].children(kind)
+        fields = [("specifier", rep(crate.SPECIFIER, DEF, inlined=True)), ("typeName", token(PARTS[part].type_name)),
+                  ("apiSchemas", w.token_list_op(PARTS[part].apis(kind)))]
+        if children:
+            fields.append(("primChildren", w.token_vector([child for child, _ in children])))
+        fields.append(("properties", w.token_vector([p.name for p, _, _ in props])))
+        nodes.append((parent, name, False, PRIM, fields))
+        nodes.extend(specs)
+        for child, child_part in children:
+            prim(here, child, child_part, child)
 
-    def rel(name, value):
-        return (0, name, True, RELATIONSHIP, [_UNIFORM, ("targetPaths", value)])
-
-    props = [
-        attr("points", "point3f[]", cols["points"]),
-        attr("faceVertexCounts", "int[]", cols["faceVertexCounts"]),
-        attr("faceVertexIndices", "int[]", cols["faceVertexIndices"]),
-        attr("extent", "float3[]", cols["extent"]),
-        attr("subdivisionScheme", "token", token("none")),
-        attr("primvars:normals", "normal3f[]", cols["primvars:normals"],
-             ("interpolation", token("faceVarying" if face_varying else "uniform"))),
-    ]
-    if indexed or face_varying:
-        props.append(attr("primvars:normals:indices", "int[]", cols["primvars:normals:indices"]))
-    props += [
-        attr("primvars:st", "texCoord2f[]", cols["primvars:st"], ("interpolation", token("faceVarying"))),
-        attr("primvars:st:indices", "int[]", cols["primvars:st:indices"]),
-        rel("material:binding", whole),
-    ]
-    if mixed:
-        props.append(attr("subsetFamily:materialBind:familyType", "token", token("partition")))
-    props.append(attr("physics:approximation", "token", token("convexDecomposition" if hulls else "convexHull")))
-    if hulls:
-        props += [attr("usdfracture:hulls:points", "point3f[]", cols["usdfracture:hulls:points"]),
-                  attr("usdfracture:hulls:counts", "int[]", cols["usdfracture:hulls:counts"])]
-    if has_physics:
-        props.append(rel("material:binding:physics", binding["physics"]))
-    props += [
-        attr("physics:mass", "float", cols["physics:mass"]),
-        attr("physics:centerOfMass", "point3f", cols["physics:centerOfMass"]),
-        attr("physics:diagonalInertia", "float3", cols["physics:diagonalInertia"]),
-        attr("physics:principalAxes", "quatf", cols["physics:principalAxes"]),
-    ]
-    apis = [*APIS, "UsdFractureHullsAPI"] if hulls else list(APIS)
-    shard_fields = [("specifier", rep(crate.SPECIFIER, DEF, inlined=True)), ("typeName", token("Mesh")),
-                    ("apiSchemas", w.token_list_op(apis))]
-    if mixed:
-        shard_fields.append(("primChildren", w.token_vector(["surface", "interior"])))
-    shard_fields.append(("properties", w.token_vector([p[1] for p in props])))
-    nodes = [(-1, None, False, PRIM, shard_fields), *props]
-    if mixed:
-        for name in ("surface", "interior"):
-            sub = [
-                attr("elementType", "token", token("face")),
-                attr("familyName", "token", token("materialBind")),
-                attr("indices", "int[]", cols[f"{name}.indices"]),
-                rel("material:binding", binding[name]),
-            ]
-            here = len(nodes)
-            nodes.append((0, name, False, PRIM, [
-                ("specifier", rep(crate.SPECIFIER, DEF, inlined=True)), ("typeName", token("GeomSubset")),
-                ("apiSchemas", w.token_list_op(["MaterialBindingAPI"])),
-                ("properties", w.token_vector([p[1] for p in sub]))]))
-            nodes.extend((here, *p[1:]) for p in sub)
+    prim(-1, None, "m", None)
     return nodes
 
 

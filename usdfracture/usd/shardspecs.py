@@ -14,12 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .crate import FLOAT, INT, QUATF, VEC2F, VEC3F
 from .meshdata import MeshData
+from .shardtable import PARTS, Ragged, properties_of, shard_kinds, shard_sources
 
 SHARDS_PER_LAYER = 10_000  #: a fracture with more shards writes them in layers of this many
-APIS = ("PhysicsRigidBodyAPI", "PhysicsCollisionAPI", "PhysicsMeshCollisionAPI", "PhysicsMassAPI",
-        "MaterialBindingAPI")
-COLLIDER_APIS = ("PhysicsCollisionAPI", "PhysicsMeshCollisionAPI", "MaterialBindingAPI")  #: a detailed shard's collider
 
 
 @dataclass(frozen=True)
@@ -57,135 +56,93 @@ class Holder:
 
 
 def author_block(holder_spec, block: ShardBlock, progress=None, total: int | None = None) -> None:
-    """One Mesh spec per shard of ``block`` under ``holder_spec`` (an ``Sdf.PrimSpec``; a detailed
-    shard: an Xform body with a render Mesh and a guide collider Mesh). The hot loop: every
-    per-shard array is cut from the block's flat arrays, and each attribute is one
-    ``Sdf.AttributeSpec`` with its default. progress(done, total) after each shard."""
-    from pxr import Gf, Sdf, Vt
+    """The specs of ``block``'s shards under ``holder_spec`` (an ``Sdf.PrimSpec``), as
+    ``shardtable.SHARD_PROPERTIES`` lists them: a planar shard one Mesh, a detailed one an Xform
+    body with a render Mesh and a guide collider Mesh. The hot loop: every value is cut from the
+    block's flat arrays, each attribute one ``Sdf.AttributeSpec`` with its default.
+    progress(done, total) after each shard."""
+    from pxr import Sdf
 
-    T = Sdf.ValueTypeNames
-    data = block.data
-    fs, ss = data.face_start, data.slot_start
-    sv = data.st
-    cut_count = np.add.reduceat(data.is_cut.astype(np.int64), fs[:-1]) if len(block.names) else []
-    api_list = Sdf.TokenListOp.Create(prependedItems=list(APIS))
-    hull_api_list = Sdf.TokenListOp.Create(prependedItems=[*APIS, "UsdFractureHullsAPI"])
-    targets = {"interior": [Sdf.Path(block.interior)], "surface": [Sdf.Path(block.surface)]}
-    physics_targets = [Sdf.Path(block.physics)] if block.physics else None
-    AttributeSpec, RelationshipSpec, PrimSpec = Sdf.AttributeSpec, Sdf.RelationshipSpec, Sdf.PrimSpec
-    uniform = Sdf.VariabilityUniform
-    vec3, vec2, ints = Vt.Vec3fArray.FromNumpy, Vt.Vec2fArray.FromNumpy, Vt.IntArray.FromNumpy
-    mass, com, moments, quats = (a.tolist() for a in (block.mass, block.com, block.moments, block.quats))
+    planar = block.collider is None
+    physics = block.physics is not None
+    render = _Values(block.data, block, shard_kinds(block.data, block.convex, physics))
+    collider = render if planar else _Values(block.collider, block, shard_kinds(block.collider, block.convex, physics))
+    values = {"m": render, "b": render, "r": render, "c": collider}
+    targets = {name: [Sdf.Path(path)] for name, path in (
+        ("interior", block.interior), ("surface", block.surface), ("physics", block.physics)) if path}
+    writer = _PrimWriter(targets)
     total = total or len(block.names)
-
-    def attr(spec, name, type_name, value, variability=Sdf.VariabilityVarying):
-        AttributeSpec(spec, name, type_name, variability).default = value
-
-    def primvar(spec, name, type_name, values, interpolation, indices=None):
-        a = AttributeSpec(spec, name, type_name)
-        a.default = values
-        a.SetInfo("interpolation", interpolation)
-        if indices is not None:
-            AttributeSpec(spec, name + ":indices", T.IntArray).default = ints(indices)
-
-    collider = block.collider
-    body_apis = Sdf.TokenListOp.Create(prependedItems=["PhysicsRigidBodyAPI", "PhysicsMassAPI"])
-    collider_apis = Sdf.TokenListOp.Create(prependedItems=list(COLLIDER_APIS))
-    collider_hull_apis = Sdf.TokenListOp.Create(prependedItems=[*COLLIDER_APIS, "UsdFractureHullsAPI"])
-    render_apis = Sdf.TokenListOp.Create(prependedItems=["MaterialBindingAPI"])
-
-    def mesh(spec, d, i):  # points, faces and extent of shard i of MeshData d
-        f0, f1 = d.face_start[i], d.face_start[i + 1]
-        attr(spec, "points", T.Point3fArray, vec3(d.points[d.point_start[i] : d.point_start[i + 1]]))
-        attr(spec, "faceVertexCounts", T.IntArray, ints(d.counts[f0:f1]))
-        attr(spec, "faceVertexIndices", T.IntArray, ints(d.indices[d.slot_start[f0] : d.slot_start[f1]]))
-        attr(spec, "extent", T.Float3Array, vec3(d.extents[i]))
-        attr(spec, "subdivisionScheme", T.Token, "none", uniform)
-
-    def normals(spec, d, i):  # shard i's normals of MeshData d
-        f0, f1 = d.face_start[i], d.face_start[i + 1]
-        n = d.normals
-        values = vec3(n.values[n.value_start[i] : n.value_start[i + 1]])
-        if d.uniform_normals[i]:  # indices only where faces share a normal (coplanar source triangles)
-            repeats = len(values) < f1 - f0
-            primvar(spec, "primvars:normals", T.Normal3fArray, values, "uniform", n.face_indices[f0:f1] if repeats else None)
-        else:
-            primvar(spec, "primvars:normals", T.Normal3fArray, values, "faceVarying",
-                    n.indices[d.slot_start[f0] : d.slot_start[f1]])
-
-    def looks(spec, i):  # normals, texture coordinates and render materials of shard i
-        f0, f1 = fs[i], fs[i + 1]
-        s0, s1 = ss[f0], ss[f1]
-        normals(spec, data, i)
-        primvar(spec, "primvars:st", T.TexCoord2fArray, vec2(sv.values[sv.value_start[i] : sv.value_start[i + 1]]),
-                "faceVarying", sv.indices[s0:s1])
-        n_cut = int(cut_count[i])
-        # a shard of one kind of face binds on the mesh; a mixed one binds the surface material on
-        # the mesh and each material on a GeomSubset of its faces
-        whole = "interior" if n_cut == f1 - f0 else "surface"
-        RelationshipSpec(spec, "material:binding", False).targetPathList.explicitItems = targets[whole]
-        if 0 < n_cut < f1 - f0:
-            _author_subsets(spec, data.is_cut[f0:f1], targets)
-
-    def collision(spec, i):  # the collider of shard i: its approximation, hulls and physics material
-        if block.convex[i]:
-            attr(spec, "physics:approximation", T.Token, "convexHull", uniform)
-        else:
-            attr(spec, "physics:approximation", T.Token, "convexDecomposition", uniform)
-            points, counts = block.hulls[i]
-            attr(spec, "usdfracture:hulls:points", T.Point3fArray, vec3(points))
-            attr(spec, "usdfracture:hulls:counts", T.IntArray, ints(counts))
-        if physics_targets:
-            RelationshipSpec(spec, "material:binding:physics", False).targetPathList.explicitItems = physics_targets
-
-    def mass_properties(spec, i):
-        attr(spec, "physics:mass", T.Float, mass[i])
-        attr(spec, "physics:centerOfMass", T.Point3f, Gf.Vec3f(*com[i]))
-        attr(spec, "physics:diagonalInertia", T.Float3, Gf.Vec3f(*moments[i]))
-        attr(spec, "physics:principalAxes", T.Quatf, Gf.Quatf(*quats[i]))
-
+    top = "m" if planar else "b"
     for i, name in enumerate(block.names):
-        if collider is None:  # the shard's Mesh is its body, its render geometry and its collider
-            spec = PrimSpec(holder_spec, name, Sdf.SpecifierDef, "Mesh")
-            spec.SetInfo("apiSchemas", api_list if block.convex[i] else hull_api_list)
-            mesh(spec, data, i)
-            looks(spec, i)
-            collision(spec, i)
-            mass_properties(spec, i)
-        else:  # a detailed shard: an Xform body holding its render Mesh and its planar collider (a guide)
-            spec = PrimSpec(holder_spec, name, Sdf.SpecifierDef, "Xform")
-            spec.SetInfo("apiSchemas", body_apis)
-            mass_properties(spec, i)
-            render = PrimSpec(spec, "render", Sdf.SpecifierDef, "Mesh")
-            render.SetInfo("apiSchemas", render_apis)
-            mesh(render, data, i)
-            looks(render, i)
-            cell = PrimSpec(spec, "collider", Sdf.SpecifierDef, "Mesh")
-            cell.SetInfo("apiSchemas", collider_apis if block.convex[i] else collider_hull_apis)
-            mesh(cell, collider, i)
-            normals(cell, collider, i)  # asset rules want normals on every Mesh, guides too
-            attr(cell, "purpose", T.Token, "guide", uniform)
-            collision(cell, i)
+        writer.prim(holder_spec, name, top, None, i, values)
         if progress is not None:
             progress(block.first + i + 1, total)
 
 
-def _author_subsets(spec, is_cut: np.ndarray, targets) -> None:
-    """GeomSubsets "surface" and "interior" of a shard with both kinds of face: a partition of the
-    materialBind family, each bound to its material. The mesh's own binding (the surface) is the
-    fallback; Blender reads only the subsets' bindings and would put unlisted faces on the first."""
-    from pxr import Sdf, Vt
+class _Values:
+    """The sources (``shardtable.shard_sources``) and kinds of one mesh data of a block."""
 
-    T = Sdf.ValueTypeNames
-    a = Sdf.AttributeSpec(spec, "subsetFamily:materialBind:familyType", T.Token, Sdf.VariabilityUniform)
-    a.default = "partition"
-    for name, faces in (("surface", np.flatnonzero(~is_cut)), ("interior", np.flatnonzero(is_cut))):
-        sub = Sdf.PrimSpec(spec, name, Sdf.SpecifierDef, "GeomSubset")
-        sub.SetInfo("apiSchemas", Sdf.TokenListOp.Create(prependedItems=["MaterialBindingAPI"]))
-        Sdf.AttributeSpec(sub, "elementType", T.Token, Sdf.VariabilityUniform).default = "face"
-        Sdf.AttributeSpec(sub, "familyName", T.Token, Sdf.VariabilityUniform).default = "materialBind"
-        Sdf.AttributeSpec(sub, "indices", T.IntArray).default = Vt.IntArray.FromNumpy(faces.astype(np.int32))
-        Sdf.RelationshipSpec(sub, "material:binding", False).targetPathList.explicitItems = targets[name]
+    def __init__(self, data, block: ShardBlock, kinds: list):
+        self.sources = shard_sources(data, block)
+        self.kinds = kinds
+
+
+class _PrimWriter:
+    """Sdf specs of shard prims from the table: each (part, kind)'s properties resolved once."""
+
+    def __init__(self, targets: dict):
+        from pxr import Sdf, Vt
+
+        self._targets = targets
+        self._plans = {}
+        self._api_ops = {}
+        self._arrays = {VEC3F: Vt.Vec3fArray.FromNumpy, VEC2F: Vt.Vec2fArray.FromNumpy,
+                        INT: lambda a: Vt.IntArray.FromNumpy(np.ascontiguousarray(a, np.int32))}
+        self._sdf = Sdf
+
+    def _plan(self, part: str, kind, subset):
+        key = part, kind, subset
+        if key not in self._plans:
+            T = self._sdf.ValueTypeNames
+            rows = []
+            for p, source, value in properties_of(part, kind, subset):
+                type_name = None if p.type_name == "rel" else T.Find(p.type_name)
+                variability = self._sdf.VariabilityUniform if p.uniform else self._sdf.VariabilityVarying
+                interpolation = p.interpolation(kind) if p.interpolation else None
+                rows.append((p.name, type_name, variability, interpolation, source, value))
+            apis = tuple(PARTS[part].apis(kind))
+            if apis not in self._api_ops:
+                self._api_ops[apis] = self._sdf.TokenListOp.Create(prependedItems=list(apis))
+            self._plans[key] = (PARTS[part].type_name, self._api_ops[apis], rows, PARTS[part].children(kind))
+        return self._plans[key]
+
+    def prim(self, parent_spec, name: str, part: str, subset, i: int, values: dict) -> None:
+        Sdf = self._sdf
+        own = values.get(part, values["m"])
+        type_name, apis, rows, children = self._plan(part, own.kinds[i], subset)
+        spec = Sdf.PrimSpec(parent_spec, name, Sdf.SpecifierDef, type_name)
+        spec.SetInfo("apiSchemas", apis)
+        for prop, sdf_type, variability, interpolation, source, value in rows:
+            if sdf_type is None:  # a relationship: to a fixed target, or one chosen per shard
+                target = self._targets[value if source is None else own.sources[source].values[i]]
+                Sdf.RelationshipSpec(spec, prop, False).targetPathList.explicitItems = target
+                continue
+            a = Sdf.AttributeSpec(spec, prop, sdf_type, variability)
+            a.default = value if source is None else self._value(own.sources[source], i)
+            if interpolation is not None:
+                a.SetInfo("interpolation", interpolation)
+        for child, child_part in children:
+            self.prim(spec, child, child_part, child, i, {**values, "s": own})
+
+    def _value(self, source, i: int):
+        from pxr import Gf
+
+        if isinstance(source, Ragged):
+            return self._arrays[source.value_type](source.flat[source.starts[i]:source.starts[i + 1]])
+        v = source.values[i]
+        if source.value_type == FLOAT:
+            return float(v)
+        return Gf.Quatf(*v.tolist()) if source.value_type == QUATF else Gf.Vec3f(*v.tolist())
 
 
 def holder_spec_in(layer, holder: Holder):

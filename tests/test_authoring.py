@@ -114,10 +114,15 @@ def test_workers_need_no_main_guard_and_report_errors(tmp_path):
     res = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr
     assert "o.usdc.shards-0003.usdc" in res.stdout
+    import math
+    import operator
+
     with WorkerPool(1) as pool:
-        assert pool.submit("math", "hypot", 3.0, 4.0).result() == 5.0
+        assert pool.submit(math.hypot, 3.0, 4.0).result() == 5.0
         with pytest.raises(WorkerError, match="ZeroDivisionError"):
-            pool.submit("operator", "truediv", 1, 0).result()
+            pool.submit(operator.truediv, 1, 0).result()
+        with pytest.raises(ValueError, match="top-level functions"):
+            pool.submit(lambda: 1)
 
 
 def test_a_rebuild_removes_the_layers_it_no_longer_writes(tmp_path):

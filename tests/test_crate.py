@@ -26,7 +26,7 @@ def _block(path, n, seed=0):
     fr = fracture(source.solid, n, seed=seed)
     root = f"{source.parent_path}/X_fractured"
     materials = (f"{root}/Looks/Interior", source.render_material or f"{root}/Looks/Surface")
-    return next(iter(author._shard_blocks(fr, source, 1000.0, materials)))
+    return next(iter(author.shard_blocks(fr, source, 1000.0, materials)))
 
 
 def _text(path) -> str:

@@ -294,7 +294,7 @@ def _run(assets: list[Asset], workers: int | None, scheduler: str | None, verify
 
     count = workers or cores()
     with WorkerPool(min(count, len(tasks))) as pool:
-        futures = {pool.submit("usdfracture.batch", "build_asset", t): t for t in tasks}
+        futures = {pool.submit(build_asset, t): t for t in tasks}
         for future in as_completed(futures):
             try:
                 yield future.result()

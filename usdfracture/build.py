@@ -4,7 +4,7 @@ from __future__ import annotations
 import os
 from typing import Any, Callable
 
-from .usd.author import Pattern, check_output_path, default_output_path, write_stage
+from .usd.author import Pattern, check_output_path, default_output_path, plan_stage, write_plan
 from .mechanics.bonds import find_bonds
 from .geometry.detail import roughen
 from .errors import InputError
@@ -73,10 +73,9 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     record = {**inputs, "result": dict(shards=len(patterns[0].fracture), bonds=_bond_count(patterns[0]))}
     if used != inputs["delaunay"]:  # TetGen's tetrahedra failed, Qhull's were cut
         record["result"]["delaunay"] = used
-    summary = write_stage(source, patterns, out, density_si=opts.density, flatten=opts.flatten,
-                          interior_material=opts.interior_material, record=record,
-                          progress=None if progress is None else lambda done, total, what="writing shards":
-                          progress(done, total, what))
+    plan = plan_stage(source, patterns, out, density_si=opts.density, flatten=opts.flatten,
+                      interior_material=opts.interior_material, record=record)
+    summary = write_plan(plan, progress=None if progress is None else _writing(progress))
     summary["source_volume"] = float(source.solid.volume)
     summary["chord_error"] = float(source.chord_error)
     summary["repairs"] = list(source.repairs)
@@ -90,6 +89,14 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     if len(patterns) > 1:
         summary["patterns"] = [dict(name=p.name, shards=len(p.fracture), bonds=_bond_count(p)) for p in patterns]
     return summary
+
+
+def _writing(progress: Callable[..., None]) -> Callable[..., None]:
+    """``progress`` with "writing shards" as the step where the writer names none."""
+    def writing(done, total, what="writing shards"):
+        progress(done, total, what)
+
+    return writing
 
 
 def variant_name(seed: int) -> str:

@@ -112,6 +112,10 @@ class DetailedFracture(Fracture):
         self.noise = noise
 
     @property
+    def collider(self) -> Fracture:
+        return self.planar
+
+    @property
     def convex(self) -> np.ndarray:
         return np.zeros(len(self), dtype=bool)
 

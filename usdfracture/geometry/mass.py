@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from .polygons import cross, rows
+from .rotations import quaternion
 
 
 def polyhedra_mass_properties(vertices, tris, tri_body, n_bodies, origin):
@@ -38,6 +39,15 @@ def polyhedra_mass_properties(vertices, tris, tri_body, n_bodies, origin):
     trace = np.trace(second, axis1=1, axis2=2)
     inertia = trace[:, None, None] * np.eye(3) - second
     return volume, com_rel + origin, inertia
+
+
+def body_mass_properties(volume: np.ndarray, inertia_unit: np.ndarray,
+                         density: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What a rigid body's mass attributes hold, for k bodies of ``volume`` (k,) and inertia at unit
+    density about their centres of mass ``inertia_unit`` (k, 3, 3), at ``density``: mass (k,),
+    principal moments (k, 3) ascending and the principal axes as unit quaternions (k, 4) (w, x, y, z)."""
+    moments, axes = principal_axes(np.asarray(inertia_unit) * density)
+    return np.asarray(volume) * density, moments, quaternion(axes)
 
 
 def principal_axes(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

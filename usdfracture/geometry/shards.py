@@ -178,6 +178,17 @@ class Fracture:
         self.delaunay = base.delaunay
 
     @property
+    def collider(self) -> "Fracture":
+        """The fracture whose shards collide and carry the bonds: this one, or the planar cells of
+        a fracture whose render meshes are detailed (``detail.DetailedFracture``)."""
+        return self
+
+    @property
+    def detailed(self) -> bool:
+        """Whether the render meshes differ from the colliders (rough cut faces)."""
+        return self.collider is not self
+
+    @property
     def shards(self) -> "ShardList":
         return ShardList(self)
 

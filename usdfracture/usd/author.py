@@ -33,23 +33,27 @@ float32 points actually stored.
 from __future__ import annotations
 
 import os
-from concurrent.futures import Future
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import InputError
-from ..geometry.mass import principal_axes
-from .meshdata import mesh_data
-from ..geometry.rotations import quaternion
-from .save import save_layer, staging
-from .shardspecs import SHARDS_PER_LAYER, Holder, ShardBlock, author_block, holder_spec_in
+from ..geometry.mass import body_mass_properties
 from ..geometry.shards import Fracture
-from .facematerials import author_shard_materials, plan_shard_materials
-from .sidecars import bonds_layer_name, check_not_a_sidecar, remove_stale, shard_layer_name
-from ..options import DEFAULT_DENSITY_SI
-from .source import Source
 from ..geometry.threads import cores
+from ..options import DEFAULT_DENSITY_SI
+from .bondlayer import Joints, write_joints_layer
+from .facematerials import author_shard_materials, plan_shard_materials
+from .meshdata import mesh_data
+from .save import save_layer, staging
+from .shardcrate import write_block_crate
+from .shardspecs import SHARDS_PER_LAYER, Holder, ShardBlock, author_block, holder_spec_in, write_block_layer
+from .sidecars import bonds_layer_name, check_not_a_sidecar, remove_stale, shard_layer_name
+from .source import Source
+
+if TYPE_CHECKING:
+    from ..mechanics.bonds import Bonds, Strength
 
 OUTPUT_EXTENSIONS = (".usdc", ".usda", ".usd", ".usdz")
 INTERIOR_COLOR = (0.55, 0.5, 0.45)
@@ -60,12 +64,45 @@ PATTERN_SET = "pattern"  #: the root's variant set when a build writes several p
 @dataclass(frozen=True)
 class Pattern:
     """One fracture pattern to write: the fracture, its bonds (None: loose shards) and the glue's
-    ``bonds.Strength``; name: its variant's name when the stage holds several patterns."""
+    strengths; name: its variant's name when the stage holds several patterns."""
 
     fracture: Fracture
-    bonds: object = None
-    strength: object = None
+    bonds: Bonds | None = None
+    strength: Strength | None = None
     name: str | None = None
+
+
+@dataclass(frozen=True)
+class PatternPlan:
+    """Where a pattern goes: the prim (or variant) that holds its shards, its ``ShardBlock``s (made
+    as they are reached) and how many layers of their own they fill (0: the asset's layer)."""
+
+    pattern: Pattern
+    holder: Holder
+    blocks: "ShardBlocks"
+    layers_apart: int
+
+
+@dataclass(frozen=True)
+class StagePlan:
+    """Everything a written stage holds, decided before any layer is written (``plan_stage``).
+
+    root: the fracture root's path; density: stage units (mass per cubed distance unit); materials:
+    (interior, surface) paths the shards bind, given_materials: whether the source gives each
+    (else the root's Looks carries it); self_contained: flattened (``--flatten``, ``.usdz``);
+    bonds_layer, shard_layers: the names of the layers beside ``out`` (None, []: none)."""
+
+    source: Source
+    out: str
+    root: str
+    density: float
+    materials: tuple
+    given_materials: tuple
+    self_contained: bool
+    patterns: list
+    record: dict | None
+    bonds_layer: str | None
+    shard_layers: list
 
 
 def stage_density(source: Source, density_si: float | None) -> float:
@@ -105,16 +142,14 @@ def default_output_path(source_path: str, ext: str = ".usdc") -> str:
     return f"{stem}.fractured{ext}"
 
 
-def write_stage(source: Source, patterns: list, out: str, *, density_si: float | None = None, flatten: bool = False,
-                interior_material: str | None = None, root_name: str | None = None, progress=None,
-                record: dict | None = None, workers: int | None = None) -> dict:
-    """Write the fractured stage to ``out`` (.usdc/.usda/.usd/.usdz) and return a summary dict.
-
-    patterns: ``Pattern`` list (one, or several written as the variants of ``PATTERN_SET``).
-    record: what the build records on the root (``usdfracture:options``, JSON: its options, the
-    source's sha256, the shard and bond counts), or None.
-    workers: processes writing the shard layers when there are several (default: one per core).
-    progress(done, total[, what]): shards written, then (0, 0, "saving") while the layers are saved."""
+def plan_stage(source: Source, patterns: list, out: str, *, density_si: float | None = None, flatten: bool = False,
+               interior_material: str | None = None, root_name: str | None = None,
+               record: dict | None = None) -> StagePlan:
+    """The ``StagePlan`` of writing ``patterns`` (``Pattern`` list: one, or several written as the
+    variants of ``PATTERN_SET``) of ``source`` to ``out`` (.usdc/.usda/.usd/.usdz), every input
+    checked. density_si: kg/m^3 (None: the source's); interior_material: a Material prim of the
+    source for the cut faces; record: what the build records on the root (``usdfracture:options``,
+    JSON: its options, the source's sha256, the shard and bond counts), or None."""
     from pxr import Sdf
 
     check_output_path(source.path, out)
@@ -126,59 +161,74 @@ def write_stage(source: Source, patterns: list, out: str, *, density_si: float |
     root = Sdf.Path(source.parent_path).AppendChild(root_name or f"{Sdf.Path(source.prim_path).name}_fractured")
     if source.stage.GetPrimAtPath(root):
         raise InputError(f"{source.path}: {root} already exists; the source seems fractured already")
-    self_contained = flatten or os.path.splitext(out)[1].lower() == ".usdz"
     materials = (interior_material or str(root.AppendPath("Looks/Interior")),
                  source.render_material or str(root.AppendPath("Looks/Surface")))
-    holders = [Holder(str(root), PATTERN_SET, p.name) if len(patterns) > 1 else Holder(str(root)) for p in patterns]
-    apart_count = sum(_layers_apart(p.fracture) for p in patterns)
-    with staging(out) as tmp, _ShardLayers(out, tmp, source, workers if apart_count > 1 else 0) as apart:
-        # each pattern's shards: planar ones in crate layers of their own (several written by the
-        # workers while the next block is computed); a detailed fracture's in the asset's layer
-        # unless there are too many for one
-        in_layer, volumes, own_materials = [], [], []
-        for pattern, holder in zip(patterns, holders):
-            blocks = _shard_blocks(pattern.fracture, source, density, materials)
-            in_layer.append(None)
-            volumes.append(0.0)
-            for block in blocks:
-                volumes[-1] += float(block.data.volume.sum())
-                own_materials.append((holder, plan_shard_materials(block, source.surface_materials, materials[1])))
-                if _layers_apart(pattern.fracture):
-                    apart.submit(holder, block)
-                else:
-                    in_layer[-1] = block
-        volume = volumes[0]
-        bonds_name = bonds_layer_name(out) if any(p.bonds is not None and len(p.bonds) for p in patterns) else None
-        layer = _asset_layer(source, out, self_contained, [bonds_name] * bool(bonds_name) + apart.names)
-        joints = _author_asset(layer, source, root, density, record, patterns, holders, in_layer,
-                               (interior_material, source.render_material), progress)
-        with Sdf.ChangeBlock():
-            for holder, plans in own_materials:
-                if plans:
-                    author_shard_materials(holder_spec_in(layer, holder), plans)
-        sidecars = {}
-        if bonds_name:
-            from .bondlayer import write_joints_layer
+    plans = []
+    for p in patterns:
+        holder = Holder(str(root), PATTERN_SET, p.name) if len(patterns) > 1 else Holder(str(root))
+        plans.append(PatternPlan(p, holder, shard_blocks(p.fracture, source, density, materials),
+                                 _layers_apart(p.fracture)))
+    count = sum(p.layers_apart for p in plans)
+    glued = any(p.bonds is not None and len(p.bonds) for p in patterns)
+    return StagePlan(source, out, str(root), density, materials, (interior_material is not None,
+                     source.render_material is not None), flatten or os.path.splitext(out)[1].lower() == ".usdz",
+                     plans, record, bonds_layer_name(out) if glued else None,
+                     [shard_layer_name(out, k) for k in range(1, count + 1)])
 
-            meta = {"defaultPrim": layer.defaultPrim, **_unit_metadata(source)}
-            sidecars[bonds_name] = lambda path: write_joints_layer(path, meta, str(root), joints, PATTERN_SET
-                                                                   if len(patterns) > 1 else None)
-        apart.wait(progress)
-        if progress is not None:
-            progress(0, 0, "saving")
-        save_layer(layer, out, self_contained, sidecars, tuple(apart.names), tmp)
-    remove_stale(out, [] if self_contained else [*sidecars, *apart.names])
-    return dict(out=out, shards=len(patterns[0].fracture), volume=volume, density=density, mass=volume * density,
-                root=str(root), bonds_layer=None if self_contained else bonds_name,
-                shard_layers=[] if self_contained else apart.names,
-                source_layer=None if self_contained or source.is_mesh_file else layer.subLayerPaths[-1])
+
+def write_plan(plan: StagePlan, *, workers: int | None = None, progress=None) -> dict:
+    """Write the stage ``plan`` describes and return a summary dict: out, shards, volume, density,
+    mass (stage units), root, and the layers beside it.
+
+    workers: processes writing the shard layers when there are several (default: one per core).
+    progress(done, total[, what]): shards written, then (0, 0, "saving") while the layers are saved."""
+    from pxr import Sdf
+
+    source, out = plan.source, plan.out
+    several = len(plan.shard_layers) > 1
+    with staging(out) as tmp, _StagedLayers(tmp, workers if several else 0, progress) as staged:
+        # planar shards go to crate layers of their own (several written by the workers while the
+        # next block is computed); a detailed fracture's to the asset's layer unless there are too
+        # many for one
+        in_layer, face_materials, volume = {}, [], 0.0
+        names = iter(plan.shard_layers)
+        meta = _unit_metadata(source)
+        for k, pattern in enumerate(plan.patterns):
+            for block in pattern.blocks:
+                if k == 0:
+                    volume += float(block.data.volume.sum())
+                face_materials.append((pattern.holder, plan_shard_materials(block, source.surface_materials,
+                                                                            plan.materials[1])))
+                if pattern.layers_apart:
+                    write = write_block_layer if block.collider is not None else write_block_crate
+                    staged.submit(next(names), len(block.names), write, block, pattern.holder, meta)
+                else:
+                    in_layer[k] = block
+        layer = _asset_layer(source, out, plan.self_contained, [plan.bonds_layer] * bool(plan.bonds_layer)
+                             + plan.shard_layers)
+        joints = _author_asset(layer, plan, in_layer, progress)
+        with Sdf.ChangeBlock():
+            for holder, shard_materials in face_materials:
+                if shard_materials:
+                    author_shard_materials(holder_spec_in(layer, holder), shard_materials)
+        if plan.bonds_layer:
+            staged.submit(plan.bonds_layer, 0, _write_joints, {"defaultPrim": layer.defaultPrim, **meta},
+                          plan.root, joints, PATTERN_SET if len(plan.patterns) > 1 else None)
+        save_layer(layer, out, plan.self_contained, tuple(staged.names), tmp, ready=staged.wait)
+    beside = [] if plan.self_contained else staged.names
+    remove_stale(out, beside)
+    return dict(out=out, shards=len(plan.patterns[0].pattern.fracture), volume=volume, density=plan.density,
+                mass=volume * plan.density, root=plan.root,
+                bonds_layer=None if plan.self_contained else plan.bonds_layer,
+                shard_layers=[] if plan.self_contained else plan.shard_layers,
+                source_layer=None if plan.self_contained or source.is_mesh_file else layer.subLayerPaths[-1])
 
 
 def _layers_apart(fr: Fracture) -> int:
-    """How many layers of its own a fracture's shards go to: planar shards always (``shardcrate``
+    """How many layers of their own a fracture's shards go to: planar shards always (``shardcrate``
     writes them straight to crate), a detailed fracture's only past ``SHARDS_PER_LAYER``."""
     count = -(-len(fr) // SHARDS_PER_LAYER)
-    return count if getattr(fr, "planar", None) is None or count > 1 else 0
+    return count if not fr.detailed or count > 1 else 0
 
 
 def _asset_layer(source: Source, out: str, self_contained: bool, sidecars: list):
@@ -201,134 +251,142 @@ def _asset_layer(source: Source, out: str, self_contained: bool, sidecars: list)
     return layer
 
 
-def _author_asset(layer, source: Source, root, density: float, record, patterns: list, holders: list,
-                  in_layer: list, given_materials, progress) -> list:
-    """Author everything but the shards written apart into ``layer``: variants, kind, the root, the
+def _author_asset(layer, plan: StagePlan, in_layer: dict, progress) -> list:
+    """Author everything but the layers written apart into ``layer``: variants, kind, the root, the
     materials the source does not give, each pattern's attributes, its shards when ``in_layer``
-    holds them, its bond table. Returns the patterns' ``bondlayer.Joints``."""
+    ({pattern index: block}) holds them, its bond table. Returns the patterns' ``bondlayer.Joints``."""
     from pxr import Sdf
 
-    interior_given, surface_given = given_materials
+    source, root = plan.source, Sdf.Path(plan.root)
+    interior_given, surface_given = plan.given_materials
     joints = []
     with Sdf.ChangeBlock():
         _author_variants(layer, source, Sdf.Path(source.parent_path), root)
         _author_kind(layer, source)
-        root_spec = _author_root(layer, source, root, density, record)
+        root_spec = _author_root(layer, source, root, plan.density, plan.record)
         if not interior_given:
             _author_material(layer, root.AppendChild("Looks"), "Interior", INTERIOR_COLOR)
         if not surface_given:
             _author_material(layer, root.AppendChild("Looks"), "Surface", SURFACE_COLOR)
-        several = len(patterns) > 1
+        several = len(plan.patterns) > 1
         if several:
             root_spec.variantSetNameList.prependedItems = [PATTERN_SET]
-            root_spec.variantSelections[PATTERN_SET] = patterns[0].name
-        for pattern, where, block in zip(patterns, holders, in_layer):
-            holder = holder_spec_in(layer, where)
+            root_spec.variantSelections[PATTERN_SET] = plan.patterns[0].pattern.name
+        for k, planned in enumerate(plan.patterns):
+            pattern = planned.pattern
+            holder = holder_spec_in(layer, planned.holder)
             _author_pattern_attrs(holder, pattern.fracture)
-            if block is not None:
-                author_block(holder, block, progress)
+            if k in in_layer:
+                author_block(holder, in_layer[k], progress)
             if pattern.bonds is not None and len(pattern.bonds):
                 joints.append(_author_bonds(holder, root, source, len(pattern.fracture), pattern.bonds,
                                             pattern.strength, pattern.name if several else None))
     return joints
 
 
-def _shard_blocks(fr: Fracture, source: Source, density: float, materials) -> list:
-    """The fracture's shards as ``ShardBlock``s: one, or ``SHARDS_PER_LAYER`` at a time when there
-    are more (the same count on every machine: the layers are part of the output), made lazily
-    (a generator), with mass properties in stage units checked to fit float32."""
+def shard_blocks(fr: Fracture, source: Source, density: float, materials: tuple) -> ShardBlocks:
+    """The fracture's shards as ``ShardBlock``s (``ShardBlocks``: one, or ``SHARDS_PER_LAYER`` at a
+    time when there are more, the same count on every machine: the layers are part of the output).
+    density: stage units; materials: (interior, surface) Material paths."""
     n = len(fr)
     count = -(-n // SHARDS_PER_LAYER) if n > SHARDS_PER_LAYER else 1
-    bounds = [k * n // count for k in range(count + 1)]
-    names = [shard_name(i, n) for i in range(n)]
-    convex = np.asarray(getattr(fr, "planar", fr).convex, bool)  # a detailed fracture collides as its planar cells
-    return _BlockList(fr, source, density, materials, bounds, names, convex)
+    return ShardBlocks(fr, source, density, materials, tuple(k * n // count for k in range(count + 1)))
 
 
-class _BlockList:
-    """The ``ShardBlock``s of a fracture, each computed when it is reached (``len`` is known first)."""
+@dataclass(frozen=True)
+class ShardBlocks:
+    """The ``ShardBlock``s of a fracture, each computed when it is reached (its ``len`` known
+    first): shards ``bounds[j]`` .. ``bounds[j + 1] - 1`` in block j."""
 
-    def __init__(self, fr, source, density, materials, bounds, names, convex):
-        self._args = fr, source, density, materials, names, convex
-        self._bounds = bounds
+    fracture: Fracture
+    source: Source
+    density: float
+    materials: tuple
+    bounds: tuple
 
     def __len__(self) -> int:
-        return len(self._bounds) - 1
+        return len(self.bounds) - 1
 
     def __iter__(self):
-        for a, b in zip(self._bounds[:-1], self._bounds[1:]):
-            yield _shard_block(*self._args, a, b)
+        n = len(self.fracture)
+        names = [shard_name(i, n) for i in range(n)]
+        convex = np.asarray(self.fracture.collider.convex, bool)  # a detailed fracture collides as its planar cells
+        for a, b in zip(self.bounds[:-1], self.bounds[1:]):
+            yield _shard_block(self.fracture, self.source, self.density, self.materials, names, convex, a, b)
 
 
 def _shard_block(fr: Fracture, source: Source, density: float, materials, names, convex, a: int, b: int):
-    """The ``ShardBlock`` of shards a .. b - 1 (a ``DetailedFracture``: the detailed meshes render,
-    its planar cells collide)."""
+    """The ``ShardBlock`` of shards a .. b - 1, with mass properties in stage units checked to fit
+    float32 (a detailed fracture: its detailed meshes render, its planar cells collide)."""
     data = mesh_data(fr, source, a, b)
-    planar = getattr(fr, "planar", None)
-    collider = None if planar is None else mesh_data(planar, source, a, b)
-    mass = data.volume * density
-    moments, axes = principal_axes(data.inertia_unit * density)
+    collider = mesh_data(fr.collider, source, a, b) if fr.detailed else None
+    mass, moments, quats = body_mass_properties(data.volume, data.inertia_unit, density)
     check_float32("shard masses", mass, "--density (or the stage's metersPerUnit)")
     check_float32("shard inertia", moments, "--density (or the stage's metersPerUnit)", positive=False)
     hulls = {}
     for i in np.flatnonzero(~convex[a:b]).tolist():
-        pieces = (planar or fr).collision_hulls(a + i)
+        pieces = fr.collider.collision_hulls(a + i)
         hulls[i] = (np.vstack(pieces).astype(np.float32), np.array([len(h) for h in pieces], np.int32))
     interior, surface = materials
     return ShardBlock(first=a, names=names[a:b], data=data, mass=mass, com=data.com, moments=moments,
-                      quats=quaternion(axes), convex=convex[a:b], hulls=hulls, interior=interior, surface=surface,
+                      quats=quats, convex=convex[a:b], hulls=hulls, interior=interior, surface=surface,
                       physics=source.physics_material, collider=collider)
 
 
-class _ShardLayers:
-    """Layers of shards written apart into the staging folder ``tmp``, by ``workers`` worker
-    processes (None: one per core; 0: here, as each is submitted): ``submit`` a block, ``names``
-    of the layers in order, ``wait`` for all; a context manager that stops the workers on
-    leaving (at once on an error)."""
+class _StagedLayers:
+    """Layers written beside the asset's into the staging folder ``tmp``, by ``workers`` worker
+    processes (None: one per core; 0: a thread of this process): ``submit`` a layer's writer,
+    ``names`` of the layers in order, ``wait`` for all (telling ``progress`` the shards written, then
+    that the layers are being saved); a context manager that stops the workers on leaving (at once
+    on an error)."""
 
-    def __init__(self, out: str, tmp: str, source: Source, workers: int | None):
-        self._out, self._tmp, self._meta = out, tmp, _unit_metadata(source)
+    def __init__(self, tmp: str, workers: int | None, progress=None):
+        self._tmp, self._progress = tmp, progress
         self._workers = max(1, workers or cores()) if workers != 0 else 0
         self._pool = None
         self._pending = []
         self.names = []
 
-    def __enter__(self) -> _ShardLayers:
+    def __enter__(self) -> _StagedLayers:
         if self._workers:
             from .workers import WorkerPool
 
             self._pool = WorkerPool(self._workers)
+        else:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._pool = ThreadPoolExecutor(1)
         return self
 
     def __exit__(self, kind, value, tb) -> None:
-        if self._pool is not None:
+        if self._workers:
             self._pool.close(cancel=kind is not None)
-
-    def submit(self, holder: Holder, block: ShardBlock) -> None:
-        name = shard_layer_name(self._out, len(self.names) + 1)
-        self.names.append(name)
-        # planar shards go straight to crate; a detailed block's Xform bodies through Sdf
-        module, function = (("usdfracture.usd.shardcrate", "write_block_crate") if block.collider is None
-                            else ("usdfracture.usd.shardspecs", "write_block_layer"))
-        args = block, holder, self._meta, os.path.join(self._tmp, name)
-        if self._pool is None:
-            import importlib
-
-            done: Future = Future()
-            done.set_result(getattr(importlib.import_module(module), function)(*args))
-            self._pending.append((len(block.names), done))
         else:
-            self._pending.append((len(block.names), self._pool.submit(module, function, *args)))
+            self._pool.shutdown(wait=True, cancel_futures=kind is not None)
 
-    def wait(self, progress=None) -> None:
-        """Wait for every layer, reporting shards written; a worker's error is raised here."""
+    def submit(self, name: str, shards: int, write, *args) -> None:
+        """Write layer ``name`` (of ``shards`` shards, for the progress) by ``write(*args, path)``, a
+        module's top-level function."""
+        self.names.append(name)
+        self._pending.append((shards, self._pool.submit(write, *args, os.path.join(self._tmp, name))))
+
+    def wait(self) -> None:
+        """Wait for every layer, reporting shards written; a writer's error is raised here."""
         total = sum(k for k, _ in self._pending)
         done = 0
         for k, future in self._pending:
             future.result()
             done += k
-            if progress is not None:
-                progress(done, total)
+            if self._progress is not None and k:
+                self._progress(done, total)
+        if self._progress is not None:
+            self._progress(0, 0, "saving")
+
+
+def _write_joints(metadata: dict, root: str, joints: list, variant_set: str | None, path: str) -> str:
+    """``bondlayer.write_joints_layer`` with the path last, as ``_StagedLayers`` calls writers."""
+    write_joints_layer(path, metadata, root, joints, variant_set)
+    return path
 
 
 def _unit_metadata(source: Source) -> dict:
@@ -495,8 +553,6 @@ def _author_bonds(holder, root, source: Source, n_shards: int, bonds, strength, 
     breakTorque are ``Bonds.break_limits`` in stage units (F_stage = F_N / (kilogramsPerUnit *
     metersPerUnit))."""
     from pxr import Sdf, Vt
-
-    from .bondlayer import Joints
 
     T = Sdf.ValueTypeNames
     force, torque = bonds.break_limits(strength.in_stage_units(source.meters_per_unit, source.kilograms_per_unit))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from contextlib import contextmanager
+from typing import Callable
 
 from ..errors import InputError
 
@@ -54,30 +55,29 @@ def staging(out: str):
             _ACTIVE.discard(tmp_dir)
 
 
-def save_layer(layer, out: str, self_contained: bool = False, sidecars: dict | None = None,
-               staged: tuple = (), tmp_dir: str | None = None) -> None:
+def save_layer(layer, out: str, self_contained: bool = False, staged: tuple = (), tmp_dir: str | None = None,
+               ready: Callable[[], None] | None = None) -> None:
     """Export atomically: into a temporary folder beside ``out``, then rename over it (a failed or
     interrupted save leaves the old output as it was, and no temporary folder: what a killed run
     left is removed by the next save into that folder).
 
-    sidecars: {file name: a function writing that layer to the path it is given} layers written
-    beside ``out`` (``layer`` sublayers them by that name), while OpenUSD saves the layer (which
-    releases the GIL). staged: names of layers already written into ``tmp_dir`` (a ``staging`` folder; None: a
-    folder of its own) that go beside ``out`` the same way. self_contained: the layer stack
-    (sidecars and staged layers included) flattened into one layer, and for ``.usdz`` packaged;
+    staged: names of layers written into ``tmp_dir`` (a ``staging`` folder; None: a folder of its
+    own) that go beside ``out`` (``layer`` sublayers them by those names); ready: returns once they
+    are all written, called while OpenUSD saves the layer (which releases the GIL). self_contained:
+    the layer stack (staged layers included) flattened into one layer, and for ``.usdz`` packaged;
     both byte for byte the same on every run."""
     if tmp_dir is None:
         with staging(out) as tmp:
-            return save_layer(layer, out, self_contained, sidecars, staged, tmp)
+            return save_layer(layer, out, self_contained, staged, tmp, ready)
     from concurrent.futures import ThreadPoolExecutor
 
     folder = os.path.dirname(os.path.abspath(out))
     base, ext = os.path.splitext(os.path.basename(out))
-    sidecars = sidecars or {}
     target = os.path.join(tmp_dir, base + ext)
-    beside = [*sidecars, *staged]
+    beside = list(staged)
     if self_contained:
-        _write_sidecars(tmp_dir, sidecars)
+        if ready is not None:
+            ready()
         if layer.subLayerPaths:
             layer.subLayerPaths = [os.path.join(tmp_dir, p) if p in beside else p for p in layer.subLayerPaths]
             layer = _canonical(_flattened(layer))
@@ -89,18 +89,13 @@ def save_layer(layer, out: str, self_contained: bool = False, sidecars: dict | N
     else:
         with ThreadPoolExecutor(1) as pool:
             saved = pool.submit(layer.Export, target)
-            _write_sidecars(tmp_dir, sidecars)
+            if ready is not None:
+                ready()
             if not saved.result():
                 raise InputError(f"-o {out}: could not write the layer")
     for name in beside:  # the layers the output sublayers go first
         os.replace(os.path.join(tmp_dir, name), os.path.join(folder, name))
     os.replace(target, out)
-
-
-def _write_sidecars(folder: str, sidecars: dict) -> None:
-    """Write {file name: function writing a layer to a path} into ``folder``."""
-    for name, write in sidecars.items():
-        write(os.path.join(folder, name))
 
 
 def _flattened(layer):

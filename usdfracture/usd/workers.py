@@ -27,6 +27,7 @@ import subprocess
 import sys
 import threading
 from concurrent.futures import Future
+from typing import Callable
 
 _HEADER = struct.Struct("<Q")  # length of the pickle that follows
 _PARENT_ENV = "USDFRACTURE_WORKER_PARENT"  #: the pool process's pid, for the worker's watch
@@ -73,10 +74,13 @@ class WorkerPool:
         return subprocess.Popen([sys.executable, "-m", "usdfracture.usd.workers"], stdin=subprocess.PIPE,
                                 stdout=subprocess.PIPE, env=self._env)
 
-    def submit(self, module: str, function: str, *args) -> Future:
-        """Run ``module.function(*args)`` in a worker; the future holds its result."""
+    def submit(self, function: Callable, *args) -> Future:
+        """Run ``function(*args)`` in a worker; the future holds its result. function: a module's
+        top-level function (the worker imports it by its module and name); args: picklable."""
+        if "." in function.__qualname__ or "<" in function.__qualname__:
+            raise ValueError(f"{function.__qualname__}: a worker runs top-level functions of a module only")
         future: Future = Future()
-        self._jobs.put((future, (module, function, args)))
+        self._jobs.put((future, (function.__module__, function.__qualname__, args)))
         return future
 
     def _feed(self, slot: int) -> None:

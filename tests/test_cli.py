@@ -60,8 +60,9 @@ def test_default_output_next_to_the_source(tmp_path):
         (["build", EXAMPLE, "-o", EXAMPLE], "overwrite the source"),
         (["build", EXAMPLE, "-o", "/nonexistent-dir/x.usda"], "does not exist"),
         (["build", EXAMPLE, "-o", "out.txt"], "must end in one of"),
-        (["build", EXAMPLE, "--sites", "impact", "--impact", "9,9,9"], "not inside or on the solid"),
-        (["build", EXAMPLE, "--impact", "0,0,0"], "--impact needs --sites impact"),
+        (["build", EXAMPLE, "--method", "impact", "--impact", "9,9,9"], "not inside or on the solid"),
+            (["build", EXAMPLE, "--sites", "impact", "--impact", "9,9,9"], "not inside or on the solid"),
+        (["build", EXAMPLE, "--impact", "0,0,0"], "--impact needs --method impact"),
         (["build", EXAMPLE, "--min-volume", "1"], "--min-volume must be less than 1, got 1.0"),
         (["build", EXAMPLE, "--seed", "3000000000"], "--seed must be at most 2147483647,"),
         (["build", EXAMPLE, "-n", "2000000"], "-n must be at most 1000000,"),
@@ -123,16 +124,16 @@ def test_build_help_states_the_defaults_the_build_uses():
     text = subprocess.run([sys.executable, "-m", "usdfracture", "build", "--help"], capture_output=True,
                           text=True, env=env).stdout
     text = re.sub(r"\n {20,}", " ", text)  # one line per option, its help after it
-    said = dict(re.findall(r"^ +(--[a-z-]+|-n) \S+ +[^\n]*?[(;] ?default:? ([^);]+)", text, re.M))
-    assert float(said["--strength"]) == DEFAULT_TENSILE_PA == Strength.from_options().tensile
-    assert said["--compressive-strength"] == f"{COMPRESSIVE_RATIO:g}x the tensile"
-    assert said["--shear-strength"] == f"{SHEAR_RATIO:g}x the tensile"
-    assert said["--density"] == f"the source's, else {DEFAULT_DENSITY_SI:g}"
+    help_defaults = dict(re.findall(r"^ +(--[a-z-]+|-n) \S+ +[^\n]*?[(;] ?default:? ([^);]+)", text, re.M))
+    assert float(help_defaults["--strength"]) == DEFAULT_TENSILE_PA == Strength.from_options().tensile
+    assert help_defaults["--compressive-strength"] == f"{COMPRESSIVE_RATIO:g}x the tensile"
+    assert help_defaults["--shear-strength"] == f"{SHEAR_RATIO:g}x the tensile"
+    assert help_defaults["--density"] == f"the source's, else {DEFAULT_DENSITY_SI:g}"
     for option in ("-n", "--seed", "--noise-frequency", "--noise-octaves", "--noise-roughness",
-                   "--noise-resolution", "--resolution", "--sites", "--noise", "--min-volume"):
-        value = getattr(args, {"-n": "n", "--sites": "sites"}.get(option, option[2:].replace("-", "_")))
+                   "--noise-resolution", "--resolution", "--method", "--noise", "--min-volume"):
+        value = getattr(args, {"-n": "n"}.get(option, option[2:].replace("-", "_")))
         expected = value if isinstance(value, str) else f"{value:g}"
-        assert said[option].split()[0].rstrip(":") == expected, option
+        assert help_defaults[option].split()[0].rstrip(":") == expected, option
 
 
 def test_simulate_at_a_low_rate_samples_every_step_and_blames_only_given_options(tmp_path):

@@ -13,7 +13,7 @@ from sources import l_block_mesh, mesh_stage, prim_stage, torus_mesh
 from usdfracture.usd import author, crate
 from usdfracture.fracture import fracture
 from usdfracture.usd.shardcrate import write_block_crate
-from usdfracture.usd.shardspecs import Holder, holder_spec_in, write_block_layer
+from usdfracture.usd.shardspecs import ShardParent, parent_spec_in, write_block_layer
 from usdfracture.usd.shardtable import shard_kinds
 from usdfracture.usd.source import load_source
 
@@ -44,7 +44,7 @@ def _sources(tmp_path):
     }
 
 
-@pytest.mark.parametrize("holder", [Holder("/World/X_fractured"), Holder("/World/X_fractured", "pattern", "seed3")],
+@pytest.mark.parametrize("holder", [ShardParent("/World/X_fractured"), ShardParent("/World/X_fractured", "pattern", "seed3")],
                          ids=["prim", "variant"])
 def test_same_layer_as_openusd_writes(tmp_path, holder):
     """Every kind of shard (one material or both, flat, indexed or face-varying normals, convex or
@@ -66,16 +66,16 @@ def test_same_layer_for_a_few_shards(tmp_path, n):
     """One shard (the whole cube: surface faces only), two and five."""
     block = _block(EXAMPLE, n, seed=n)
     ours, theirs = tmp_path / "ours.usdc", tmp_path / "theirs.usdc"
-    write_block_crate(block, Holder("/World/X_fractured"), META, str(ours))
-    write_block_layer(block, Holder("/World/X_fractured"), META, str(theirs))
+    write_block_crate(block, ShardParent("/World/X_fractured"), META, str(ours))
+    write_block_layer(block, ShardParent("/World/X_fractured"), META, str(theirs))
     assert _text(ours) == _text(theirs)
 
 
 def test_layer_bytes_repeat_and_open_in_a_stage(tmp_path):
     block = _block(EXAMPLE, 200, seed=5)
     a, b = tmp_path / "a.usdc", tmp_path / "b.usdc"
-    write_block_crate(block, Holder("/World/X_fractured"), META, str(a))
-    write_block_crate(block, Holder("/World/X_fractured"), META, str(b))
+    write_block_crate(block, ShardParent("/World/X_fractured"), META, str(a))
+    write_block_crate(block, ShardParent("/World/X_fractured"), META, str(b))
     assert a.read_bytes() == b.read_bytes()
     from pxr import Usd, UsdGeom
 
@@ -153,7 +153,7 @@ def _sdf_joints_layer(path, metadata, root, blocks, variant_set):
         layer.pseudoRoot.SetInfo(key, value)
     T = Sdf.ValueTypeNames
     for joints in blocks:  # "over" prims down to the scope, as the shard layers' holders are made
-        holder = holder_spec_in(layer, Holder(root, variant_set, joints.variant if variant_set else None))
+        holder = parent_spec_in(layer, ShardParent(root, variant_set, joints.variant if variant_set else None))
         scope = Sdf.PrimSpec(holder, joints.scope[0], Sdf.SpecifierOver)
         for name, (a, b), f, t, c in zip(bond_names(len(joints.pairs)), joints.pairs, joints.force, joints.torque,
                                          joints.centroid):

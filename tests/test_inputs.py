@@ -528,25 +528,25 @@ def test_a_clean_build_writes_nothing_on_stderr(tmp_path):
 
 
 def _held_cube(path, mesh=False):
-    """A cube 100 units across under /World/Holder, which scales by 0.01, turns 90 degrees about z
+    """A cube 100 units across under /World/ShardParent, which scales by 0.01, turns 90 degrees about z
     and moves: 1 m across in the world, and sites are given in the holder's frame."""
     from pxr import Gf, UsdGeom
 
     from sources import new_stage
 
     stage = new_stage(path)
-    holder = UsdGeom.Xform.Define(stage, "/World/Holder")
+    holder = UsdGeom.Xform.Define(stage, "/World/ShardParent")
     holder.AddTranslateOp().Set(Gf.Vec3d(5, -3, 2))
     holder.AddRotateZOp().Set(90.0)
     holder.AddScaleOp().Set(Gf.Vec3f(0.01, 0.01, 0.01))
     if mesh:
         box = trimesh.creation.box((100, 100, 100))
-        m = UsdGeom.Mesh.Define(stage, "/World/Holder/Cube")
+        m = UsdGeom.Mesh.Define(stage, "/World/ShardParent/Cube")
         m.CreatePointsAttr([Gf.Vec3f(*p) for p in box.vertices.tolist()])
         m.CreateFaceVertexCountsAttr([3] * len(box.faces))
         m.CreateFaceVertexIndicesAttr(box.faces.reshape(-1).tolist())
     else:
-        UsdGeom.Cube.Define(stage, "/World/Holder/Cube").CreateSizeAttr(100.0)
+        UsdGeom.Cube.Define(stage, "/World/ShardParent/Cube").CreateSizeAttr(100.0)
     stage.Save()
     return str(path)
 
@@ -560,11 +560,11 @@ def test_site_errors_are_in_the_frame_the_sites_were_given_in(tmp_path, mesh):
     uf.build(src, None, sites=sites, out=str(tmp_path / "ok.usdc"))
     far = sites.copy()
     far[3] = (60.0, 1.5, -2.25)
-    with pytest.raises(uf.InputError, match=r"site 3 at \[60.0, 1.5, -2.25\] in the frame of /World/Holder"):
+    with pytest.raises(uf.InputError, match=r"site 3 at \[60.0, 1.5, -2.25\] in the frame of /World/ShardParent"):
         uf.build(src, None, sites=far, out=str(tmp_path / "o.usdc"))
     near = sites.copy()
     near[7] = near[2] + (1e-7, 0, 0)  # 1e-9 m in the world: below the limit of 1.73e-9 m
-    with pytest.raises(uf.InputError, match=r"sites 2 and 7 are 1e-07 apart in the frame of /World/Holder, "
+    with pytest.raises(uf.InputError, match=r"sites 2 and 7 are 1e-07 apart in the frame of /World/ShardParent, "
                                             r"closer than 1.73e-07 \(1e-09 of the solid's size"):
         uf.build(src, None, sites=near, out=str(tmp_path / "o.usdc"))
     near[7] = near[2] + (2.5e-7, 0, 0)  # above the limit: cut apart

@@ -67,7 +67,7 @@ def add_build_options(b) -> None:
     the parser and in the help text, are ``options.BuildOptions``' and the glue constants' own."""
     from .mechanics.bonds import COMPRESSIVE_RATIO, DEFAULT_TENSILE_PA, SHEAR_RATIO
     from .geometry.delaunay import ENGINES as DELAUNAY_ENGINES
-    from .options import DEFAULT_DENSITY_SI, BuildOptions
+    from .options import DEFAULT_DENSITY_SI, SITE_METHODS, BuildOptions
 
     d = BuildOptions()
     b.add_argument("-n", type=int, default=d.n, help="number of shards (default %(default)s)")
@@ -86,9 +86,9 @@ def add_build_options(b) -> None:
     b.add_argument("--variants", type=int, default=d.variants, metavar="K",
                    help="K fracture patterns (seeds SEED..SEED+K-1) in one stage, as the variant set 'pattern'")
     b.add_argument("--prim", help="the solid prim to fracture (default: the only one under the default prim)")
-    b.add_argument("--sites", choices=["uniform", "clustered", "impact"], default=d.method,
+    b.add_argument("--method", "--sites", dest="method", choices=SITE_METHODS, default=d.method,
                    help="site distribution (default %(default)s)")
-    b.add_argument("--impact", type=_triple, metavar="X,Y,Z", help="impact point for --sites impact")
+    b.add_argument("--impact", type=_triple, metavar="X,Y,Z", help="impact point for --method impact")
     b.add_argument("--density", type=float, metavar="KG_M3",
                    help=f"density in kg/m^3 (default: the source's, else {DEFAULT_DENSITY_SI:g})")
     b.add_argument("--flatten", action="store_true", help="write one self-contained layer")
@@ -251,7 +251,7 @@ def _cmd_batch(args) -> int:
 def build_keywords(args) -> dict:
     """``build``'s keyword options from arguments parsed by ``add_build_options`` (all but n); the
     Delaunay engine from ``--delaunay``, else ``$USDFRACTURE_DELAUNAY``, else ``auto``."""
-    return dict(engine=_delaunay_engine(args.delaunay), seed=args.seed, prim=args.prim, method=args.sites, impact=args.impact, density=args.density,
+    return dict(engine=_delaunay_engine(args.delaunay), seed=args.seed, prim=args.prim, method=args.method, impact=args.impact, density=args.density,
                 flatten=args.flatten, resolution=args.resolution, interior_material=args.interior_material,
                 repair=args.repair, glue=args.glue, strength=args.strength,
                 compressive_strength=args.compressive_strength, shear_strength=args.shear_strength,

@@ -89,10 +89,10 @@ class BuildOptions:
         if self.seed + self.variants - 1 > MAX_SEED:
             raise InputError(f"--seed {self.seed} with --variants {self.variants} passes the largest seed {MAX_SEED}")
         if self.method not in SITE_METHODS:
-            raise InputError(f"--sites must be one of {', '.join(SITE_METHODS)}, got {self.method!r}")
+            raise InputError(f"--method must be one of {', '.join(SITE_METHODS)}, got {self.method!r}")
         if self.impact is not None:
             if self.method != "impact":
-                raise InputError("--impact needs --sites impact")
+                raise InputError("--impact needs --method impact")
             if len(self.impact) != 3 or not all(math.isfinite(float(v)) for v in self.impact):
                 raise InputError(f"--impact must be three finite numbers X,Y,Z, got {self.impact!r}")
         if self.density is not None:

@@ -526,11 +526,15 @@ def _glue(ctx: _Loading, parsed, bodies: dict, model: str):
         if all(b.hulls is not None for b in shards):
             return ClusterModel(ctx.client, shards, bonds_from_joints(ctx.stage, found, shards, ctx.mpu, ctx.kpu))
         ctx.warn("jointed bodies with round colliders: fixed joints simulated as PyBullet constraints")
-    said = model == "cluster"  # the skipped joints were named already
+    skipped_joints_named = model == "cluster"  # fixed_joints warned of them above
     joints = load_fixed_joints(ctx.stage, parsed, bodies, ctx.client, ctx.mpu, ctx.kpu,
-                               (lambda _: None) if said else ctx.warn)
+                               _ignore if skipped_joints_named else ctx.warn)
     if not joints:
         return None
     glue = JointModel(ctx.client, joints, list(bodies.values()))
     glue.filter_touching({b.body_id: b.bounds for b in bodies.values()}, ctx.margin)
     return glue
+
+
+def _ignore(message: str) -> None:
+    """A warning callback that says nothing (what it would say was said already)."""

@@ -207,15 +207,15 @@ def _circumcentres(points: np.ndarray, tri: Tetrahedra) -> tuple[np.ndarray, np.
     hyperplanes. In cache-sized pieces (``threads``)."""
     parts = map_ranges(lambda t0, t1: _raw_circumcentres(points, tri.simplices[t0:t1]),
                        ranges(len(tri.simplices), 16_384))
-    cc = np.concatenate([c for c, _ in parts])
+    centres = np.concatenate([c for c, _ in parts])
     orient = np.concatenate([o for _, o in parts])
     flat = orient == 0
     if flat.any():
         if tri.equations is None:
             return None
         eq = tri.equations[flat]
-        cc[flat] = -eq[:, :3] / (2.0 * eq[:, 3:4] * tri.paraboloid_scale)
-    return cc, orient
+        centres[flat] = -eq[:, :3] / (2.0 * eq[:, 3:4] * tri.paraboloid_scale)
+    return centres, orient
 
 
 def _raw_circumcentres(points: np.ndarray, simplices: np.ndarray):
@@ -239,7 +239,7 @@ def _raw_circumcentres(points: np.ndarray, simplices: np.ndarray):
         return a + num / (2.0 * det)[:, None], orient
 
 
-def _merge_labels(cc: np.ndarray, neighbors: np.ndarray, tol: float):
+def _merge_labels(centres: np.ndarray, neighbors: np.ndarray, tol: float):
     """(t,) label of each tetrahedron's Voronoi vertex: adjacent coincident circumcentres share one.
 
     Returns None when no two circumcentres coincide (the usual case for random sites).
@@ -249,14 +249,14 @@ def _merge_labels(cc: np.ndarray, neighbors: np.ndarray, tol: float):
         nb = neighbors[t0:t1].reshape(-1)
         once = nb > t  # each adjacent pair once (the hull's -1 never)
         t, nb = t[once], nb[once]
-        diff = rows(cc, t) - rows(cc, nb)
+        diff = rows(centres, t) - rows(centres, nb)
         close = np.einsum("ij,ij->i", diff, diff) <= tol * tol
         return np.stack([t[close], nb[close]], axis=1)
 
-    pairs = np.concatenate(map_ranges(close_pairs, ranges(len(cc), 16_384)))
+    pairs = np.concatenate(map_ranges(close_pairs, ranges(len(centres), 16_384)))
     if not len(pairs):
         return None
-    _, labels = connected_labels(len(cc), pairs)
+    _, labels = connected_labels(len(centres), pairs)
     return labels
 
 
@@ -274,7 +274,7 @@ def _delaunay_dual(sites: np.ndarray, solid: ConvexSolid, site_ids: np.ndarray,
     if found is None:  # TetGen merged duplicates or made a flat tetrahedron: Qhull says which, or merges facets
         tri = qhull(points)
         found = _circumcentres(points, tri)
-    cc, orient = found
+    centres, orient = found
     if len(tri.coplanar):
         i, j = sorted(int(site_ids[k]) for k in tri.coplanar[0, [0, 2]])
         raise InputError(
@@ -282,13 +282,13 @@ def _delaunay_dual(sites: np.ndarray, solid: ConvexSolid, site_ids: np.ndarray,
             "remove duplicate sites"
         )
     simplices = tri.simplices
-    labels = _merge_labels(cc, tri.neighbors, MERGE_TOL * solid.scale)
+    labels = _merge_labels(centres, tri.neighbors, MERGE_TOL * solid.scale)
     merged = labels is not None
     if merged:
         counts = np.bincount(labels)
-        vertices = np.stack([np.bincount(labels, cc[:, k]) for k in range(3)], axis=1) / counts[:, None]
+        vertices = np.stack([np.bincount(labels, centres[:, k]) for k in range(3)], axis=1) / counts[:, None]
     else:
-        vertices = cc
+        vertices = centres
 
     (offsets, fverts), cells, ccw = _edge_rings(simplices, tri.neighbors, orient, n, len(points))
     _reject_close_sites(points, cells, n, MIN_SITE_SEPARATION * solid.scale, site_ids)

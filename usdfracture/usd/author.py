@@ -48,7 +48,7 @@ from .facematerials import author_shard_materials, plan_shard_materials
 from .meshdata import mesh_data
 from .save import save_layer, staging
 from .shardcrate import write_block_crate
-from .shardspecs import SHARDS_PER_LAYER, Holder, ShardBlock, author_block, holder_spec_in, write_block_layer
+from .shardspecs import SHARDS_PER_LAYER, ShardParent, ShardBlock, author_block, parent_spec_in, write_block_layer
 from .sidecars import bonds_layer_name, check_not_a_sidecar, remove_stale, shard_layer_name
 from .source import Source
 
@@ -78,7 +78,7 @@ class PatternPlan:
     as they are reached) and how many layers of their own they fill (0: the asset's layer)."""
 
     pattern: Pattern
-    holder: Holder
+    holder: ShardParent
     blocks: "ShardBlocks"
     layers_apart: int
 
@@ -165,7 +165,7 @@ def plan_stage(source: Source, patterns: list, out: str, *, density_si: float | 
                  source.render_material or str(root.AppendPath("Looks/Surface")))
     plans = []
     for p in patterns:
-        holder = Holder(str(root), PATTERN_SET, p.name) if len(patterns) > 1 else Holder(str(root))
+        holder = ShardParent(str(root), PATTERN_SET, p.name) if len(patterns) > 1 else ShardParent(str(root))
         plans.append(PatternPlan(p, holder, shard_blocks(p.fracture, source, density, materials),
                                  _layers_apart(p.fracture)))
     count = sum(p.layers_apart for p in plans)
@@ -210,7 +210,7 @@ def write_plan(plan: StagePlan, *, workers: int | None = None, progress=None) ->
         with Sdf.ChangeBlock():
             for holder, shard_materials in face_materials:
                 if shard_materials:
-                    author_shard_materials(holder_spec_in(layer, holder), shard_materials)
+                    author_shard_materials(parent_spec_in(layer, holder), shard_materials)
         if plan.bonds_layer:
             staged.submit(plan.bonds_layer, 0, _write_joints, {"defaultPrim": layer.defaultPrim, **meta},
                           plan.root, joints, PATTERN_SET if len(plan.patterns) > 1 else None)
@@ -274,7 +274,7 @@ def _author_asset(layer, plan: StagePlan, in_layer: dict, progress) -> list:
             root_spec.variantSelections[PATTERN_SET] = plan.patterns[0].pattern.name
         for k, planned in enumerate(plan.patterns):
             pattern = planned.pattern
-            holder = holder_spec_in(layer, planned.holder)
+            holder = parent_spec_in(layer, planned.holder)
             _author_pattern_attrs(holder, pattern.fracture)
             if k in in_layer:
                 author_block(holder, in_layer[k], progress)

@@ -49,10 +49,10 @@ def plan_shard_materials(block, materials: list, default_surface: str) -> list:
         return []
     names = subset_names(materials)
     detailed = block.collider is not None
-    fs = data.face_start
+    face_start = data.face_start
     plans = []
     for i, name in enumerate(block.names):
-        f0, f1 = int(fs[i]), int(fs[i + 1])
+        f0, f1 = int(face_start[i]), int(face_start[i + 1])
         mine = own[f0:f1]
         cut = data.is_cut[f0:f1]
         if not np.any(mine >= 0):

@@ -70,13 +70,13 @@ def mesh_data(fr: Fracture, source, a: int = 0, b: int | None = None) -> MeshDat
     ``source.Source``: its smooth normals and texture coordinates), numbered from 0."""
     b = len(fr) if b is None else b
     n = b - a
-    faces, sv = fr.faces, fr.shard_vertices
+    faces, verts = fr.faces, fr.shard_vertices
     if (a, b) != (0, len(fr)):
-        sv = sv.block(a, b, faces.offsets[faces.shard_start[a]], faces.offsets[faces.shard_start[b]])
+        verts = verts.block(a, b, faces.offsets[faces.shard_start[a]], faces.offsets[faces.shard_start[b]])
         faces = faces.block(a, b)
     if fr.stored_vertex_map is not None:  # points that are one in float32 are stored once
         faces = faces.welded(fr.stored_vertex_map)
-        sv = shard_vertices(faces, len(fr.vertices), n)
+        verts = shard_vertices(faces, len(fr.vertices), n)
         _refuse([i for i in unstorable_shards(fr) if a <= i < b])  # computed once per fracture
     v64 = fr.vertices
     slot_face = polygon_of_slot(faces.offsets)
@@ -96,8 +96,8 @@ def mesh_data(fr: Fracture, source, a: int = 0, b: int | None = None) -> MeshDat
     uniform = np.bincount(faces.shard, smooth_face, minlength=n) == 0
     normals = _normals(face_normal, slot_normal, faces, slot_face, uniform, n)
     st = _texture_coordinates(faces, fr.solid.bounds, source, plane_normal, slot_face, v64)
-    points = v64[sv.vertex_ids].astype(np.float32)
-    extents = np.stack([np.minimum.reduceat(points, sv.start[:-1]), np.maximum.reduceat(points, sv.start[:-1])], 1) \
+    points = v64[verts.vertex_ids].astype(np.float32)
+    extents = np.stack([np.minimum.reduceat(points, verts.start[:-1]), np.maximum.reduceat(points, verts.start[:-1])], 1) \
         if n else np.zeros((0, 2, 3), np.float32)
     tris, tri_face = faces.triangles()
     vol, com, inertia = polyhedra_mass_properties(v64.astype(np.float32).astype(np.float64), tris,
@@ -109,8 +109,8 @@ def mesh_data(fr: Fracture, source, a: int = 0, b: int | None = None) -> MeshDat
         centre = np.stack([np.bincount(slot_face, v64[faces.vertex_ids][:, k], minlength=len(faces))
                            for k in range(3)], axis=1)[surface] / faces.sizes[surface, None]
         material[surface] = source.surface_material(centre, faces.surface_id[surface])
-    return MeshData(points=points, point_start=sv.start, counts=faces.sizes.astype(np.int32),
-                    face_start=faces.shard_start, slot_start=faces.offsets, indices=sv.face_indices.astype(np.int32),
+    return MeshData(points=points, point_start=verts.start, counts=faces.sizes.astype(np.int32),
+                    face_start=faces.shard_start, slot_start=faces.offsets, indices=verts.face_indices.astype(np.int32),
                     extents=extents, is_cut=is_cut, normals=normals, st=st, uniform_normals=uniform, volume=vol,
                     com=com, inertia_unit=inertia, surface_material=material)
 

@@ -12,13 +12,13 @@ import numpy as np
 
 from . import crate
 from .crate import ATTRIBUTE, DEF, FLOAT, PRIM, QUATF, RELATIONSHIP, UNIFORM, rep
-from .shardspecs import Holder, ShardBlock
+from .shardspecs import ShardParent, ShardBlock
 from .shardtable import PARTS, PerShard, ShardKind, properties_of, shard_kinds, shard_sources
 
 _UNIFORM = ("variability", rep(crate.VARIABILITY, UNIFORM, inlined=True))
 
 
-def write_block_crate(block: ShardBlock, holder: Holder, metadata: dict, path: str) -> str:
+def write_block_crate(block: ShardBlock, holder: ShardParent, metadata: dict, path: str) -> str:
     """Write ``block``'s shards (planar: ``block.collider`` is None) into a crate layer of their own
     at ``path``; returns the path. metadata: the asset layer's (upAxis, metersPerUnit,
     kilogramsPerUnit)."""

@@ -47,7 +47,7 @@ class ShardBlock:
 
 
 @dataclass(frozen=True)
-class Holder:
+class ShardParent:
     """Where shards go: under prim ``path``, or into variant ``variant`` of its ``variant_set``."""
 
     path: str
@@ -145,7 +145,7 @@ class _PrimWriter:
         return Gf.Quatf(*v.tolist()) if source.value_type == QUATF else Gf.Vec3f(*v.tolist())
 
 
-def holder_spec_in(layer, holder: Holder):
+def parent_spec_in(layer, holder: ShardParent):
     """The prim spec shards go under in ``layer``: ``over`` prims down to the holder (and its variant)."""
     from pxr import Sdf
 
@@ -157,7 +157,7 @@ def holder_spec_in(layer, holder: Holder):
     return variant.primSpec
 
 
-def write_block_layer(block: ShardBlock, holder: Holder, metadata: dict, path: str) -> str:
+def write_block_layer(block: ShardBlock, holder: ShardParent, metadata: dict, path: str) -> str:
     """Write ``block``'s shards into a crate layer of their own at ``path`` (run in a worker process);
     returns the path. metadata: the asset layer's (upAxis, metersPerUnit, kilogramsPerUnit)."""
     from pxr import Sdf
@@ -166,7 +166,7 @@ def write_block_layer(block: ShardBlock, holder: Holder, metadata: dict, path: s
     for key, value in metadata.items():
         layer.pseudoRoot.SetInfo(key, value)
     with Sdf.ChangeBlock():
-        author_block(holder_spec_in(layer, holder), block)
+        author_block(parent_spec_in(layer, holder), block)
     if not layer.Export(path):
         raise OSError(f"could not write {path}")
     return path

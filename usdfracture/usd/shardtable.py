@@ -151,8 +151,8 @@ def properties_of(part: str, kind: ShardKind, subset: str | None = None) -> list
 
 def shard_kinds(data: MeshData, convex: np.ndarray, physics: bool) -> list:
     """(k,) ``ShardKind`` of each shard of ``data`` (convex (k,) bool: collides as its hull)."""
-    fs = data.face_start
-    faces = np.diff(fs)
+    face_start = data.face_start
+    faces = np.diff(face_start)
     cut = _cut_counts(data)
     mixed = (cut > 0) & (cut < faces)
     indexed = data.uniform_normals & (np.diff(data.normals.value_start) < faces)
@@ -163,10 +163,10 @@ def shard_kinds(data: MeshData, convex: np.ndarray, physics: bool) -> list:
 
 def _cut_counts(data: MeshData) -> np.ndarray:
     """(k,) how many of each shard's faces are cut faces."""
-    fs = data.face_start
-    if len(fs) < 2:
+    face_start = data.face_start
+    if len(face_start) < 2:
         return np.zeros(0, np.int64)
-    return np.add.reduceat(data.is_cut.astype(np.int64), fs[:-1]) if fs[-1] > 0 else np.zeros(len(fs) - 1, np.int64)
+    return np.add.reduceat(data.is_cut.astype(np.int64), face_start[:-1]) if face_start[-1] > 0 else np.zeros(len(face_start) - 1, np.int64)
 
 
 def shard_sources(data: MeshData, block) -> dict:
@@ -174,14 +174,14 @@ def shard_sources(data: MeshData, block) -> dict:
     render or collider mesh data) and ``block`` (their mass properties and hulls), in the order the
     crate writer writes them."""
     k = len(data.face_start) - 1
-    fs, ss = data.face_start, data.slot_start
-    corner_start = ss[fs]
+    face_start, slot_start = data.face_start, data.slot_start
+    corner_start = slot_start[face_start]
     n, st = data.normals, data.st
     cut = _cut_counts(data)
-    faces = np.diff(fs)
+    faces = np.diff(face_start)
     sources = {
         "points": Ragged(data.points, data.point_start, VEC3F),
-        "counts": Ragged(data.counts, fs, INT),
+        "counts": Ragged(data.counts, face_start, INT),
         "indices": Ragged(data.indices, corner_start, INT),
         "extent": Ragged(data.extents.reshape(-1, 3), 2 * np.arange(k + 1), VEC3F),
         "normals": Ragged(n.values, n.value_start, VEC3F),
@@ -191,14 +191,14 @@ def shard_sources(data: MeshData, block) -> dict:
         "com": PerShard(np.asarray(block.com), VEC3F),
         "moments": PerShard(np.asarray(block.moments), VEC3F),
         "quats": PerShard(np.asarray(block.quats), QUATF),
-        "normal_face_indices": Ragged(n.face_indices, fs, INT),
+        "normal_face_indices": Ragged(n.face_indices, face_start, INT),
         "normal_corner_indices": Ragged(n.indices, corner_start, INT),
     }
     # each mixed shard's faces of each material, numbered within the shard
-    local = (np.arange(int(fs[-1])) - np.repeat(fs[:-1], faces)).astype(np.int32)
+    local = (np.arange(int(face_start[-1])) - np.repeat(face_start[:-1], faces)).astype(np.int32)
     for name, keep in (("surface", ~data.is_cut), ("interior", data.is_cut)):
         starts = np.zeros(k + 1, np.int64)
-        np.cumsum(np.add.reduceat(keep.astype(np.int64), fs[:-1]) if fs[-1] > 0 else np.zeros(k, np.int64),
+        np.cumsum(np.add.reduceat(keep.astype(np.int64), face_start[:-1]) if face_start[-1] > 0 else np.zeros(k, np.int64),
                   out=starts[1:])
         sources[f"{name}_faces"] = Ragged(local[keep], starts, INT)
     sources["hull_points"], sources["hull_counts"] = _hull_sources(block.hulls, k)

@@ -42,6 +42,49 @@ def _folder_bytes(folder: str) -> int:
                if not f.startswith("batch-results"))
 
 
+def _shell_loop(src: str, tmp: str, count: int, echo) -> dict:
+    """The row of a shell loop of ``usdfracture build`` over the first ``LOOP_ASSETS`` sources in
+    ``src`` (one Python start-up per asset), its seconds scaled to ``count`` assets."""
+    loop_sources = sorted(os.listdir(src))[:LOOP_ASSETS]
+    loop_out = os.path.join(tmp, "loop")
+    os.makedirs(loop_out)
+    t0 = time.perf_counter()
+    for name in loop_sources:
+        out = os.path.join(loop_out, name.replace(".usda", ".fractured.usdc"))
+        subprocess.run([sys.executable, "-m", "usdfracture", "build", os.path.join(src, name), "-n", str(SHARDS),
+                        "-q", "-o", out], check=True)
+    loop = (time.perf_counter() - t0) / len(loop_sources)
+    echo(f"  shell loop:  {60.0 / loop:6.1f} assets/min ({loop:.2f} s per asset, Python start-up included)")
+    return dict(mode="shell loop of build", workers=1, assets=len(loop_sources), shards=SHARDS,
+                seconds=loop * count, assets_per_minute=60.0 / loop, build_seconds_per_asset=loop)
+
+
+def _compare(rows: list, built_rows: list, echo) -> None:
+    """Each row's seconds against the local pool of 2 workers (``seconds_vs_local_2``), the bytes a
+    scheduler moves per asset, and what 10 000 assets would take."""
+    local2 = next(r for r in rows if r["mode"] == "local" and r["workers"] == 2)
+    for r in rows:
+        r["seconds_vs_local_2"] = r["seconds"] / local2["seconds"] * (local2["assets"] / r["assets"])
+    dask = [r for r in rows if r["mode"] == "dask"]
+    if dask:
+        ratio = dask[0]["seconds_vs_local_2"]
+        echo(f"  dask against the local pool (2 workers each): {ratio:.2f}x (target at most {DASK_OVERHEAD_TARGET}x)")
+    import pickle
+
+    sample = built_rows[0]
+    task = dict(name=sample["asset"], src=os.path.join("lib", sample["asset"]), out=sample["out"], n=SHARDS,
+                options={}, verify=False)
+    moved = len(pickle.dumps(task)) + len(pickle.dumps(sample))
+    for r in rows:
+        r["scheduler_bytes_per_asset"] = moved
+    echo(f"  moved through a scheduler per asset: {moved} bytes (the task's paths and options, its result row); "
+         "the output is written by the worker itself")
+    per_worker = local2["assets_per_minute"] / 2
+    echo(f"  sizing: 10 000 assets of {SHARDS} shards at {per_worker:.0f} assets/min per worker: "
+         f"{10000 / per_worker / 60:.1f} worker-hours ({10000 / per_worker / 60 / 32:.2f} h on 32 workers), "
+         f"{local2['mb_per_asset'] * 10000 / 1e3:.1f} GB of output")
+
+
 def run_batch_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo=print) -> list[dict]:
     """Rows: mode, workers, assets, seconds (median of ``repeat`` runs, fresh output each), assets
     per minute, seconds per asset inside the builds, MB written per asset, ratio to the local pool."""
@@ -91,38 +134,7 @@ def run_batch_bench(out_dir: str, *, quick: bool = False, repeat: int = 3, echo=
             with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                                           dashboard_address=None) as cluster:
                 timed("dask", 2, lambda out: batch([src], out, SHARDS, scheduler=cluster.scheduler_address))
-        loop_sources = sorted(os.listdir(src))[:LOOP_ASSETS]
-        loop_out = os.path.join(tmp, "loop")
-        os.makedirs(loop_out)
-        t0 = time.perf_counter()
-        for name in loop_sources:
-            out = os.path.join(loop_out, name.replace(".usda", ".fractured.usdc"))
-            subprocess.run([sys.executable, "-m", "usdfracture", "build", os.path.join(src, name), "-n", str(SHARDS),
-                            "-q", "-o", out], check=True)
-        loop = (time.perf_counter() - t0) / len(loop_sources)
-        rows.append(dict(mode="shell loop of build", workers=1, assets=len(loop_sources), shards=SHARDS,
-                         seconds=loop * count, assets_per_minute=60.0 / loop, build_seconds_per_asset=loop))
-        echo(f"  shell loop:  {60.0 / loop:6.1f} assets/min ({loop:.2f} s per asset, Python start-up included)")
-    local2 = next(r for r in rows if r["mode"] == "local" and r["workers"] == 2)
-    for r in rows:
-        r["seconds_vs_local_2"] = r["seconds"] / local2["seconds"] * (local2["assets"] / r["assets"])
-    dask = [r for r in rows if r["mode"] == "dask"]
-    if dask:
-        ratio = dask[0]["seconds_vs_local_2"]
-        echo(f"  dask against the local pool (2 workers each): {ratio:.2f}x (target at most {DASK_OVERHEAD_TARGET}x)")
-    import pickle
-
-    sample = built_rows[0]
-    task = dict(name=sample["asset"], src=os.path.join("lib", sample["asset"]), out=sample["out"], n=SHARDS,
-                options={}, verify=False)
-    moved = len(pickle.dumps(task)) + len(pickle.dumps(sample))
-    for r in rows:
-        r["scheduler_bytes_per_asset"] = moved
-    echo(f"  moved through a scheduler per asset: {moved} bytes (the task's paths and options, its result row); "
-         "the output is written by the worker itself")
-    per_worker = local2["assets_per_minute"] / 2
-    echo(f"  sizing: 10 000 assets of {SHARDS} shards at {per_worker:.0f} assets/min per worker: "
-         f"{10000 / per_worker / 60:.1f} worker-hours ({10000 / per_worker / 60 / 32:.2f} h on 32 workers), "
-         f"{local2['mb_per_asset'] * 10000 / 1e3:.1f} GB of output")
+        rows.append(_shell_loop(src, tmp, count, echo))
+    _compare(rows, built_rows, echo)
     write_csv(os.path.join(out_dir, "batch.csv"), rows)
     return rows

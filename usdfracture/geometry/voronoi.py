@@ -640,7 +640,6 @@ def clip_by_planes(cx: CellComplex, plane_of_cell: np.ndarray, normals: np.ndarr
     count as on it. A new vertex is made once per cut edge, so all faces around the edge share it;
     for a plane normal to a coordinate axis it gets that coordinate exactly.
     """
-    sizes = cx.face_sizes()
     starts = cx.face_offsets[:-1]
     face_of_slot = polygon_of_slot(cx.face_offsets)
     c0, c1 = cx.face_cells[:, 0], cx.face_cells[:, 1]
@@ -668,7 +667,24 @@ def clip_by_planes(cx: CellComplex, plane_of_cell: np.ndarray, normals: np.ndarr
     cut[c0[any_out]] = True
     cut[c1[any_out & inner1]] = True
 
-    # clip the crossing faces slot by slot: keep inside/on vertices, add one vertex per crossing edge
+    vertices, clip_verts, clip_sizes = _clip_faces(cx, s, face_plane, clipped, face_of_slot, normals, offsets)
+    kept = _assemble_faces(cx, vertices, clipped, removed, clip_verts, clip_sizes, face_of_slot)
+    nv = len(cx.vertices)
+
+    # on-plane vertices of faces that are dropped whole still bound the caps of their cells
+    dropped_on = removed[face_of_slot] & (s == 0.0)
+    dropped = (cx.face_cells[face_of_slot[dropped_on]], cx.face_vertices[dropped_on])
+    caps = _caps(kept, nv, cut, plane_of_cell, normals, offsets, tol, dropped)
+    return _append_faces(kept, *caps)
+
+
+def _clip_faces(cx: CellComplex, s: np.ndarray, face_plane: np.ndarray, clipped: np.ndarray,
+                face_of_slot: np.ndarray, normals: np.ndarray, offsets: np.ndarray):
+    """The crossing faces clipped slot by slot: inside and on-plane vertices kept, one new vertex
+    per crossing edge (shared by every face around it; on a plane normal to an axis it takes that
+    coordinate exactly). s: (m,) signed distances of the slots to their face's plane (``face_plane``
+    (f,)). Returns (vertices (v', 3) with the new ones after cx's, the clipped faces' vertices
+    (c,), their sizes (f,) by face)."""
     slot_idx = np.flatnonzero(clipped[face_of_slot])
     nxt_local = next_in_polygon(cx.face_offsets)
     a = cx.face_vertices[slot_idx]
@@ -702,9 +718,16 @@ def clip_by_planes(cx: CellComplex, plane_of_cell: np.ndarray, normals: np.ndarr
     clip_verts = np.empty(int(emit.sum()), dtype=np.int64)
     clip_verts[out_pos[emit_a]] = a[emit_a]
     clip_verts[out_pos[crossing] + emit_a[crossing]] = x_id[crossing]
-    clip_sizes = np.bincount(face_of_slot[slot_idx], weights=emit, minlength=len(sizes)).astype(np.int64)
+    clip_sizes = np.bincount(face_of_slot[slot_idx], weights=emit, minlength=len(cx.face_offsets) - 1).astype(np.int64)
+    return vertices, clip_verts, clip_sizes
 
-    # assemble: untouched faces keep their slots, clipped faces take the new ones, removed go
+
+def _assemble_faces(cx: CellComplex, vertices: np.ndarray, clipped: np.ndarray, removed: np.ndarray,
+                    clip_verts: np.ndarray, clip_sizes: np.ndarray, face_of_slot: np.ndarray) -> CellComplex:
+    """The complex with untouched faces keeping their slots, ``clipped`` (f,) ones taking their new
+    vertices (``_clip_faces``) and ``removed`` (f,) ones gone."""
+    sizes = cx.face_sizes()
+    starts = cx.face_offsets[:-1]
     keep_face = ~removed
     src_sizes = np.where(clipped, clip_sizes, sizes)
     total = offsets_of(src_sizes)
@@ -716,13 +739,7 @@ def clip_by_planes(cx: CellComplex, plane_of_cell: np.ndarray, normals: np.ndarr
     c_faces = np.repeat(np.flatnonzero(clipped), clip_sizes[clipped])
     fverts[total[c_faces] + (np.arange(len(clip_verts)) - np.repeat(c_first[:-1], clip_sizes[clipped]))] = clip_verts
     fverts = fverts[np.repeat(keep_face, src_sizes)]
-    kept = CellComplex(vertices, offsets_of(src_sizes[keep_face]), fverts, cx.face_cells[keep_face])
-
-    # on-plane vertices of faces that are dropped whole still bound the caps of their cells
-    dropped_on = removed[face_of_slot] & (s == 0.0)
-    dropped = (cx.face_cells[face_of_slot[dropped_on]], cx.face_vertices[dropped_on])
-    caps = _caps(kept, nv, cut, plane_of_cell, normals, offsets, tol, dropped)
-    return _append_faces(kept, *caps)
+    return CellComplex(vertices, offsets_of(src_sizes[keep_face]), fverts, cx.face_cells[keep_face])
 
 
 def _caps(cx: CellComplex, n_old: int, cut: np.ndarray, plane_of_cell: np.ndarray, normals: np.ndarray,

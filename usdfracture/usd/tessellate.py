@@ -44,67 +44,94 @@ def tessellate(prim, resolution: int, time, repairs: list | None = None):
         if not np.isfinite(size) or size <= 0:
             raise InputError(f"{path}: Cube size must be a positive number, got {size}")
         return trianglemesh.box(size), 0.0, None, False
+    if kind not in _ROUND:
+        raise InputError(f"{path}: cannot fracture a {kind}")
     radius = float(attr("radius", 1.0))
     height = float(attr("height", 2.0))
-    axis = str(attr("axis", "Z"))
     if not (np.isfinite(radius) and np.isfinite(height)) or radius <= 0 or height < 0 or (
             kind in ("Cylinder", "Cone") and height <= 0):
         raise InputError(f"{path}: {kind} needs a positive radius and height (radius {radius}, height {height})")
-    rot = axis_rotation(axis)
-    circle_chord = radius * (1.0 - np.cos(np.pi / resolution))
-    h = height / radius  # made at unit radius, then scaled
-    if kind == "Sphere":
-        mesh = trianglemesh.uv_sphere(resolution // 2, resolution)
-        plane_dist = np.abs(np.einsum("ij,ij->i", mesh.triangles_center, mesh.face_normals))
+    return _ROUND[kind](radius, height, axis_rotation(str(attr("axis", "Z"))), resolution)
 
-        def normals(p, faces):
-            return p / np.linalg.norm(p, axis=1)[:, None]
 
-        mesh.vertices = np.asarray(mesh.vertices) * radius
-        return mesh, float(radius * (1.0 - plane_dist.min())), normals, True
-    if kind == "Cylinder":
-        mesh = trianglemesh.cylinder(h, resolution)
+def _sphere(radius: float, height: float, rot: np.ndarray, resolution: int):
+    """A UV sphere of ``radius`` (height and axis do not apply), its chord error and exact normals."""
+    from ..geometry import trianglemesh
 
-        def normals(p, faces):
-            q, f = p @ rot.T, faces @ rot.T  # to the primitive's Z-up frame
-            side = np.c_[q[:, 0], q[:, 1], np.zeros(len(q))]
-            side /= np.maximum(np.linalg.norm(side, axis=1), 1e-300)[:, None]
-            cap = np.abs(f[:, 2]) > 0.99  # a corner of a cap face (the rim's corners of side faces are side)
-            n = np.where(cap[:, None], np.c_[np.zeros((len(q), 2)), np.sign(f[:, 2])], side)
-            return n @ rot
+    mesh = trianglemesh.uv_sphere(resolution // 2, resolution)
+    plane_dist = np.abs(np.einsum("ij,ij->i", mesh.triangles_center, mesh.face_normals))
 
-        mesh.vertices = np.asarray(mesh.vertices) * radius @ rot
-        return mesh, circle_chord, normals, True
-    if kind == "Cone":
-        mesh = trianglemesh.cone(h, resolution)
-        mesh.vertices = mesh.vertices * radius
-        slope = radius / height
+    def normals(p, faces):
+        return p / np.linalg.norm(p, axis=1)[:, None]
 
-        def normals(p, faces):
-            q, f = p @ rot.T, faces @ rot.T
-            base = f[:, 2] < -0.99  # a corner of the base face
-            r = np.maximum(np.hypot(q[:, 0], q[:, 1]), 1e-300)
-            side = np.c_[q[:, 0] / r, q[:, 1] / r, np.full(len(q), slope)]
-            side /= np.linalg.norm(side, axis=1)[:, None]
-            n = np.where(base[:, None], np.array([0.0, 0.0, -1.0]), side)
-            return n @ rot
+    mesh.vertices = np.asarray(mesh.vertices) * radius
+    return mesh, float(radius * (1.0 - plane_dist.min())), normals, True
 
-        mesh.vertices = np.asarray(mesh.vertices) @ rot
-        return mesh, circle_chord, normals, True
-    if kind == "Capsule":
-        mesh = trianglemesh.capsule(h, resolution, resolution) if h > 0 else trianglemesh.uv_sphere(
-            resolution // 2, resolution)
-        half = height / 2.0
 
-        def normals(p, faces):
-            q = p @ rot.T
-            c = np.c_[np.zeros(len(q)), np.zeros(len(q)), np.clip(q[:, 2], -half, half)]
-            n = q - c
-            return (n / np.linalg.norm(n, axis=1)[:, None]) @ rot
+def _circle_chord(radius: float, resolution: int) -> float:
+    """The chord error of a circle of ``radius`` drawn with ``resolution`` segments."""
+    return radius * (1.0 - np.cos(np.pi / resolution))
 
-        mesh.vertices = np.asarray(mesh.vertices) * radius @ rot
-        return mesh, circle_chord * 1.5, normals, True
-    raise InputError(f"{path}: cannot fracture a {kind}")
+
+def _cylinder(radius: float, height: float, rot: np.ndarray, resolution: int):
+    """A cylinder along ``rot``'s Z, its chord error and exact normals (caps flat, the side round)."""
+    from ..geometry import trianglemesh
+
+    mesh = trianglemesh.cylinder(height / radius, resolution)  # made at unit radius, then scaled
+
+    def normals(p, faces):
+        q, f = p @ rot.T, faces @ rot.T  # to the primitive's Z-up frame
+        side = np.c_[q[:, 0], q[:, 1], np.zeros(len(q))]
+        side /= np.maximum(np.linalg.norm(side, axis=1), 1e-300)[:, None]
+        cap = np.abs(f[:, 2]) > 0.99  # a corner of a cap face (the rim's corners of side faces are side)
+        n = np.where(cap[:, None], np.c_[np.zeros((len(q), 2)), np.sign(f[:, 2])], side)
+        return n @ rot
+
+    mesh.vertices = np.asarray(mesh.vertices) * radius @ rot
+    return mesh, _circle_chord(radius, resolution), normals, True
+
+
+def _cone(radius: float, height: float, rot: np.ndarray, resolution: int):
+    """A cone along ``rot``'s Z, its chord error and exact normals (the base flat, the side sloped)."""
+    from ..geometry import trianglemesh
+
+    mesh = trianglemesh.cone(height / radius, resolution)
+    mesh.vertices = mesh.vertices * radius
+    slope = radius / height
+
+    def normals(p, faces):
+        q, f = p @ rot.T, faces @ rot.T
+        base = f[:, 2] < -0.99  # a corner of the base face
+        r = np.maximum(np.hypot(q[:, 0], q[:, 1]), 1e-300)
+        side = np.c_[q[:, 0] / r, q[:, 1] / r, np.full(len(q), slope)]
+        side /= np.linalg.norm(side, axis=1)[:, None]
+        n = np.where(base[:, None], np.array([0.0, 0.0, -1.0]), side)
+        return n @ rot
+
+    mesh.vertices = np.asarray(mesh.vertices) @ rot
+    return mesh, _circle_chord(radius, resolution), normals, True
+
+
+def _capsule(radius: float, height: float, rot: np.ndarray, resolution: int):
+    """A capsule along ``rot``'s Z (a sphere when ``height`` is 0), its chord error and exact normals."""
+    from ..geometry import trianglemesh
+
+    h = height / radius
+    mesh = trianglemesh.capsule(h, resolution, resolution) if h > 0 else trianglemesh.uv_sphere(
+        resolution // 2, resolution)
+    half = height / 2.0
+
+    def normals(p, faces):
+        q = p @ rot.T
+        c = np.c_[np.zeros(len(q)), np.zeros(len(q)), np.clip(q[:, 2], -half, half)]
+        n = q - c
+        return (n / np.linalg.norm(n, axis=1)[:, None]) @ rot
+
+    mesh.vertices = np.asarray(mesh.vertices) * radius @ rot
+    return mesh, _circle_chord(radius, resolution) * 1.5, normals, True
+
+
+_ROUND = {"Sphere": _sphere, "Cylinder": _cylinder, "Cone": _cone, "Capsule": _capsule}
 
 
 def invert(mesh) -> None:

@@ -12,8 +12,11 @@ from sources import l_block_mesh, mesh_stage, prim_stage, torus_mesh
 
 from usdfracture.usd import author, crate
 from usdfracture.fracture import fracture
+from usdfracture.geometry.detail import Noise, roughen
 from usdfracture.usd.shardcrate import write_block_crate
-from usdfracture.usd.shardspecs import ShardParent, parent_spec_in, write_block_layer
+from sdfshards import write_block_layer
+
+from usdfracture.usd.shardspecs import ShardParent, parent_spec_in
 from usdfracture.usd.shardtable import shard_kinds
 from usdfracture.usd.source import load_source
 
@@ -21,9 +24,12 @@ EXAMPLE = "examples/cube.usda"
 META = {"metersPerUnit": 0.01, "kilogramsPerUnit": 1.0, "upAxis": "Y"}
 
 
-def _block(path, n, seed=0):
+def _block(path, n, seed=0, noise=None):
+    """The first ShardBlock of a fracture of the solid in ``path`` (detailed: with ``noise``)."""
     source = load_source(str(path), None)
     fr = fracture(source.solid, n, seed=seed)
+    if noise is not None:
+        fr = roughen(fr, Noise(noise).check(), seed)
     root = f"{source.parent_path}/X_fractured"
     materials = (f"{root}/Looks/Interior", source.render_material or f"{root}/Looks/Surface")
     return next(iter(author.shard_blocks(fr, source, 1000.0, materials)))
@@ -59,6 +65,19 @@ def test_same_layer_as_openusd_writes(tmp_path, holder):
         assert _text(ours) == _text(theirs), name
     for flag in ("hulls", "mixed", "face_varying", "indexed", "physics"):  # each property kind was met
         assert {getattr(k, flag) for k in kinds} == {False, True}, flag
+
+
+@pytest.mark.parametrize("holder", [ShardParent("/World/X_fractured"), ShardParent("/World/X_fractured", "pattern", "seed3")],
+                         ids=["prim", "variant"])
+def test_same_layer_as_openusd_writes_for_detailed_shards(tmp_path, holder):
+    """Detailed shards (rough cut faces): an Xform body, its render Mesh (normals smooth within each
+    cut face) and its planar cell as a guide collider, from convex, curved and non-convex sources."""
+    for name, path in _sources(tmp_path).items():
+        block = _block(path, 12, seed=2, noise=0.1)
+        ours, theirs = tmp_path / "ours.usdc", tmp_path / "theirs.usdc"
+        write_block_crate(block, holder, META, str(ours))
+        write_block_layer(block, holder, META, str(theirs))
+        assert _text(ours) == _text(theirs), name
 
 
 @pytest.mark.parametrize("n", [1, 2, 5])

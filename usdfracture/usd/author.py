@@ -4,8 +4,8 @@ The asset's layer is written through ``Sdf`` specs inside one ``Sdf.ChangeBlock`
 ``UsdGeom`` calls) and saved atomically (``save``): crate (``.usdc``) unless the output asks for
 text. Beside it: the bonds' joints in a crate layer of their own (``bondlayer``), and the shards in
 crate layers of their own, ``SHARDS_PER_LAYER`` to a layer, written from arrays by ``shardcrate``
-(several by worker processes); a detailed fracture's shards (Xform bodies) go through ``Sdf`` into
-the asset's layer, or past ``SHARDS_PER_LAYER`` into layers of their own.
+(several by worker processes): a planar shard one Mesh, a detailed one (``--noise``) an Xform body
+holding its render Mesh and its planar cell as a guide collider Mesh.
 
 Layout (``Name`` is the source prim's name, ``Parent`` its parent):
 
@@ -48,7 +48,7 @@ from .facematerials import author_shard_materials, plan_shard_materials
 from .meshdata import mesh_data
 from .save import save_layer, staging
 from .shardcrate import write_block_crate
-from .shardspecs import SHARDS_PER_LAYER, ShardParent, ShardBlock, author_block, parent_spec_in, write_block_layer
+from .shardspecs import SHARDS_PER_LAYER, ShardBlock, ShardParent, parent_spec_in
 from .sidecars import bonds_layer_name, check_not_a_sidecar, remove_stale, shard_layer_name
 from .source import Source
 
@@ -74,13 +74,12 @@ class Pattern:
 
 @dataclass(frozen=True)
 class PatternPlan:
-    """Where a pattern goes: the prim (or variant) that holds its shards, its ``ShardBlock``s (made
-    as they are reached) and how many layers of their own they fill (0: the asset's layer)."""
+    """Where a pattern goes: the prim (or variant) that holds its shards and its ``ShardBlock``s
+    (made as they are reached), one crate layer of their own each."""
 
     pattern: Pattern
     holder: ShardParent
     blocks: "ShardBlocks"
-    layers_apart: int
 
 
 @dataclass(frozen=True)
@@ -166,9 +165,8 @@ def plan_stage(source: Source, patterns: list, out: str, *, density_si: float | 
     plans = []
     for p in patterns:
         holder = ShardParent(str(root), PATTERN_SET, p.name) if len(patterns) > 1 else ShardParent(str(root))
-        plans.append(PatternPlan(p, holder, shard_blocks(p.fracture, source, density, materials),
-                                 _layers_apart(p.fracture)))
-    count = sum(p.layers_apart for p in plans)
+        plans.append(PatternPlan(p, holder, shard_blocks(p.fracture, source, density, materials)))
+    count = sum(len(p.blocks) for p in plans)
     glued = any(p.bonds is not None and len(p.bonds) for p in patterns)
     return StagePlan(source, out, str(root), density, materials, (interior_material is not None,
                      source.render_material is not None), flatten or os.path.splitext(out)[1].lower() == ".usdz",
@@ -187,10 +185,9 @@ def write_plan(plan: StagePlan, *, workers: int | None = None, progress=None) ->
     source, out = plan.source, plan.out
     several = len(plan.shard_layers) > 1
     with staging(out) as tmp, _StagedLayers(tmp, workers if several else 0, progress) as staged:
-        # planar shards go to crate layers of their own (several written by the workers while the
-        # next block is computed); a detailed fracture's to the asset's layer unless there are too
-        # many for one
-        in_layer, face_materials, volume = {}, [], 0.0
+        # the shards go to crate layers of their own (several written by the workers while the
+        # next block is computed)
+        face_materials, volume = [], 0.0
         names = iter(plan.shard_layers)
         meta = _unit_metadata(source)
         for k, pattern in enumerate(plan.patterns):
@@ -199,14 +196,10 @@ def write_plan(plan: StagePlan, *, workers: int | None = None, progress=None) ->
                     volume += float(block.data.volume.sum())
                 face_materials.append((pattern.holder, plan_shard_materials(block, source.surface_materials,
                                                                             plan.materials[1])))
-                if pattern.layers_apart:
-                    write = write_block_layer if block.collider is not None else write_block_crate
-                    staged.submit(next(names), len(block.names), write, block, pattern.holder, meta)
-                else:
-                    in_layer[k] = block
+                staged.submit(next(names), len(block.names), write_block_crate, block, pattern.holder, meta)
         layer = _asset_layer(source, out, plan.self_contained, [plan.bonds_layer] * bool(plan.bonds_layer)
                              + plan.shard_layers)
-        joints = _author_asset(layer, plan, in_layer, progress)
+        joints = _author_asset(layer, plan)
         with Sdf.ChangeBlock():
             for holder, shard_materials in face_materials:
                 if shard_materials:
@@ -222,13 +215,6 @@ def write_plan(plan: StagePlan, *, workers: int | None = None, progress=None) ->
                 bonds_layer=None if plan.self_contained else plan.bonds_layer,
                 shard_layers=[] if plan.self_contained else plan.shard_layers,
                 source_layer=None if plan.self_contained or source.is_mesh_file else layer.subLayerPaths[-1])
-
-
-def _layers_apart(fr: Fracture) -> int:
-    """How many layers of their own a fracture's shards go to: planar shards always (``shardcrate``
-    writes them straight to crate), a detailed fracture's only past ``SHARDS_PER_LAYER``."""
-    count = -(-len(fr) // SHARDS_PER_LAYER)
-    return count if not fr.detailed or count > 1 else 0
 
 
 def _asset_layer(source: Source, out: str, self_contained: bool, sidecars: list):
@@ -251,10 +237,10 @@ def _asset_layer(source: Source, out: str, self_contained: bool, sidecars: list)
     return layer
 
 
-def _author_asset(layer, plan: StagePlan, in_layer: dict, progress) -> list:
-    """Author everything but the layers written apart into ``layer``: variants, kind, the root, the
-    materials the source does not give, each pattern's attributes, its shards when ``in_layer``
-    ({pattern index: block}) holds them, its bond table. Returns the patterns' ``bondlayer.Joints``."""
+def _author_asset(layer, plan: StagePlan) -> list:
+    """Author everything but the shard and joints layers into ``layer``: variants, kind, the root,
+    the materials the source does not give, each pattern's attributes and bond table. Returns the
+    patterns' ``bondlayer.Joints``."""
     from pxr import Sdf
 
     source, root = plan.source, Sdf.Path(plan.root)
@@ -272,12 +258,10 @@ def _author_asset(layer, plan: StagePlan, in_layer: dict, progress) -> list:
         if several:
             root_spec.variantSetNameList.prependedItems = [PATTERN_SET]
             root_spec.variantSelections[PATTERN_SET] = plan.patterns[0].pattern.name
-        for k, planned in enumerate(plan.patterns):
+        for planned in plan.patterns:
             pattern = planned.pattern
             holder = parent_spec_in(layer, planned.holder)
             _author_pattern_attrs(holder, pattern.fracture)
-            if k in in_layer:
-                author_block(holder, in_layer[k], progress)
             if pattern.bonds is not None and len(pattern.bonds):
                 joints.append(_author_bonds(holder, root, source, len(pattern.fracture), pattern.bonds,
                                             pattern.strength, pattern.name if several else None))

@@ -1,10 +1,12 @@
-"""The layer of a ``ShardBlock`` of planar shards written straight to crate (``crate.CrateWriter``):
-the specs ``shardtable.SHARD_PROPERTIES`` lists for a planar shard, which ``Sdf`` writes the same
-(``tests/sdfshards.py``).
+"""The layer of a ``ShardBlock`` written straight to crate (``crate.CrateWriter``): the specs
+``shardtable.SHARD_PROPERTIES`` lists, a planar shard one Mesh, a detailed one an Xform body with a
+render Mesh and a guide collider Mesh; ``tests/sdfshards.py`` writes the same specs through ``Sdf``
+from the same table, and the crate tests hold the two to each other.
 
-Each source of values (``shardtable.shard_sources``) is written for every shard that carries it at
-once, and the shards are grouped by their ``ShardKind`` (normals indexed or not, both materials or
-one, convex or hull-decomposed), each group's specs and paths made as arrays from one template.
+Each source of values (``shardtable.shard_sources``, of the render and of the collider mesh data)
+is written for every shard that carries it at once, and the shards are grouped by their
+``ShardKind`` (normals indexed or not, both materials or one, convex or hull-decomposed), each
+group's specs and paths made as arrays from one template.
 """
 from __future__ import annotations
 
@@ -12,58 +14,79 @@ import numpy as np
 
 from . import crate
 from .crate import ATTRIBUTE, DEF, FLOAT, PRIM, QUATF, RELATIONSHIP, UNIFORM, rep
-from .shardspecs import ShardParent, ShardBlock
-from .shardtable import PARTS, PerShard, ShardKind, properties_of, shard_kinds, shard_sources
+from .shardspecs import ShardBlock, ShardParent
+from .shardtable import PARTS, PerShard, properties_of, shard_kinds, shard_sources
 
 _UNIFORM = ("variability", rep(crate.VARIABILITY, UNIFORM, inlined=True))
+#: whose mesh data a part's values come from: the collider's for the collider, the render mesh's else
+_OWNER = {"m": "render", "b": "render", "r": "render", "s": "render", "c": "collider"}
 
 
-def write_block_crate(block: ShardBlock, holder: ShardParent, metadata: dict, path: str) -> str:
-    """Write ``block``'s shards (planar: ``block.collider`` is None) into a crate layer of their own
-    at ``path``; returns the path. metadata: the asset layer's (upAxis, metersPerUnit,
-    kilogramsPerUnit)."""
-    if block.collider is not None:
-        raise ValueError("write_block_crate writes planar shards; a detailed block goes through Sdf")
+def write_block_crate(block: ShardBlock, parent: ShardParent, metadata: dict, path: str) -> str:
+    """Write ``block``'s shards into a crate layer of their own at ``path``; returns the path.
+    metadata: the asset layer's (upAxis, metersPerUnit, kilogramsPerUnit)."""
     from pxr import Sdf
 
     w = crate.CrateWriter()
-    inner = Sdf.Path(holder.path)
-    if holder.variant_set:
-        inner = inner.AppendVariantSelection(holder.variant_set, holder.variant)
-    parent = w.overs({str(inner): block.names}, metadata)[str(inner)]
+    inner = Sdf.Path(parent.path)
+    if parent.variant_set:
+        inner = inner.AppendVariantSelection(parent.variant_set, parent.variant)
+    parent_node = w.overs({str(inner): block.names}, metadata)[str(inner)]
     targets = {name: w.path(target) for name, target in (
         ("interior", block.interior), ("surface", block.surface), ("physics", block.physics)) if target}
-    kinds = shard_kinds(block.data, block.convex, block.physics is not None)
-    columns = _columns(w, shard_sources(block.data, block), kinds)
+    physics = block.physics is not None
+    top = "m" if block.collider is None else "b"
+    render_kinds = shard_kinds(block.data, block.convex, physics)
+    collider_kinds = render_kinds if block.collider is None else shard_kinds(block.collider, block.convex, physics)
+    groups = list(zip(render_kinds, collider_kinds))
+    members_of = {key: np.flatnonzero([g == key for g in groups]) for key in sorted(set(groups))}
+    readers = {}  # (owner, source) -> the shards carrying a property that reads it
+    for key, members in members_of.items():
+        for owner, source in _sources_read(top, key):
+            readers.setdefault((owner, source), set()).update(members.tolist())
+    columns = {owner: _columns(w, shard_sources(data, block), {s: m for (o, s), m in readers.items() if o == owner},
+                               len(block.names))
+               for owner, data in (("render", block.data), ("collider", block.collider)) if data is not None}
     names = w.tokens(block.names)
-    for kind in sorted(set(kinds)):
-        members = np.flatnonzero([k == kind for k in kinds])
-        _write_group(w, parent, names[members], _template(w, kind, columns, targets), members)
+    for key, members in members_of.items():
+        _write_group(w, parent_node, names[members], _template(w, top, key, columns, targets), members)
     w.save(path)
     return path
 
 
-def _columns(w, sources: dict, kinds: list) -> dict:
-    """Every value the shards carry, written: {source name: (k,) uint64 reps (0 for a shard that
-    does not carry it)}, in the order of ``sources``."""
-    k = len(kinds)
-    users = {}  # source -> the shards that carry a property reading it
-    for kind in set(kinds):
-        members = [i for i, other in enumerate(kinds) if other == kind]
-        for part, subset in [("m", None), *[("s", name) for name, _ in PARTS["m"].children(kind)]]:
-            for _, source, _ in properties_of(part, kind, subset):
-                if source is not None:
-                    users.setdefault(source, set()).update(members)
+def _walk(part: str, key: tuple, subset: str | None = None):
+    """(part, its kind, subset name) of prim ``part`` and its children, depth first, for a shard
+    whose render and collider kinds are ``key``."""
+    kind = key[1] if part == "c" else key[0]
+    yield part, kind, subset
+    for child, child_part in PARTS[part].children(kind):
+        yield from _walk(child_part, key, child)
+
+
+def _sources_read(top: str, key: tuple) -> set:
+    """{(owner, source name)} the properties of a shard of ``key`` read."""
+    out = set()
+    for part, kind, subset in _walk(top, key):
+        out |= {(_OWNER[part], source) for _, source, _ in properties_of(part, kind, subset) if source}
+    return out
+
+
+def _columns(w, sources: dict, readers: dict, k: int) -> dict:
+    """The values the k shards carry, written: {source name: (k,) uint64 reps (0 for a shard that
+    does not carry it)}, in the order of ``sources``, for those some shard reads (``readers``
+    {source: shard indices})."""
     cols = {}
     for name, source in sources.items():
-        members = np.array(sorted(users.get(name, ())), np.int64)
+        if not readers.get(name):
+            continue
+        members = np.array(sorted(readers[name]), np.int64)
         if isinstance(source, PerShard):
             cols[name] = _per_shard(w, source) if source.value_type is not None else source.values
             continue
         out = np.zeros(k, np.uint64)
         if len(members) == k:
             out[:] = w.arrays(source.value_type, source.flat, source.starts)
-        elif len(members):
+        else:
             rows, run = crate.segments(source.starts, members)
             out[members] = w.arrays(source.value_type, source.flat[rows], run)
         cols[name] = out
@@ -80,14 +103,17 @@ def _per_shard(w, source: PerShard) -> np.ndarray:
     return w.scalars(source.value_type, values)
 
 
-def _template(w, kind: ShardKind, cols: dict, targets: dict) -> list:
-    """The nodes of one kind of shard, depth first: [(local parent (-1: the holder), name,
-    is property, spec type, fields [(field, scalar rep or (k,) reps)])]; the first is the shard."""
+def _template(w, top: str, key: tuple, columns: dict, targets: dict) -> list:
+    """The nodes of one kind of shard (``key``: its render and collider kinds), depth first:
+    [(local parent (-1: the holder), name, is property, spec type, fields [(field, scalar rep or
+    (k,) reps)])]; the first is the shard."""
     token = w.token_rep
     binding = {name: w.path_list_op([node]) for name, node in targets.items()}
     nodes = []
 
     def prim(parent: int, name, part: str, subset: str | None) -> None:
+        kind = key[1] if part == "c" else key[0]
+        cols = columns[_OWNER[part]]
         # tokens are numbered as first asked for, so the order they are asked in is part of the
         # bytes: each property's value and interpolation before its type, the properties before
         # the prim's own fields, a child after its parent
@@ -119,7 +145,7 @@ def _template(w, kind: ShardKind, cols: dict, targets: dict) -> list:
         for child, child_part in children:
             prim(here, child, child_part, child)
 
-    prim(-1, None, "m", None)
+    prim(-1, None, top, None)
     return nodes
 
 

@@ -1,7 +1,6 @@
-"""The specs of the shard prims, from plain arrays, through ``Sdf``: a detailed fracture's Xform
-bodies (render Mesh and planar collider) into the asset's own layer, or, past ``SHARDS_PER_LAYER``,
-into layers of that many shards each, by worker processes. Planar shards go straight to crate
-(``shardcrate``, the same specs); ``tests/test_crate.py`` holds the two to each other.
+"""A run of shards to write (``ShardBlock``: everything their specs need, from plain arrays) and where
+they go (``ShardParent``); ``shardcrate`` writes a block into a crate layer of its own, ``SHARDS_PER_LAYER``
+shards to a layer, several layers side by side on worker processes.
 
 OpenUSD's crate writer gets slower per spec as a layer grows (about 6 us per spec for 10 000
 shards, 10-12 us for 100 000 here) and writes one layer on one core; layers of 10 000 shards save
@@ -14,9 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .crate import FLOAT, INT, QUATF, VEC2F, VEC3F
 from .meshdata import MeshData
-from .shardtable import PARTS, Ragged, properties_of, shard_kinds, shard_sources
 
 SHARDS_PER_LAYER = 10_000  #: a fracture with more shards writes them in layers of this many
 
@@ -55,96 +52,6 @@ class ShardParent:
     variant: str | None = None
 
 
-def author_block(holder_spec, block: ShardBlock, progress=None, total: int | None = None) -> None:
-    """The specs of ``block``'s shards under ``holder_spec`` (an ``Sdf.PrimSpec``), as
-    ``shardtable.SHARD_PROPERTIES`` lists them: a planar shard one Mesh, a detailed one an Xform
-    body with a render Mesh and a guide collider Mesh. The hot loop: every value is cut from the
-    block's flat arrays, each attribute one ``Sdf.AttributeSpec`` with its default.
-    progress(done, total) after each shard."""
-    from pxr import Sdf
-
-    planar = block.collider is None
-    physics = block.physics is not None
-    render = _Values(block.data, block, shard_kinds(block.data, block.convex, physics))
-    collider = render if planar else _Values(block.collider, block, shard_kinds(block.collider, block.convex, physics))
-    values = {"m": render, "b": render, "r": render, "c": collider}
-    targets = {name: [Sdf.Path(path)] for name, path in (
-        ("interior", block.interior), ("surface", block.surface), ("physics", block.physics)) if path}
-    writer = _PrimWriter(targets)
-    total = total or len(block.names)
-    top = "m" if planar else "b"
-    for i, name in enumerate(block.names):
-        writer.prim(holder_spec, name, top, None, i, values)
-        if progress is not None:
-            progress(block.first + i + 1, total)
-
-
-class _Values:
-    """The sources (``shardtable.shard_sources``) and kinds of one mesh data of a block."""
-
-    def __init__(self, data, block: ShardBlock, kinds: list):
-        self.sources = shard_sources(data, block)
-        self.kinds = kinds
-
-
-class _PrimWriter:
-    """Sdf specs of shard prims from the table: each (part, kind)'s properties resolved once."""
-
-    def __init__(self, targets: dict):
-        from pxr import Sdf, Vt
-
-        self._targets = targets
-        self._plans = {}
-        self._api_ops = {}
-        self._arrays = {VEC3F: Vt.Vec3fArray.FromNumpy, VEC2F: Vt.Vec2fArray.FromNumpy,
-                        INT: lambda a: Vt.IntArray.FromNumpy(np.ascontiguousarray(a, np.int32))}
-        self._sdf = Sdf
-
-    def _plan(self, part: str, kind, subset):
-        key = part, kind, subset
-        if key not in self._plans:
-            T = self._sdf.ValueTypeNames
-            rows = []
-            for p, source, value in properties_of(part, kind, subset):
-                type_name = None if p.type_name == "rel" else T.Find(p.type_name)
-                variability = self._sdf.VariabilityUniform if p.uniform else self._sdf.VariabilityVarying
-                interpolation = p.interpolation(kind) if p.interpolation else None
-                rows.append((p.name, type_name, variability, interpolation, source, value))
-            apis = tuple(PARTS[part].apis(kind))
-            if apis not in self._api_ops:
-                self._api_ops[apis] = self._sdf.TokenListOp.Create(prependedItems=list(apis))
-            self._plans[key] = (PARTS[part].type_name, self._api_ops[apis], rows, PARTS[part].children(kind))
-        return self._plans[key]
-
-    def prim(self, parent_spec, name: str, part: str, subset, i: int, values: dict) -> None:
-        Sdf = self._sdf
-        own = values.get(part, values["m"])
-        type_name, apis, rows, children = self._plan(part, own.kinds[i], subset)
-        spec = Sdf.PrimSpec(parent_spec, name, Sdf.SpecifierDef, type_name)
-        spec.SetInfo("apiSchemas", apis)
-        for prop, sdf_type, variability, interpolation, source, value in rows:
-            if sdf_type is None:  # a relationship: to a fixed target, or one chosen per shard
-                target = self._targets[value if source is None else own.sources[source].values[i]]
-                Sdf.RelationshipSpec(spec, prop, False).targetPathList.explicitItems = target
-                continue
-            a = Sdf.AttributeSpec(spec, prop, sdf_type, variability)
-            a.default = value if source is None else self._value(own.sources[source], i)
-            if interpolation is not None:
-                a.SetInfo("interpolation", interpolation)
-        for child, child_part in children:
-            self.prim(spec, child, child_part, child, i, {**values, "s": own})
-
-    def _value(self, source, i: int):
-        from pxr import Gf
-
-        if isinstance(source, Ragged):
-            return self._arrays[source.value_type](source.flat[source.starts[i]:source.starts[i + 1]])
-        v = source.values[i]
-        if source.value_type == FLOAT:
-            return float(v)
-        return Gf.Quatf(*v.tolist()) if source.value_type == QUATF else Gf.Vec3f(*v.tolist())
-
-
 def parent_spec_in(layer, holder: ShardParent):
     """The prim spec shards go under in ``layer``: ``over`` prims down to the holder (and its variant)."""
     from pxr import Sdf
@@ -155,18 +62,3 @@ def parent_spec_in(layer, holder: ShardParent):
     vset = spec.variantSets.get(holder.variant_set) or Sdf.VariantSetSpec(spec, holder.variant_set)
     variant = vset.variants.get(holder.variant) or Sdf.VariantSpec(vset, holder.variant)
     return variant.primSpec
-
-
-def write_block_layer(block: ShardBlock, holder: ShardParent, metadata: dict, path: str) -> str:
-    """Write ``block``'s shards into a crate layer of their own at ``path`` (run in a worker process);
-    returns the path. metadata: the asset layer's (upAxis, metersPerUnit, kilogramsPerUnit)."""
-    from pxr import Sdf
-
-    layer = Sdf.Layer.CreateAnonymous(".usdc")
-    for key, value in metadata.items():
-        layer.pseudoRoot.SetInfo(key, value)
-    with Sdf.ChangeBlock():
-        author_block(parent_spec_in(layer, holder), block)
-    if not layer.Export(path):
-        raise OSError(f"could not write {path}")
-    return path

@@ -2,12 +2,11 @@
 specs, byte for byte the same on every run; its integer coding against an independent decoder."""
 from __future__ import annotations
 
-import struct
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+import cratefile
 from sources import l_block_mesh, mesh_stage, prim_stage, torus_mesh
 
 from usdfracture.usd import author, crate
@@ -90,35 +89,8 @@ def test_layer_bytes_repeat_and_open_in_a_stage(tmp_path):
 
 
 def _decode(data: bytes, n: int) -> list:
-    """OpenUSD's integer coding read back, written from its description (integerCoding.cpp)."""
-    assert data[0] == 0  # one chunk
-    token = data[1]
-    length, p = token >> 4, 2
-    if length == 15:
-        while True:
-            length += data[p]
-            p += 1
-            if data[p - 1] != 255:
-                break
-    raw = data[p:p + length]
-    assert len(raw) == length == len(data) - p and token & 15 == 0  # literals only, to the end
-    if n == 0:
-        return []
-    (common,) = struct.unpack_from("<i", raw)
-    codes, q = raw[4:4 + (2 * n + 7) // 8], 4 + (2 * n + 7) // 8
-    out, value = [], 0
-    for i in range(n):
-        code = (codes[i // 4] >> (2 * (i % 4))) & 3
-        if code == 0:
-            delta = common
-        else:
-            fmt, size = {1: ("<b", 1), 2: ("<h", 2), 3: ("<i", 4)}[code]
-            (delta,) = struct.unpack_from(fmt, raw, q)
-            q += size
-        value = (value + delta + 2**31) % 2**32 - 2**31
-        out.append(value)
-    assert q == len(raw)
-    return out
+    """A compressed integer list read back by the test-side reader (``cratefile``)."""
+    return cratefile.decode_ints(cratefile.decompress(data, 4 + (2 * n + 7) // 8 + 4 * n), n)
 
 
 @settings(max_examples=200, deadline=None)
@@ -127,19 +99,20 @@ def test_integer_coding_reads_back(values):
     assert _decode(crate.encode_ints(np.array(values, np.int64)), len(values)) == values
 
 
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.lists(st.integers(-2**31, 2**31 - 1), min_size=1, max_size=40), min_size=1, max_size=8))
+def test_integer_coding_of_many_runs_at_once(runs):
+    """Runs coded together are each coded as alone (the int arrays of many shards at once)."""
+    starts = np.cumsum([0, *map(len, runs)])
+    codings, at = crate.int_coding(np.concatenate(runs).astype(np.int64), starts)
+    for run, a, b in zip(runs, at[:-1], at[1:]):
+        assert cratefile.decode_ints(codings[a:b].tobytes(), len(run)) == run
+
+
 def test_integer_coding_of_field_set_ends():
     """Field sets end with ~0 (an unsigned 32-bit value), read back as its 32 bits."""
     values = np.array([0, 1, crate._NO_FIELD, 2, crate._NO_FIELD], np.int64)
     assert [v % 2**32 for v in _decode(crate.encode_ints(values), 5)] == values.tolist()
-
-
-@pytest.mark.parametrize("n", [0, 1, 14, 15, 16, 269, 270, 271, 1000])
-def test_literal_blocks_of_every_length_header(n):
-    data = bytes(range(256)) * 4
-    packed = crate.lz4_literals(data[:n])
-    import lz4.block
-
-    assert lz4.block.decompress(packed[1:], uncompressed_size=n) == data[:n]
 
 
 def _sdf_joints_layer(path, metadata, root, blocks, variant_set):

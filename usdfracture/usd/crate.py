@@ -3,21 +3,25 @@
 OpenUSD's own route, one ``Sdf.AttributeSpec`` per property and then ``Layer.Export``, costs
 about 8 us per spec in Python and as much again in the crate writer: 4-5 s of CPU for the
 ~200 000 specs of 10 000 shards. Here a whole column of specs (one property of every shard)
-is one set of array operations, and the file is laid out as OpenUSD's reader expects:
+is one set of array operations, and the file is laid out as OpenUSD's reader expects
+(``docs/crate.md`` gives every section's bytes):
 
 - an 88-byte bootstrap (``PXR-USDC``, the version, the offset of the table of contents);
 - the values, each found by a 64-bit ``ValueRep`` (type, flags, payload): small values inline
   in the payload, the rest at the file offset the payload holds (arrays: a uint64 count, then
   the elements: 8-byte aligned as they are, or int arrays of ``MIN_COMPRESSED`` or more
-  integer-coded, as OpenUSD writes them);
+  integer-coded and compressed, as OpenUSD writes them); a relationship target list is written
+  once per distinct list;
 - the structural sections: tokens, strings, fields (token, value rep), field sets (runs of
   field indices ended by ~0), the path tree (depth first: path index, element token, jump)
-  and the specs (path index, field set, spec type); integer lists use OpenUSD's integer
-  coding (deltas, 2-bit size codes), and each compressed buffer is one LZ4 block of literals.
+  and the specs (path index, field set, spec type); each distinct field and field set is
+  written once, integer lists use OpenUSD's integer coding (deltas, 2-bit size codes), and
+  every compressed buffer is one LZ4 block (``compress``), as TfFastCompression writes it.
 
-The layout follows ``pxr/usd/usd/crateFile.cpp`` (crate version 0.8.0, the version OpenUSD's own
-writer produces; read back by usd-core 24.3 and 26.11, checked). ``tests/test_crate.py`` holds every layer this module writes to the one
-OpenUSD writes from the same specs.
+The layout follows ``pxr/usd/sdf/crateFile.cpp`` (crate version 0.8.0, the version OpenUSD's own
+writer produces). ``tests/test_crate.py`` holds every layer this module writes to the one
+OpenUSD writes from the same specs, and reads them with a reader of its own, with tinyusdz and
+with the oldest usd-core the project declares.
 """
 from __future__ import annotations
 
@@ -56,36 +60,30 @@ def inline_floats(values: np.ndarray) -> np.ndarray:
     return bits | np.uint64(rep(FLOAT, 0, inlined=True))
 
 
-def lz4_literals(data: bytes) -> bytes:
-    """``data`` as TfFastCompression output: a zero byte (one chunk), then one LZ4 block that is a
-    single run of literals (valid LZ4 that any decoder reads; it does not shrink the data)."""
-    n = len(data)
-    if n < 15:
-        token = bytes([n << 4])
-    else:
-        q, r = divmod(n - 15, 255)
-        token = b"\xf0" + b"\xff" * q + bytes([r])
-    return b"\0" + token + data
+def compress(data: bytes) -> bytes:
+    """``data`` as TfFastCompression writes it: a zero byte (one chunk), then one LZ4 block
+    (``LZ4_compress_default``, as OpenUSD's writer calls it)."""
+    import lz4.block
+
+    return b"\0" + lz4.block.compress(data, mode="default", store_size=False)
 
 
 def encode_ints(values: np.ndarray) -> bytes:
-    """OpenUSD's integer coding of one list of 32-bit integers (``Usd_IntegerCompression``),
-    compressed (``coded_runs`` of a single run)."""
+    """One list of 32-bit integers integer-coded (``Usd_IntegerCompression``) and compressed."""
     if len(values) == 0:
-        return lz4_literals(b"")
-    data, _ = coded_runs(values, np.array([0, len(values)]))
-    return data.tobytes()
+        return compress(b"")
+    data, at = int_coding(values, np.array([0, len(values)]))
+    return compress(data.tobytes())
 
 
-def coded_runs(values: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """OpenUSD's integer coding (``Usd_IntegerCompression``) of each non-empty run
-    ``values[starts[i]:starts[i+1]]`` of 32-bit integers (the low 32 bits of each value), each
-    compressed as ``lz4_literals``, all k at once: (the blocks back to back, uint8; where each
-    starts in them (k + 1,)). A block: the run's deltas from the previous value (the first from
-    0), a common delta (int32: the most frequent int8 delta, ties to the largest; OpenUSD takes
-    the most frequent of all, but any value decodes), a 2-bit code per delta (common, int8,
-    int16, int32; four to a byte, the first in the low bits), then the other deltas at those
-    sizes, little-endian."""
+def int_coding(values: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """OpenUSD's integer coding (``Usd_IntegerCompression``, before its LZ4 step) of each non-empty
+    run ``values[starts[i]:starts[i+1]]`` of 32-bit integers (the low 32 bits of each value), all
+    k at once: (the codings back to back, uint8; where each starts in them (k + 1,)). A coding:
+    a common delta (int32: the most frequent int8 delta, ties to the largest; OpenUSD takes the
+    most frequent of all, but any value decodes), a 2-bit code per delta from the previous value
+    (the first from 0: code 0 the common delta, 1/2/3 an int8/int16/int32 delta follows; four to
+    a byte, the first in the low bits), then the other deltas at those sizes, little-endian."""
     as32 = np.asarray(values).astype(np.uint32).view(np.int32)
     starts = np.asarray(starts, np.int64)
     n = np.diff(starts)
@@ -113,26 +111,13 @@ def coded_runs(values: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, np.n
     vints = little[np.arange(4, dtype=np.uint8) < sizes[:, None]]
     code_bytes = padded // 4
     vint_bytes = np.add.reduceat(sizes.astype(np.int64), starts[:-1])
-    encoded = 4 + code_bytes + vint_bytes  # each coding's length
-    extra = np.where(encoded < 15, 0, 1 + (encoded - 15) // 255)  # the literal length's extra bytes
-    block = np.zeros(k + 1, np.int64)
-    np.cumsum(2 + extra + encoded, out=block[1:])
-    # each block's head: lz4_literals' zero byte, token and length bytes, then the common delta
-    head_start = np.zeros(k + 1, np.int64)
-    np.cumsum(6 + extra, out=head_start[1:])
-    heads = np.zeros(int(head_start[-1]), np.uint8)
-    at = head_start[:-1]
-    heads[at + 1] = np.where(encoded < 15, encoded << 4, 0xF0)
-    heads[_runs(at + 2, np.maximum(extra - 1, 0))] = 0xFF  # bytes of 255, then the remainder
-    has_extra = extra > 0
-    heads[(at + 1 + extra)[has_extra]] = ((encoded - 15) % 255)[has_extra]
-    heads[((at + 2 + extra)[:, None] + np.arange(4)).reshape(-1)] = common.astype("<i4").view(np.uint8)
-    code_at, vint_at = np.cumsum(code_bytes) - code_bytes, np.cumsum(vint_bytes) - vint_bytes
-    pieces = []
-    for h0, h1, c0, c1, v0, v1 in zip(at.tolist(), head_start[1:].tolist(), code_at.tolist(),
-                                      (code_at + code_bytes).tolist(), vint_at.tolist(), (vint_at + vint_bytes).tolist()):
-        pieces += (heads[h0:h1], packed[c0:c1], vints[v0:v1])
-    return np.concatenate(pieces), block
+    at = np.zeros(k + 1, np.int64)
+    np.cumsum(4 + code_bytes + vint_bytes, out=at[1:])
+    out = np.zeros(int(at[-1]), np.uint8)
+    out[(at[:-1, None] + np.arange(4)).reshape(-1)] = common.astype("<i4").view(np.uint8)
+    out[_runs(at[:-1] + 4, code_bytes)] = packed
+    out[_runs(at[:-1] + 4 + code_bytes, vint_bytes)] = vints
+    return out, at
 
 
 def _runs(firsts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
@@ -140,6 +125,21 @@ def _runs(firsts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     lengths = np.asarray(lengths, np.int64)
     offsets = np.cumsum(lengths) - lengths
     return np.repeat(np.asarray(firsts, np.int64) - offsets, lengths) + np.arange(int(lengths.sum()))
+
+
+def _first_seen(columns: list) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct rows of the n-row table ``columns`` [(n,) int arrays, values in 0 .. 2**32 - 1],
+    in the order they first appear: (where each first appears (u,), the index of each row's
+    distinct value among them (n,)). Integer sorts only, column by column."""
+    key = np.zeros(len(columns[0]), np.uint64)
+    for column in columns:
+        combined = (key << np.uint64(32)) | np.asarray(column).astype(np.uint64)
+        _, first, key = np.unique(combined, return_index=True, return_inverse=True)
+        key = key.reshape(-1).astype(np.uint64)
+    order = np.argsort(first, kind="stable")
+    rank = np.empty(len(first), np.int64)
+    rank[order] = np.arange(len(first))
+    return first[order], rank[key.astype(np.int64)]
 
 
 def segments(starts: np.ndarray, members: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -175,9 +175,7 @@ class CrateWriter:
         self._field_reps: list[np.ndarray] = []
         self._field_count = 0
         self._field_index: dict[tuple, int] = {}
-        self._fieldsets: list[np.ndarray] = []
-        self._fieldset_size = 0
-        self._specs: list[tuple] = []  # (path nodes, field set indices, spec type) arrays
+        self._specs: list[tuple] = []  # (path nodes (k,), field indices (k, c), spec types (k,))
         self._parents: list[np.ndarray] = [np.array([-1], np.int64)]
         self._elements: list[np.ndarray] = [np.array([self.token("")], np.int64)]
         self._node_count = 1
@@ -326,7 +324,8 @@ class CrateWriter:
         return self._value_cache[key]
 
     def path_list_op(self, explicit_nodes) -> int:
-        """An explicit ``PathListOp`` value (relationship targets) of path nodes."""
+        """An explicit ``PathListOp`` value (relationship targets) of path nodes, written once per
+        distinct list."""
         key = ("plo", tuple(explicit_nodes))
         if key not in self._value_cache:
             indices = np.asarray(explicit_nodes, "<u4")
@@ -336,13 +335,9 @@ class CrateWriter:
 
     def path_list_ops(self, nodes: np.ndarray) -> np.ndarray:
         """(k,) reps of k explicit ``PathListOp`` values of one path node each (relationship
-        targets), written back to back: a header byte, a uint64 count, the uint32 node."""
-        record = np.dtype([("bits", "u1"), ("count", "<u8"), ("node", "<u4")])  # packed: 13 bytes
-        values = np.empty(len(nodes), record)
-        values["bits"], values["count"], values["node"] = 1 | 2, 1, nodes  # IsExplicit, HasExplicitItems
-        offset = self._append(values.tobytes())
-        return (np.uint64(offset) + np.arange(len(nodes), dtype=np.uint64) * np.uint64(record.itemsize)) | np.uint64(
-            rep(PATH_LIST_OP, 0))
+        targets), each distinct one written once (as ``path_list_op`` writes it)."""
+        distinct, inverse = np.unique(np.asarray(nodes, np.int64), return_inverse=True)
+        return np.array([self.path_list_op((node,)) for node in distinct.tolist()], np.uint64)[inverse]
 
     def double(self, value: float) -> int:
         """A ``double`` value: inline when a float32 holds it exactly, as OpenUSD writes it."""
@@ -383,20 +378,21 @@ class CrateWriter:
     def _coded_int_records(self, flat: np.ndarray, starts: np.ndarray) -> np.ndarray:
         """(k,) compressed int array reps of ``flat[starts[i]:starts[i+1]]``, each at least
         ``MIN_COMPRESSED`` long: a uint64 count, the uint64 size of the compressed bytes, then
-        the array's ``coded_runs`` block."""
-        blocks, block = coded_runs(flat, starts)
-        size = np.diff(block)
-        k = len(size)
-        rel = np.zeros(k + 1, np.int64)
-        np.cumsum(16 + size, out=rel[1:])
-        out = np.zeros(int(rel[-1]), np.uint8)
-        heads = np.stack([np.diff(starts), size], axis=1).astype("<u8").view(np.uint8)
-        out[_runs(rel[:-1], np.full(k, 16))] = heads.reshape(-1)
-        out[_runs(rel[:-1] + 16, size)] = blocks
-        base = self._size
-        self._data.append(out.tobytes())
-        self._size += len(out)
-        return (base + rel[:-1]).astype(np.uint64) | np.uint64(rep(INT, 0, array=True) | _COMPRESSED)
+        the array's ``int_coding`` compressed (``compress``)."""
+        import lz4.block
+
+        codings, at = int_coding(flat, starts)
+        raw = codings.tobytes()
+        counts = np.diff(starts).tolist()
+        pieces, offsets, offset = [], [], self._size
+        for count, a, b in zip(counts, at[:-1].tolist(), at[1:].tolist()):
+            block = lz4.block.compress(raw[a:b], mode="default", store_size=False)
+            pieces.append(struct.pack("<QQB", count, 1 + len(block), 0) + block)
+            offsets.append(offset)
+            offset += len(pieces[-1])
+        self._data.extend(pieces)
+        self._size = offset
+        return np.array(offsets, np.uint64) | np.uint64(rep(INT, 0, array=True) | _COMPRESSED)
 
     def _records(self, value_type, flat32, starts, width=1) -> np.ndarray:
         """Write k arrays, each 8-byte aligned: a uint64 count (elements of ``width`` words), then
@@ -448,18 +444,40 @@ class CrateWriter:
         k = len(nodes)
         if k == 0:
             return
-        table = np.empty((k, len(columns) + 1), np.int64)
+        table = np.empty((k, len(columns)), np.int64)
         for c, (name, value) in enumerate(columns):
             if np.ndim(value) == 0:
                 table[:, c] = self._field(name, int(value))
             else:
                 table[:, c] = self._add_fields(np.full(k, self.token(name)), value) + np.arange(k)
-        table[:, -1] = _NO_FIELD
-        first = self._fieldset_size
-        self._fieldsets.append(table.reshape(-1))
-        self._fieldset_size += table.size
-        self._specs.append((np.asarray(nodes, np.int64), first + np.arange(k, dtype=np.int64) * table.shape[1],
-                            np.full(k, spec_type, np.int64)))
+        self._specs.append((np.asarray(nodes, np.int64), table, np.full(k, spec_type, np.int64)))
+
+    def _field_and_set_sections(self, tables: list) -> tuple[bytes, bytes, np.ndarray]:
+        """The FIELDS and FIELDSETS sections, each distinct field (token, rep) and each distinct
+        field set written once, as OpenUSD writes them, in the order the specs first use them;
+        tables: each ``specs`` call's (k, c) field indices. Returns (fields, field sets, each
+        spec's field set index (s,))."""
+        tokens, reps = np.concatenate(self._field_tokens), np.concatenate(self._field_reps)
+        _, rep_id = np.unique(reps, return_inverse=True)
+        kept, field_of = _first_seen([tokens, rep_id.reshape(-1)])
+        field_reps = reps[kept].astype("<u8").tobytes()
+        reps_packed = compress(field_reps)
+        fields = (struct.pack("<Q", len(kept)) + _compressed(tokens[kept])
+                  + struct.pack("<Q", len(reps_packed)) + reps_packed)
+        # every spec's field set as a row padded to the widest: its fields, ~0, then -1
+        width = np.concatenate([np.full(len(t), t.shape[1]) for t in tables])
+        rows = np.full((len(width), int(width.max()) + 1), -1, np.int64)
+        at = 0
+        for t in tables:
+            rows[at:at + len(t), :t.shape[1]] = field_of[t]
+            rows[at:at + len(t), t.shape[1]] = _NO_FIELD
+            at += len(t)
+        kept, set_of = _first_seen(list(np.where(rows == _NO_FIELD, 1, rows + 2).T))  # -1: 0, ~0: 1, fields from 2
+        sets = rows[kept]
+        starts = np.zeros(len(kept), np.int64)
+        np.cumsum(width[kept][:-1] + 1, out=starts[1:])
+        flat = sets[sets >= 0]
+        return fields, struct.pack("<Q", len(flat)) + _compressed(flat), starts[set_of]
 
     # the file
 
@@ -505,17 +523,13 @@ class CrateWriter:
         """Write the layer to ``path``."""
         sections = {}
         text = ("\0".join(self._tokens) + "\0").encode()
-        packed = lz4_literals(text)
+        packed = compress(text)
         sections["TOKENS"] = struct.pack("<QQQ", len(self._tokens), len(text), len(packed)) + packed
         sections["STRINGS"] = struct.pack("<Q", 0)
-        field_reps = np.concatenate(self._field_reps).astype("<u8").tobytes()
-        reps_packed = lz4_literals(field_reps)
-        sections["FIELDS"] = (struct.pack("<Q", self._field_count) + _compressed(np.concatenate(self._field_tokens))
-                              + struct.pack("<Q", len(reps_packed)) + reps_packed)
-        fieldsets = np.concatenate(self._fieldsets)
-        sections["FIELDSETS"] = struct.pack("<Q", len(fieldsets)) + _compressed(fieldsets)
+        nodes, tables, types = zip(*self._specs)
+        sections["FIELDS"], sections["FIELDSETS"], sets = self._field_and_set_sections(tables)
         sections["PATHS"] = self._path_section()
-        nodes, sets, types = (np.concatenate(column) for column in zip(*self._specs))
+        nodes, types = np.concatenate(nodes), np.concatenate(types)
         sections["SPECS"] = (struct.pack("<Q", len(nodes)) + _compressed(nodes) + _compressed(sets)
                              + _compressed(types))
         with open(path, "wb") as f:

@@ -240,7 +240,8 @@ def _path_strings(crate) -> dict:
                 elif parent == "/":
                     here = f"/{name}"
                 else:
-                    here = parent + name if name.startswith("{") else f"{parent}/{name}"
+                    # a variant selection follows its prim, and a prim in a variant its selection, with no "/"
+                    here = parent + name if name.startswith("{") or parent.endswith("}") else f"{parent}/{name}"
             out[index] = here
             if jump == -2:
                 return

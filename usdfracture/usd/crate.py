@@ -382,17 +382,15 @@ class CrateWriter:
         import lz4.block
 
         codings, at = int_coding(flat, starts)
-        raw = codings.tobytes()
-        counts = np.diff(starts).tolist()
-        pieces, offsets, offset = [], [], self._size
-        for count, a, b in zip(counts, at[:-1].tolist(), at[1:].tolist()):
-            block = lz4.block.compress(raw[a:b], mode="default", store_size=False)
-            pieces.append(struct.pack("<QQB", count, 1 + len(block), 0) + block)
-            offsets.append(offset)
-            offset += len(pieces[-1])
-        self._data.extend(pieces)
-        self._size = offset
-        return np.array(offsets, np.uint64) | np.uint64(rep(INT, 0, array=True) | _COMPRESSED)
+        raw, bounds, pack = codings.tobytes(), at.tolist(), lz4.block.compress
+        blocks = [pack(raw[a:b], store_size=False) for a, b in zip(bounds[:-1], bounds[1:])]
+        size = np.fromiter(map(len, blocks), np.int64, len(blocks)) + 1  # the chunk count byte too
+        heads = np.stack([np.diff(starts), size], axis=1).astype("<u8").tobytes()
+        # each array: its count, the compressed size, a zero byte (one chunk), the LZ4 block
+        self._data.extend(heads[16 * i:16 * i + 16] + b"\0" + block for i, block in enumerate(blocks))
+        offsets = self._size + np.cumsum(16 + size) - (16 + size)
+        self._size += int(np.sum(16 + size))
+        return offsets.astype(np.uint64) | np.uint64(rep(INT, 0, array=True) | _COMPRESSED)
 
     def _records(self, value_type, flat32, starts, width=1) -> np.ndarray:
         """Write k arrays, each 8-byte aligned: a uint64 count (elements of ``width`` words), then

@@ -19,8 +19,8 @@ is one set of array operations, and the file is laid out as OpenUSD's reader exp
   every compressed buffer is one LZ4 block (``compress``), as TfFastCompression writes it.
 
 The layout follows ``pxr/usd/sdf/crateFile.cpp`` (crate version 0.8.0, the version OpenUSD's own
-writer produces). ``tests/test_crate.py`` holds every layer this module writes to the one
-OpenUSD writes from the same specs, and reads them with a reader of its own, with tinyusdz and
+writer produces). ``tests/test_crate*.py`` hold every layer this module writes to the one
+OpenUSD writes from the same specs, and read them with a reader of their own, with tinyusdz and
 with the oldest usd-core the project declares.
 """
 from __future__ import annotations

@@ -46,13 +46,9 @@ def outputs(tmp_path_factory):
     return out
 
 
-def _kinds(outputs):
-    layers = {path.name[len(name) + 5:] or "output" for name, pairs in outputs.items() for path, _ in pairs}
-    return layers
-
-
 def test_every_kind_of_layer_is_met(outputs):
-    assert _kinds(outputs) == {"output", ".bonds.usdc", ".shards-0001.usdc", ".shards-0002.usdc"}  # 2: a variant
+    kinds = {path.name[len(f"{name}.usdc"):] or "output" for name, pairs in outputs.items() for path, _ in pairs}
+    assert kinds == {"output", ".bonds.usdc", ".shards-0001.usdc", ".shards-0002.usdc"}  # 0002: a variant's
     assert len(outputs["flat"]) == 1 and len(outputs["cube"]) == 3
 
 
@@ -82,8 +78,13 @@ def test_tinyusdz_reads_them_as_openusd_copies(outputs, name):
         return
     stage, layer = tinyusdz.load(str(shards[0])), Sdf.Layer.FindOrOpen(str(shards[0]))
     meshes = []
-    stage.visit_prims(lambda prim, path, depth: meshes.append((path, prim)) if prim.type_name == "Mesh" else None
-                      or True)
+
+    def visit(prim, path, depth) -> bool:
+        if prim.type_name == "Mesh":
+            meshes.append((path, prim))
+        return True  # go on
+
+    stage.visit_prims(visit)
     assert len(meshes) == _specs_of_type(shards[0], "Mesh")
     for path, mesh in meshes:
         spec = layer.GetPrimAtPath(path)

@@ -109,6 +109,20 @@ def test_integer_coding_of_many_runs_at_once(runs):
         assert cratefile.decode_ints(codings[a:b].tobytes(), len(run)) == run
 
 
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 3), st.sampled_from([0, 1, 2**20, 2**31 - 1, 2**32 - 1]),
+                          st.integers(0, 2**32 - 1)), min_size=1, max_size=60))
+def test_distinct_rows_in_the_order_first_seen(rows):
+    """Fields and field sets are deduplicated by ``_first_seen``: its 64-bit keys, packed from
+    several columns, against a dict."""
+    first, index = crate._first_seen(list(np.array(rows, np.int64).T))
+    seen: dict = {}
+    for i, row in enumerate(rows):
+        seen.setdefault(row, (len(seen), i))
+    assert first.tolist() == [i for _, i in seen.values()]
+    assert index.tolist() == [seen[row][0] for row in rows]
+
+
 def test_integer_coding_of_field_set_ends():
     """Field sets end with ~0 (an unsigned 32-bit value), read back as its 32 bits."""
     values = np.array([0, 1, crate._NO_FIELD, 2, crate._NO_FIELD], np.int64)

@@ -128,18 +128,23 @@ def _runs(firsts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
 
 
 def _first_seen(columns: list) -> tuple[np.ndarray, np.ndarray]:
-    """Distinct rows of the n-row table ``columns`` [(n,) int arrays, values in 0 .. 2**32 - 1],
-    in the order they first appear: (where each first appears (u,), the index of each row's
-    distinct value among them (n,)). Integer sorts only, column by column."""
-    key = np.zeros(len(columns[0]), np.uint64)
+    """Distinct rows of the n-row table ``columns`` [(n,) non-negative int arrays, values below
+    2**32], in the order they first appear: (where each first appears (u,), the index of each
+    row's distinct value among them (n,)). Columns are packed into as few 64-bit keys as their
+    values' bits allow; each key is one integer sort."""
+    key = bits = None
     for column in columns:
-        combined = (key << np.uint64(32)) | np.asarray(column).astype(np.uint64)
-        _, first, key = np.unique(combined, return_index=True, return_inverse=True)
-        key = key.reshape(-1).astype(np.uint64)
+        column = np.asarray(column).astype(np.uint64)
+        width = max(int(column.max()).bit_length(), 1) if len(column) else 1
+        if key is not None and bits + width > 64:  # a new key: the distinct rows so far, then this column
+            _, first, key = np.unique(key, return_index=True, return_inverse=True)
+            key, bits = key.reshape(-1).astype(np.uint64), max(len(first) - 1, 1).bit_length()
+        key, bits = (column, width) if key is None else ((key << np.uint64(width)) | column, bits + width)
+    _, first, key = np.unique(key, return_index=True, return_inverse=True)
     order = np.argsort(first, kind="stable")
     rank = np.empty(len(first), np.int64)
     rank[order] = np.arange(len(first))
-    return first[order], rank[key.astype(np.int64)]
+    return first[order], rank[key.reshape(-1)]
 
 
 def segments(starts: np.ndarray, members: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -335,9 +340,21 @@ class CrateWriter:
 
     def path_list_ops(self, nodes: np.ndarray) -> np.ndarray:
         """(k,) reps of k explicit ``PathListOp`` values of one path node each (relationship
-        targets), each distinct one written once (as ``path_list_op`` writes it)."""
+        targets), each distinct one written once (as ``path_list_op`` writes it), the new ones
+        back to back: a header byte, a uint64 count, the uint32 node."""
         distinct, inverse = np.unique(np.asarray(nodes, np.int64), return_inverse=True)
-        return np.array([self.path_list_op((node,)) for node in distinct.tolist()], np.uint64)[inverse]
+        keys = [("plo", (node,)) for node in distinct.tolist()]
+        reps = np.fromiter((self._value_cache.get(key, 0) for key in keys), np.uint64, len(keys))  # 0: not yet
+        new = np.flatnonzero(reps == 0)
+        if len(new):
+            record = np.dtype([("bits", "u1"), ("count", "<u8"), ("node", "<u4")])  # packed: 13 bytes
+            values = np.empty(len(new), record)
+            values["bits"], values["count"], values["node"] = 1 | 2, 1, distinct[new]  # IsExplicit, HasExplicitItems
+            offset = self._append(values.tobytes())
+            reps[new] = (np.uint64(offset) + np.arange(len(new), dtype=np.uint64) * np.uint64(record.itemsize)
+                         ) | np.uint64(rep(PATH_LIST_OP, 0))
+            self._value_cache.update(zip((keys[i] for i in new.tolist()), reps[new].tolist()))
+        return reps[inverse.reshape(-1)]
 
     def double(self, value: float) -> int:
         """A ``double`` value: inline when a float32 holds it exactly, as OpenUSD writes it."""
@@ -462,15 +479,17 @@ class CrateWriter:
         reps_packed = compress(field_reps)
         fields = (struct.pack("<Q", len(kept)) + _compressed(tokens[kept])
                   + struct.pack("<Q", len(reps_packed)) + reps_packed)
-        # every spec's field set as a row padded to the widest: its fields, ~0, then -1
+        # every spec's field set as a row padded to the widest: its fields, ~0, then -1; told apart
+        # by the fields alone, numbered from 1 (the padding 0)
         width = np.concatenate([np.full(len(t), t.shape[1]) for t in tables])
-        rows = np.full((len(width), int(width.max()) + 1), -1, np.int64)
+        rows = np.full((len(width), max(int(width.max()), 1) + 1), -1, np.int64)
         at = 0
         for t in tables:
             rows[at:at + len(t), :t.shape[1]] = field_of[t]
             rows[at:at + len(t), t.shape[1]] = _NO_FIELD
             at += len(t)
-        kept, set_of = _first_seen(list(np.where(rows == _NO_FIELD, 1, rows + 2).T))  # -1: 0, ~0: 1, fields from 2
+        fields_only = np.where((rows >= 0) & (rows != _NO_FIELD), rows + 1, 0)[:, :-1]
+        kept, set_of = _first_seen(list(fields_only.T))
         sets = rows[kept]
         starts = np.zeros(len(kept), np.int64)
         np.cumsum(width[kept][:-1] + 1, out=starts[1:])

@@ -47,12 +47,10 @@ def build_case(name: str, folder: Path) -> dict:
     """Build case ``name`` into ``folder`` (Delaunay by Qhull: the engines order a cell's polygon
     vertices differently). Returns {layer suffix: path} of the whole output (``""``: the output)."""
     import usdfracture as uf
-    from usdfracture.geometry.delaunay import use_engine
 
     kind, options = CASES[name]
     out = folder / f"{name}.usdc"
-    with use_engine("qhull"):
-        uf.build(source(kind, folder), out=str(out), **options)
+    uf.build(source(kind, folder), out=str(out), engine="qhull", **options)
     return {suffix: Path(f"{out}{suffix}") for suffix in ("", *CRATE_LAYERS)}
 
 

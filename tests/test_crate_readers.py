@@ -27,14 +27,12 @@ def outputs(tmp_path_factory):
     """{build: [every .usdc layer of its output: (ours, OpenUSD's copy of the same specs)]}."""
     import usdfracture as uf
     from pxr import Sdf
-    from usdfracture.geometry.delaunay import use_engine
 
     folder = tmp_path_factory.mktemp("readers")
     mains = {name: build_case(name, folder)[""] for name in CASES}
-    with use_engine("qhull"):
-        for name, options in MORE.items():
-            mains[name] = folder / f"{name}.usdc"
-            uf.build(str(EXAMPLE), out=str(mains[name]), **options)
+    for name, options in MORE.items():
+        mains[name] = folder / f"{name}.usdc"
+        uf.build(str(EXAMPLE), out=str(mains[name]), engine="qhull", **options)
     out = {}
     for name, main in mains.items():
         out[name] = []

@@ -1,5 +1,5 @@
-"""Small deterministic builds whose crate layers (the joints and the planar shards, the two
-usdfracture writes itself) are committed under ``tests/golden/`` with their text, and compared
+"""Small deterministic builds whose crate layers (the joints and the shards, planar and detailed,
+which usdfracture writes itself) are committed under ``tests/golden/`` with their text, and compared
 byte for byte by ``test_crate_golden.py``.
 
 When a change to the layers is intended, regenerate them and review the text diff:
@@ -25,6 +25,7 @@ CASES = {
     "cube_variants": ("cube", dict(n=5, seed=1, variants=2)),
     "lblock": ("lblock", dict(n=8, seed=2)),
     "sphere": ("sphere", dict(n=6, seed=3, resolution=12)),
+    "cube_noise": ("cube", dict(n=4, seed=4, noise=0.1, noise_resolution=0.3)),  # Xform bodies, render and collider
 }
 #: the layers of one build that usdfracture's crate writer writes (suffixes of the output name)
 CRATE_LAYERS = (".bonds.usdc", ".shards-0001.usdc")

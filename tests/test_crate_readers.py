@@ -87,6 +87,9 @@ def test_tinyusdz_reads_them_as_openusd_copies(outputs, name):
     for path, mesh in meshes:
         spec = layer.GetPrimAtPath(path)
         for attr in ("points", "faceVertexCounts", "faceVertexIndices", "primvars:st:indices", "primvars:normals"):
+            if attr not in spec.attributes:  # a detailed shard's guide collider has no texture coordinates
+                assert mesh.get_attribute(attr) is None, f"{path}.{attr}"
+                continue
             np.testing.assert_array_equal(np.asarray(mesh.get_attribute(attr).value),
                                           np.asarray(spec.attributes[attr].default), err_msg=f"{path}.{attr}")
 

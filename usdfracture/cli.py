@@ -401,8 +401,8 @@ def main(argv=None) -> int:
 def entry() -> None:
     """The ``usdfracture`` command: ``main``, then exit without Python's teardown. Once a
     command has returned, everything it wrote is saved and closed; what is left is freeing
-    OpenUSD's, NumPy's and SciPy's objects, which took 0.10-0.16 s of every command here (0.01 s
-    without). An exception that escapes ``main`` still exits the usual way, with its traceback."""
+    OpenUSD's, NumPy's and SciPy's objects, a noticeable share of a short command (figures:
+    docs/benchmarks.md). An exception that escapes ``main`` still exits the usual way, with its traceback."""
     import os
 
     code = main()

@@ -11,7 +11,7 @@ import numpy as np
 
 from .errors import InputError
 
-MAX_SHARDS = 1_000_000  #: most shards one build makes (README: Limits has what that costs)
+MAX_SHARDS = 1_000_000  #: most shards one build makes (docs/benchmarks.md has what that costs)
 MAX_RESOLUTION = 1024  #: most segments around a curved primitive (a sphere: half a million triangles)
 MAX_SEED = 2**31 - 1  #: the seed is stored as a USD int
 DEFAULT_DENSITY_SI = 1000.0  #: kg/m^3 when neither --density nor the source gives one: UsdPhysics' own default

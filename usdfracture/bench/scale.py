@@ -20,7 +20,7 @@ WARMUP = 2
 #: a series stops once one of its steps takes this long (s): the next size would take minutes
 SLOWEST_STEP = 10.0
 #: the largest asset each glue model is loaded for: 10 000 shards as fixed joints (57 000 PyBullet
-#: constraints) had not finished loading after 15 min here (3 000: 68 s)
+#: constraints) take too long to load (docs/benchmarks.md, Scale)
 LARGEST = {"joints": 3000}
 
 

@@ -14,7 +14,7 @@ from ..mechanics.stress import coulomb_friction, with_diagonals
 #: a bond's shear (and torsion) stiffness relative to its axial (and bending) one: equal, as in the
 #: rigid-body-spring networks of Voronoi cells that deform uniformly under a uniform strain (Bolander &
 #: Saito 1998); with concrete's G = E / 2.4 a cube's bonds under self-weight stray further from a
-#: column's loads (README: Glue)
+#: column's loads (docs/design.md, Glue)
 SHEAR_STIFFNESS = 1.0
 
 

@@ -30,7 +30,7 @@ from .shapes import body_pose
 from .jointbonds import bonds_from_joints
 from .statics import at_rest, balance_to_rest
 
-#: measured (README, Glue): the largest bond load a supported structure reached in the joint model
+#: measured (docs/limits.md, Glue): the largest bond load a supported structure reached in the joint model
 #: over its static load, 50-200 iterations (a 3 m slab of 20 shards on knife edges sagging)
 JOINT_MODEL_STATICS_ERROR = 3.6
 
@@ -216,7 +216,7 @@ class JointModel:
         its start): each piece's contacts and gravity, less the inertia of the rigid motion the
         piece took as a whole (its momentum and angular momentum changes). The bodies' own
         accelerations inside a piece are the soft constraints' vibration, not a load: read one by
-        one, a bar suddenly loaded by gravity springs far past its static load (README: Glue). A
+        one, a bar suddenly loaded by gravity springs far past its static load (docs/limits.md). A
         free piece resting on its supports carries statics: its contacts balanced to its weight
         (``statics``)."""
         pb = pybullet()

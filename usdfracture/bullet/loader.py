@@ -302,8 +302,8 @@ def load(stage_or_path, client=None, *, margin: float = DEFAULT_MARGIN_M, maxima
         shapes_of, static_shapes = _shapes_by_body(parsed, warn)
         from .joints import jointed_bodies
 
-        # with the joints ignored a jointed body is a free one: maximal coordinates (measured: 1 000
-        # loose shards as multibody bases stepped 28 s a step, as free bodies 1 s, on a loaded machine)
+        # with the joints ignored a jointed body is a free one: maximal coordinates (loose shards as
+        # multibody bases step far slower than as free bodies: docs/benchmarks.md)
         jointed = jointed_bodies(parsed) if glue_model != "none" else set()
         bodies: dict[str, Body] = {}
         for path, desc in parsed.get("RigidBody", []):

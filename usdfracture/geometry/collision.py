@@ -7,7 +7,7 @@ cell: decomposition hulls never reach into a neighbouring cell's shards.
 ``convex_pieces`` splits a shard recursively by the plane through the middle of its bounding box,
 across its longest side (manifold3d ``split_by_plane``), until each piece's convex hull exceeds
 the piece's volume by at most ``max_excess``. It was chosen against CoACD and V-HACD by
-``usdfracture bench --only meshes`` (the README has the figures): as few hulls, a hundred times
+``usdfracture bench --only meshes`` (docs/benchmarks.md has the figures): as few hulls, far
 faster, and unlike V-HACD's voxel hulls they always cover the whole shard.
 """
 from __future__ import annotations

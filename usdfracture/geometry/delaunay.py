@@ -5,8 +5,8 @@
   (``Tetrahedra.equations``).
 - ``tetgen``: TetGen through the optional ``tetgen`` package (``pip install usdfracture[tetgen]``;
   TetGen itself is AGPL-3.0 or commercial, which is why it is not a default dependency). Exact
-  predicates with symbolic perturbation; 6-8x faster than Qhull on this machine (0.44 s against
-  3.3 s for 100 000 random points). It gives no facet hyperplanes, so a triangulation with a flat
+  predicates with symbolic perturbation; several times faster than Qhull (docs/benchmarks.md).
+  It gives no facet hyperplanes, so a triangulation with a flat
   tetrahedron, or one where TetGen merged duplicate points, is made again by Qhull (which reports
   duplicates by index).
 

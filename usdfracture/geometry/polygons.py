@@ -33,7 +33,7 @@ def sort_with_index(key: np.ndarray, index: np.ndarray, *, stable: bool = True):
     (with ``stable=False`` they may not where key and index do not fit one int64).
 
     Packs key and index into one int64 when they fit: ``np.sort`` of int64 is several times faster
-    than ``np.argsort`` here (SIMD sort; 0.07 s against 0.47 s for 4.6M keys)."""
+    than ``np.argsort`` (a SIMD sort)."""
     kbits = int(key.max()).bit_length() if len(key) else 0
     ibits = int(index.max()).bit_length() if len(index) else 0
     if kbits + ibits <= 62:
@@ -49,7 +49,7 @@ def rows(a: np.ndarray, idx) -> np.ndarray:
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b over the last axis of (..., 3) arrays, broadcast (``np.cross`` costs ~20 us a call in
+    """a x b over the last axis of (..., 3) arrays, broadcast (``np.cross`` spends most of a call on
     axis handling, which dominates on small arrays)."""
     if a.shape == b.shape and a.ndim == 2:
         out = np.empty_like(a, dtype=np.result_type(a, b))

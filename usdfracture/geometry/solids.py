@@ -296,13 +296,13 @@ def _solidity_hint(problem: str) -> str:
 COPLANAR_ANGLE = 1e-5  #: rad: facets whose normals agree this well (and whose planes do) are one face
 COPLANAR_OFFSET = 1e-7  #: of the mesh size: the planes of one face lie this close
 #: convex meshes with more face planes than this are cut by the mesh path: clipping by every plane
-#: grows with their number, one boolean per cell does not (README: Any closed mesh has the timings);
+#: grows with their number, one boolean per cell does not (docs/benchmarks.md has the timings);
 #: below it the plane path's exact polygons and convex hulls are worth its time
 CONVEX_PATH_PLANES = 4096
 
 
 #: closed meshes with at most this many vertices x triangles are checked against their own face
-#: planes (numpy: 0.1 s at most); larger ones, and any this check does not show convex, by Qhull's hull
+#: planes (numpy); larger ones, and any this check does not show convex, by Qhull's hull
 OWN_PLANES_WORK = 20_000_000
 
 
@@ -390,8 +390,8 @@ def _behind_all(points: np.ndarray, normals: np.ndarray, offsets: np.ndarray, to
 
 def _support_pieces(points: np.ndarray, normals: np.ndarray):
     """(first plane, (m,) max over ``points`` (p, 3) of n . x for the next m planes of ``normals``
-    (k, 3)), in cache-sized pieces of planes: a whole (p, k) table runs 5-7x slower, and would be
-    gigabytes for a fine mesh."""
+    (k, 3)), in cache-sized pieces of planes: a whole (p, k) table runs several times slower, and
+    would be gigabytes for a fine mesh."""
     transposed = np.ascontiguousarray(points.T)
     step = max(1, 131_072 // max(len(points), 1))
     for lo in range(0, len(normals), step):

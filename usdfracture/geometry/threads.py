@@ -1,9 +1,8 @@
 """Array work in cache-sized pieces, run on every core.
 
 A NumPy expression over millions of rows streams each temporary through memory; cut into pieces
-of some ten thousand rows, the temporaries stay in cache and are reused (here: the vector areas
-of 4 million polygon corners in 0.19 s in pieces against 0.33-1.1 s whole). The pieces run in
-threads, since NumPy's loops release the GIL.
+of some ten thousand rows, the temporaries stay in cache and are reused (figures:
+docs/benchmarks.md). The pieces run in threads, since NumPy's loops release the GIL.
 
 Results are bit-identical to the whole computation for any piece size and core count: each piece
 computes exactly what the whole computes for its rows, and pieces are joined in order.

@@ -522,8 +522,7 @@ def fibonacci_directions(k: int) -> np.ndarray:
 def plane_distances(points: np.ndarray, normals: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     """(k, n) signed distances ``normals . x - offsets`` of points (n, 3) to k planes, one row per
     plane: computed plane by plane on contiguous coordinate rows, several times faster than the
-    (n, 3) @ (3, k) product for a few planes (0.8 ms against 5.7 ms for 66 000 points and 6 planes,
-    with the maximum over the planes)."""
+    (n, 3) @ (3, k) product for a few planes (docs/benchmarks.md)."""
     if len(normals) > 16:
         return normals @ points.T - offsets[:, None]
     x, y, z = np.ascontiguousarray(points.T)

@@ -117,7 +117,7 @@ class Bonds:
         (tension or shear; compression, 10x stronger, is not told apart) and the weakest moment
         capacity about the face's axes (bending about e1 or e2, torsion). Each is what breaks the
         bond under that load alone; loads acting together break the component model's bond earlier
-        (``stress.utilisation``), which such an engine cannot tell (README: PhysX)."""
+        (``stress.utilisation``), which such an engine cannot tell (docs/limits.md, PhysX)."""
         cap = self.capacities(s)
         return np.minimum(cap[:, 0], cap[:, 2]), cap[:, 3:6].min(axis=1)
 

@@ -1,7 +1,7 @@
 """Merging small pieces into a neighbour (``--min-volume``), keeping the tiling exact.
 
 Tiny shards next to big ones make mass ratios a rigid-body solver cannot hold (a few grams in the
-corner of a tonne never stand, at any solver setting: the README's stability table). A shard below
+corner of a tonne never stand, at any solver setting: docs/limits.md, PyBullet). A shard below
 ``min_fraction`` of the solid's volume joins the neighbour it shares the most face area with,
 smallest first, until no piece is below it (or a piece has no neighbour left). A merged shard is
 the union of its cells: its faces are theirs minus the ones between them, its mass properties

@@ -203,7 +203,7 @@ def bending_ratio(m1: np.ndarray, m2: np.ndarray, capacity: np.ndarray) -> np.nd
     (x, y) -> (y / I1, -x / I2): known exactly at the four angles (h = 1 / Z), and between two of them
     45 degrees apart bounded by the two supporting lines' corner,
     h(t) <= (h_a sin(b - t) + h_b sin(t - a)) / sin 45: exact at those angles and for a rectangle,
-    never above adding |M1| / Z1 + |M2| / Z2 (README: how far above the corner each reads)."""
+    never above adding |M1| / Z1 + |M2| / Z2 (docs/limits.md: how far above the corner each reads)."""
     angle = np.mod(np.arctan2(m2, m1), np.pi)  # h(t + pi) = h(t)
     sector = np.minimum((angle // (0.25 * np.pi)).astype(int), 3)
     a = sector * 0.25 * np.pi

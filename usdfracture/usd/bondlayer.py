@@ -1,10 +1,10 @@
 """The bonds' ``PhysicsFixedJoint`` prims as a crate layer of their own, written from arrays
 (``crate.CrateWriter``).
 
-A glued 10 000-shard asset has 57 000 joints of 7 property specs each: through ``Sdf`` and
-OpenUSD's crate writer (about 20 us per spec) that was 8 s to save, and as text formatted with
-numpy 1 s; here each property of every joint is one column: 0.7 s. The layer is
-sublayered by the asset's own layer; the bond table itself (arrays) stays there.
+A glued 10 000-shard asset has 57 000 joints of 7 property specs each, and through ``Sdf`` and
+OpenUSD's crate writer the cost of a layer is its spec count; here each property of every joint is
+one column, written at once (figures: docs/benchmarks.md). The layer is sublayered by the asset's
+own layer; the bond table itself (arrays) stays there.
 """
 from __future__ import annotations
 

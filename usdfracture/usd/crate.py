@@ -1,8 +1,8 @@
 """USD crate (``.usdc``) layers written from numpy arrays, for layers of very many similar specs.
 
-OpenUSD's own route, one ``Sdf.AttributeSpec`` per property and then ``Layer.Export``, costs
-about 8 us per spec in Python and as much again in the crate writer: 4-5 s of CPU for the
-~200 000 specs of 10 000 shards. Here a whole column of specs (one property of every shard)
+OpenUSD's own route, one ``Sdf.AttributeSpec`` per property and then ``Layer.Export``, costs a
+Python call per spec and as much again in the crate writer, seconds for the ~200 000 specs of
+10 000 shards (docs/benchmarks.md). Here a whole column of specs (one property of every shard)
 is one set of array operations, and the file is laid out as OpenUSD's reader expects:
 
 - an 88-byte bootstrap (``PXR-USDC``, the version, the offset of the table of contents);

@@ -1,5 +1,5 @@
 """The layer of a ``ShardBlock`` of planar shards written straight to crate (``crate.CrateWriter``):
-the same specs ``shardspecs.author_block`` authors through Sdf, 13-19 times faster.
+the same specs ``shardspecs.author_block`` authors through Sdf, without a Python call per spec.
 
 Each property of the block's shards is one column: its values are written for every shard at
 once, and the shards are grouped by the properties they have (normals indexed or not, both

@@ -3,9 +3,9 @@ bodies (render Mesh and planar collider) into the asset's own layer, or, past ``
 into layers of that many shards each, by worker processes. Planar shards go straight to crate
 (``shardcrate``, the same specs); ``tests/test_crate.py`` holds the two to each other.
 
-OpenUSD's crate writer gets slower per spec as a layer grows (about 6 us per spec for 10 000
-shards, 10-12 us for 100 000 here) and writes one layer on one core; layers of 10 000 shards save
-in ~60 % of the time and are written side by side on every core. A ``ShardBlock`` holds what
+OpenUSD's crate writer gets slower per spec as a layer grows and writes one layer on one core, so
+layers of ``SHARDS_PER_LAYER`` shards save faster than one large layer and are written side by side
+on every core (figures: docs/benchmarks.md). A ``ShardBlock`` holds what
 the specs of a run of shards need and pickles small, so a worker needs nothing else.
 """
 from __future__ import annotations

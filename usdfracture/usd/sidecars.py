@@ -5,7 +5,7 @@ file name, and the removal of those a rebuild no longer writes.
 name, extension included, is the prefix, so two outputs of one stem (``v.usdc``, ``v.usda``) never
 share a layer, a listing shows each output's layers right after it, and the name says which file
 composes it. A build removes only layers named after its own output, and the layers of the
-naming before this one (``v.bonds.usdc``, ``v.bonds.usda``, ``v.shards-0001.usdc``, shared by every
+older stem naming (``v.bonds.usdc``, ``v.bonds.usda``, ``v.shards-0001.usdc``, shared by every
 output of the stem ``v``) only when no other layer of that stem beside it still sublayers them.
 """
 from __future__ import annotations

@@ -75,7 +75,7 @@ def decomposition_study(*, quick: bool = False, echo=print) -> list[dict]:
     from ..fracture import fracture
 
     fr = fracture(torus(10_000), 50, seed=0)
-    shards = [s for s in fr.shards if not s.convex][: 3 if quick else 40]  # V-HACD: 3 s a shard
+    shards = [s for s in fr.shards if not s.convex][: 3 if quick else 40]  # V-HACD takes seconds a shard
     from ..geometry.polygons import fan_triangles_of_counts
 
     meshes = [(s.points, fan_triangles_of_counts(s.face_counts, s.face_indices)[0]) for s in shards]

@@ -44,7 +44,7 @@ def time_ours(sites: np.ndarray, engine: str | None = None) -> tuple[float, floa
 def time_pyvoro(sites: np.ndarray):
     """(seconds, relative volume error) through pyvoro, or None when it is not installed. Run in a
     process of its own: its cells are Python dicts, and at 100 000 cells the memory they took
-    (about 20 GB here) is not given back, which would starve every later benchmark of the run."""
+    (docs/benchmarks.md) is not given back, which would starve every later benchmark of the run."""
     import importlib.util
     import subprocess
     import sys

@@ -2,9 +2,9 @@
 they go (``ShardParent``); ``shardcrate`` writes a block into a crate layer of its own, ``SHARDS_PER_LAYER``
 shards to a layer, several layers side by side on worker processes.
 
-OpenUSD's crate writer gets slower per spec as a layer grows (about 6 us per spec for 10 000
-shards, 10-12 us for 100 000 here) and writes one layer on one core; layers of 10 000 shards save
-in ~60 % of the time and are written side by side on every core. A ``ShardBlock`` holds what
+OpenUSD's crate writer gets slower per spec as a layer grows and writes one layer on one core, so
+layers of ``SHARDS_PER_LAYER`` shards save faster than one large layer and are written side by side
+on every core (figures: docs/benchmarks.md). A ``ShardBlock`` holds what
 the specs of a run of shards need and pickles small, so a worker needs nothing else.
 """
 from __future__ import annotations

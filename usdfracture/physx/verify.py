@@ -142,7 +142,7 @@ def verify(stage_path, *, seconds: float = 2.0, hz: float = 240.0, drop_height: 
         notes.append(f"PhysX reports no broken joints: a joint counts as broken once its two frames are more than "
                      f"{BREAK_DISTANCE_PER_M * size:.3g} m ({BREAK_DISTANCE_PER_M:.0%} of the asset's size) or "
                      f"{BREAK_ANGLE_DEG:g} degrees apart; PhysX breaks a joint on its impulse over one step, so the "
-                     f"count after an impact grows with --hz (README: PhysX)")
+                     f"count after an impact grows with --hz (docs/limits.md: PhysX)")
     checks.append(_zero_g(stage_path, stage, seconds, hz, size))
     standing, iterations = _standing(stage_path, stage, seconds, hz, size, glued)
     checks += standing

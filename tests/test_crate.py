@@ -132,9 +132,9 @@ def test_integer_coding_of_many_runs_at_once(runs):
 @given(st.lists(st.tuples(st.integers(0, 3), st.sampled_from([0, 1, 2**20, 2**31 - 1, 2**32 - 1]),
                           st.integers(0, 2**32 - 1)), min_size=1, max_size=60))
 def test_distinct_rows_in_the_order_first_seen(rows):
-    """Fields and field sets are deduplicated by ``_first_seen``: its 64-bit keys, packed from
+    """Fields and field sets are deduplicated by ``first_seen``: its 64-bit keys, packed from
     several columns, against a dict."""
-    first, index = crate._first_seen(list(np.array(rows, np.int64).T))
+    first, index = crate.first_seen(list(np.array(rows, np.int64).T))
     seen: dict = {}
     for i, row in enumerate(rows):
         seen.setdefault(row, (len(seen), i))
@@ -144,7 +144,7 @@ def test_distinct_rows_in_the_order_first_seen(rows):
 
 def test_integer_coding_of_field_set_ends():
     """Field sets end with ~0 (an unsigned 32-bit value), read back as its 32 bits."""
-    values = np.array([0, 1, crate._NO_FIELD, 2, crate._NO_FIELD], np.int64)
+    values = np.array([0, 1, crate.FIELD_SET_END, 2, crate.FIELD_SET_END], np.int64)
     assert [v % 2**32 for v in _decode(crate.encode_ints(values), 5)] == values.tolist()
 
 
@@ -152,7 +152,7 @@ def _sdf_joints_layer(path, metadata, root, blocks, variant_set):
     """The joints layer authored through Sdf: the reference ``bondlayer`` is held to."""
     from pxr import Gf, Sdf
 
-    from usdfracture.usd.bondlayer import bond_names
+    from usdfracture.usd.bondlayer import JOINT_PROPERTIES, bond_names
 
     layer = Sdf.Layer.CreateAnonymous(".usdc")
     for key, value in metadata.items():
@@ -164,13 +164,15 @@ def _sdf_joints_layer(path, metadata, root, blocks, variant_set):
         for name, (a, b), f, t, c in zip(bond_names(len(joints.pairs)), joints.pairs, joints.force, joints.torque,
                                          joints.centroid):
             joint = Sdf.PrimSpec(scope, name, Sdf.SpecifierDef, "PhysicsFixedJoint")
-            for rel, body in (("physics:body0", a), ("physics:body1", b)):
-                Sdf.RelationshipSpec(joint, rel, False).targetPathList.explicitItems = [joints.shard_paths[body]]
-            Sdf.AttributeSpec(joint, "physics:breakForce", T.Float).default = float(f)
-            Sdf.AttributeSpec(joint, "physics:breakTorque", T.Float).default = float(t)
-            Sdf.AttributeSpec(joint, "physics:excludeFromArticulation", T.Bool, Sdf.VariabilityUniform).default = True
-            for pos in ("physics:localPos0", "physics:localPos1"):
-                Sdf.AttributeSpec(joint, pos, T.Point3f).default = Gf.Vec3f(*map(float, c))
+            values = {"body0": joints.shard_paths[a], "body1": joints.shard_paths[b], "force": float(f),
+                      "torque": float(t), "centroid": Gf.Vec3f(*map(float, c))}
+            for prop in JOINT_PROPERTIES:  # the table the crate writer iterates
+                if prop.type_name == "rel":
+                    Sdf.RelationshipSpec(joint, prop.name, False).targetPathList.explicitItems = [values[prop.source]]
+                    continue
+                variability = Sdf.VariabilityUniform if prop.uniform else Sdf.VariabilityVarying
+                spec = Sdf.AttributeSpec(joint, prop.name, T.Find(prop.type_name), variability)
+                spec.default = values[prop.source] if prop.source else prop.value
     layer.Export(str(path))
 
 

@@ -15,9 +15,31 @@ import numpy as np
 from . import crate
 from .crate import ATTRIBUTE, BOOL, DEF, PRIM, RELATIONSHIP, UNIFORM, VEC3F, rep
 
-#: each joint's properties, in the order they are listed
-PROPERTIES = ("physics:body0", "physics:body1", "physics:breakForce", "physics:breakTorque",
-              "physics:excludeFromArticulation", "physics:localPos0", "physics:localPos1")
+@dataclass(frozen=True)
+class JointProperty:
+    """One property of every joint: name, USD type (``rel``: a relationship), source: what its values
+    are (``body0``/``body1``: the bodies' paths, ``force``/``torque``: the break limits, ``centroid``:
+    the shared face's centroid in both bodies' frames, the shards having no transform of their own),
+    or None for the constant ``value``; uniform: its variability."""
+
+    name: str
+    type_name: str
+    source: str | None = None
+    value: object = None
+    uniform: bool = False
+
+
+#: what a joint carries, in the order its properties are listed
+JOINT_PROPERTIES = (
+    JointProperty("physics:body0", "rel", "body0"),
+    JointProperty("physics:body1", "rel", "body1"),
+    JointProperty("physics:breakForce", "float", "force"),
+    JointProperty("physics:breakTorque", "float", "torque"),
+    JointProperty("physics:excludeFromArticulation", "bool", value=True, uniform=True),
+    JointProperty("physics:localPos0", "point3f", "centroid"),
+    JointProperty("physics:localPos1", "point3f", "centroid"),
+)
+PROPERTIES = tuple(p.name for p in JOINT_PROPERTIES)
 
 
 @dataclass(frozen=True)
@@ -85,17 +107,30 @@ def _write_joints(w, parent: int, joints: Joints, names: list, body_nodes: np.nd
     parents[:, 1:] = (first + np.arange(k, dtype=np.int64) * m)[:, None]
     first = w.nodes(parents.reshape(-1), elements.reshape(-1), props.reshape(-1))
     joint = first + np.arange(k, dtype=np.int64) * m
-    position = w.scalars(VEC3F, joints.centroid)  # both bodies' frames: the shards have no transform
-    columns = [
-        (PRIM, [("specifier", rep(crate.SPECIFIER, DEF, inlined=True)), ("typeName", token("PhysicsFixedJoint")),
-                ("properties", w.token_vector(PROPERTIES))]),
-        (RELATIONSHIP, [uniform, ("targetPaths", w.path_list_ops(body_nodes[joints.pairs[:, 0]]))]),
-        (RELATIONSHIP, [uniform, ("targetPaths", w.path_list_ops(body_nodes[joints.pairs[:, 1]]))]),
-        (ATTRIBUTE, [("typeName", token("float")), ("default", crate.inline_floats(joints.force))]),
-        (ATTRIBUTE, [("typeName", token("float")), ("default", crate.inline_floats(joints.torque))]),
-        (ATTRIBUTE, [("typeName", token("bool")), uniform, ("default", rep(BOOL, 1, inlined=True))]),
-        (ATTRIBUTE, [("typeName", token("point3f")), ("default", position)]),
-        (ATTRIBUTE, [("typeName", token("point3f")), ("default", position)]),
-    ]
+    # values are written in the order they are first needed (the centroids first), tokens as first named
+    values = {"centroid": w.scalars(VEC3F, joints.centroid)}
+    make = {"body0": lambda: w.path_list_ops(body_nodes[joints.pairs[:, 0]]),
+            "body1": lambda: w.path_list_ops(body_nodes[joints.pairs[:, 1]]),
+            "force": lambda: crate.inline_floats(joints.force), "torque": lambda: crate.inline_floats(joints.torque)}
+    columns = [(PRIM, [("specifier", rep(crate.SPECIFIER, DEF, inlined=True)), ("typeName", token("PhysicsFixedJoint")),
+                       ("properties", w.token_vector(PROPERTIES))])]
+    for p in JOINT_PROPERTIES:
+        if p.source is not None and p.source not in values:
+            values[p.source] = make[p.source]()
+        if p.type_name == "rel":
+            columns.append((RELATIONSHIP, [uniform, ("targetPaths", values[p.source])]))
+            continue
+        fields = [("typeName", token(p.type_name))]
+        if p.uniform:
+            fields.append(uniform)
+        fields.append(("default", values[p.source] if p.source else _constant(p.value)))
+        columns.append((ATTRIBUTE, fields))
     for local, (spec_type, fields) in enumerate(columns):
         w.specs(joint + local, spec_type, fields)
+
+
+def _constant(value) -> int:
+    """The inlined rep of a constant joint value (a bool)."""
+    if isinstance(value, bool):
+        return rep(BOOL, int(value), inlined=True)
+    raise TypeError(f"no inlined rep for {value!r}")

@@ -42,7 +42,7 @@ UNIFORM = 1
 
 _ARRAY, _INLINED, _COMPRESSED = 1 << 63, 1 << 62, 1 << 61
 MIN_COMPRESSED = 16  #: int arrays this long or longer are integer-coded (OpenUSD's threshold)
-_NO_FIELD = 0xFFFFFFFF  # ends a field set
+FIELD_SET_END = 0xFFFFFFFF  #: ends each field set in the FIELDSETS section
 _SECTIONS = ("TOKENS", "STRINGS", "FIELDS", "FIELDSETS", "PATHS", "SPECS")
 _BOOTSTRAP_SIZE = 88
 _ELEMENT_TYPES = {VEC3F: np.float32, VEC2F: np.float32, INT: np.int32}
@@ -127,7 +127,7 @@ def _runs(firsts: np.ndarray, lengths: np.ndarray) -> np.ndarray:
     return np.repeat(np.asarray(firsts, np.int64) - offsets, lengths) + np.arange(int(lengths.sum()))
 
 
-def _first_seen(columns: list) -> tuple[np.ndarray, np.ndarray]:
+def first_seen(columns: list) -> tuple[np.ndarray, np.ndarray]:
     """Distinct rows of the n-row table ``columns`` [(n,) non-negative int arrays, values below
     2**32], in the order they first appear: (where each first appears (u,), the index of each
     row's distinct value among them (n,)). Columns are packed into as few 64-bit keys as their
@@ -474,7 +474,7 @@ class CrateWriter:
         spec's field set index (s,))."""
         tokens, reps = np.concatenate(self._field_tokens), np.concatenate(self._field_reps)
         _, rep_id = np.unique(reps, return_inverse=True)
-        kept, field_of = _first_seen([tokens, rep_id.reshape(-1)])
+        kept, field_of = first_seen([tokens, rep_id.reshape(-1)])
         field_reps = reps[kept].astype("<u8").tobytes()
         reps_packed = compress(field_reps)
         fields = (struct.pack("<Q", len(kept)) + _compressed(tokens[kept])
@@ -486,10 +486,10 @@ class CrateWriter:
         at = 0
         for t in tables:
             rows[at:at + len(t), :t.shape[1]] = field_of[t]
-            rows[at:at + len(t), t.shape[1]] = _NO_FIELD
+            rows[at:at + len(t), t.shape[1]] = FIELD_SET_END
             at += len(t)
-        fields_only = np.where((rows >= 0) & (rows != _NO_FIELD), rows + 1, 0)[:, :-1]
-        kept, set_of = _first_seen(list(fields_only.T))
+        fields_only = np.where((rows >= 0) & (rows != FIELD_SET_END), rows + 1, 0)[:, :-1]
+        kept, set_of = first_seen(list(fields_only.T))
         sets = rows[kept]
         starts = np.zeros(len(kept), np.int64)
         np.cumsum(width[kept][:-1] + 1, out=starts[1:])

@@ -114,10 +114,10 @@ def test_build_help_states_the_defaults_the_build_uses():
     import re
 
     from usdfracture.mechanics.bonds import COMPRESSIVE_RATIO, DEFAULT_TENSILE_PA, SHEAR_RATIO, Strength
-    from usdfracture.cli import _parser, build_options
+    from usdfracture.cli import build_options, parser
     from usdfracture.options import DEFAULT_DENSITY_SI, build_options as library_options
 
-    args = _parser().parse_args(["build", "x.usda"])
+    args = parser().parse_args(["build", "x.usda"])
     assert library_options(args.n, **build_options(args)) == library_options()
     env = dict(os.environ, COLUMNS="400")
     text = subprocess.run([sys.executable, "-m", "usdfracture", "build", "--help"], capture_output=True,

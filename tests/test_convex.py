@@ -19,13 +19,13 @@ import usdfracture as uf
 from usdfracture.geometry import delaunay, solids
 from usdfracture.geometry.polygons import connected_labels
 from usdfracture.geometry.trianglemesh import TriangleMesh
-from usdfracture.geometry.voronoi import _sentinels
+from usdfracture.geometry.voronoi import sentinels
 
 
 def _by_qhull(mesh, monkeypatch):
     with monkeypatch.context() as m:
         m.setattr(solids, "OWN_PLANES_WORK", 0)
-        return solids._convex_solid(mesh)
+        return solids.convexity(mesh)
 
 
 def _plane_rows(solid):
@@ -60,7 +60,7 @@ CONVEX = {
 @pytest.mark.parametrize("name", sorted(CONVEX))
 def test_own_planes_are_qhulls_planes(name, monkeypatch):
     mesh = CONVEX[name]()
-    own, volume, _ = solids._convex_solid(mesh)
+    own, volume, _ = solids.convexity(mesh)
     hull, _, hull_volume = _by_qhull(mesh, monkeypatch)
     assert own is not None and hull is not None
     assert _same_planes(own, hull)
@@ -82,7 +82,7 @@ def test_usd_primitives_are_their_own_hulls(kind, tmp_path, monkeypatch):
     assert len(mesh.vertices) * len(mesh.faces) <= solids.OWN_PLANES_WORK
     size = float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
     assert solids.own_face_planes(mesh.vertices, mesh.faces, size) is not None
-    own, hull = solids._convex_solid(mesh)[0], _by_qhull(mesh, monkeypatch)[0]
+    own, hull = solids.convexity(mesh)[0], _by_qhull(mesh, monkeypatch)[0]
     assert _same_planes(own, hull) and _corner_set(own) == _corner_set(hull)
 
 
@@ -126,7 +126,7 @@ def test_meshes_that_are_not_one_convex_body_are_refused():
         size = float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
         assert solids.own_face_planes(mesh.vertices, mesh.faces, size) is None
     # whichever route decides, a duplicated body is not a convex solid of twice the volume
-    assert solids._convex_solid(twice_over)[0] is None and solids._convex_solid(two_apart)[0] is None
+    assert solids.convexity(twice_over)[0] is None and solids.convexity(two_apart)[0] is None
     assert isinstance(solids.convex_from_trimesh(_dented_cube(1e-12)), solids.ConvexSolid)  # within rounding
 
 
@@ -143,7 +143,7 @@ def test_a_surface_wrapped_twice_round_its_hull_is_refused():
     assert not solids.edge_report(mesh)
     assert solids.winding_number(vertices[faces], np.array([0.0, 0.0, 0.3])) == pytest.approx(2.0)
     assert solids.own_face_planes(vertices, faces, 2.0) is None
-    assert solids._convex_solid(mesh)[0] is None
+    assert solids.convexity(mesh)[0] is None
 
 
 def test_winding_number_of_a_closed_surface():
@@ -177,7 +177,7 @@ def test_connected_labels_of_a_long_shuffled_path():
 def test_the_sentinel_box_is_a_closed_outward_surface_through_the_sentinels():
     """TetGen is handed this surface in place of SciPy's hull (test_delaunay checks its tetrahedra
     against Qhull's); it must close round the sentinels, outward, or TetGen would refuse it."""
-    points = _sentinels(uf.Box(size=(1.0, 2.0, 0.5), center=(3.0, 0.0, 0.0)))
+    points = sentinels(uf.Box(size=(1.0, 2.0, 0.5), center=(3.0, 0.0, 0.0)))
     faces = delaunay.SENTINEL_BOX_TRIANGLES.astype(np.int64)
     directed = {(int(a), int(b)) for t in faces for a, b in zip(t, np.roll(t, -1))}
     assert len(directed) == 36 and all((b, a) in directed for a, b in directed)
@@ -215,5 +215,5 @@ def test_close_pairs_are_every_pair_within_the_radius(n, seed, radius):
     key[: n // 3, :2] = 0.0
     i, j = np.triu_indices(n, k=1)
     expected = {(a, b) for a, b in zip(i.tolist(), j.tolist()) if np.linalg.norm(key[a] - key[b]) <= radius}
-    found = {tuple(sorted(p)) for p in solids._close_pairs(key, radius).tolist()}
+    found = {tuple(sorted(p)) for p in solids.close_pairs(key, radius).tolist()}
     assert found == expected

@@ -189,6 +189,7 @@ def test_sites_snapping_cannot_help_keep_the_first_error(monkeypatch):
 
 def test_degenerate_repairs_leave_closed_cells():
     from usdfracture.geometry import voronoi
+    from usdfracture.geometry.polygons import offsets_of
 
     sites = grid(5)
     fr = uf.fracture(UNIT, sites=sites)
@@ -197,7 +198,9 @@ def test_degenerate_repairs_leave_closed_cells():
     cx = fr.complex
     keep = np.ones(cx.n_faces, bool)
     keep[np.flatnonzero(cx.face_cells[:, 0] == 0)[0]] = False
-    holed = voronoi._select_faces(cx, keep)
+    sizes = cx.face_sizes()
+    holed = voronoi.CellComplex(cx.vertices, offsets_of(sizes[keep]), cx.face_vertices[np.repeat(keep, sizes)],
+                                cx.face_cells[keep])
     ok = voronoi.cell_edges_closed(holed, np.array([0, 1]))
     assert not ok[0]
 
@@ -240,13 +243,15 @@ def test_vertices_one_in_float32_are_stored_once(tmp_path):
 
 
 def test_a_weld_that_would_break_a_shard_is_refused():
-    """Should float32 make one point of two that no edge joins, the shard would pinch: a clear
-    error instead of a broken mesh."""
+    """Should float32 make one point of two that no edge joins, the shard would pinch: the shard is
+    named unstorable and writing it is a clear error instead of a broken mesh."""
     from usdfracture.errors import FractureError
-    from usdfracture.usd.meshdata import _check_welded
     from usdfracture.geometry.polygons import next_in_polygon
+    from usdfracture.usd.meshdata import mesh_data, unstorable_shards
 
     fr = uf.fracture(UNIT, n=8, seed=0)
+    assert fr.stored_vertex_map is None and unstorable_shards(fr) == []
+    fr = uf.fracture(UNIT, n=8, seed=0)  # afresh: the verdict is computed once per fracture
     faces = fr.faces.block(0, 1)
     ids = faces.vertex_ids
     first = faces.vertex_ids[faces.offsets[0] : faces.offsets[1]]
@@ -255,16 +260,18 @@ def test_a_weld_that_would_break_a_shard_is_refused():
     far = next(v for v in ids.tolist() if v not in first.tolist() and v not in joined)  # no edge to first[0]
     vertex_map = np.arange(len(fr.vertices))
     vertex_map[far] = first[0]
+    fr.__dict__["stored_vertex_map"] = vertex_map  # the cached property, as if float32 had made them one
+    assert 0 in unstorable_shards(fr)
     with pytest.raises(FractureError, match="finer than float32"):
-        _check_welded(faces.welded(vertex_map), vertex_map, fr.vertices.astype(np.float32), 0)
+        mesh_data(fr, None)
 
 
 def test_closed_manifold_tells_a_pinch_from_a_closed_surface():
-    from usdfracture.usd.meshdata import _closed_manifold
+    from usdfracture.usd.meshdata import closed_manifold
     from usdfracture.geometry.polygons import offsets_of
 
     tet = [[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]]
     pinched = tet + [[a + 3 if a else 0 for a in f] for f in tet]  # a second tetrahedron sharing point 0
     for faces, closed in ((tet, True), (pinched, False), (tet[:3], False), (tet + [tet[0]], False)):
         ids = np.array([v for f in faces for v in f])
-        assert _closed_manifold(offsets_of([len(f) for f in faces]), ids) is closed
+        assert closed_manifold(offsets_of([len(f) for f in faces]), ids) is closed

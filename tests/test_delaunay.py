@@ -11,14 +11,14 @@ import usdfracture as uf
 from usdfracture.geometry import delaunay
 from usdfracture.errors import InputError
 from usdfracture.fracture import fracture
-from usdfracture.geometry.voronoi import _sentinels, cell_edges_closed, cell_volumes
+from usdfracture.geometry.voronoi import sentinels, cell_edges_closed, cell_volumes
 
 needs_tetgen = pytest.mark.skipif(importlib.util.find_spec("tetgen") is None, reason="tetgen not installed")
 BOX = uf.Box(center=(0.5, 0.5, 0.5))
 
 
 def _points(n, seed=0):
-    return np.vstack([np.random.default_rng(seed).random((n, 3)), _sentinels(BOX)])
+    return np.vstack([np.random.default_rng(seed).random((n, 3)), sentinels(BOX)])
 
 
 def _tet_set(simplices):

@@ -424,6 +424,8 @@ def test_contacts_that_touch_no_watched_piece_are_none_of_its_loads(small_glued_
         pb.createMultiBody(1.0, shape, basePosition=[5.0, 0.0, z], physicsClientId=scene.client)
     pb.performCollisionDetection(physicsClientId=scene.client)
     assert pb.getContactPoints(physicsClientId=scene.client)
-    watched = scene.glue._watched()
-    assert watched and scene.glue._contacts(watched) == {}
-    scene.glue.step()  # and a whole step with them
+    assert any(p.solver is not None for p in scene.glue.intact)  # a piece whose loads are read
+    pieces = len(scene.glue.intact)
+    for _ in range(10):
+        scene.glue.step()  # reads the world's contacts, none of them on the piece
+    assert scene.glue.broken_log == [] and len(scene.glue.intact) == pieces

@@ -292,14 +292,14 @@ def test_triangle_mesh_agrees_with_trimesh(make):
 def test_a_boolean_that_loses_face_ids_is_an_error_not_an_asset_without_bonds():
     """manifold3d 3.0.x returned triangles without the ids of the faces they lie on: the bonds and
     the interior material are read from those ids, so wrong ids must stop the build."""
-    from usdfracture.geometry.clip import _check_face_ids, triangle_normals
+    from usdfracture.geometry.clip import check_face_ids, triangle_normals
     from usdfracture.errors import FractureError
 
     box = trimesh.creation.box()
     points, triangles = np.asarray(box.vertices), np.asarray(box.faces)
     ids = np.arange(len(triangles))
     normals = triangle_normals(points, triangles)
-    _check_face_ids(points, triangles, ids, ids, normals)  # the ids as they should come back
+    check_face_ids(points, triangles, ids, ids, normals)  # the ids as they should come back
     for lost in (np.zeros_like(ids), np.roll(ids, 2), ids + 100):
         with pytest.raises(FractureError, match="manifold3d .* did not keep the face ids.*3.1 or newer"):
-            _check_face_ids(points, triangles, lost, ids, normals)
+            check_face_ids(points, triangles, lost, ids, normals)

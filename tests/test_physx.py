@@ -181,14 +181,14 @@ def test_verify_and_simulate_with_physx_on_the_command_line(glued_cube, tmp_path
 def test_the_projectile_starts_where_it_clears_the_asset_and_bad_iterations_are_refused(tmp_path):
     from usdfracture.errors import InputError
     from usdfracture.physx.setup import Setup, write_setup
-    from usdfracture.physx.simulate import _exit_distance
+    from usdfracture.physx.simulate import exit_distance
 
     box = np.array([[-0.5, -0.5, 0.0], [0.5, 0.5, 1.0]])
     # from the middle of the +X face, backwards along +X: the face plus a radius, plus a radius of room
-    assert _exit_distance(np.array([0.5, 0, 0.5]), np.array([1.0, 0, 0]), box, 0.1) == pytest.approx(0.2)
+    assert exit_distance(np.array([0.5, 0, 0.5]), np.array([1.0, 0, 0]), box, 0.1) == pytest.approx(0.2)
     # from the centre along a diagonal in the XY plane: out through the nearer side
     d = np.array([1.0, 1.0, 0]) / math.sqrt(2)
-    assert _exit_distance(np.array([0, 0, 0.5]), d, box, 0.1) == pytest.approx(0.6 * math.sqrt(2) + 0.1)
+    assert exit_distance(np.array([0, 0, 0.5]), d, box, 0.1) == pytest.approx(0.6 * math.sqrt(2) + 0.1)
     from pxr import Usd
 
     stage = Usd.Stage.CreateInMemory()

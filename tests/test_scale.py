@@ -1,5 +1,6 @@
 """Verify at scale: the iteration search, when a run's verdict is known, and the progress line."""
 import io
+import math
 import os
 
 import pytest
@@ -84,22 +85,22 @@ def test_the_search_starts_where_the_bench_says_loose_piles_and_glued_assets_sta
 
 
 def test_a_run_is_settled_when_what_is_left_cannot_bring_the_drift_near_the_limit():
-    from usdfracture.bullet.verify import SETTLED_SHARE, _settled
+    from usdfracture.bullet.verify import SETTLED_SHARE, settled
 
     limit = 5e-3
-    assert _settled(1e-3, 1e-4, 1.5, limit)  # 1 mm so far, at most 0.15 mm more: inside half the limit
-    assert not _settled(1e-3, 2e-3, 1.5, limit)  # 3 mm more could take it to 4 mm: not yet told
-    assert not _settled(SETTLED_SHARE * limit * 1.01, 0.0, 1.0, limit)  # resting, but near the limit already
-    assert _settled(4.9e-3, 1.0, 0.0, limit)  # nothing left to run
+    assert settled(1e-3, 1e-4, 1.5, limit)  # 1 mm so far, at most 0.15 mm more: inside half the limit
+    assert not settled(1e-3, 2e-3, 1.5, limit)  # 3 mm more could take it to 4 mm: not yet told
+    assert not settled(SETTLED_SHARE * limit * 1.01, 0.0, 1.0, limit)  # resting, but near the limit already
+    assert settled(4.9e-3, 1.0, 0.0, limit)  # nothing left to run
 
 
 def test_a_drop_ends_once_half_its_energy_is_gone_and_still_going():
-    from usdfracture.bullet.verify import _dissipating
+    from usdfracture.bullet.verify import dissipating
 
     e0, released = 1000.0, 100.0
-    assert _dissipating([940.0, 935.0, 930.0], e0, released)  # 60-70 J of 100 gone, falling
-    assert not _dissipating([960.0, 955.0, 950.0], e0, released)  # only 40-50 J gone
-    assert not _dissipating([930.0, 945.0, 935.0], e0, released)  # rose by 15 J on the way: not settled
+    assert dissipating([940.0, 935.0, 930.0], e0, released)  # 60-70 J of 100 gone, falling
+    assert not dissipating([960.0, 955.0, 950.0], e0, released)  # only 40-50 J gone
+    assert not dissipating([930.0, 945.0, 935.0], e0, released)  # rose by 15 J on the way: not settled
 
 
 def test_verify_reports_its_steps_and_stops_runs_whose_verdict_is_known(tmp_path):
@@ -142,25 +143,41 @@ def test_the_loader_shows_the_bodies_each_its_own_before_the_glue_joins_them(tmp
 
 
 @pytest.mark.parametrize("glued", [False, True])
-def test_an_asset_that_stands_at_no_setting_fails_and_its_sliding_is_not_run(monkeypatch, glued):
-    from usdfracture.bullet import verify as v
+def test_an_asset_that_stands_at_no_setting_fails_and_its_sliding_is_not_run(tmp_path, glued):
+    """Two unit cubes stacked and tilted 30 degrees onto an edge, their centre of mass beside it:
+    they topple at any solver setting, so every rung is tried up to the top one, and nothing runs
+    at friction 0.5 (a glued pair, one FixedJoint, then fails sliding too)."""
+    pytest.importorskip("pybullet")
+    from pxr import UsdPhysics
+    from physics_stages import body, stage
 
-    tried = []
+    from usdfracture.bullet.verify import verify
 
-    def falls(runs, settings, friction, seconds, size, give_up=None, progress=None, what=""):
-        tried.append((settings.iterations, friction))
-        return 0.5 * size, True, 0, 0.1  # half its size in 0.1 s: 100x the limit
-
-    monkeypatch.setattr(v, "_on_ground", falls)
-    checks, settings, stood, finite = v._standing(None, 2.0, 240.0, 1.0, glued, 50)
-    by_name = {c["name"]: c for c in checks}
-    assert not stood and not by_name["standing drift m"]["ok"]
-    assert settings.iterations == 400 and "400 solver iterations" in by_name["standing drift m"]["note"]
-    assert all(f == 1.0 for _, f in tried)  # nothing run at friction 0.5
-    assert [i for i, _ in tried] == ([10, 25, 50, 100, 200, 400] if glued else [50, 100, 200, 400])
+    s = stage(tmp_path / "tilted.usda", scene=False)
+    tilt = math.radians(30.0)
+    a = body(s, "/World/A", translate=(0, 0, 0), rotate=(30, 0, 0))
+    b = body(s, "/World/B", translate=(0, -math.sin(tilt), math.cos(tilt)), rotate=(30, 0, 0))
+    if glued:
+        joint = UsdPhysics.FixedJoint.Define(s, "/World/Glue")
+        joint.CreateBody0Rel().SetTargets([a.GetPath()])
+        joint.CreateBody1Rel().SetTargets([b.GetPath()])
+        joint.CreateLocalPos0Attr((0, 0, 0.5))
+        joint.CreateLocalPos1Attr((0, 0, -0.5))
+        joint.CreateBreakForceAttr(1e12)
+        joint.CreateBreakTorqueAttr(1e12)
+    s.Save()
+    seen = []
+    report = verify(str(tmp_path / "tilted.usda"), progress=lambda done, total, what: seen.append(what))
+    by_name = {c["name"]: c for c in report["checks"]}
+    assert not report["ok"] and not by_name["standing drift m"]["ok"]
+    assert "400 solver iterations" in by_name["standing drift m"]["note"]
+    tried = [int(w.split()[1]) for w in dict.fromkeys(seen) if w.startswith("standing, ")]
+    assert tried == [10, 25, 50, 100, 200, 400]  # from the bottom rung (two bodies) up to the top
+    assert "sliding at friction 0.5" not in seen and "drop" not in seen
     slide = by_name["sliding drift m (friction 0.5)"]
     assert slide["value"] is None and "not run" in slide["note"]
     assert slide["ok"] is (not glued)  # a glued asset must stand there too: it fails
+    assert ("bonds" in by_name) is glued
 
 
 def test_a_glued_asset_loaded_loose_is_free_bodies_not_multibodies(tmp_path):

@@ -111,7 +111,9 @@ def add_build_options(b) -> None:
                         "start time code when the source or its transforms are animated)")
 
 
-def _parser() -> argparse.ArgumentParser:
+def parser() -> argparse.ArgumentParser:
+    """The ``usdfracture`` argument parser, every command and its options (``build_options`` turns
+    parsed ``build`` arguments into the library's keyword options)."""
     p = _Parser(prog="usdfracture", description="Pre-fractured physics assets from USD, without a DCC.")
     p.add_argument("--debug", action="store_true", help="show tracebacks")
     p.add_argument("--version", action="version", version=f"usdfracture {__version__}")
@@ -369,7 +371,7 @@ def main(argv=None) -> int:
     _quiet_warnings(debug)
     usd_messages = UsdUtils.CoalescingDiagnosticDelegate()  # OpenUSD's own warnings: kept off stderr
     try:
-        args = _parser().parse_args(argv)
+        args = parser().parse_args(argv)
         handler = {"build": _cmd_build, "batch": _cmd_batch, "info": _cmd_info, "preview": _cmd_preview,
                    "simulate": _cmd_simulate,
                    "verify": _cmd_verify}.get(args.command) or args.handler

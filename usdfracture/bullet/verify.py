@@ -21,9 +21,9 @@ loaded again. An asset that stands at no setting fails, and its sliding and drop
 stops as soon as its verdict is known: a drift ``GIVE_UP`` times its limit fails; for
 ``REST_SECONDS`` on end, every body at rest (what is left of the run could not move it a tenth of
 the limit), or the drift so far plus what the fastest point of any body would add at its speed over
-the time left under ``SETTLED_SHARE`` of the limit, passes (``_settled``); a drop ends once every
+the time left under ``SETTLED_SHARE`` of the limit, passes (``settled``); a drop ends once every
 body rests or the energy has stayed at least half the drop's below where it started, falling
-(``_dissipating``).
+(``dissipating``).
 """
 from __future__ import annotations
 
@@ -167,7 +167,7 @@ def _at_rest(scene: Scene, speed: float) -> bool:
     return True
 
 
-def _settled(drift: float, fastest: float, left: float, limit: float) -> bool:
+def settled(drift: float, fastest: float, left: float, limit: float) -> bool:
     """The drift (m) after the run can be told now: what is left of it (``left`` s) at the fastest
     point speed (m/s) keeps it under ``SETTLED_SHARE`` of the limit (m)."""
     return left <= 0 or drift + fastest * left <= SETTLED_SHARE * limit
@@ -178,7 +178,7 @@ def _drift(scene: Scene, seconds: float, settings: Settings, limit: float, *, gi
     """(largest centre-of-mass displacement in m, all finite, seconds run) after ``seconds``, or as
     soon as a body has moved more than ``give_up`` m (the verdict is then certain) or the verdict
     has held ``REST_SECONDS``: everything at rest (slower than a tenth of ``limit`` over the time
-    that was left) or ``_settled``. progress(done, total, what) in simulated steps."""
+    that was left) or ``settled``. progress(done, total, what) in simulated steps."""
     p0 = scene.com_positions()
     state = dict(finite=True, still=0, drift=0.0, stop=0.0)
     every = max(1, int(settings.hz // CHECKS_PER_SECOND))
@@ -193,7 +193,7 @@ def _drift(scene: Scene, seconds: float, settings: Settings, limit: float, *, gi
         left = seconds - step / settings.hz
         fastest = float(_point_speeds(scene).max(initial=0.0))
         rest = (left <= 0 or _at_rest(scene, 0.1 * limit / max(left, 1e-9))
-                or _settled(state["drift"], fastest, left, limit))
+                or settled(state["drift"], fastest, left, limit))
         state["still"] = state["still"] + 1 if rest else 0
         if progress is not None:
             progress(step, total, what)
@@ -369,7 +369,7 @@ def sliding_check(slide: float, limit: float, glued: bool, broken: int, note: st
                  f"reported, not failed: unbonded shards slide apart{note}")
 
 
-def _dissipating(energies: list, e0: float, released: float) -> bool:
+def dissipating(energies: list, e0: float, released: float) -> bool:
     """A landed drop's energies (J, one per check over ``REST_SECONDS``) have all stayed
     ``DISSIPATED_SHARE`` of the released energy below the start ``e0`` and fallen or held from each
     check to the next (within a thousandth of ``released``): what could still appear would have to
@@ -402,7 +402,7 @@ def _drop(runs: _GluedScene, settings: Settings, seconds, size, height, glued: b
         state["still"] = state["still"] + 1 if landed and _at_rest(scene, 1e-3 * size) else 0
         if progress is not None:
             progress(step, total, "drop")
-        done = state["still"] >= need or (len(state["recent"]) == need and _dissipating(state["recent"], e0, released))
+        done = state["still"] >= need or (len(state["recent"]) == need and dissipating(state["recent"], e0, released))
         if done or not state["finite"]:
             state["stop"] = step / settings.hz
         return not state["finite"] or done

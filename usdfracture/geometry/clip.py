@@ -154,7 +154,7 @@ def _cut_cells(solid: MeshSolid, cells: ConvexFracture) -> list:
             out = part.to_mesh64()
             piece = (i, np.asarray(out.vert_properties, dtype=np.float64)[:, :3],
                      np.asarray(out.tri_verts, dtype=np.int64), np.asarray(out.face_id, dtype=np.int64))
-            _check_face_ids(*piece[1:], known_ids, known_normals)
+            check_face_ids(*piece[1:], known_ids, known_normals)
             pieces.append(piece)
     return pieces
 
@@ -167,9 +167,10 @@ def triangle_normals(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     return np.divide(n, length, out=np.zeros_like(n), where=length > 0)
 
 
-def _check_face_ids(points, triangles, face_id, known_ids, known_normals):
-    """Raise ``FractureError`` unless every triangle the boolean returned carries the id of a face
-    it lies on (``known_ids`` (k,) with their ``known_normals`` (k, 3)): the bonds and the
+def check_face_ids(points, triangles, face_id, known_ids, known_normals):
+    """Raise ``FractureError`` unless every triangle the boolean returned (``points`` (p, 3),
+    ``triangles`` (t, 3), their ``face_id`` (t,)) carries the id of a face it lies on (``known_ids``
+    (k,) with their unit ``known_normals`` (k, 3)): the bonds and the
     interior/surface split are read from those ids, and a manifold3d that loses them (3.0.x)
     would give an asset without bonds or materials and no error."""
     import manifold3d

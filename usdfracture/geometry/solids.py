@@ -315,7 +315,7 @@ def convex_from_trimesh(mesh: trimesh.Trimesh) -> ConvexSolid:
     (near-duplicate clipping planes leave cells open)."""
     if edge_report(mesh):
         raise InputError(f"{edge_report(mesh)}; fracture needs a closed solid")
-    convex, volume, hull_volume = _convex_solid(mesh)
+    convex, volume, hull_volume = convexity(mesh)
     if convex is None:
         raise InputError(
             f"the mesh is not convex (volume {volume:.6g}, convex hull {hull_volume:.6g}); "
@@ -324,7 +324,7 @@ def convex_from_trimesh(mesh: trimesh.Trimesh) -> ConvexSolid:
     return convex
 
 
-def _convex_solid(mesh, rel_tol: float = 1e-6) -> tuple[ConvexSolid | None, float, float]:
+def convexity(mesh, rel_tol: float = 1e-6) -> tuple[ConvexSolid | None, float, float]:
     """(the solid, or None where the closed ``mesh`` is not convex; its volume; its hull's volume).
 
     A mesh that lies behind its own face planes (``own_face_planes``) is its own hull; any other is
@@ -436,7 +436,7 @@ def merge_coplanar(normals: np.ndarray, offsets: np.ndarray, areas: np.ndarray, 
     plane's normal is its facets' area-weighted mean, its offset the farthest point along it, so no
     corner of the solid is cut off."""
     key = np.c_[normals, offsets * (COPLANAR_ANGLE / (COPLANAR_OFFSET * max(size, 1e-300)))]
-    _, label = connected_labels(len(key), _close_pairs(key, COPLANAR_ANGLE))
+    _, label = connected_labels(len(key), close_pairs(key, COPLANAR_ANGLE))
     _, order = np.unique(label, return_index=True)
     label = np.argsort(np.argsort(order))[label]  # planes numbered by their first facet
     k = label.max() + 1
@@ -445,7 +445,7 @@ def merge_coplanar(normals: np.ndarray, offsets: np.ndarray, areas: np.ndarray, 
     return merged, np.concatenate([support for _, support in _support_pieces(points, merged)])
 
 
-def _close_pairs(key: np.ndarray, radius: float) -> np.ndarray:
+def close_pairs(key: np.ndarray, radius: float) -> np.ndarray:
     """(p, 2) the pairs of rows of ``key`` (f, d) at most ``radius`` apart. Rows sorted along a
     direction no mesh's symmetry picks out are compared with the next, the one after, and so on
     while any pair is still within ``radius`` along it: few rounds for planes, which are far apart
@@ -468,7 +468,7 @@ def _close_pairs(key: np.ndarray, radius: float) -> np.ndarray:
 def solid_from_trimesh(mesh: trimesh.Trimesh) -> ConvexSolid | MeshSolid:
     """A convex closed mesh with at most ``CONVEX_PATH_PLANES`` face planes as a ``ConvexSolid``
     (exact planar cells), any other closed mesh as a ``MeshSolid`` (cells cut by a mesh boolean)."""
-    convex = None if edge_report(mesh) else _convex_solid(mesh)[0]
+    convex = None if edge_report(mesh) else convexity(mesh)[0]
     if convex is None or len(convex.normals) > CONVEX_PATH_PLANES:
         return mesh_solid_from_trimesh(mesh)  # raises for a mesh that is not a closed solid
     return convex

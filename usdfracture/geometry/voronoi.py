@@ -183,7 +183,7 @@ def spatial_order(points: np.ndarray) -> np.ndarray:
     return np.argsort(code, kind="stable")
 
 
-def _sentinels(solid: ConvexSolid) -> np.ndarray:
+def sentinels(solid: ConvexSolid) -> np.ndarray:
     """(8, 3) points farther from the solid than its diameter, enclosing it (slightly irregular)."""
     lo, hi = solid.bounds
     centre = (lo + hi) / 2.0
@@ -259,7 +259,7 @@ def _delaunay_dual(sites: np.ndarray, solid: ConvexSolid, site_ids: np.ndarray) 
     site_ids: (n,) the caller's index of each site, for error messages.
     """
     n = len(sites)
-    points = np.vstack([sites, _sentinels(solid)])
+    points = np.vstack([sites, sentinels(solid)])
     tri = triangulate(points)
     found = None if tri is None else _circumcentres(points, tri)
     if found is None:  # TetGen merged duplicates or made a flat tetrahedron: Qhull says which, or merges facets

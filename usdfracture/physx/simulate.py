@@ -34,7 +34,7 @@ def impact_setup(run: PhysxScene, ground, projectile=None, radial=None, iteratio
         speed = float(np.linalg.norm(velocity))
         if speed == 0:
             raise InputError("the projectile needs a non-zero velocity")
-        start = target - velocity / speed * _exit_distance(target, -velocity / speed, run.bounds, radius)
+        start = target - velocity / speed * exit_distance(target, -velocity / speed, run.bounds, radius)
         shot = Projectile(tuple(start.tolist()), tuple(velocity.tolist()), mass, radius)
     if radial is not None:
         velocities = radial_velocities(run, radial["centre"], radial["impulse"], radial["radius"])
@@ -42,7 +42,7 @@ def impact_setup(run: PhysxScene, ground, projectile=None, radial=None, iteratio
                  velocity_iterations=velocity_iterations)
 
 
-def _exit_distance(point, direction, bounds, radius) -> float:
+def exit_distance(point, direction, bounds, radius) -> float:
     """How far (m) from ``point`` along unit ``direction`` (3,) a sphere of ``radius`` clears the box
     ``bounds`` (2, 3) m, plus one radius of room (at least one radius)."""
     lo, hi = bounds[0] - radius, bounds[1] + radius

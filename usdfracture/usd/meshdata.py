@@ -145,26 +145,20 @@ def _region_normals(v64, faces, slot_face, slot_normal, face_normal, region_norm
 
 
 def unstorable_shards(fr: Fracture) -> list:
-    """Shards (indices) that storing the points in float32 would break (``_check_welded``); [] when
-    none, as a rule. Computed once per fracture (``fracture`` asks it of given sites, ``mesh_data``
+    """Shards (indices) that storing the points in float32 (welded by ``fr.stored_vertex_map``) would
+    leave other than closed 2-manifolds of faces with area (``closed_manifold``); [] when none, as a
+    rule. Computed once per fracture (``fracture`` asks it of given sites, ``mesh_data``
     of every fracture it writes)."""
     if "_unstorable" not in fr.__dict__:
         vertex_map = fr.stored_vertex_map
         fr.__dict__["_unstorable"] = [] if vertex_map is None else _broken_by_welding(
-            fr.faces.welded(vertex_map), vertex_map, fr.vertices.astype(np.float32), 0)
+            fr.faces.welded(vertex_map), vertex_map, fr.vertices.astype(np.float32))
     return fr.__dict__["_unstorable"]
 
 
-def _check_welded(faces, vertex_map: np.ndarray, v32: np.ndarray, first: int) -> None:
-    """Raise ``FractureError`` when storing some shard's points in float32 (welded by ``vertex_map``)
-    left it other than a closed 2-manifold of faces with area (each edge once each way, one fan of
-    faces around each point): features finer than float32 resolves at the solid's size, from sites
-    too close to degenerate. first: the index of shard 0."""
-    _refuse(_broken_by_welding(faces, vertex_map, v32, first))
-
-
 def _refuse(bad: list) -> None:
-    """``_check_welded``'s error for the shards ``bad``, if any."""
+    """Raise ``FractureError`` for the shards ``bad`` that float32 would break, if any: features finer
+    than float32 resolves at the solid's size, from sites too close to degenerate."""
     from ..errors import FractureError
 
     if bad:
@@ -174,8 +168,9 @@ def _refuse(bad: list) -> None:
             "solid's size")
 
 
-def _broken_by_welding(faces, vertex_map: np.ndarray, v32: np.ndarray, first: int) -> list:
-    """The shards (numbered from ``first``) that ``_check_welded`` refuses."""
+def _broken_by_welding(faces, vertex_map: np.ndarray, v32: np.ndarray) -> list:
+    """The shards that ``faces`` welded by ``vertex_map`` (nv,) leave other
+    than closed 2-manifolds of faces with area, their points ``v32`` (nv, 3) float32."""
     from ..geometry.polygons import vector_areas
 
     moved = np.flatnonzero(vertex_map != np.arange(len(vertex_map)))
@@ -187,12 +182,12 @@ def _broken_by_welding(faces, vertex_map: np.ndarray, v32: np.ndarray, first: in
         offsets = faces.offsets[f0 : f1 + 1] - faces.offsets[f0]
         ids = faces.vertex_ids[faces.offsets[f0] : faces.offsets[f1]]
         area = np.linalg.norm(vector_areas(v32.astype(np.float64), offsets, ids), axis=1)
-        if not (np.all(area > 0) and _closed_manifold(offsets, ids)):
-            bad.append(first + shard)
+        if not (np.all(area > 0) and closed_manifold(offsets, ids)):
+            bad.append(shard)
     return bad
 
 
-def _closed_manifold(offsets: np.ndarray, ids: np.ndarray) -> bool:
+def closed_manifold(offsets: np.ndarray, ids: np.ndarray) -> bool:
     """Whether polygons (CSR ``offsets`` (f + 1,), ``ids`` (m,)) are a closed 2-manifold: every
     directed edge once and its reverse once, and the corners at each point one cycle (two points
     made one give two fans at it, a pinch that the edges alone do not show)."""

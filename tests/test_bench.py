@@ -71,3 +71,10 @@ def test_direct_bodies_match_the_loaded_stage(tmp_path):
             assert sorted(info[2]) == pytest.approx(sorted(moments), rel=1e-6)
     finally:
         pb.disconnect(client)
+
+
+def test_the_radial_energy_is_that_of_the_impulses_on_free_bodies():
+    from usdfracture.bench.engines import radial_energy
+
+    com = np.array([[0.5, 0, 0], [0, 2.0, 0], [0, 0, 0]])  # inside, outside the radius, at the centre
+    assert radial_energy(com, np.array([2.0, 1.0, 1.0]), np.zeros(3), 10.0, 1.0) == pytest.approx(0.5 * 5.0 ** 2 / 2.0)

@@ -11,14 +11,9 @@ from sources import cube_stage
 
 pytest.importorskip("pybullet")
 
-from usdfracture.bench.structures import G, RHO, bar, bond_at, hold, knife_edges, on_ground, simulate  # noqa: E402
+from structures import G, RHO, bar, bond_at, broken_bonds, hold, knife_edges, on_ground  # noqa: E402
 
 MODELS = ["cluster", "joints"]
-
-
-def _broken_bonds(path, model, seconds=0.5, setup=None, iterations=50):
-    """Bond indices (into the stage's bond table, in the order they broke) after ``seconds``."""
-    return simulate(path, model, seconds=seconds, setup=setup, iterations=iterations)[0]
 
 
 @pytest.mark.parametrize("model", MODELS)
@@ -32,7 +27,7 @@ def test_cantilever_breaks_at_its_root_at_the_closed_form_strength(tmp_path, mod
     for factor, expect_root_only in ((0.9, True), (1.1, False)):
         path = bar(str(tmp_path), f"c{n}_{factor}", (length, h, h), n, 0, strength=factor * critical)
         hold(path, 0)
-        broken = _broken_bonds(path, model)
+        broken = broken_bonds(path, model)
         root = bond_at(path, [-length / 2 + length / n, 0, 0])
         assert broken == ([root] if expect_root_only else []), (factor, broken)
 
@@ -47,24 +42,7 @@ def test_hanging_chain_loses_only_its_top_bond(tmp_path, model, n):
     critical = RHO * G * (length - length / n)  # tensile stress at the top bond
     path = bar(str(tmp_path), f"chain{n}", (a, a, length), n, 2, strength=0.5 * critical)
     hold(path, n - 1)
-    assert _broken_bonds(path, model) == [bond_at(path, [0, 0, length / 2 - length / n])]
-
-
-def _knife_edges(span, height, width=0.02):
-    """Two static supports (Cube colliders, no body) whose tops meet the beam's underside at x = +-span/2."""
-
-    def setup(scene):
-        from usdfracture.bullet.quiet import pybullet
-
-        pb = pybullet()
-        for x in (-span / 2, span / 2):
-            shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[width / 2, 0.5, 0.25],
-                                            physicsClientId=scene.client)
-            body = pb.createMultiBody(0, shape, basePosition=[x, 0, -height / 2 - 0.25], physicsClientId=scene.client)
-            pb.changeDynamics(body, -1, collisionMargin=0.0, physicsClientId=scene.client)
-            scene.static_ids.append(body)
-
-    return setup
+    assert broken_bonds(path, model) == [bond_at(path, [0, 0, length / 2 - length / n])]
 
 
 @pytest.mark.parametrize("model, iterations, holds", [("cluster", 50, 1.02), ("joints", 200, 1.5)])
@@ -83,7 +61,7 @@ def test_beam_on_two_knife_edges_breaks_first_at_mid_span(tmp_path, model, itera
     for factor in (0.9, holds):
         path = bar(str(tmp_path), f"beam{factor}", (length, b, h), n, 0, strength=factor * critical)
         mid = bond_at(path, [0, 0, 0])
-        broken = _broken_bonds(path, model, setup=knife_edges(span, h), iterations=iterations)
+        broken = broken_bonds(path, model, setup=knife_edges(span, h), iterations=iterations)
         if factor < 1:
             assert broken and broken[0] == mid, broken
         else:
@@ -143,7 +121,7 @@ def test_a_column_crushes_at_its_base_when_its_weight_exceeds_the_compressive_st
     for factor in (0.97, 1.03):
         path = bar(str(tmp_path), f"col{factor}", (a, a, height), n, 2, strength=1e6,
                    compressive_strength=factor * stress)
-        broken = _broken_bonds(path, model, setup=on_ground, seconds=1.0)
+        broken = broken_bonds(path, model, setup=on_ground, seconds=1.0)
         if factor < 1:
             assert broken and broken[0] == bond_at(path, [0, 0, -height / 2 + height / n]), broken
         else:

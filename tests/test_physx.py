@@ -2,6 +2,7 @@
 (skipped where ``usdfracture[physx]`` is not installed)."""
 import importlib.util
 import math
+import os
 import subprocess
 import sys
 
@@ -12,6 +13,7 @@ from usdfracture.geometry import rotations
 from usdfracture.physx.joints import BreakWatch, JointFrames, openings
 
 HAS_PHYSX = importlib.util.find_spec("ovphysx") is not None
+EXAMPLE = os.path.join(os.path.dirname(__file__), "..", "examples", "cube.usda")
 
 
 def _cli(*args, cwd=None):
@@ -97,22 +99,17 @@ def test_the_cli_refuses_pybullets_glue_model_with_physx(tmp_path):
 
 @pytest.mark.skipif(HAS_PHYSX, reason="checks the message where PhysX is not installed")
 def test_without_physx_the_engine_asks_for_the_extra(tmp_path):
-    from usdfracture.bench.report import concrete_cube
-
-    stage = concrete_cube(str(tmp_path))
-    r = _cli("verify", stage, "--engine", "physx")
+    r = _cli("verify", EXAMPLE, "--engine", "physx")
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "usdfracture[physx]" in r.stderr
 
 
 @pytest.fixture(scope="module")
 def glued_cube(tmp_path_factory):
     pytest.importorskip("ovphysx")
-    from usdfracture.bench.report import concrete_cube
     from usdfracture.build import build
 
-    folder = tmp_path_factory.mktemp("physx")
-    out = str(folder / "cube12.usdc")
-    build(concrete_cube(str(folder)), 12, out=out, seed=0)
+    out = str(tmp_path_factory.mktemp("physx") / "cube12.usdc")
+    build(EXAMPLE, 12, out=out, seed=0)  # a 1 m concrete cube, 2400 kg
     return out
 
 
@@ -195,10 +192,3 @@ def test_the_projectile_starts_where_it_clears_the_asset_and_bad_iterations_are_
     for bad in (0, 256, 2.5):
         with pytest.raises(InputError, match="iterations"):
             write_setup(stage, str(tmp_path / "s.usda"), Setup(velocity_iterations=bad), str(tmp_path / f"r{bad}.usda"), [])
-
-
-def test_the_radial_energy_is_that_of_the_impulses_on_free_bodies():
-    from usdfracture.bench.engines import radial_energy
-
-    com = np.array([[0.5, 0, 0], [0, 2.0, 0], [0, 0, 0]])  # inside, outside the radius, at the centre
-    assert radial_energy(com, np.array([2.0, 1.0, 1.0]), np.zeros(3), 10.0, 1.0) == pytest.approx(0.5 * 5.0 ** 2 / 2.0)

@@ -1,7 +1,6 @@
 """Glued structures with closed-form statics (bars cut along their length: cantilevers, hanging
 chains, beams on two supports, columns), built as a user would with ``build``, and how close a
-simulation takes each bond to breaking. Shared by the mechanics benchmark and its tests.
-Concrete: 2400 kg/m^3, g = 9.81 m/s^2."""
+simulation takes each bond to breaking: the mechanics benchmark's cases. Concrete: 2400 kg/m^3, g = 9.81 m/s^2."""
 from __future__ import annotations
 
 import os
@@ -78,16 +77,6 @@ def on_ground(scene) -> None:
 
     add_ground(scene, material=Material(1.0, 1.0, 0.0))
     set_friction(scene, 1.0)
-
-
-def bond_at(path: str, point) -> int:
-    """Index of the bond (row of the stage's bond table) whose centroid is nearest ``point``."""
-    from pxr import Usd
-
-    stage = Usd.Stage.Open(path)
-    table = stage.GetPrimAtPath("/World/Cube_fractured/Bonds")
-    centroid = np.array(table.GetAttribute("usdfracture:bonds:centroid").Get())
-    return int(np.argmin(np.linalg.norm(centroid - np.asarray(point, float), axis=1)))
 
 
 def simulate(path: str, model: str, *, seconds: float = 0.5, setup=None, iterations: int = 50):

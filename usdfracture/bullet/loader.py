@@ -156,13 +156,9 @@ class Scene:
     def dynamic(self) -> list:
         return [b for b in self.bodies.values() if b.dynamic]
 
-    def base_pose(self, b: Body):
-        """World pose of a body's base frame (centre of mass, principal axes): (position (3,) m,
-        rotation matrix (3, 3)), also when an intact piece carries it."""
-        return carried_pose(self.client, b.body_id, b.offset)
-
     def base_poses(self, bodies: list):
-        """Batched ``base_pose``: (positions (n, 3) m, rotations (n, 3, 3)), one PyBullet query per
+        """World poses of the bodies' base frames (centre of mass, principal axes), also where an
+        intact piece carries them: (positions (n, 3) m, rotations (n, 3, 3)), one PyBullet query per
         PyBullet body however many shards it carries."""
         pb = pybullet()
         ids = sorted({b.body_id for b in bodies})

@@ -118,13 +118,6 @@ def multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
                      aw * bz + ax * by - ay * bx + az * bw], axis=-1)
 
 
-def conjugate(q: np.ndarray) -> np.ndarray:
-    """The inverse rotation of unit quaternions (..., 4)."""
-    q = np.array(q, dtype=np.float64)
-    q[..., 1:] *= -1.0
-    return q
-
-
 def rotation_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """(3, 3) the smallest rotation taking unit vector ``a`` (3,) to unit vector ``b`` (3,)."""
     a = np.asarray(a, float) / np.linalg.norm(a)

@@ -2,7 +2,7 @@
 
 USD prims (primitives and Mesh prims) become a ``TriangleMesh`` without importing trimesh, whose
 import costs more than a whole 1 000-shard build; trimesh stays for what it is good at: reading
-mesh files and repairing broken meshes (``to_trimesh`` / ``from_trimesh`` at those borders). The
+mesh files and repairing broken meshes (``from_trimesh`` at that border). The
 attribute names match ``trimesh.Trimesh``'s, so the solid builders take either.
 """
 from __future__ import annotations
@@ -98,14 +98,6 @@ class TriangleMesh:
     def bounds(self) -> np.ndarray:
         """(2, 3) lowest and highest corner of the axis-aligned box."""
         return np.stack([self.vertices.min(axis=0), self.vertices.max(axis=0)])
-
-    def to_trimesh(self):
-        """The same mesh as a ``trimesh.Trimesh`` (unprocessed), metadata included."""
-        import trimesh
-
-        mesh = trimesh.Trimesh(self.vertices.copy(), self.faces.copy(), process=False)
-        mesh.metadata.update(self.metadata)
-        return mesh
 
 
 def from_trimesh(mesh) -> TriangleMesh:

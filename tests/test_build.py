@@ -195,26 +195,23 @@ def test_curved_primitives(tmp_path, kind, attrs, volume):
     assert checked["surface"] > 100 and checked["cut"] > 100
 
 
-def _closed_form_normal(kind, attrs, p, face_normal):
-    """The primitive's outward normal at a point p (3,) of a face with normal face_normal (3,)."""
+def _closed_form_normals(kind, attrs, p, face_normal):
+    """(m, 3) the primitive's outward normals at points p (m, 3) of faces with normals face_normal
+    (m, 3)."""
     axis = np.eye(3)["XYZ".index(attrs.get("axis", "Z"))]
-    along = p @ axis
-    radial = p - along * axis
-    if kind == "Sphere":
-        return p / np.linalg.norm(p)
-    if kind == "Capsule":
-        half = attrs["height"] / 2
-        n = p - np.clip(along, -half, half) * axis
-        return n / np.linalg.norm(n)
-    if kind == "Cylinder" and abs(face_normal @ axis) > 0.99:  # a cap
-        return np.sign(face_normal @ axis) * axis
-    if kind == "Cone" and face_normal @ axis < -0.99:  # the base
-        return -axis
-    r = radial / np.linalg.norm(radial)
-    if kind == "Cylinder":
-        return r
-    n = r + attrs["radius"] / attrs["height"] * axis  # the cone's side: rises by radius / height
-    return n / np.linalg.norm(n)
+    along, facing = p @ axis, face_normal @ axis
+    with np.errstate(invalid="ignore", divide="ignore"):  # on the axis: a cap's, chosen below
+        unit = lambda v: v / np.linalg.norm(v, axis=1, keepdims=True)  # noqa: E731
+        if kind == "Sphere":
+            return unit(p)
+        if kind == "Capsule":
+            half = attrs["height"] / 2
+            return unit(p - np.clip(along, -half, half)[:, None] * axis)
+        r = unit(p - along[:, None] * axis)
+        if kind == "Cylinder":
+            return np.where((np.abs(facing) > 0.99)[:, None], np.sign(facing)[:, None] * axis, r)  # a cap, the side
+        side = unit(r + attrs["radius"] / attrs["height"] * axis)  # the cone's side: rises by radius / height
+        return np.where((facing < -0.99)[:, None], -axis, side)  # the base, the side
 
 
 def _check_normals(stage, prims, kind, attrs):
@@ -230,25 +227,28 @@ def _check_normals(stage, prims, kind, attrs):
         counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get())
         normals = corner_values(prim, "normals")
         interior = stage.GetPrimAtPath(prim.GetPath().AppendChild("interior"))
+        cut = np.zeros(len(counts), bool)
         if interior:
-            cut = set(UsdGeom.Subset(interior).GetIndicesAttr().Get())
+            cut[np.asarray(UsdGeom.Subset(interior).GetIndicesAttr().Get(), int)] = True
         else:  # a shard of one kind binds its material on the mesh
             targets = UsdShade.MaterialBindingAPI(prim).GetDirectBindingRel().GetTargets()
-            cut = set(range(len(counts))) if any(str(t).endswith("/Interior") for t in targets) else set()
-        k = 0
-        for f, c in enumerate(counts):
-            p, n = pts[idx[k : k + c]], normals[k : k + c]
-            area = 0.5 * np.cross(p, np.roll(p, -1, axis=0)).sum(0)
-            face_normal = area / np.linalg.norm(area)
-            if f in cut:  # float32 points tilt a small face's plane: allow that rounding
-                tol = 1e-5 + 1e-7 / np.sqrt(np.linalg.norm(area))
-                np.testing.assert_allclose(n, np.broadcast_to(face_normal, n.shape), atol=tol)
-                checked["cut"] += c
-            else:
-                for q, m in zip(p, n):
-                    np.testing.assert_allclose(m, _closed_form_normal(kind, attrs, q, face_normal), atol=2e-5)
-                checked["surface"] += c
-            k += c
+            cut[:] = any(str(t).endswith("/Interior") for t in targets)
+        starts = np.r_[0, np.cumsum(counts)[:-1]]
+        face = np.repeat(np.arange(len(counts)), counts)  # each corner's face
+        p = pts[idx]
+        nxt = np.arange(len(idx)) + 1
+        nxt[starts + counts - 1] = starts
+        area = 0.5 * np.add.reduceat(np.cross(p, p[nxt]), starts, axis=0)
+        size = np.linalg.norm(area, axis=1)
+        face_normal = (area / size[:, None])[face]
+        on_cut = cut[face]
+        # float32 points tilt a small face's plane: allow that rounding (atol, and assert_allclose's rtol)
+        tol = (1e-5 + 1e-7 / np.sqrt(size))[face][on_cut, None] + 1e-7 * np.abs(face_normal[on_cut])
+        assert np.all(np.abs(normals[on_cut] - face_normal[on_cut]) <= tol), prim.GetPath()
+        expected = _closed_form_normals(kind, attrs, p[~on_cut], face_normal[~on_cut])
+        assert np.all(np.abs(normals[~on_cut] - expected) <= 2e-5 + 1e-7 * np.abs(expected)), prim.GetPath()
+        checked["cut"] += int(on_cut.sum())
+        checked["surface"] += int((~on_cut).sum())
     return checked
 
 

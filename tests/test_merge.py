@@ -69,13 +69,15 @@ def test_merged_glued_stage_passes_stagecheck_and_verify(tmp_path):
 
 
 def test_glued_impact_shards_with_a_mass_ratio_over_1e4_pass_verify_unmerged(tmp_path):
-    """Where loose shards fail (the 0.7 g pieces of an impact pattern are squeezed out of a pile of
-    kilogram neighbours), glue holds: inside an intact piece no contact meets a mass ratio."""
+    """Where loose shards fail (the grams-light pieces of an impact pattern are squeezed out of a
+    pile of kilogram neighbours), glue holds: inside an intact piece no contact meets a mass ratio.
+    100 shards: one intact piece, a mass ratio of 5e4 (200 shards' bonds leave six intact pieces,
+    whose pile verify took 25 s to stand)."""
     pytest.importorskip("pybullet")
     from usdfracture.bullet.verify import verify
 
     out = str(tmp_path / "impact.usdc")
-    uf.build(EXAMPLE, 200, out=out, method="impact", impact=[0.5, 0.5, 1.0])
+    uf.build(EXAMPLE, 100, out=out, method="impact", impact=[0.5, 0.5, 1.0])
     from pxr import Usd, UsdPhysics
 
     stage = Usd.Stage.Open(out)

@@ -15,10 +15,10 @@ from usdfracture.bullet.verify import verify  # noqa: E402
 EXAMPLE = os.path.join(os.path.dirname(__file__), "..", "examples", "cube.usda")
 
 
-@pytest.mark.parametrize("n", [50, 200, 1000])
+@pytest.mark.parametrize("n", [50, 200])
 def test_built_cubes_pass_verify(tmp_path, n):
-    """With the defaults (glued, the cluster model): 1000 shards take about 2.5 min, most of it the
-    loose pile the drop leaves."""
+    """With the defaults (glued, the cluster model). 1 000 shards (12 s, most of it loading and the
+    drop's split pieces) are verified by ``bench --only scale`` (``scale_verify.csv``)."""
     out = tmp_path / f"c{n}.usdc"
     uf.build(EXAMPLE, n, out=str(out), seed=1)
     report = verify(str(out))

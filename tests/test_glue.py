@@ -247,8 +247,22 @@ def _scene(path, *, ground_at=None, model="cluster"):
     return scene
 
 
+@pytest.fixture(scope="module")
+def loose_drift(small_glued_cube):
+    """How far (m) the loose shards of the same cube slide in 2 s at friction 0.5."""
+    from usdfracture.bullet.simulate import Settings, run
+
+    loose = small_glued_cube.replace(".glued.", ".loose.")
+    with use_engine("qhull"):
+        uf.build(small_glued_cube.replace(".glued.usda", ".usda"), 50, out=loose, density=2400, seed=0, glue=False)
+    scene = _scene(loose)
+    p0 = scene.com_positions()
+    run(scene, 2.0, Settings(iterations=50))
+    return np.linalg.norm(scene.com_positions() - p0, axis=1).max()
+
+
 @pytest.mark.parametrize("model", ["cluster", "joints"])
-def test_glued_cube_stands_without_breaking(small_glued_cube, model):
+def test_glued_cube_stands_without_breaking(small_glued_cube, loose_drift, model):
     from usdfracture.bullet.simulate import Settings, run
 
     scene = _scene(small_glued_cube, model=model)
@@ -257,13 +271,7 @@ def test_glued_cube_stands_without_breaking(small_glued_cube, model):
     drift = np.linalg.norm(scene.com_positions() - p0, axis=1).max()
     assert drift < 1e-3 * 0.2  # under 1 mm per metre of size
     assert scene.glue.broken_log == [] and len(scene.glue.pieces()) == 1
-    # the loose shards of the same cube do slide apart at friction 0.5
-    loose = small_glued_cube.replace(".glued.", ".loose.")
-    uf.build(small_glued_cube.replace(".glued.usda", ".usda"), 50, out=loose, density=2400, seed=0, glue=False)
-    scene = _scene(loose)
-    p0 = scene.com_positions()
-    run(scene, 2.0, Settings(iterations=50))
-    assert np.linalg.norm(scene.com_positions() - p0, axis=1).max() > 10 * drift
+    assert loose_drift > 10 * drift  # the loose shards of the same cube do slide apart at friction 0.5
 
 
 @pytest.mark.parametrize("model, strength", [("cluster", 3e5), ("joints", 2e6)])
@@ -366,7 +374,8 @@ def test_simulate_bakes_the_shatter_and_verify_reports_the_bonds(small_glued_cub
     from pxr import Usd, UsdGeom
 
     baked = str(tmp_path / "baked.usda")
-    args = [sys.executable, "-m", "usdfracture", "simulate", small_glued_cube, "-o", baked, "--seconds", "1",
+    # a quarter second: the hit has split the cube (pieces 0.3 m apart; 0.45 m at 1 s)
+    args = [sys.executable, "-m", "usdfracture", "simulate", small_glued_cube, "-o", baked, "--seconds", "0.25",
             "--impact", "0,0,0.1", "--impact-velocity=-10,0,0", "--impact-mass", "5", "--impact-radius", "0.05",
             "--iterations", "50", "-q"]
     res = subprocess.run(args, capture_output=True, text=True)

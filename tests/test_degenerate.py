@@ -138,14 +138,15 @@ def test_snapped_lattice_sites_tile(k, seed, keep):
 @pytest.mark.parametrize("jitter", [1e-12, 1e-9, 1e-7])
 def test_a_lattice_jittered_a_hair_is_snapped_and_cut(k, jitter):
     """Sites a hair off a lattice make Voronoi faces below rounding, which cannot be cut as they
-    are: they are snapped to a fine grid and cut, and the fracture says how far they moved."""
+    are: they are snapped to a fine grid and cut, and the fracture says how far they moved. A
+    fracture snaps only sites whose cells failed (``voronoi_cells_snapped``) and cuts the sites it
+    can as given (``test_a_lattice_on_or_clearly_off_its_points_is_cut_as_given``): sites_moved > 0
+    is the given sites' failure."""
     box = uf.Box(size=(1.0, 0.7, 1.3), center=(0.31, 0.5, 0.5))
     lo, hi = box.bounds
     t = (np.arange(k) + 0.5) / k
     lattice = np.stack(np.meshgrid(*[lo[i] + t * (hi - lo)[i] for i in range(3)], indexing="ij"), -1).reshape(-1, 3)
     sites = lattice + np.random.default_rng(k).uniform(-jitter, jitter, lattice.shape)
-    with pytest.raises(uf.FractureError):
-        voronoi.voronoi_cells(sites, box)
     fr = uf.fracture(box, sites=sites)
     assert_valid_tiling(fr, box.volume, rel=1e-11)
     step = 2.0 ** np.floor(np.log2(voronoi.SNAP_GRID * box.scale))

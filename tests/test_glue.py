@@ -7,7 +7,7 @@ import pytest
 import usdfracture as uf
 from sources import cube_stage
 from usdfracture.geometry.delaunay import use_engine
-from usdcheck import STAGECHECK, parsed_physics, stagecheck_available, validator_errors
+from usdcheck import parsed_physics, stagecheck, stagecheck_available, validator_errors
 
 G = 9.81
 
@@ -123,11 +123,8 @@ def test_glued_stage_has_one_fixed_joint_per_bond_and_passes_the_validators(tmp_
     bodies, _ = parsed_physics(out)
     assert len(bodies) == 30
     if stagecheck_available():
-        import subprocess
-        import sys
-
-        res = subprocess.run([sys.executable, STAGECHECK, out, "--shards", "30"], capture_output=True, text=True)
-        assert res.returncode == 0, res.stdout
+        code, output = stagecheck(out, "--shards", "30")
+        assert code == 0, output
 
 
 def test_break_force_is_converted_to_stage_units(tmp_path):

@@ -54,9 +54,53 @@ def assert_stage_ok(path, n_shards, *, convex=True):
     else:
         assert set(approx) <= {"convexHull", "convexDecomposition"} and sum(approx.values()) == n_shards
     if stagecheck_available():
-        res = subprocess.run([sys.executable, STAGECHECK, path, "--shards", str(n_shards)],
-                             capture_output=True, text=True)
-        assert res.returncode == 0, res.stdout + res.stderr
+        code, output = stagecheck(path, "--shards", str(n_shards))
+        assert code == 0, output
+
+
+#: the contract checker's process: one interpreter (without usdfracture, so without its schema
+#: plugin, as a user's tool reads the stage) that checks one stage per line of its input; starting
+#: one per stage cost a second each (interpreter and pxr imports), a minute over the suite
+_CHECKER = """
+import contextlib, io, json, runpy, sys, traceback
+tool = runpy.run_path(sys.argv[1])  # its functions; its __main__ guard does not run
+for line in sys.stdin:
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
+        try:
+            code = tool["main"](json.loads(line))
+        except SystemExit as e:
+            code = e.code
+        except Exception:
+            code = 1
+            traceback.print_exc()
+    print(json.dumps([code, out.getvalue()]), flush=True)
+"""
+_checker = []
+
+
+def stagecheck(*argv) -> tuple:
+    """(exit code, what it printed) of ``stagecheck.py ARGV...``, run in the one checker process."""
+    import json
+
+    if not _checker or _checker[0].poll() is not None:
+        import atexit
+
+        proc = subprocess.Popen([sys.executable, "-c", _CHECKER, STAGECHECK], stdin=subprocess.PIPE,
+                                stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+        atexit.register(_close, proc)
+        _checker[:] = [proc]
+    proc = _checker[0]
+    proc.stdin.write(json.dumps([str(a) for a in argv]) + "\n")
+    proc.stdin.flush()
+    answer = proc.stdout.readline()
+    assert answer, f"the contract checker stopped (exit {proc.wait()})"
+    return tuple(json.loads(answer))
+
+
+def _close(proc) -> None:
+    proc.stdin.close()
+    proc.wait(timeout=30)
 
 
 def stagecheck_available() -> bool:

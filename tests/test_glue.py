@@ -272,7 +272,7 @@ def test_glued_cube_stands_without_breaking(small_glued_cube, loose_drift, model
 
 
 @pytest.mark.parametrize("model, strength", [("cluster", 3e5), ("joints", 2e6)])
-def test_glued_cube_dropped_stays_in_one_piece(small_glued_cube, model, strength):
+def test_glued_cube_of_qhull_seed_0_dropped_stays_in_one_piece(small_glued_cube, model, strength):
     """Dropped 0.2 m onto the ground, the cube lands whole. The joints model reads its bonds' loads
     off PyBullet's constraint forces, which at landing peak at 7x the cluster model's (utilisation 1.86
     against 0.25 at 3e5 Pa, measured): it holds a 2 MPa copy of the cube."""
@@ -294,7 +294,7 @@ def test_glued_cube_dropped_stays_in_one_piece(small_glued_cube, model, strength
 
 
 @pytest.mark.parametrize("model, pieces, bonds", [("cluster", 3, 10), ("joints", 2, 3)])
-def test_glued_cube_shatters_when_hit(small_glued_cube, model, pieces, bonds):
+def test_glued_cube_of_qhull_seed_0_shatters_when_hit(small_glued_cube, model, pieces, bonds):
     """A 5 kg ball at 10 m/s breaks the 19 kg cube. Less as joints: the ball meets one 0.4 kg shard
     on soft constraints instead of the rigid piece, and the contact force is that much smaller."""
     from usdfracture.bullet.simulate import Settings, fire_projectile, run

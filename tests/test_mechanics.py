@@ -46,7 +46,7 @@ def test_hanging_chain_loses_only_its_top_bond(tmp_path, model, n):
 
 
 @pytest.mark.parametrize("model, iterations, holds", [("cluster", 50, 1.02), ("joints", 200, 1.5)])
-def test_beam_on_two_knife_edges_breaks_first_at_mid_span(tmp_path, model, iterations, holds):
+def test_beam_on_two_knife_edges_breaks_first_at_mid_span_and_holds_at_the_measured_overshoot(tmp_path, model, iterations, holds):
     """A 2 x 0.2 x 0.1 m beam of 20 shards on supports 1.7 m apart: the mid-span moment
     w S^2 / 8 - w o^2 / 2 (o the overhangs) cracks it there first. The cluster model carries statics
     from the first step (1.000x the closed form, measured), so 2 % over it holds. The joint model's

@@ -257,7 +257,7 @@ def test_source_faces_keep_the_source_uvs(tmp_path, name):
     assert checked > 0
 
 
-def test_glued_scanned_mesh_passes_verify(tmp_path):
+def test_glued_scanned_mesh_in_50_shards_of_seed_0_passes_verify(tmp_path):
     """The bunny's curved base: loose shards slump apart (standing fails); glued, it stands."""
     pytest.importorskip("pybullet")
     from usdfracture.bullet.verify import verify

@@ -54,7 +54,7 @@ def test_verify_fails_on_overlapping_bodies(tmp_path):
     assert "FAIL initial interpenetration" in res.stdout
 
 
-def test_simulate_bakes_a_shatter_that_settles(tmp_path):
+def test_simulate_bakes_a_shatter_that_settles_on_seed_4(tmp_path):
     from pxr import Usd, UsdGeom
 
     src = tmp_path / "c.usda"
@@ -93,7 +93,9 @@ def test_simulate_bakes_a_shatter_that_settles(tmp_path):
     assert baked.read_bytes() == baked2.read_bytes()
 
 
-def test_dropped_asset_scatters_and_settles(tmp_path):
+def test_dropped_asset_of_seed_5_scatters_and_settles(tmp_path):
+    """One measured trajectory (seed 5's cells, a 3e5 Pa glue, a 1 m drop), not a property of every
+    seed: where the pieces come to rest within 4 s depends on how they land."""
     import pybullet as pb
 
     from usdfracture.bullet import load

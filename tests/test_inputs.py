@@ -472,9 +472,9 @@ def test_verify_fails_a_stage_with_shards_deleted(tmp_path):
     from pxr import Usd
 
     stage = str(tmp_path / "c.usda")
-    uf.build(EXAMPLE, 50, out=stage, glue=False)
+    uf.build(EXAMPLE, 12, out=stage, glue=False)
     s = Usd.Stage.Open(stage)
-    for name in ("Shard_0003", "Shard_0040"):  # from whichever layer holds them (the shards' own)
+    for name in ("Shard_0003", "Shard_0010"):  # from whichever layer holds them (the shards' own)
         path = f"/World/Cube_fractured/{name}"
         for layer in s.GetLayerStack():
             with Usd.EditContext(s, layer):
@@ -483,7 +483,7 @@ def test_verify_fails_a_stage_with_shards_deleted(tmp_path):
     assert not s.GetPrimAtPath("/World/Cube_fractured/Shard_0003")
     res = run("verify", stage)
     assert res.returncode == 1
-    assert "FAIL shards: 48" in res.stdout and "FAIL volume error" in res.stdout
+    assert "FAIL shards: 10" in res.stdout and "FAIL volume error" in res.stdout
 
 
 def test_stages_simulate_and_verify_cannot_use_are_one_line(tmp_path):

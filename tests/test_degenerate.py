@@ -219,10 +219,12 @@ def _float32_defects(path):
         pts = np.asarray(mesh.GetPointsAttr().Get(), float)
         counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get())
         idx = np.asarray(mesh.GetFaceVertexIndicesAttr().Get())
-        starts = np.r_[0, np.cumsum(counts)]
-        areas = [np.linalg.norm(np.cross(pts[idx[a:b]], np.roll(pts[idx[a:b]], -1, axis=0)).sum(0))
-                 for a, b in zip(starts[:-1], starts[1:])]
-        if len(np.unique(pts, axis=0)) < len(pts) or min(areas) == 0.0:
+        starts = np.r_[0, np.cumsum(counts)[:-1]]
+        nxt = np.arange(len(idx)) + 1
+        nxt[starts + counts - 1] = starts  # each corner's next one round its face
+        p = pts[idx]
+        areas = np.linalg.norm(np.add.reduceat(np.cross(p, p[nxt]), starts, axis=0), axis=1)
+        if len(np.unique(pts, axis=0)) < len(pts) or areas.min() == 0.0:
             bad.append(prim.GetName())
     return bad
 

@@ -13,25 +13,36 @@ def shard_faces(shard):
     return out
 
 
+def _corners(shard):
+    """(each corner's vertex (m,), the next corner round its face (m,), each face's first corner (f,))."""
+    counts = np.asarray(shard.face_counts, dtype=np.int64)
+    starts = np.r_[0, np.cumsum(counts)[:-1]].astype(np.int64)
+    nxt = np.arange(int(counts.sum())) + 1
+    nxt[starts + counts - 1] = starts
+    return np.asarray(shard.face_indices, dtype=np.int64), nxt, starts
+
+
 def closed_outward(shard) -> bool:
     """Every directed edge appears once and its reverse once; the signed volume is positive."""
-    edges = {}
-    for f in shard_faces(shard):
-        for i in range(len(f)):
-            e = (int(f[i]), int(f[(i + 1) % len(f)]))
-            edges[e] = edges.get(e, 0) + 1
-    if any(n != 1 or edges.get((b, a), 0) != 1 for (a, b), n in edges.items()):
+    ids, nxt, _ = _corners(shard)
+    edges = np.stack([ids, ids[nxt]], axis=1)
+    forward, backward = np.unique(edges, axis=0), np.unique(edges[:, ::-1], axis=0)
+    if len(forward) != len(edges) or not np.array_equal(forward, backward):
         return False
     return signed_volume(shard) > 0
 
 
 def signed_volume(shard) -> float:
+    """The volume the faces enclose, by fans of triangles from each face's first corner."""
     p = shard.points - shard.points.mean(0)
-    vol = 0.0
-    for f in shard_faces(shard):
-        for i in range(1, len(f) - 1):
-            vol += np.dot(p[f[0]], np.cross(p[f[i]], p[f[i + 1]])) / 6.0
-    return vol
+    ids, nxt, starts = _corners(shard)
+    counts = np.asarray(shard.face_counts, dtype=np.int64)
+    first = np.repeat(ids[starts], counts)  # each corner's face's first vertex
+    fan = np.ones(len(ids), bool)  # corners that start a triangle: all but a face's first and last
+    fan[starts] = False
+    fan[starts + counts - 1] = False
+    a, b, c = first[fan], ids[fan], ids[nxt[fan]]
+    return float(np.einsum("ij,ij->", p[a], np.cross(p[b], p[c])) / 6.0)
 
 
 def reference_cell_volume(sites, i, normals, offsets):

@@ -376,10 +376,12 @@ def test_simulate_bakes_the_shatter_and_verify_reports_the_bonds(small_glued_cub
     args = [sys.executable, "-m", "usdfracture", "simulate", small_glued_cube, "-o", baked, "--seconds", "0.25",
             "--impact", "0,0,0.1", "--impact-velocity=-10,0,0", "--impact-mass", "5", "--impact-radius", "0.05",
             "--iterations", "50", "-q"]
-    res = subprocess.run(args, capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr
     again = str(tmp_path / "again.usda")  # the cluster model's splits are deterministic too
-    subprocess.run([again if a == baked else a for a in args], check=True, capture_output=True)
+    verify = [sys.executable, "-m", "usdfracture", "verify", small_glued_cube, "--json"]
+    runs = [subprocess.Popen(a, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            for a in (args, [again if a == baked else a for a in args], verify)]  # independent: side by side
+    (_, err), (_, err_again), (verified, _) = [run.communicate() for run in runs]
+    assert runs[0].returncode == 0 and runs[1].returncode == 0, err + err_again
     assert open(baked, "rb").read() == open(again, "rb").read()
     stage = Usd.Stage.Open(baked)
     shards = [p for p in stage.Traverse() if p.GetName().startswith("Shard_")]
@@ -388,11 +390,9 @@ def test_simulate_bakes_the_shatter_and_verify_reports_the_bonds(small_glued_cub
                             - np.array(UsdGeom.Xformable(p).ComputeLocalToWorldTransform(Usd.TimeCode(0)))[3, :3])
              for p in shards]
     assert max(moved) - min(moved) > 0.05  # not one rigid piece pushed along: it came apart
-    res = subprocess.run([sys.executable, "-m", "usdfracture", "verify", small_glued_cube, "--json"],
-                         capture_output=True, text=True)
-    report = json.loads(res.stdout)
+    report = json.loads(verified)
     checks = {c["name"]: c for c in report["checks"]}
-    assert res.returncode == 0 and report["ok"], res.stdout
+    assert runs[2].returncode == 0 and report["ok"], verified
     assert checks["bonds"]["value"] > 100 and checks["bonds broken standing"]["value"] == 0
 
 

@@ -156,15 +156,18 @@ def test_a_radial_hit_breaks_bonds_in_physx_and_the_pieces_follow_the_broken_cou
 def test_verify_and_simulate_with_physx_on_the_command_line(glued_cube, tmp_path):
     import json
 
-    r = _cli("verify", glued_cube, "--engine", "physx", "--json", "--seconds", "0.25")
-    assert r.returncode == 0, r.stderr
-    report = json.loads(r.stdout)  # nothing but the report on stdout (PhysX's banners silenced)
+    out = tmp_path / "baked.usda"
+    commands = [["verify", glued_cube, "--engine", "physx", "--json", "--seconds", "0.25"],
+                ["simulate", glued_cube, "--engine", "physx", "-o", str(out), "--seconds", "0.25", "--impact",
+                 "0.5,0,0.5", "--impact-velocity=-10,0,0", "--impact-mass", "50"]]
+    runs = [subprocess.Popen([sys.executable, "-m", "usdfracture", *c], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True) for c in commands]  # independent: side by side
+    (verified, verify_err), (_, simulate_err) = [run.communicate() for run in runs]
+    assert runs[0].returncode == 0, verify_err
+    report = json.loads(verified)  # nothing but the report on stdout (PhysX's banners silenced)
     names = {c["name"]: c for c in report["checks"]}
     assert names["bonds broken standing"]["value"] == 0 and names["total mass kg"]["ok"]
-    out = tmp_path / "baked.usda"
-    r = _cli("simulate", glued_cube, "--engine", "physx", "-o", str(out), "--seconds", "0.25", "--impact", "0.5,0,0.5",
-             "--impact-velocity=-10,0,0", "--impact-mass", "50")
-    assert r.returncode == 0 and r.stderr == "", r.stderr
+    assert runs[1].returncode == 0 and simulate_err == "", simulate_err
     from pxr import Usd
 
     baked = Usd.Stage.Open(str(out))

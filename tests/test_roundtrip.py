@@ -62,10 +62,13 @@ def test_simulate_bakes_a_shatter_that_settles_on_seed_4(tmp_path):
     # engine; on seed 3 a piece that came to rest on another slides off it at 3-4.5 s (README, stability)
     uf.build(EXAMPLE, 30, out=str(src), seed=4, glue=False)
     baked = tmp_path / "baked.usda"
+    baked2 = tmp_path / "baked2.usda"
     args = [sys.executable, "-m", "usdfracture", "simulate", str(src), "-o", str(baked), "--seconds", "4",
             "--impact", "0,0,0.6", "--impact-velocity=-20,0,-2", "--impact-mass", "100", "-q"]  # 100 kg: a clear hit
-    res = subprocess.run(args, capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr
+    again = [str(baked2) if a == str(baked) else a for a in args]  # the same run, to compare the bytes
+    runs = [subprocess.Popen(a, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for a in (args, again)]
+    outputs = [run.communicate() for run in runs]  # side by side: independent processes
+    assert [run.returncode for run in runs] == [0, 0], outputs
     stage = Usd.Stage.Open(str(baked))
     assert stage.GetTimeCodesPerSecond() == 60 and stage.GetEndTimeCode() == 240
     assert stage.GetRootLayer().subLayerPaths == ["c.usda"]
@@ -86,11 +89,7 @@ def test_simulate_bakes_a_shatter_that_settles_on_seed_4(tmp_path):
     assert np.sum(moved > 0.05) >= 5  # the hit scattered pieces
     assert min(e[:, 2].min() for e in end) > -0.01  # nothing sank into or fell through the ground
     assert max(np.abs(e - l).max() for e, l in zip(end, late)) < 0.02  # and they settled
-    # same inputs, same bytes
-    baked2 = tmp_path / "baked2.usda"
-    args[args.index(str(baked))] = str(baked2)
-    subprocess.run(args, check=True, capture_output=True)
-    assert baked.read_bytes() == baked2.read_bytes()
+    assert baked.read_bytes() == baked2.read_bytes()  # same inputs, same bytes
 
 
 def test_dropped_asset_of_seed_5_scatters_and_settles(tmp_path):

@@ -395,12 +395,13 @@ def test_an_edge_of_four_faces_is_called_a_seam_not_a_hole(tmp_path):
 
 
 def test_flattened_and_packaged_outputs_are_the_same_bytes_every_run(tmp_path):
+    for run in ("a", "b"):
+        (tmp_path / run).mkdir()
+        for ext in (".usdc", ".usdz"):
+            uf.build(EXAMPLE, 8, out=str(tmp_path / run / f"x{ext}"), flatten=True)
+        if run == "a":
+            time.sleep(2.1)  # zip entries keep 2 s times: a clock in them would show
     for ext in (".usdc", ".usdz"):
-        (tmp_path / "a").mkdir(exist_ok=True)
-        (tmp_path / "b").mkdir(exist_ok=True)
-        uf.build(EXAMPLE, 8, out=str(tmp_path / "a" / f"x{ext}"), flatten=True)
-        time.sleep(2.1)  # zip entries keep 2 s times: a clock in them would show
-        uf.build(EXAMPLE, 8, out=str(tmp_path / "b" / f"x{ext}"), flatten=True)
         assert (tmp_path / "a" / f"x{ext}").read_bytes() == (tmp_path / "b" / f"x{ext}").read_bytes()
 
 

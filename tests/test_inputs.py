@@ -494,8 +494,7 @@ def test_stages_simulate_and_verify_cannot_use_are_one_line(tmp_path):
     s = new_stage(plain)
     UsdGeom.Cube.Define(s, "/World/Cube")
     s.Save()
-    res = run("simulate", str(plain), "-o", str(tmp_path / "b.usda"))
-    assert res.returncode == 2 and "no dynamic rigid body" in res.stderr and not (tmp_path / "b.usda").exists()
+    commands = [["simulate", str(plain), "-o", str(tmp_path / "b.usda")]]
     for what in ("inf mass", "nan translate"):
         stage = str(tmp_path / f"{what[:3]}.usda")
         uf.build(EXAMPLE, 5, out=stage, glue=False)
@@ -506,10 +505,15 @@ def test_stages_simulate_and_verify_cannot_use_are_one_line(tmp_path):
         else:
             UsdGeom.Xformable(prim).AddTranslateOp().Set(Gf.Vec3d(float("nan"), 0, 0))
         st_.Save()
-        for args in (["verify", stage], ["simulate", stage, "-o", str(tmp_path / "b.usda")]):
-            res = run(*args)
-            assert res.returncode == 2 and "Shard_0002" in res.stderr and "not a finite number" in res.stderr, res.stderr
-            assert len(res.stderr.strip().splitlines()) == 1
+        commands += [["verify", stage], ["simulate", stage, "-o", str(tmp_path / f"b{what[:3]}.usda")]]
+    runs = [subprocess.Popen([sys.executable, "-m", "usdfracture", *c], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True) for c in commands]  # side by side: independent processes
+    (_, err), *rest = [proc.communicate() for proc in runs]
+    assert runs[0].returncode == 2 and "no dynamic rigid body" in err and not (tmp_path / "b.usda").exists()
+    for proc, (_, err) in zip(runs[1:], rest):
+        assert proc.returncode == 2 and "Shard_0002" in err and "not a finite number" in err, err
+        assert len(err.strip().splitlines()) == 1
+    assert not list(tmp_path.glob("b*.usda"))  # no simulate wrote a file
 
 
 def test_a_missing_optional_package_is_one_line_saying_what_to_install(tmp_path):
@@ -644,9 +648,12 @@ def test_verify_fails_a_shard_ten_times_too_heavy_and_a_nan_centre_of_mass(tmp_p
                      lambda m: m.GetMassAttr().Set(m.GetMassAttr().Get() * 10))
     nan = _damaged(src, str(tmp_path / "nan.usda"), "Shard_0002",
                    lambda m: m.GetCenterOfMassAttr().Set(Gf.Vec3f(float("nan"), 0, 0)))
-    for stage, line in ((heavy, "FAIL shard mass relative error: 9 "), (nan, "FAIL mass properties finite: 1")):
-        res = run("verify", stage, "--seconds", "0.25")
-        assert res.returncode == 1 and line in res.stdout and res.stdout.rstrip().endswith("FAIL"), res.stdout
+    cases = ((heavy, "FAIL shard mass relative error: 9 "), (nan, "FAIL mass properties finite: 1"))
+    runs = [subprocess.Popen([sys.executable, "-m", "usdfracture", "verify", stage, "--seconds", "0.25"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for stage, _ in cases]
+    for proc, (_, line) in zip(runs, cases):  # side by side: independent processes
+        out, _ = proc.communicate()
+        assert proc.returncode == 1 and line in out and out.rstrip().endswith("FAIL"), out
 
 
 def test_crossing_bodies_that_share_a_vertex_are_still_two_bodies(tmp_path):

@@ -49,33 +49,55 @@ def test_default_output_next_to_the_source(tmp_path):
     assert (tmp_path / "cube.fractured.usdc.bonds.usdc").exists()
 
 
-@pytest.mark.parametrize(
-    "args, words",
-    [
-        (["build", "missing.usda"], "missing.usda: no such file"),
-        (["build", EXAMPLE, "-n", "0"], "at least 1"),
-        (["build", EXAMPLE, "--prim", "/World/Looks"], "/World/Looks is a Scope, not a solid"),
-        (["build", EXAMPLE, "--prim", "/World/Nope"], "no prim at /World/Nope"),
-        (["build", EXAMPLE, "--bogus"], "unrecognized arguments: --bogus"),
-        (["build", EXAMPLE, "-o", EXAMPLE], "overwrite the source"),
-        (["build", EXAMPLE, "-o", "/nonexistent-dir/x.usda"], "does not exist"),
-        (["build", EXAMPLE, "-o", "out.txt"], "must end in one of"),
-        (["build", EXAMPLE, "--sites", "impact", "--impact", "9,9,9"], "not inside or on the solid"),
-        (["build", EXAMPLE, "--impact", "0,0,0"], "--impact needs --sites impact"),
-        (["build", EXAMPLE, "--min-volume", "1"], "--min-volume must be less than 1, got 1.0"),
-        (["build", EXAMPLE, "--seed", "3000000000"], "--seed must be at most 2147483647,"),
-        (["build", EXAMPLE, "-n", "2000000"], "-n must be at most 1000000,"),
-        (["info", "missing.usda"], "no such file"),
-        (["info", EXAMPLE], "no fractured prim"),
-    ],
-)
-def test_bad_input_is_one_line_exit_2(tmp_path, args, words):
-    res = run(*args, cwd=tmp_path)
-    assert res.returncode == 2, res.stdout + res.stderr
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and words in lines[0], res.stderr
-    assert "Traceback" not in res.stderr
-    assert list(tmp_path.iterdir()) == []  # nothing half-written
+#: (arguments, words the one line on stderr says) of commands that must refuse their input
+BAD_INPUT = [
+    (["build", "missing.usda"], "missing.usda: no such file"),
+    (["build", EXAMPLE, "-n", "0"], "at least 1"),
+    (["build", EXAMPLE, "--prim", "/World/Looks"], "/World/Looks is a Scope, not a solid"),
+    (["build", EXAMPLE, "--prim", "/World/Nope"], "no prim at /World/Nope"),
+    (["build", EXAMPLE, "--bogus"], "unrecognized arguments: --bogus"),
+    (["build", EXAMPLE, "-o", EXAMPLE], "overwrite the source"),
+    (["build", EXAMPLE, "-o", "/nonexistent-dir/x.usda"], "does not exist"),
+    (["build", EXAMPLE, "-o", "out.txt"], "must end in one of"),
+    (["build", EXAMPLE, "--sites", "impact", "--impact", "9,9,9"], "not inside or on the solid"),
+    (["build", EXAMPLE, "--impact", "0,0,0"], "--impact needs --sites impact"),
+    (["build", EXAMPLE, "--min-volume", "1"], "--min-volume must be less than 1, got 1.0"),
+    (["build", EXAMPLE, "--seed", "3000000000"], "--seed must be at most 2147483647,"),
+    (["build", EXAMPLE, "-n", "2000000"], "-n must be at most 1000000,"),
+    (["info", "missing.usda"], "no such file"),
+    (["info", EXAMPLE], "no fractured prim"),
+]
+
+
+@pytest.fixture(scope="module")
+def bad_input_runs(tmp_path_factory):
+    """Every ``BAD_INPUT`` command, started at once (independent processes), each in an empty
+    folder of its own: (process, folder)."""
+    runs = []
+    for k, (args, _) in enumerate(BAD_INPUT):
+        folder = tmp_path_factory.mktemp(f"bad{k}")
+        runs.append((subprocess.Popen([sys.executable, "-m", "usdfracture", *args], cwd=folder, stdout=subprocess.PIPE,
+                                      stderr=subprocess.PIPE, text=True), folder))
+    try:
+        yield runs
+    finally:
+        for proc, _ in runs:
+            if proc.poll() is None:
+                proc.kill()
+            proc.communicate()
+
+
+@pytest.mark.parametrize("case", range(len(BAD_INPUT)),
+                         ids=[" ".join("cube.usda" if x == EXAMPLE else x for x in a) for a, _ in BAD_INPUT])
+def test_bad_input_is_one_line_exit_2(bad_input_runs, case):
+    proc, folder = bad_input_runs[case]
+    words = BAD_INPUT[case][1]
+    stdout, stderr = proc.communicate()
+    assert proc.returncode == 2, stdout + stderr
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0], stderr
+    assert "Traceback" not in stderr
+    assert list(folder.iterdir()) == []  # nothing half-written
 
 
 def test_unwritable_directory(tmp_path):

@@ -450,7 +450,9 @@ def test_simulate_to_usdz_is_self_contained(tmp_path):
     assert len([p for p in s.Traverse() if p.GetName().startswith("Shard_")]) == 10
 
 
-@pytest.mark.parametrize("args, words", [
+#: (arguments, words the one line on stderr says) of runs whose settings mean nothing: "{s}" is a
+#: built stage, "{o}" an output that must not appear
+MEANINGLESS = [
     (["verify", "{s}", "--seconds", "0"], "--seconds must be"),
     (["verify", "{s}", "--seconds", "-1"], "--seconds must be"),
     (["verify", "{s}", "--hz", "-240"], "--hz must be"),
@@ -460,13 +462,37 @@ def test_simulate_to_usdz_is_self_contained(tmp_path):
     (["simulate", "{s}", "-o", "{o}", "--impact", "0,0,0.5", "--impact-radius", "0"], "positive mass and radius"),
     (["simulate", "{s}", "-o", "{o}", "--impact", "0,0,0.5", "--impact-kind", "radial", "--impulse", "nan"],
      "finite centre and impulse"),
-])
-def test_meaningless_runs_are_refused(tmp_path, args, words):
-    stage = str(tmp_path / "c.usdc")
+]
+
+
+@pytest.fixture(scope="module")
+def meaningless_runs(tmp_path_factory):
+    """Every ``MEANINGLESS`` run on one built stage, started at once (independent processes), each
+    with an output of its own: (process, output path)."""
+    folder = tmp_path_factory.mktemp("meaningless")
+    stage = str(folder / "c.usdc")
     uf.build(EXAMPLE, 5, out=stage)
-    res = run(*[a.format(s=stage, o=str(tmp_path / "b.usda")) for a in args])
-    assert res.returncode == 2 and words in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
-    assert not (tmp_path / "b.usda").exists()
+    runs = []
+    for k, (args, _) in enumerate(MEANINGLESS):
+        out = folder / f"b{k}.usda"
+        runs.append((subprocess.Popen([sys.executable, "-m", "usdfracture", *[a.format(s=stage, o=out) for a in args]],
+                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True), out))
+    try:
+        yield runs
+    finally:
+        for proc, _ in runs:
+            if proc.poll() is None:
+                proc.kill()
+            proc.communicate()
+
+
+@pytest.mark.parametrize("case", range(len(MEANINGLESS)), ids=[" ".join(a) for a, _ in MEANINGLESS])
+def test_meaningless_runs_are_refused(meaningless_runs, case):
+    proc, out = meaningless_runs[case]
+    words = MEANINGLESS[case][1]
+    _, stderr = proc.communicate()
+    assert proc.returncode == 2 and words in stderr and len(stderr.strip().splitlines()) == 1, stderr
+    assert not out.exists()
 
 
 def test_verify_fails_a_stage_with_shards_deleted(tmp_path):

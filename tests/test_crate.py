@@ -2,30 +2,36 @@
 specs, byte for byte the same on every run; its integer coding against an independent decoder."""
 from __future__ import annotations
 
-import struct
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+import cratefile
 from sources import l_block_mesh, mesh_stage, prim_stage, torus_mesh
 
 from usdfracture.usd import author, crate
 from usdfracture.fracture import fracture
+from usdfracture.geometry.detail import Noise, roughen
 from usdfracture.usd.shardcrate import write_block_crate
-from usdfracture.usd.shardspecs import Holder, holder_spec_in, write_block_layer
+from sdfshards import write_block_layer
+
+from usdfracture.usd.shardspecs import ShardParent, parent_spec_in
+from usdfracture.usd.shardtable import shard_kinds
 from usdfracture.usd.source import load_source
 
 EXAMPLE = "examples/cube.usda"
 META = {"metersPerUnit": 0.01, "kilogramsPerUnit": 1.0, "upAxis": "Y"}
 
 
-def _block(path, n, seed=0):
+def _block(path, n, seed=0, noise=None):
+    """The first ShardBlock of a fracture of the solid in ``path`` (detailed: with ``noise``)."""
     source = load_source(str(path), None)
     fr = fracture(source.solid, n, seed=seed)
+    if noise is not None:
+        fr = roughen(fr, Noise(noise).check(), seed)
     root = f"{source.parent_path}/X_fractured"
     materials = (f"{root}/Looks/Interior", source.render_material or f"{root}/Looks/Surface")
-    return next(iter(author._shard_blocks(fr, source, 1000.0, materials)))
+    return next(iter(author.shard_blocks(fr, source, 1000.0, materials)))
 
 
 def _text(path) -> str:
@@ -43,7 +49,7 @@ def _sources(tmp_path):
     }
 
 
-@pytest.mark.parametrize("holder", [Holder("/World/X_fractured"), Holder("/World/X_fractured", "pattern", "seed3")],
+@pytest.mark.parametrize("holder", [ShardParent("/World/X_fractured"), ShardParent("/World/X_fractured", "pattern", "seed3")],
                          ids=["prim", "variant"])
 def test_same_layer_as_openusd_writes(tmp_path, holder):
     """Every kind of shard (one material or both, flat, indexed or face-varying normals, convex or
@@ -51,12 +57,26 @@ def test_same_layer_as_openusd_writes(tmp_path, holder):
     kinds = set()
     for name, path in _sources(tmp_path).items():
         block = _block(path, 60)
-        kinds |= set(np.unique(_kinds_of(block)).tolist())
+        kinds |= set(shard_kinds(block.data, block.convex, block.physics is not None))
         ours, theirs = tmp_path / "ours.usdc", tmp_path / "theirs.usdc"
         write_block_crate(block, holder, META, str(ours))
         write_block_layer(block, holder, META, str(theirs))
         assert _text(ours) == _text(theirs), name
-    assert {0, 1, 2, 4, 8} <= {k & bit for k in kinds for bit in (1, 2, 4, 8)}  # each property kind was met
+    for flag in ("hulls", "mixed", "face_varying", "indexed", "physics"):  # each property kind was met
+        assert {getattr(k, flag) for k in kinds} == {False, True}, flag
+
+
+@pytest.mark.parametrize("holder", [ShardParent("/World/X_fractured"), ShardParent("/World/X_fractured", "pattern", "seed3")],
+                         ids=["prim", "variant"])
+def test_same_layer_as_openusd_writes_for_detailed_shards(tmp_path, holder):
+    """Detailed shards (rough cut faces): an Xform body, its render Mesh (normals smooth within each
+    cut face) and its planar cell as a guide collider, from convex, curved and non-convex sources."""
+    for name, path in _sources(tmp_path).items():
+        block = _block(path, 12, seed=2, noise=0.1)
+        ours, theirs = tmp_path / "ours.usdc", tmp_path / "theirs.usdc"
+        write_block_crate(block, holder, META, str(ours))
+        write_block_layer(block, holder, META, str(theirs))
+        assert _text(ours) == _text(theirs), name
 
 
 @pytest.mark.parametrize("n", [1, 2, 5])
@@ -64,22 +84,16 @@ def test_same_layer_for_a_few_shards(tmp_path, n):
     """One shard (the whole cube: surface faces only), two and five."""
     block = _block(EXAMPLE, n, seed=n)
     ours, theirs = tmp_path / "ours.usdc", tmp_path / "theirs.usdc"
-    write_block_crate(block, Holder("/World/X_fractured"), META, str(ours))
-    write_block_layer(block, Holder("/World/X_fractured"), META, str(theirs))
+    write_block_crate(block, ShardParent("/World/X_fractured"), META, str(ours))
+    write_block_layer(block, ShardParent("/World/X_fractured"), META, str(theirs))
     assert _text(ours) == _text(theirs)
-
-
-def _kinds_of(block):
-    from usdfracture.usd.shardcrate import _Faces
-
-    return _Faces.of(block).kinds(block.convex)
 
 
 def test_layer_bytes_repeat_and_open_in_a_stage(tmp_path):
     block = _block(EXAMPLE, 200, seed=5)
     a, b = tmp_path / "a.usdc", tmp_path / "b.usdc"
-    write_block_crate(block, Holder("/World/X_fractured"), META, str(a))
-    write_block_crate(block, Holder("/World/X_fractured"), META, str(b))
+    write_block_crate(block, ShardParent("/World/X_fractured"), META, str(a))
+    write_block_crate(block, ShardParent("/World/X_fractured"), META, str(b))
     assert a.read_bytes() == b.read_bytes()
     from pxr import Usd, UsdGeom
 
@@ -94,35 +108,8 @@ def test_layer_bytes_repeat_and_open_in_a_stage(tmp_path):
 
 
 def _decode(data: bytes, n: int) -> list:
-    """OpenUSD's integer coding read back, written from its description (integerCoding.cpp)."""
-    assert data[0] == 0  # one chunk
-    token = data[1]
-    length, p = token >> 4, 2
-    if length == 15:
-        while True:
-            length += data[p]
-            p += 1
-            if data[p - 1] != 255:
-                break
-    raw = data[p:p + length]
-    assert len(raw) == length == len(data) - p and token & 15 == 0  # literals only, to the end
-    if n == 0:
-        return []
-    (common,) = struct.unpack_from("<i", raw)
-    codes, q = raw[4:4 + (2 * n + 7) // 8], 4 + (2 * n + 7) // 8
-    out, value = [], 0
-    for i in range(n):
-        code = (codes[i // 4] >> (2 * (i % 4))) & 3
-        if code == 0:
-            delta = common
-        else:
-            fmt, size = {1: ("<b", 1), 2: ("<h", 2), 3: ("<i", 4)}[code]
-            (delta,) = struct.unpack_from(fmt, raw, q)
-            q += size
-        value = (value + delta + 2**31) % 2**32 - 2**31
-        out.append(value)
-    assert q == len(raw)
-    return out
+    """A compressed integer list read back by the test-side reader (``cratefile``)."""
+    return cratefile.decode_ints(cratefile.decompress(data, 4 + (2 * n + 7) // 8 + 4 * n), n)
 
 
 @settings(max_examples=200, deadline=None)
@@ -131,19 +118,34 @@ def test_integer_coding_reads_back(values):
     assert _decode(crate.encode_ints(np.array(values, np.int64)), len(values)) == values
 
 
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.lists(st.integers(-2**31, 2**31 - 1), min_size=1, max_size=40), min_size=1, max_size=8))
+def test_integer_coding_of_many_runs_at_once(runs):
+    """Runs coded together are each coded as alone (the int arrays of many shards at once)."""
+    starts = np.cumsum([0, *map(len, runs)])
+    codings, at = crate.int_coding(np.concatenate(runs).astype(np.int64), starts)
+    for run, a, b in zip(runs, at[:-1], at[1:]):
+        assert cratefile.decode_ints(codings[a:b].tobytes(), len(run)) == run
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 3), st.sampled_from([0, 1, 2**20, 2**31 - 1, 2**32 - 1]),
+                          st.integers(0, 2**32 - 1)), min_size=1, max_size=60))
+def test_distinct_rows_in_the_order_first_seen(rows):
+    """Fields and field sets are deduplicated by ``_first_seen``: its 64-bit keys, packed from
+    several columns, against a dict."""
+    first, index = crate._first_seen(list(np.array(rows, np.int64).T))
+    seen: dict = {}
+    for i, row in enumerate(rows):
+        seen.setdefault(row, (len(seen), i))
+    assert first.tolist() == [i for _, i in seen.values()]
+    assert index.tolist() == [seen[row][0] for row in rows]
+
+
 def test_integer_coding_of_field_set_ends():
     """Field sets end with ~0 (an unsigned 32-bit value), read back as its 32 bits."""
     values = np.array([0, 1, crate._NO_FIELD, 2, crate._NO_FIELD], np.int64)
     assert [v % 2**32 for v in _decode(crate.encode_ints(values), 5)] == values.tolist()
-
-
-@pytest.mark.parametrize("n", [0, 1, 14, 15, 16, 269, 270, 271, 1000])
-def test_literal_blocks_of_every_length_header(n):
-    data = bytes(range(256)) * 4
-    packed = crate.lz4_literals(data[:n])
-    import lz4.block
-
-    assert lz4.block.decompress(packed[1:], uncompressed_size=n) == data[:n]
 
 
 def _sdf_joints_layer(path, metadata, root, blocks, variant_set):
@@ -157,7 +159,7 @@ def _sdf_joints_layer(path, metadata, root, blocks, variant_set):
         layer.pseudoRoot.SetInfo(key, value)
     T = Sdf.ValueTypeNames
     for joints in blocks:  # "over" prims down to the scope, as the shard layers' holders are made
-        holder = holder_spec_in(layer, Holder(root, variant_set, joints.variant if variant_set else None))
+        holder = parent_spec_in(layer, ShardParent(root, variant_set, joints.variant if variant_set else None))
         scope = Sdf.PrimSpec(holder, joints.scope[0], Sdf.SpecifierOver)
         for name, (a, b), f, t, c in zip(bond_names(len(joints.pairs)), joints.pairs, joints.force, joints.torque,
                                          joints.centroid):

@@ -6,7 +6,6 @@ import pytest
 
 import usdfracture as uf
 from sources import cube_stage
-from usdfracture.geometry.delaunay import use_engine
 from usdcheck import parsed_physics, stagecheck, stagecheck_available, validator_errors
 
 G = 9.81
@@ -227,8 +226,7 @@ def small_glued_cube(tmp_path_factory):
     out = str(folder / "cube.glued.usda")
     # Qhull's cells, which these trajectories were measured on: TetGen numbers the same cells apart, and
     # on its numbering the 10 m/s hit breaks nothing and the joints drift 0.22 mm (README, stability)
-    with use_engine("qhull"):
-        uf.build(str(src), 50, out=out, density=2400, seed=0, strength=3e5)
+    uf.build(str(src), 50, out=out, density=2400, seed=0, strength=3e5, engine="qhull")
     return out
 
 
@@ -250,8 +248,8 @@ def loose_drift(small_glued_cube):
     from usdfracture.bullet.simulate import Settings, run
 
     loose = small_glued_cube.replace(".glued.", ".loose.")
-    with use_engine("qhull"):
-        uf.build(small_glued_cube.replace(".glued.usda", ".usda"), 50, out=loose, density=2400, seed=0, glue=False)
+    uf.build(small_glued_cube.replace(".glued.usda", ".usda"), 50, out=loose, density=2400, seed=0, glue=False,
+             engine="qhull")
     scene = _scene(loose)
     p0 = scene.com_positions()
     run(scene, 2.0, Settings(iterations=50))
@@ -281,9 +279,8 @@ def test_glued_cube_of_qhull_seed_0_dropped_stays_in_one_piece(small_glued_cube,
     path = small_glued_cube
     if strength != 3e5:
         path = small_glued_cube.replace(".glued.", f".glued{strength:g}.")
-        with use_engine("qhull"):
-            uf.build(small_glued_cube.replace(".glued.usda", ".usda"), 50, out=path, density=2400, seed=0,
-                     strength=strength)
+        uf.build(small_glued_cube.replace(".glued.usda", ".usda"), 50, out=path, density=2400, seed=0,
+                 strength=strength, engine="qhull")
     scene = _scene(path, ground_at=-0.2, model=model)  # 0.2 m below it
     worst = []
     # it lands at 0.2 s, where the loads peak; by 0.6 s they are under 1 % of the bonds' capacity

@@ -11,7 +11,7 @@ import numpy as np
 
 from .errors import InputError
 
-MAX_SHARDS = 1_000_000  #: most shards one build makes (README: Limits has what that costs)
+MAX_SHARDS = 1_000_000  #: most shards one build makes (docs/benchmarks.md has what that costs)
 MAX_RESOLUTION = 1024  #: most segments around a curved primitive (a sphere: half a million triangles)
 MAX_SEED = 2**31 - 1  #: the seed is stored as a USD int
 DEFAULT_DENSITY_SI = 1000.0  #: kg/m^3 when neither --density nor the source gives one: UsdPhysics' own default
@@ -69,6 +69,7 @@ class BuildOptions:
     noise_octaves: int = 3
     noise_roughness: float = 0.5
     noise_resolution: float = 0.15
+    engine: str = "auto"  # the Delaunay engine (``delaunay.ENGINES``); recorded as the one it resolves to
 
     def check(self) -> "BuildOptions":
         if self.sites is not None:
@@ -88,10 +89,10 @@ class BuildOptions:
         if self.seed + self.variants - 1 > MAX_SEED:
             raise InputError(f"--seed {self.seed} with --variants {self.variants} passes the largest seed {MAX_SEED}")
         if self.method not in SITE_METHODS:
-            raise InputError(f"--sites must be one of {', '.join(SITE_METHODS)}, got {self.method!r}")
+            raise InputError(f"--method must be one of {', '.join(SITE_METHODS)}, got {self.method!r}")
         if self.impact is not None:
             if self.method != "impact":
-                raise InputError("--impact needs --sites impact")
+                raise InputError("--impact needs --method impact")
             if len(self.impact) != 3 or not all(math.isfinite(float(v)) for v in self.impact):
                 raise InputError(f"--impact must be three finite numbers X,Y,Z, got {self.impact!r}")
         if self.density is not None:
@@ -107,6 +108,7 @@ class BuildOptions:
             raise InputError(f"{names} only applies with glue; drop --no-glue or {names}")
         if self.glue:
             self.strengths()
+        self.delaunay_engine()
         if self.noise != 0.0:
             self.detail()
         else:
@@ -126,6 +128,12 @@ class BuildOptions:
         return Noise(self.noise, self.noise_frequency, self.noise_octaves, self.noise_roughness,
                      self.noise_resolution).check()
 
+    def delaunay_engine(self) -> str:
+        """The Delaunay engine ``engine`` resolves to here (``qhull`` or ``tetgen``), checked."""
+        from .geometry.delaunay import resolve_engine
+
+        return resolve_engine(self.engine)
+
     def strengths(self):
         """The glue's ``bonds.Strength`` (Pa), defaults filled in."""
         from .mechanics.bonds import Strength
@@ -133,9 +141,12 @@ class BuildOptions:
         return Strength.from_options(self.strength, self.compressive_strength, self.shear_strength)
 
     def record(self) -> dict:
-        """The options as plain JSON values (given sites by their hash), for recording in an output."""
+        """The options as plain JSON values (given sites by their hash), for recording in an output;
+        not ``engine``, which an output records as the engine it resolved to (``build.recorded_inputs``)."""
         out = {}
         for f in fields(self):
+            if f.name == "engine":
+                continue
             v = getattr(self, f.name)
             if f.name == "sites" and v is not None:
                 v = "sha256:" + hashlib.sha256(np.asarray(v, dtype=np.float64).tobytes()).hexdigest()

@@ -298,8 +298,8 @@ def load(stage_or_path, client=None, *, margin: float = DEFAULT_MARGIN_M, maxima
         shapes_of, static_shapes = _shapes_by_body(parsed, warn)
         from .joints import jointed_bodies
 
-        # with the joints ignored a jointed body is a free one: maximal coordinates (measured: 1 000
-        # loose shards as multibody bases stepped 28 s a step, as free bodies 1 s, on a loaded machine)
+        # with the joints ignored a jointed body is a free one: maximal coordinates (loose shards as
+        # multibody bases step far slower than as free bodies: docs/benchmarks.md)
         jointed = jointed_bodies(parsed) if glue_model != "none" else set()
         bodies: dict[str, Body] = {}
         for path, desc in parsed.get("RigidBody", []):
@@ -522,11 +522,15 @@ def _glue(ctx: _Loading, parsed, bodies: dict, model: str):
         if all(b.hulls is not None for b in shards):
             return ClusterModel(ctx.client, shards, bonds_from_joints(ctx.stage, found, shards, ctx.mpu, ctx.kpu))
         ctx.warn("jointed bodies with round colliders: fixed joints simulated as PyBullet constraints")
-    said = model == "cluster"  # the skipped joints were named already
+    skipped_joints_named = model == "cluster"  # fixed_joints warned of them above
     joints = load_fixed_joints(ctx.stage, parsed, bodies, ctx.client, ctx.mpu, ctx.kpu,
-                               (lambda _: None) if said else ctx.warn)
+                               _ignore if skipped_joints_named else ctx.warn)
     if not joints:
         return None
     glue = JointModel(ctx.client, joints, list(bodies.values()))
     glue.filter_touching({b.body_id: b.bounds for b in bodies.values()}, ctx.margin)
     return glue
+
+
+def _ignore(message: str) -> None:
+    """A warning callback that says nothing (what it would say was said already)."""

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .delaunay import Tetrahedra, qhull, triangulate
+from .delaunay import Tetrahedra, qhull, resolve_engine, triangulate
 from ..errors import FractureError, InputError
 from .polygons import (connected_labels, cross, group_starts, next_in_polygon, offsets_of, perimeters,
                        polygon_of_slot, rows, sort_with_index, vector_areas)
@@ -94,19 +94,23 @@ def check_sites(sites: np.ndarray, solid: ConvexSolid) -> np.ndarray:
     return sites
 
 
-def voronoi_cells_snapped(sites: np.ndarray, solid: ConvexSolid) -> tuple[CellComplex, np.ndarray]:
+def voronoi_cells_snapped(sites: np.ndarray, solid: ConvexSolid,
+                          engine: str = "auto") -> tuple[CellComplex, np.ndarray, str]:
     """(the Voronoi cells of ``sites`` (n, 3) clipped to ``solid``, (n, 3) the sites they are the
-    cells of): the sites themselves, or, where their cells are too degenerate to cut, the sites
-    snapped to a grid of ``SNAP_GRID`` (``snap_to_grid``). Raises the first error where snapping
-    does not help."""
+    cells of, the Delaunay engine they came from): the sites themselves, or, where their cells are
+    too degenerate to cut, the sites snapped to a grid of ``SNAP_GRID`` (``snap_to_grid``). Raises
+    the first error where snapping does not help. engine: as ``delaunay.resolve_engine`` takes."""
     sites = np.asarray(sites, dtype=np.float64)
+    engine = resolve_engine(engine)
     try:
-        return voronoi_cells(sites, solid), sites
+        cells, used = voronoi_cells(sites, solid, engine)
+        return cells, sites, used
     except FractureError as error:  # the sites passed check_sites: only their cells failed
         first = error
     snapped = snap_to_grid(sites, solid)
     try:
-        return voronoi_cells(snapped, solid), snapped
+        cells, used = voronoi_cells(snapped, solid, engine)
+        return cells, snapped, used
     except (FractureError, InputError):  # still degenerate, or snapping made duplicates
         raise first from None
 
@@ -131,13 +135,16 @@ def sites_moved(given: np.ndarray, cut: np.ndarray) -> float:
     return float(np.linalg.norm(np.asarray(cut, float) - np.asarray(given, float), axis=1).max()) if len(given) else 0.0
 
 
-def voronoi_cells(sites: np.ndarray, solid: ConvexSolid) -> CellComplex:
-    """The Voronoi cells of ``sites`` (n, 3) clipped to ``solid``; cell ``i`` belongs to site ``i``."""
+def voronoi_cells(sites: np.ndarray, solid: ConvexSolid, engine: str = "auto") -> tuple[CellComplex, str]:
+    """(the Voronoi cells of ``sites`` (n, 3) clipped to ``solid``, cell ``i`` the one of site ``i``;
+    the Delaunay engine they came from: ``engine`` (as ``delaunay.resolve_engine`` takes), or
+    ``qhull`` where TetGen's tetrahedra could not stand in for Qhull's)."""
     sites = check_sites(sites, solid)
+    engine = resolve_engine(engine)
     scale = solid.scale
     # work in a space-filling-curve order: Qhull and every gather after it get cache-friendly
     order = spatial_order(sites)
-    cx = _delaunay_dual(sites[order], solid, order)
+    cx, engine = _delaunay_dual(sites[order], solid, order, engine)
     inner, boundary = _split_at_boundary(cx, solid, SNAP_TOL * scale)
     normals, offsets = solid.normals, solid.offsets
     stages = [np.arange(len(normals))]
@@ -159,7 +166,7 @@ def voronoi_cells(sites: np.ndarray, solid: ConvexSolid) -> CellComplex:
         raise FractureError("internal error: a sentinel cell or a support polytope face reaches into the solid")
     cells = cx.face_cells
     cx.face_cells = np.where(cells >= 0, order[np.maximum(cells, 0)], cells)
-    return cx
+    return cx, engine
 
 
 # --------------------------------------------------------------------------- Delaunay dual
@@ -200,15 +207,15 @@ def _circumcentres(points: np.ndarray, tri: Tetrahedra) -> tuple[np.ndarray, np.
     hyperplanes. In cache-sized pieces (``threads``)."""
     parts = map_ranges(lambda t0, t1: _raw_circumcentres(points, tri.simplices[t0:t1]),
                        ranges(len(tri.simplices), 16_384))
-    cc = np.concatenate([c for c, _ in parts])
+    centres = np.concatenate([c for c, _ in parts])
     orient = np.concatenate([o for _, o in parts])
     flat = orient == 0
     if flat.any():
         if tri.equations is None:
             return None
         eq = tri.equations[flat]
-        cc[flat] = -eq[:, :3] / (2.0 * eq[:, 3:4] * tri.paraboloid_scale)
-    return cc, orient
+        centres[flat] = -eq[:, :3] / (2.0 * eq[:, 3:4] * tri.paraboloid_scale)
+    return centres, orient
 
 
 def _raw_circumcentres(points: np.ndarray, simplices: np.ndarray):
@@ -232,7 +239,7 @@ def _raw_circumcentres(points: np.ndarray, simplices: np.ndarray):
         return a + num / (2.0 * det)[:, None], orient
 
 
-def _merge_labels(cc: np.ndarray, neighbors: np.ndarray, tol: float):
+def _merge_labels(centres: np.ndarray, neighbors: np.ndarray, tol: float):
     """(t,) label of each tetrahedron's Voronoi vertex: adjacent coincident circumcentres share one.
 
     Returns None when no two circumcentres coincide (the usual case for random sites).
@@ -242,30 +249,32 @@ def _merge_labels(cc: np.ndarray, neighbors: np.ndarray, tol: float):
         nb = neighbors[t0:t1].reshape(-1)
         once = nb > t  # each adjacent pair once (the hull's -1 never)
         t, nb = t[once], nb[once]
-        diff = rows(cc, t) - rows(cc, nb)
+        diff = rows(centres, t) - rows(centres, nb)
         close = np.einsum("ij,ij->i", diff, diff) <= tol * tol
         return np.stack([t[close], nb[close]], axis=1)
 
-    pairs = np.concatenate(map_ranges(close_pairs, ranges(len(cc), 16_384)))
+    pairs = np.concatenate(map_ranges(close_pairs, ranges(len(centres), 16_384)))
     if not len(pairs):
         return None
-    _, labels = connected_labels(len(cc), pairs)
+    _, labels = connected_labels(len(centres), pairs)
     return labels
 
 
-def _delaunay_dual(sites: np.ndarray, solid: ConvexSolid, site_ids: np.ndarray) -> CellComplex:
-    """The unclipped Voronoi complex of the sites (cells of sentinels appear only as neighbours).
+def _delaunay_dual(sites: np.ndarray, solid: ConvexSolid, site_ids: np.ndarray,
+                   engine: str) -> tuple[CellComplex, str]:
+    """(the unclipped Voronoi complex of the sites (cells of sentinels appear only as neighbours),
+    the engine whose tetrahedra it is the dual of: ``engine``, or ``qhull`` where TetGen's failed).
 
     site_ids: (n,) the caller's index of each site, for error messages.
     """
     n = len(sites)
     points = np.vstack([sites, sentinels(solid)])
-    tri = triangulate(points)
+    tri = triangulate(points, engine)
     found = None if tri is None else _circumcentres(points, tri)
     if found is None:  # TetGen merged duplicates or made a flat tetrahedron: Qhull says which, or merges facets
         tri = qhull(points)
         found = _circumcentres(points, tri)
-    cc, orient = found
+    centres, orient = found
     if len(tri.coplanar):
         i, j = sorted(int(site_ids[k]) for k in tri.coplanar[0, [0, 2]])
         raise InputError(
@@ -273,13 +282,13 @@ def _delaunay_dual(sites: np.ndarray, solid: ConvexSolid, site_ids: np.ndarray) 
             "remove duplicate sites"
         )
     simplices = tri.simplices
-    labels = _merge_labels(cc, tri.neighbors, MERGE_TOL * solid.scale)
+    labels = _merge_labels(centres, tri.neighbors, MERGE_TOL * solid.scale)
     merged = labels is not None
     if merged:
         counts = np.bincount(labels)
-        vertices = np.stack([np.bincount(labels, cc[:, k]) for k in range(3)], axis=1) / counts[:, None]
+        vertices = np.stack([np.bincount(labels, centres[:, k]) for k in range(3)], axis=1) / counts[:, None]
     else:
-        vertices = cc
+        vertices = centres
 
     (offsets, fverts), cells, ccw = _edge_rings(simplices, tri.neighbors, orient, n, len(points))
     _reject_close_sites(points, cells, n, MIN_SITE_SEPARATION * solid.scale, site_ids)
@@ -292,7 +301,7 @@ def _delaunay_dual(sites: np.ndarray, solid: ConvexSolid, site_ids: np.ndarray) 
     if merged:
         cx = _select_faces(cx, np.diff(offsets) >= 3)
         cx = _remove_flat_faces(cx, MERGE_TOL * solid.scale, n)
-    return cx
+    return cx, tri.engine
 
 
 def _edge_rings(simplices, neighbors, orient, n_sites, n_pts):
@@ -522,8 +531,7 @@ def fibonacci_directions(k: int) -> np.ndarray:
 def plane_distances(points: np.ndarray, normals: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     """(k, n) signed distances ``normals . x - offsets`` of points (n, 3) to k planes, one row per
     plane: computed plane by plane on contiguous coordinate rows, several times faster than the
-    (n, 3) @ (3, k) product for a few planes (0.8 ms against 5.7 ms for 66 000 points and 6 planes,
-    with the maximum over the planes)."""
+    (n, 3) @ (3, k) product for a few planes (docs/benchmarks.md)."""
     if len(normals) > 16:
         return normals @ points.T - offsets[:, None]
     x, y, z = np.ascontiguousarray(points.T)
@@ -631,7 +639,6 @@ def clip_by_planes(cx: CellComplex, plane_of_cell: np.ndarray, normals: np.ndarr
     count as on it. A new vertex is made once per cut edge, so all faces around the edge share it;
     for a plane normal to a coordinate axis it gets that coordinate exactly.
     """
-    sizes = cx.face_sizes()
     starts = cx.face_offsets[:-1]
     face_of_slot = polygon_of_slot(cx.face_offsets)
     c0, c1 = cx.face_cells[:, 0], cx.face_cells[:, 1]
@@ -659,7 +666,24 @@ def clip_by_planes(cx: CellComplex, plane_of_cell: np.ndarray, normals: np.ndarr
     cut[c0[any_out]] = True
     cut[c1[any_out & inner1]] = True
 
-    # clip the crossing faces slot by slot: keep inside/on vertices, add one vertex per crossing edge
+    vertices, clip_verts, clip_sizes = _clip_faces(cx, s, face_plane, clipped, face_of_slot, normals, offsets)
+    kept = _assemble_faces(cx, vertices, clipped, removed, clip_verts, clip_sizes, face_of_slot)
+    nv = len(cx.vertices)
+
+    # on-plane vertices of faces that are dropped whole still bound the caps of their cells
+    dropped_on = removed[face_of_slot] & (s == 0.0)
+    dropped = (cx.face_cells[face_of_slot[dropped_on]], cx.face_vertices[dropped_on])
+    caps = _caps(kept, nv, cut, plane_of_cell, normals, offsets, tol, dropped)
+    return _append_faces(kept, *caps)
+
+
+def _clip_faces(cx: CellComplex, s: np.ndarray, face_plane: np.ndarray, clipped: np.ndarray,
+                face_of_slot: np.ndarray, normals: np.ndarray, offsets: np.ndarray):
+    """The crossing faces clipped slot by slot: inside and on-plane vertices kept, one new vertex
+    per crossing edge (shared by every face around it; on a plane normal to an axis it takes that
+    coordinate exactly). s: (m,) signed distances of the slots to their face's plane (``face_plane``
+    (f,)). Returns (vertices (v', 3) with the new ones after cx's, the clipped faces' vertices
+    (c,), their sizes (f,) by face)."""
     slot_idx = np.flatnonzero(clipped[face_of_slot])
     nxt_local = next_in_polygon(cx.face_offsets)
     a = cx.face_vertices[slot_idx]
@@ -693,9 +717,16 @@ def clip_by_planes(cx: CellComplex, plane_of_cell: np.ndarray, normals: np.ndarr
     clip_verts = np.empty(int(emit.sum()), dtype=np.int64)
     clip_verts[out_pos[emit_a]] = a[emit_a]
     clip_verts[out_pos[crossing] + emit_a[crossing]] = x_id[crossing]
-    clip_sizes = np.bincount(face_of_slot[slot_idx], weights=emit, minlength=len(sizes)).astype(np.int64)
+    clip_sizes = np.bincount(face_of_slot[slot_idx], weights=emit, minlength=len(cx.face_offsets) - 1).astype(np.int64)
+    return vertices, clip_verts, clip_sizes
 
-    # assemble: untouched faces keep their slots, clipped faces take the new ones, removed go
+
+def _assemble_faces(cx: CellComplex, vertices: np.ndarray, clipped: np.ndarray, removed: np.ndarray,
+                    clip_verts: np.ndarray, clip_sizes: np.ndarray, face_of_slot: np.ndarray) -> CellComplex:
+    """The complex with untouched faces keeping their slots, ``clipped`` (f,) ones taking their new
+    vertices (``_clip_faces``) and ``removed`` (f,) ones gone."""
+    sizes = cx.face_sizes()
+    starts = cx.face_offsets[:-1]
     keep_face = ~removed
     src_sizes = np.where(clipped, clip_sizes, sizes)
     total = offsets_of(src_sizes)
@@ -707,13 +738,7 @@ def clip_by_planes(cx: CellComplex, plane_of_cell: np.ndarray, normals: np.ndarr
     c_faces = np.repeat(np.flatnonzero(clipped), clip_sizes[clipped])
     fverts[total[c_faces] + (np.arange(len(clip_verts)) - np.repeat(c_first[:-1], clip_sizes[clipped]))] = clip_verts
     fverts = fverts[np.repeat(keep_face, src_sizes)]
-    kept = CellComplex(vertices, offsets_of(src_sizes[keep_face]), fverts, cx.face_cells[keep_face])
-
-    # on-plane vertices of faces that are dropped whole still bound the caps of their cells
-    dropped_on = removed[face_of_slot] & (s == 0.0)
-    dropped = (cx.face_cells[face_of_slot[dropped_on]], cx.face_vertices[dropped_on])
-    caps = _caps(kept, nv, cut, plane_of_cell, normals, offsets, tol, dropped)
-    return _append_faces(kept, *caps)
+    return CellComplex(vertices, offsets_of(src_sizes[keep_face]), fverts, cx.face_cells[keep_face])
 
 
 def _caps(cx: CellComplex, n_old: int, cut: np.ndarray, plane_of_cell: np.ndarray, normals: np.ndarray,

@@ -29,7 +29,7 @@ from .threads import map_ranges, ranges
 
 ENGINES = ("auto", "qhull", "tetgen")  #: what ``engine=`` takes
 _SENTINEL_BOX_QUADS = np.array([[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]])
-#: (12, 3) int32: a closed surface through the 8 sentinels (``voronoi._sentinels``: corner
+#: (12, 3) int32: a closed surface through the 8 sentinels (``voronoi.sentinels``: corner
 #: 4 (x > 0) + 2 (y > 0) + (z > 0)), each side of their box as two triangles counter-clockwise seen
 #: from outside; not always their hull (the box is jittered), which TetGen's Delaunay mode ignores
 SENTINEL_BOX_TRIANGLES = np.concatenate([_SENTINEL_BOX_QUADS[:, [0, 1, 2]],

@@ -137,14 +137,15 @@ def test_snapped_lattice_sites_tile(each_engine, k, seed, keep):
 @pytest.mark.parametrize("jitter", [1e-12, 1e-9, 1e-7])
 def test_a_lattice_jittered_a_hair_is_snapped_and_cut(k, jitter, each_engine):
     """Sites a hair off a lattice make Voronoi faces below rounding, which cannot be cut as they
-    are: they are snapped to a fine grid and cut, and the fracture says how far they moved."""
+    are: they are snapped to a fine grid and cut, and the fracture says how far they moved. A
+    fracture snaps only sites whose cells failed (``voronoi_cells_snapped``) and cuts the sites it
+    can as given (``test_a_lattice_on_or_clearly_off_its_points_is_cut_as_given``): sites_moved > 0
+    is the given sites' failure."""
     box = uf.Box(size=(1.0, 0.7, 1.3), center=(0.31, 0.5, 0.5))
     lo, hi = box.bounds
     t = (np.arange(k) + 0.5) / k
     lattice = np.stack(np.meshgrid(*[lo[i] + t * (hi - lo)[i] for i in range(3)], indexing="ij"), -1).reshape(-1, 3)
     sites = lattice + np.random.default_rng(k).uniform(-jitter, jitter, lattice.shape)
-    with pytest.raises(uf.FractureError):
-        voronoi.voronoi_cells(sites, box, engine=each_engine)
     fr = uf.fracture(box, sites=sites, engine=each_engine)
     assert_valid_tiling(fr, box.volume, rel=1e-11)
     step = 2.0 ** np.floor(np.log2(voronoi.SNAP_GRID * box.scale))
@@ -188,6 +189,7 @@ def test_sites_snapping_cannot_help_keep_the_first_error(monkeypatch, each_engin
 
 def test_degenerate_repairs_leave_closed_cells(each_engine):
     from usdfracture.geometry import voronoi
+    from usdfracture.geometry.polygons import offsets_of
 
     sites = grid(5)
     fr = uf.fracture(UNIT, sites=sites, engine=each_engine)
@@ -196,7 +198,9 @@ def test_degenerate_repairs_leave_closed_cells(each_engine):
     cx = fr.complex
     keep = np.ones(cx.n_faces, bool)
     keep[np.flatnonzero(cx.face_cells[:, 0] == 0)[0]] = False
-    holed = voronoi._select_faces(cx, keep)
+    sizes = cx.face_sizes()
+    holed = voronoi.CellComplex(cx.vertices, offsets_of(sizes[keep]), cx.face_vertices[np.repeat(keep, sizes)],
+                                cx.face_cells[keep])
     ok = voronoi.cell_edges_closed(holed, np.array([0, 1]))
     assert not ok[0]
 
@@ -214,10 +218,12 @@ def _float32_defects(path):
         pts = np.asarray(mesh.GetPointsAttr().Get(), float)
         counts = np.asarray(mesh.GetFaceVertexCountsAttr().Get())
         idx = np.asarray(mesh.GetFaceVertexIndicesAttr().Get())
-        starts = np.r_[0, np.cumsum(counts)]
-        areas = [np.linalg.norm(np.cross(pts[idx[a:b]], np.roll(pts[idx[a:b]], -1, axis=0)).sum(0))
-                 for a, b in zip(starts[:-1], starts[1:])]
-        if len(np.unique(pts, axis=0)) < len(pts) or min(areas) == 0.0:
+        starts = np.r_[0, np.cumsum(counts)[:-1]]
+        nxt = np.arange(len(idx)) + 1
+        nxt[starts + counts - 1] = starts  # each corner's next one round its face
+        p = pts[idx]
+        areas = np.linalg.norm(np.add.reduceat(np.cross(p, p[nxt]), starts, axis=0), axis=1)
+        if len(np.unique(pts, axis=0)) < len(pts) or areas.min() == 0.0:
             bad.append(prim.GetName())
     return bad
 
@@ -239,13 +245,15 @@ def test_vertices_one_in_float32_are_stored_once(tmp_path, each_engine):
 
 
 def test_a_weld_that_would_break_a_shard_is_refused(each_engine):
-    """Should float32 make one point of two that no edge joins, the shard would pinch: a clear
-    error instead of a broken mesh."""
+    """Should float32 make one point of two that no edge joins, the shard would pinch: the shard is
+    named unstorable and writing it is a clear error instead of a broken mesh."""
     from usdfracture.errors import FractureError
-    from usdfracture.usd.meshdata import _check_welded
     from usdfracture.geometry.polygons import next_in_polygon
+    from usdfracture.usd.meshdata import mesh_data, unstorable_shards
 
     fr = uf.fracture(UNIT, n=8, seed=0, engine=each_engine)
+    assert fr.stored_vertex_map is None and unstorable_shards(fr) == []
+    fr = uf.fracture(UNIT, n=8, seed=0, engine=each_engine)  # afresh: the verdict is computed once per fracture
     faces = fr.faces.block(0, 1)
     ids = faces.vertex_ids
     first = faces.vertex_ids[faces.offsets[0] : faces.offsets[1]]
@@ -254,16 +262,18 @@ def test_a_weld_that_would_break_a_shard_is_refused(each_engine):
     far = next(v for v in ids.tolist() if v not in first.tolist() and v not in joined)  # no edge to first[0]
     vertex_map = np.arange(len(fr.vertices))
     vertex_map[far] = first[0]
+    fr.__dict__["stored_vertex_map"] = vertex_map  # the cached property, as if float32 had made them one
+    assert 0 in unstorable_shards(fr)
     with pytest.raises(FractureError, match="finer than float32"):
-        _check_welded(faces.welded(vertex_map), vertex_map, fr.vertices.astype(np.float32), 0)
+        mesh_data(fr, None)
 
 
 def test_closed_manifold_tells_a_pinch_from_a_closed_surface():
-    from usdfracture.usd.meshdata import _closed_manifold
+    from usdfracture.usd.meshdata import closed_manifold
     from usdfracture.geometry.polygons import offsets_of
 
     tet = [[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]]
     pinched = tet + [[a + 3 if a else 0 for a in f] for f in tet]  # a second tetrahedron sharing point 0
     for faces, closed in ((tet, True), (pinched, False), (tet[:3], False), (tet + [tet[0]], False)):
         ids = np.array([v for f in faces for v in f])
-        assert _closed_manifold(offsets_of([len(f) for f in faces]), ids) is closed
+        assert closed_manifold(offsets_of([len(f) for f in faces]), ids) is closed

@@ -6,7 +6,7 @@ import pytest
 
 import usdfracture as uf
 from sources import cube_stage
-from usdcheck import STAGECHECK, parsed_physics, stagecheck_available, validator_errors
+from usdcheck import parsed_physics, stagecheck, stagecheck_available, validator_errors
 
 G = 9.81
 
@@ -122,11 +122,8 @@ def test_glued_stage_has_one_fixed_joint_per_bond_and_passes_the_validators(tmp_
     bodies, _ = parsed_physics(out)
     assert len(bodies) == 30
     if stagecheck_available():
-        import subprocess
-        import sys
-
-        res = subprocess.run([sys.executable, STAGECHECK, out, "--shards", "30"], capture_output=True, text=True)
-        assert res.returncode == 0, res.stdout
+        code, output = stagecheck(out, "--shards", "30")
+        assert code == 0, output
 
 
 def test_break_force_is_converted_to_stage_units(tmp_path):
@@ -245,8 +242,22 @@ def _scene(path, *, ground_at=None, model="cluster"):
     return scene
 
 
+@pytest.fixture(scope="module")
+def loose_drift(small_glued_cube):
+    """How far (m) the loose shards of the same cube slide in 2 s at friction 0.5."""
+    from usdfracture.bullet.simulate import Settings, run
+
+    loose = small_glued_cube.replace(".glued.", ".loose.")
+    uf.build(small_glued_cube.replace(".glued.usda", ".usda"), 50, out=loose, density=2400, seed=0, glue=False,
+             engine="qhull")
+    scene = _scene(loose)
+    p0 = scene.com_positions()
+    run(scene, 2.0, Settings(iterations=50))
+    return np.linalg.norm(scene.com_positions() - p0, axis=1).max()
+
+
 @pytest.mark.parametrize("model", ["cluster", "joints"])
-def test_glued_cube_stands_without_breaking(small_glued_cube, model):
+def test_glued_cube_stands_without_breaking(small_glued_cube, loose_drift, model):
     from usdfracture.bullet.simulate import Settings, run
 
     scene = _scene(small_glued_cube, model=model)
@@ -255,17 +266,11 @@ def test_glued_cube_stands_without_breaking(small_glued_cube, model):
     drift = np.linalg.norm(scene.com_positions() - p0, axis=1).max()
     assert drift < 1e-3 * 0.2  # under 1 mm per metre of size
     assert scene.glue.broken_log == [] and len(scene.glue.pieces()) == 1
-    # the loose shards of the same cube do slide apart at friction 0.5
-    loose = small_glued_cube.replace(".glued.", ".loose.")
-    uf.build(small_glued_cube.replace(".glued.usda", ".usda"), 50, out=loose, density=2400, seed=0, glue=False)
-    scene = _scene(loose)
-    p0 = scene.com_positions()
-    run(scene, 2.0, Settings(iterations=50))
-    assert np.linalg.norm(scene.com_positions() - p0, axis=1).max() > 10 * drift
+    assert loose_drift > 10 * drift  # the loose shards of the same cube do slide apart at friction 0.5
 
 
 @pytest.mark.parametrize("model, strength", [("cluster", 3e5), ("joints", 2e6)])
-def test_glued_cube_dropped_stays_in_one_piece(small_glued_cube, model, strength):
+def test_glued_cube_of_qhull_seed_0_dropped_stays_in_one_piece(small_glued_cube, model, strength):
     """Dropped 0.2 m onto the ground, the cube lands whole. The joints model reads its bonds' loads
     off PyBullet's constraint forces, which at landing peak at 7x the cluster model's (utilisation 1.86
     against 0.25 at 3e5 Pa, measured): it holds a 2 MPa copy of the cube."""
@@ -278,7 +283,8 @@ def test_glued_cube_dropped_stays_in_one_piece(small_glued_cube, model, strength
                  strength=strength, engine="qhull")
     scene = _scene(path, ground_at=-0.2, model=model)  # 0.2 m below it
     worst = []
-    run(scene, 1.5, Settings(iterations=50), record=lambda i: worst.append(max(scene.glue.bond_utilisation().values(),
+    # it lands at 0.2 s, where the loads peak; by 0.6 s they are under 1 % of the bonds' capacity
+    run(scene, 0.6, Settings(iterations=50), record=lambda i: worst.append(max(scene.glue.bond_utilisation().values(),
                                                                               default=0.0)))
     assert len(scene.glue.pieces()) == 1
     assert min(scene.com_positions()[:, 2]) < 0.0  # it did land
@@ -286,14 +292,14 @@ def test_glued_cube_dropped_stays_in_one_piece(small_glued_cube, model, strength
 
 
 @pytest.mark.parametrize("model, pieces, bonds", [("cluster", 3, 10), ("joints", 2, 3)])
-def test_glued_cube_shatters_when_hit(small_glued_cube, model, pieces, bonds):
+def test_glued_cube_of_qhull_seed_0_shatters_when_hit(small_glued_cube, model, pieces, bonds):
     """A 5 kg ball at 10 m/s breaks the 19 kg cube. Less as joints: the ball meets one 0.4 kg shard
     on soft constraints instead of the rigid piece, and the contact force is that much smaller."""
     from usdfracture.bullet.simulate import Settings, fire_projectile, run
 
     scene = _scene(small_glued_cube, model=model)
     fire_projectile(scene, [0, 0, 0.1], [-10, 0, 0], mass=5.0, radius=0.05)
-    run(scene, 1.0, Settings(iterations=50))
+    run(scene, 0.25, Settings(iterations=50))  # every bond that breaks in 1 s has broken by then
     assert len(scene.glue.pieces()) >= pieces
     assert len(scene.glue.broken_log) >= bonds, len(scene.glue.broken_log)
 
@@ -363,13 +369,16 @@ def test_simulate_bakes_the_shatter_and_verify_reports_the_bonds(small_glued_cub
     from pxr import Usd, UsdGeom
 
     baked = str(tmp_path / "baked.usda")
-    args = [sys.executable, "-m", "usdfracture", "simulate", small_glued_cube, "-o", baked, "--seconds", "1",
+    # a quarter second: the hit has split the cube (pieces 0.3 m apart; 0.45 m at 1 s)
+    args = [sys.executable, "-m", "usdfracture", "simulate", small_glued_cube, "-o", baked, "--seconds", "0.25",
             "--impact", "0,0,0.1", "--impact-velocity=-10,0,0", "--impact-mass", "5", "--impact-radius", "0.05",
             "--iterations", "50", "-q"]
-    res = subprocess.run(args, capture_output=True, text=True)
-    assert res.returncode == 0, res.stderr
     again = str(tmp_path / "again.usda")  # the cluster model's splits are deterministic too
-    subprocess.run([again if a == baked else a for a in args], check=True, capture_output=True)
+    verify = [sys.executable, "-m", "usdfracture", "verify", small_glued_cube, "--json"]
+    runs = [subprocess.Popen(a, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+            for a in (args, [again if a == baked else a for a in args], verify)]  # independent: side by side
+    (_, err), (_, err_again), (verified, _) = [run.communicate() for run in runs]
+    assert runs[0].returncode == 0 and runs[1].returncode == 0, err + err_again
     assert open(baked, "rb").read() == open(again, "rb").read()
     stage = Usd.Stage.Open(baked)
     shards = [p for p in stage.Traverse() if p.GetName().startswith("Shard_")]
@@ -378,11 +387,9 @@ def test_simulate_bakes_the_shatter_and_verify_reports_the_bonds(small_glued_cub
                             - np.array(UsdGeom.Xformable(p).ComputeLocalToWorldTransform(Usd.TimeCode(0)))[3, :3])
              for p in shards]
     assert max(moved) - min(moved) > 0.05  # not one rigid piece pushed along: it came apart
-    res = subprocess.run([sys.executable, "-m", "usdfracture", "verify", small_glued_cube, "--json"],
-                         capture_output=True, text=True)
-    report = json.loads(res.stdout)
+    report = json.loads(verified)
     checks = {c["name"]: c for c in report["checks"]}
-    assert res.returncode == 0 and report["ok"], res.stdout
+    assert runs[2].returncode == 0 and report["ok"], verified
     assert checks["bonds"]["value"] > 100 and checks["bonds broken standing"]["value"] == 0
 
 
@@ -421,6 +428,8 @@ def test_contacts_that_touch_no_watched_piece_are_none_of_its_loads(small_glued_
         pb.createMultiBody(1.0, shape, basePosition=[5.0, 0.0, z], physicsClientId=scene.client)
     pb.performCollisionDetection(physicsClientId=scene.client)
     assert pb.getContactPoints(physicsClientId=scene.client)
-    watched = scene.glue._watched()
-    assert watched and scene.glue._contacts(watched) == {}
-    scene.glue.step()  # and a whole step with them
+    assert any(p.solver is not None for p in scene.glue.intact)  # a piece whose loads are read
+    pieces = len(scene.glue.intact)
+    for _ in range(10):
+        scene.glue.step()  # reads the world's contacts, none of them on the piece
+    assert scene.glue.broken_log == [] and len(scene.glue.intact) == pieces

@@ -395,12 +395,13 @@ def test_an_edge_of_four_faces_is_called_a_seam_not_a_hole(tmp_path):
 
 
 def test_flattened_and_packaged_outputs_are_the_same_bytes_every_run(tmp_path):
+    for run in ("a", "b"):
+        (tmp_path / run).mkdir()
+        for ext in (".usdc", ".usdz"):
+            uf.build(EXAMPLE, 8, out=str(tmp_path / run / f"x{ext}"), flatten=True)
+        if run == "a":
+            time.sleep(2.1)  # zip entries keep 2 s times: a clock in them would show
     for ext in (".usdc", ".usdz"):
-        (tmp_path / "a").mkdir(exist_ok=True)
-        (tmp_path / "b").mkdir(exist_ok=True)
-        uf.build(EXAMPLE, 8, out=str(tmp_path / "a" / f"x{ext}"), flatten=True)
-        time.sleep(2.1)  # zip entries keep 2 s times: a clock in them would show
-        uf.build(EXAMPLE, 8, out=str(tmp_path / "b" / f"x{ext}"), flatten=True)
         assert (tmp_path / "a" / f"x{ext}").read_bytes() == (tmp_path / "b" / f"x{ext}").read_bytes()
 
 
@@ -449,7 +450,9 @@ def test_simulate_to_usdz_is_self_contained(tmp_path):
     assert len([p for p in s.Traverse() if p.GetName().startswith("Shard_")]) == 10
 
 
-@pytest.mark.parametrize("args, words", [
+#: (arguments, words the one line on stderr says) of runs whose settings mean nothing: "{s}" is a
+#: built stage, "{o}" an output that must not appear
+MEANINGLESS = [
     (["verify", "{s}", "--seconds", "0"], "--seconds must be"),
     (["verify", "{s}", "--seconds", "-1"], "--seconds must be"),
     (["verify", "{s}", "--hz", "-240"], "--hz must be"),
@@ -459,22 +462,46 @@ def test_simulate_to_usdz_is_self_contained(tmp_path):
     (["simulate", "{s}", "-o", "{o}", "--impact", "0,0,0.5", "--impact-radius", "0"], "positive mass and radius"),
     (["simulate", "{s}", "-o", "{o}", "--impact", "0,0,0.5", "--impact-kind", "radial", "--impulse", "nan"],
      "finite centre and impulse"),
-])
-def test_meaningless_runs_are_refused(tmp_path, args, words):
-    stage = str(tmp_path / "c.usdc")
+]
+
+
+@pytest.fixture(scope="module")
+def meaningless_runs(tmp_path_factory):
+    """Every ``MEANINGLESS`` run on one built stage, started at once (independent processes), each
+    with an output of its own: (process, output path)."""
+    folder = tmp_path_factory.mktemp("meaningless")
+    stage = str(folder / "c.usdc")
     uf.build(EXAMPLE, 5, out=stage)
-    res = run(*[a.format(s=stage, o=str(tmp_path / "b.usda")) for a in args])
-    assert res.returncode == 2 and words in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
-    assert not (tmp_path / "b.usda").exists()
+    runs = []
+    for k, (args, _) in enumerate(MEANINGLESS):
+        out = folder / f"b{k}.usda"
+        runs.append((subprocess.Popen([sys.executable, "-m", "usdfracture", *[a.format(s=stage, o=out) for a in args]],
+                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True), out))
+    try:
+        yield runs
+    finally:
+        for proc, _ in runs:
+            if proc.poll() is None:
+                proc.kill()
+            proc.communicate()
+
+
+@pytest.mark.parametrize("case", range(len(MEANINGLESS)), ids=[" ".join(a) for a, _ in MEANINGLESS])
+def test_meaningless_runs_are_refused(meaningless_runs, case):
+    proc, out = meaningless_runs[case]
+    words = MEANINGLESS[case][1]
+    _, stderr = proc.communicate()
+    assert proc.returncode == 2 and words in stderr and len(stderr.strip().splitlines()) == 1, stderr
+    assert not out.exists()
 
 
 def test_verify_fails_a_stage_with_shards_deleted(tmp_path):
     from pxr import Usd
 
     stage = str(tmp_path / "c.usda")
-    uf.build(EXAMPLE, 50, out=stage, glue=False)
+    uf.build(EXAMPLE, 12, out=stage, glue=False)
     s = Usd.Stage.Open(stage)
-    for name in ("Shard_0003", "Shard_0040"):  # from whichever layer holds them (the shards' own)
+    for name in ("Shard_0003", "Shard_0010"):  # from whichever layer holds them (the shards' own)
         path = f"/World/Cube_fractured/{name}"
         for layer in s.GetLayerStack():
             with Usd.EditContext(s, layer):
@@ -483,7 +510,7 @@ def test_verify_fails_a_stage_with_shards_deleted(tmp_path):
     assert not s.GetPrimAtPath("/World/Cube_fractured/Shard_0003")
     res = run("verify", stage)
     assert res.returncode == 1
-    assert "FAIL shards: 48" in res.stdout and "FAIL volume error" in res.stdout
+    assert "FAIL shards: 10" in res.stdout and "FAIL volume error" in res.stdout
 
 
 def test_stages_simulate_and_verify_cannot_use_are_one_line(tmp_path):
@@ -493,8 +520,7 @@ def test_stages_simulate_and_verify_cannot_use_are_one_line(tmp_path):
     s = new_stage(plain)
     UsdGeom.Cube.Define(s, "/World/Cube")
     s.Save()
-    res = run("simulate", str(plain), "-o", str(tmp_path / "b.usda"))
-    assert res.returncode == 2 and "no dynamic rigid body" in res.stderr and not (tmp_path / "b.usda").exists()
+    commands = [["simulate", str(plain), "-o", str(tmp_path / "b.usda")]]
     for what in ("inf mass", "nan translate"):
         stage = str(tmp_path / f"{what[:3]}.usda")
         uf.build(EXAMPLE, 5, out=stage, glue=False)
@@ -505,10 +531,15 @@ def test_stages_simulate_and_verify_cannot_use_are_one_line(tmp_path):
         else:
             UsdGeom.Xformable(prim).AddTranslateOp().Set(Gf.Vec3d(float("nan"), 0, 0))
         st_.Save()
-        for args in (["verify", stage], ["simulate", stage, "-o", str(tmp_path / "b.usda")]):
-            res = run(*args)
-            assert res.returncode == 2 and "Shard_0002" in res.stderr and "not a finite number" in res.stderr, res.stderr
-            assert len(res.stderr.strip().splitlines()) == 1
+        commands += [["verify", stage], ["simulate", stage, "-o", str(tmp_path / f"b{what[:3]}.usda")]]
+    runs = [subprocess.Popen([sys.executable, "-m", "usdfracture", *c], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True) for c in commands]  # side by side: independent processes
+    (_, err), *rest = [proc.communicate() for proc in runs]
+    assert runs[0].returncode == 2 and "no dynamic rigid body" in err and not (tmp_path / "b.usda").exists()
+    for proc, (_, err) in zip(runs[1:], rest):
+        assert proc.returncode == 2 and "Shard_0002" in err and "not a finite number" in err, err
+        assert len(err.strip().splitlines()) == 1
+    assert not list(tmp_path.glob("b*.usda"))  # no simulate wrote a file
 
 
 def test_a_missing_optional_package_is_one_line_saying_what_to_install(tmp_path):
@@ -643,9 +674,12 @@ def test_verify_fails_a_shard_ten_times_too_heavy_and_a_nan_centre_of_mass(tmp_p
                      lambda m: m.GetMassAttr().Set(m.GetMassAttr().Get() * 10))
     nan = _damaged(src, str(tmp_path / "nan.usda"), "Shard_0002",
                    lambda m: m.GetCenterOfMassAttr().Set(Gf.Vec3f(float("nan"), 0, 0)))
-    for stage, line in ((heavy, "FAIL shard mass relative error: 9 "), (nan, "FAIL mass properties finite: 1")):
-        res = run("verify", stage, "--seconds", "0.25")
-        assert res.returncode == 1 and line in res.stdout and res.stdout.rstrip().endswith("FAIL"), res.stdout
+    cases = ((heavy, "FAIL shard mass relative error: 9 "), (nan, "FAIL mass properties finite: 1"))
+    runs = [subprocess.Popen([sys.executable, "-m", "usdfracture", "verify", stage, "--seconds", "0.25"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for stage, _ in cases]
+    for proc, (_, line) in zip(runs, cases):  # side by side: independent processes
+        out, _ = proc.communicate()
+        assert proc.returncode == 1 and line in out and out.rstrip().endswith("FAIL"), out
 
 
 def test_crossing_bodies_that_share_a_vertex_are_still_two_bodies(tmp_path):

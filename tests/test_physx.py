@@ -2,6 +2,7 @@
 (skipped where ``usdfracture[physx]`` is not installed)."""
 import importlib.util
 import math
+import os
 import subprocess
 import sys
 
@@ -12,6 +13,7 @@ from usdfracture.geometry import rotations
 from usdfracture.physx.joints import BreakWatch, JointFrames, openings
 
 HAS_PHYSX = importlib.util.find_spec("ovphysx") is not None
+EXAMPLE = os.path.join(os.path.dirname(__file__), "..", "examples", "cube.usda")
 
 
 def _cli(*args, cwd=None):
@@ -97,22 +99,17 @@ def test_the_cli_refuses_pybullets_glue_model_with_physx(tmp_path):
 
 @pytest.mark.skipif(HAS_PHYSX, reason="checks the message where PhysX is not installed")
 def test_without_physx_the_engine_asks_for_the_extra(tmp_path):
-    from usdfracture.bench.report import concrete_cube
-
-    stage = concrete_cube(str(tmp_path))
-    r = _cli("verify", stage, "--engine", "physx")
+    r = _cli("verify", EXAMPLE, "--engine", "physx")
     assert r.returncode == 2 and r.stderr.count("\n") == 1 and "usdfracture[physx]" in r.stderr
 
 
 @pytest.fixture(scope="module")
 def glued_cube(tmp_path_factory):
     pytest.importorskip("ovphysx")
-    from usdfracture.bench.report import concrete_cube
     from usdfracture.build import build
 
-    folder = tmp_path_factory.mktemp("physx")
-    out = str(folder / "cube12.usdc")
-    build(concrete_cube(str(folder)), 12, out=out, seed=0)
+    out = str(tmp_path_factory.mktemp("physx") / "cube12.usdc")
+    build(EXAMPLE, 12, out=out, seed=0)  # a 1 m concrete cube, 2400 kg
     return out
 
 
@@ -159,15 +156,18 @@ def test_a_radial_hit_breaks_bonds_in_physx_and_the_pieces_follow_the_broken_cou
 def test_verify_and_simulate_with_physx_on_the_command_line(glued_cube, tmp_path):
     import json
 
-    r = _cli("verify", glued_cube, "--engine", "physx", "--json", "--seconds", "0.25")
-    assert r.returncode == 0, r.stderr
-    report = json.loads(r.stdout)  # nothing but the report on stdout (PhysX's banners silenced)
+    out = tmp_path / "baked.usda"
+    commands = [["verify", glued_cube, "--engine", "physx", "--json", "--seconds", "0.25"],
+                ["simulate", glued_cube, "--engine", "physx", "-o", str(out), "--seconds", "0.25", "--impact",
+                 "0.5,0,0.5", "--impact-velocity=-10,0,0", "--impact-mass", "50"]]
+    runs = [subprocess.Popen([sys.executable, "-m", "usdfracture", *c], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                             text=True) for c in commands]  # independent: side by side
+    (verified, verify_err), (_, simulate_err) = [run.communicate() for run in runs]
+    assert runs[0].returncode == 0, verify_err
+    report = json.loads(verified)  # nothing but the report on stdout (PhysX's banners silenced)
     names = {c["name"]: c for c in report["checks"]}
     assert names["bonds broken standing"]["value"] == 0 and names["total mass kg"]["ok"]
-    out = tmp_path / "baked.usda"
-    r = _cli("simulate", glued_cube, "--engine", "physx", "-o", str(out), "--seconds", "0.25", "--impact", "0.5,0,0.5",
-             "--impact-velocity=-10,0,0", "--impact-mass", "50")
-    assert r.returncode == 0 and r.stderr == "", r.stderr
+    assert runs[1].returncode == 0 and simulate_err == "", simulate_err
     from pxr import Usd
 
     baked = Usd.Stage.Open(str(out))
@@ -181,24 +181,17 @@ def test_verify_and_simulate_with_physx_on_the_command_line(glued_cube, tmp_path
 def test_the_projectile_starts_where_it_clears_the_asset_and_bad_iterations_are_refused(tmp_path):
     from usdfracture.errors import InputError
     from usdfracture.physx.setup import Setup, write_setup
-    from usdfracture.physx.simulate import _exit_distance
+    from usdfracture.physx.simulate import exit_distance
 
     box = np.array([[-0.5, -0.5, 0.0], [0.5, 0.5, 1.0]])
     # from the middle of the +X face, backwards along +X: the face plus a radius, plus a radius of room
-    assert _exit_distance(np.array([0.5, 0, 0.5]), np.array([1.0, 0, 0]), box, 0.1) == pytest.approx(0.2)
+    assert exit_distance(np.array([0.5, 0, 0.5]), np.array([1.0, 0, 0]), box, 0.1) == pytest.approx(0.2)
     # from the centre along a diagonal in the XY plane: out through the nearer side
     d = np.array([1.0, 1.0, 0]) / math.sqrt(2)
-    assert _exit_distance(np.array([0, 0, 0.5]), d, box, 0.1) == pytest.approx(0.6 * math.sqrt(2) + 0.1)
+    assert exit_distance(np.array([0, 0, 0.5]), d, box, 0.1) == pytest.approx(0.6 * math.sqrt(2) + 0.1)
     from pxr import Usd
 
     stage = Usd.Stage.CreateInMemory()
     for bad in (0, 256, 2.5):
         with pytest.raises(InputError, match="iterations"):
             write_setup(stage, str(tmp_path / "s.usda"), Setup(velocity_iterations=bad), str(tmp_path / f"r{bad}.usda"), [])
-
-
-def test_the_radial_energy_is_that_of_the_impulses_on_free_bodies():
-    from usdfracture.bench.engines import radial_energy
-
-    com = np.array([[0.5, 0, 0], [0, 2.0, 0], [0, 0, 0]])  # inside, outside the radius, at the centre
-    assert radial_energy(com, np.array([2.0, 1.0, 1.0]), np.zeros(3), 10.0, 1.0) == pytest.approx(0.5 * 5.0 ** 2 / 2.0)

@@ -490,3 +490,10 @@ def test_source_per_face_materials_stay_on_the_shards_surface_faces(tmp_path, sh
             elif not on:
                 assert owner[f] == "/World/Rock_fractured/Looks/Interior"
     assert seen == set(range(6))
+
+
+def test_a_distribution_name_given_as_sites_points_at_method(tmp_path):
+    """The command line's old ``--sites clustered`` is ``method=`` in the API; ``sites=`` takes points."""
+    with pytest.raises(uf.InputError, match="sites= takes \\(n, 3\\) points; a site distribution is method='clustered'"):
+        uf.build(EXAMPLE, 20, sites="clustered", out=str(tmp_path / "x.usdc"))
+    assert not (tmp_path / "x.usdc").exists()

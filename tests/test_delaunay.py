@@ -186,6 +186,8 @@ def test_the_command_line_takes_the_engine_from_its_option_or_the_environment(tm
     done = run("-o", str(tmp_path / "a.usdc"), "--delaunay", "qhull", USDFRACTURE_DELAUNAY="bogus")
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["delaunay"] == "qhull"
+    done = run("-o", str(tmp_path / "u.usdc"), "--delaunay", "QHULL")  # as case-blind as the variable
+    assert done.returncode == 0 and json.loads(done.stdout)["delaunay"] == "qhull", done.stderr
     done = run("-o", str(tmp_path / "b.usdc"), USDFRACTURE_DELAUNAY="qhull")
     assert done.returncode == 0 and json.loads(done.stdout)["delaunay"] == "qhull"
     done = run("-o", str(tmp_path / "c.usdc"), USDFRACTURE_DELAUNAY="voro")

@@ -173,6 +173,14 @@ def test_a_mesh_source_with_min_volume_and_glue(tmp_path):
     summary = uf.build(str(src), 14, seed=1, noise=0.12, min_volume=0.02, out=str(tmp_path / "l.usdc"))
     assert summary["bonds"] > 0
     assert_stage_ok(summary["out"], summary["shards"], convex=False)
+    # info counts the colliders that carry a decomposition, on a detailed shard's collider child too
+    from pxr import Usd, UsdPhysics
+
+    from usdfracture.usd.info import stage_info
+
+    stage = Usd.Stage.Open(summary["out"])
+    decomposed = sum(1 for p in stage.Traverse() if p.HasAPI(UsdPhysics.CollisionAPI) and p.HasAPI("UsdFractureHullsAPI"))
+    assert decomposed > 0 and stage_info(summary["out"])[summary["root"]]["decomposed_shards"] == decomposed
 
 
 @pytest.mark.parametrize("options, message", [

@@ -108,7 +108,7 @@ def add_build_options(b) -> None:
     b.add_argument("--resolution", type=int, default=d.resolution,
                    help="segments around curved primitives (default %(default)s); see the chord error in info")
     b.add_argument("--interior-material", metavar="PATH", help="Material prim in the source for cut faces")
-    b.add_argument("--delaunay", choices=DELAUNAY_ENGINES,
+    b.add_argument("--delaunay", choices=DELAUNAY_ENGINES, type=str.lower,
                    help=f"Delaunay engine of the cells (default ${DELAUNAY_ENV}, else {d.engine}: TetGen when "
                         "installed; the engines number the cells apart)")
     b.add_argument("--time", type=float, metavar="TIMECODE",

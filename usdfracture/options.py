@@ -165,6 +165,8 @@ def build_options(n=50, *, sites=None, impact=None, **kwargs) -> BuildOptions:
     unknown = sorted(set(kwargs) - names)
     if unknown:
         raise InputError(f"unknown build option(s): {', '.join(unknown)}")
+    if isinstance(sites, str):  # the command line's old --sites NAME is the API's method=
+        raise InputError(f"sites= takes (n, 3) points; a site distribution is method={sites!r}")
     if sites is not None:
         sites = tuple(map(tuple, np.asarray(sites, dtype=np.float64).reshape(-1, 3).tolist()))
         n = None

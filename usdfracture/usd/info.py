@@ -47,6 +47,15 @@ def shard_meshes(root) -> list:
     return out
 
 
+def _decomposed(body) -> bool:
+    """Whether a shard's collider carries a convex decomposition: the body's own Mesh, or a detailed
+    shard's collider child."""
+    from pxr import UsdPhysics
+
+    return body.HasAPI("UsdFractureHullsAPI") or any(
+        c.HasAPI("UsdFractureHullsAPI") and c.HasAPI(UsdPhysics.CollisionAPI) for c in body.GetChildren())
+
+
 def fracture_summary(stage, root) -> dict:
     """One fracture root read back: its source, method, seed, shards (and the count it recorded),
     volume of the shard meshes against the recorded source volume, mass, bounds, bonds."""
@@ -86,7 +95,7 @@ def fracture_summary(stage, root) -> dict:
         "chord_error": get("usdfracture:chordError"),
         "bounds": [lo.tolist(), hi.tolist()] if shards else None,
         "bonds": sum(1 for c in bonds.GetChildren() if c.IsA(UsdPhysics.FixedJoint)) if bonds else 0,
-        "decomposed_shards": sum(1 for _, m in shards if m.HasAPI("UsdFractureHullsAPI")),
+        "decomposed_shards": sum(1 for body, _ in shards if _decomposed(body)),
     }
 
 

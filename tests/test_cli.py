@@ -70,35 +70,31 @@ BAD_INPUT = [
 ]
 
 
-@pytest.fixture(scope="module")
-def bad_input_runs(tmp_path_factory):
-    """Every ``BAD_INPUT`` command, started at once (independent processes), each in an empty
-    folder of its own: (process, folder)."""
-    runs = []
-    for k, (args, _) in enumerate(BAD_INPUT):
-        folder = tmp_path_factory.mktemp(f"bad{k}")
-        runs.append((subprocess.Popen([sys.executable, "-m", "usdfracture", *args], cwd=folder, stdout=subprocess.PIPE,
-                                      stderr=subprocess.PIPE, text=True), folder))
+def _main(args, capsys) -> tuple[int, str]:
+    """(exit code, stderr) of the command line's ``main`` run in this process (argparse's refusals
+    exit through SystemExit): the checks of a refused input need no interpreter of their own."""
+    from usdfracture.cli import main
+
     try:
-        yield runs
-    finally:
-        for proc, _ in runs:
-            if proc.poll() is None:
-                proc.kill()
-            proc.communicate()
+        code = main(list(args))
+    except SystemExit as e:
+        code = e.code
+    return code, capsys.readouterr().err
 
 
 @pytest.mark.parametrize("case", range(len(BAD_INPUT)),
                          ids=[" ".join("cube.usda" if x == EXAMPLE else x for x in a) for a, _ in BAD_INPUT])
-def test_bad_input_is_one_line_exit_2(bad_input_runs, case):
-    proc, folder = bad_input_runs[case]
-    words = BAD_INPUT[case][1]
-    stdout, stderr = proc.communicate()
-    assert proc.returncode == 2, stdout + stderr
+def test_bad_input_is_one_line_exit_2(tmp_path, monkeypatch, capsys, case):
+    """Each refused command exits 2 with one line on stderr, no traceback, and writes nothing (run in
+    this process; test_debug_shows_the_traceback and the runs below start the real command)."""
+    args, words = BAD_INPUT[case]
+    monkeypatch.chdir(tmp_path)
+    code, stderr = _main(args, capsys)
+    assert code == 2, stderr
     lines = stderr.strip().splitlines()
     assert len(lines) == 1 and words in lines[0], stderr
     assert "Traceback" not in stderr
-    assert list(folder.iterdir()) == []  # nothing half-written
+    assert list(tmp_path.iterdir()) == []  # nothing half-written
 
 
 def test_unwritable_directory(tmp_path):

@@ -466,32 +466,26 @@ MEANINGLESS = [
 
 
 @pytest.fixture(scope="module")
-def meaningless_runs(tmp_path_factory):
-    """Every ``MEANINGLESS`` run on one built stage, started at once (independent processes), each
-    with an output of its own: (process, output path)."""
-    folder = tmp_path_factory.mktemp("meaningless")
-    stage = str(folder / "c.usdc")
+def built_stage(tmp_path_factory) -> str:
+    """One 5-shard stage the ``MEANINGLESS`` runs are given."""
+    stage = str(tmp_path_factory.mktemp("meaningless") / "c.usdc")
     uf.build(EXAMPLE, 5, out=stage)
-    runs = []
-    for k, (args, _) in enumerate(MEANINGLESS):
-        out = folder / f"b{k}.usda"
-        runs.append((subprocess.Popen([sys.executable, "-m", "usdfracture", *[a.format(s=stage, o=out) for a in args]],
-                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True), out))
-    try:
-        yield runs
-    finally:
-        for proc, _ in runs:
-            if proc.poll() is None:
-                proc.kill()
-            proc.communicate()
+    return stage
 
 
 @pytest.mark.parametrize("case", range(len(MEANINGLESS)), ids=[" ".join(a) for a, _ in MEANINGLESS])
-def test_meaningless_runs_are_refused(meaningless_runs, case):
-    proc, out = meaningless_runs[case]
-    words = MEANINGLESS[case][1]
-    _, stderr = proc.communicate()
-    assert proc.returncode == 2 and words in stderr and len(stderr.strip().splitlines()) == 1, stderr
+def test_meaningless_runs_are_refused(built_stage, tmp_path, capsys, case):
+    """Exit 2, one line on stderr, no output (the command line's ``main`` run in this process)."""
+    from usdfracture.cli import main
+
+    args, words = MEANINGLESS[case]
+    out = tmp_path / "b.usda"
+    try:
+        code = main([a.format(s=built_stage, o=out) for a in args])
+    except SystemExit as e:  # argparse's refusals
+        code = e.code
+    stderr = capsys.readouterr().err
+    assert code == 2 and words in stderr and len(stderr.strip().splitlines()) == 1, stderr
     assert not out.exists()
 
 

@@ -137,7 +137,7 @@ def test_a_scaled_parent_scales_the_mass_continuously(tmp_path):
     assert len(world) == 10
 
 
-@pytest.mark.parametrize("kind", ["box", "sphere480", "sphere9600"])
+@pytest.mark.parametrize("kind", ["box", "sphere480", "sphere2400"])
 def test_convex_meshes_in_float32_cut_closed(tmp_path, kind):
     """Coplanar triangles of a float32 convex mesh are one plane: no near-duplicate clipping planes
     (they left 21 of 50 shards open on a 480-triangle sphere, volume error 0.4)."""
@@ -147,7 +147,7 @@ def test_convex_meshes_in_float32_cut_closed(tmp_path, kind):
         mesh = trimesh.creation.box(extents=[1.0, 2.0, 0.5])
         mesh.vertices = np.asarray(mesh.vertices) @ Rotation.from_euler("xyz", [0.3, 0.5, 0.7]).as_matrix().T
     else:
-        count = {"sphere480": [11, 24], "sphere9600": [41, 120]}[kind]
+        count = {"sphere480": [11, 24], "sphere2400": [21, 60]}[kind]  # 2400: over 400 planes, two stages
         mesh = trimesh.creation.uv_sphere(radius=0.5, count=count)
     mesh.vertices = np.asarray(mesh.vertices, np.float32).astype(np.float64)
     src = mesh_stage(tmp_path / f"{kind}.usda", mesh)

@@ -195,3 +195,28 @@ def test_the_projectile_starts_where_it_clears_the_asset_and_bad_iterations_are_
     for bad in (0, 256, 2.5):
         with pytest.raises(InputError, match="iterations"):
             write_setup(stage, str(tmp_path / "s.usda"), Setup(velocity_iterations=bad), str(tmp_path / f"r{bad}.usda"), [])
+
+
+@pytest.mark.parametrize("noise", [0.0, 0.15], ids=["planar", "rough"])
+def test_shards_that_collide_as_their_stored_hulls_float_still_in_physx(tmp_path, noise):
+    """Glued shards of a non-convex source, some colliding as a stored convex decomposition (a rough
+    shard's on its collider child): PhysX collides them as those hulls (the run layer makes each a
+    guide Mesh and disables the mesh it came from), so in zero gravity nothing moves or breaks.
+    Decomposing the meshes itself, PhysX flew them apart (5 m in 2 s at 60 shards)."""
+    pytest.importorskip("ovphysx")
+    from pxr import Usd
+    from sources import l_block_mesh, mesh_stage
+
+    from usdfracture.build import build
+    from usdfracture.physx.scene import PhysxScene
+    from usdfracture.physx.setup import Setup
+    from usdfracture.physx.verify import watch
+
+    out = str(tmp_path / "l.usdc")
+    build(str(mesh_stage(tmp_path / "l.usda", l_block_mesh())), 40, seed=1, noise=noise, out=out)
+    stage = Usd.Stage.Open(out)
+    decomposed = [p for p in stage.Traverse() if p.HasAPI("UsdFractureHullsAPI")]
+    assert decomposed, "the case needs shards that are not convex"
+    with PhysxScene(out, Setup(gravity=(0.0, 0.0, 0.0))) as run:
+        drift, finite, _ = watch(run, 1.0, 0.01)
+        assert finite and drift < 1e-4 and run.broken() == 0 and run.pieces() == 1

@@ -87,6 +87,7 @@ def write_setup(stage, stage_path: str, setup: Setup, out: str, bodies: list) ->
             _ground(layer, setup.ground / mpu, up, mpu, material)
         for path in bodies:
             _body_overrides(layer, path, setup, material, mpu)
+            _stored_hulls(layer, stage, path)
         if setup.projectile is not None:
             _projectile(layer, setup.projectile, mpu, kpu)
     layer.Save()
@@ -206,6 +207,42 @@ def _body_overrides(layer, path: str, setup: Setup, material: str | None, mpu: f
         _attr(spec, "physics:angularVelocity", T.Vector3f, Gf.Vec3f(*np.degrees(ang).tolist()))
     for name, n in iterations.items():
         _attr(spec, name, T.Int, int(n))
+
+
+def _stored_hulls(layer, stage, path: str) -> None:
+    """A body whose collider stores its convex decomposition (``UsdFractureHullsAPI``: the body's
+    own Mesh, or a detailed shard's collider child) collides in PhysX as those hulls: the collider
+    is disabled and each hull becomes a guide Mesh child of the body (``convexHull``, the collider's
+    physics material), as PhysX would otherwise decompose the mesh itself and overlap the neighbours."""
+    from pxr import Sdf, UsdPhysics
+    from scipy.spatial import ConvexHull
+
+    body = stage.GetPrimAtPath(path)
+    colliders = [p for p in [body, *body.GetChildren()]
+                 if p.HasAPI(UsdPhysics.CollisionAPI) and p.HasAPI("UsdFractureHullsAPI")]
+    T = Sdf.ValueTypeNames
+    for collider in colliders:
+        points = np.asarray(collider.GetAttribute("usdfracture:hulls:points").Get() or [], np.float64)
+        counts = np.asarray(collider.GetAttribute("usdfracture:hulls:counts").Get() or [], np.int64)
+        if not len(counts) or counts.sum() != len(points):
+            continue
+        _attr(_over(layer, str(collider.GetPath())), "physics:collisionEnabled", T.Bool, False)
+        material = collider.GetRelationship("material:binding:physics")
+        targets = material.GetTargets() if material else []
+        starts = np.concatenate([[0], np.cumsum(counts)])
+        for k in range(len(counts)):
+            hull = points[starts[k]:starts[k + 1]]
+            faces = ConvexHull(hull).simplices
+            spec = Sdf.PrimSpec(_over(layer, path), f"{collider.GetName()}_hull{k}", Sdf.SpecifierDef, "Mesh")
+            _apply(spec, "PhysicsCollisionAPI", "PhysicsMeshCollisionAPI", *(["MaterialBindingAPI"] if targets else []))
+            _attr(spec, "points", T.Point3fArray, hull.astype(np.float32).tolist())
+            _attr(spec, "faceVertexCounts", T.IntArray, [3] * len(faces))
+            _attr(spec, "faceVertexIndices", T.IntArray, faces.reshape(-1).tolist())
+            _attr(spec, "physics:approximation", T.Token, "convexHull", uniform=True)
+            _attr(spec, "purpose", T.Token, "guide", uniform=True)
+            if targets:
+                rel = Sdf.RelationshipSpec(spec, "material:binding:physics", False)
+                rel.targetPathList.explicitItems = list(targets)
 
 
 def _projectile(layer, shot: Projectile, mpu: float, kpu: float) -> None:

@@ -38,32 +38,6 @@ def hold(path: str, *shards: int) -> None:
     stage.Save()
 
 
-def knife_edges(span: float, height: float, width: float = 0.02):
-    """setup(scene): two static supports (box colliders, no margin) whose tops meet the underside of a
-    beam ``height`` m thick centred at the origin, at x = +-span / 2 m."""
-
-    def setup(scene):
-        from usdfracture.bullet.quiet import pybullet
-
-        pb = pybullet()
-        for x in (-span / 2, span / 2):
-            shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[width / 2, 0.5, 0.25], physicsClientId=scene.client)
-            body = pb.createMultiBody(0, shape, basePosition=[x, 0, -height / 2 - 0.25], physicsClientId=scene.client)
-            pb.changeDynamics(body, -1, collisionMargin=0.0, physicsClientId=scene.client)
-            scene.static_ids.append(body)
-
-    return setup
-
-
-def on_ground(scene) -> None:
-    """setup(scene): a ground plane under the asset, every pair touching with friction 1."""
-    from usdfracture.bullet.materials import Material
-    from usdfracture.bullet.simulate import add_ground, set_friction
-
-    add_ground(scene, material=Material(1.0, 1.0, 0.0))
-    set_friction(scene, 1.0)
-
-
 def bond_at(path: str, point) -> int:
     """Index of the bond (row of the stage's bond table) whose centroid is nearest ``point`` (3,) m."""
     from pxr import Usd

@@ -11,7 +11,9 @@ from sources import cube_stage
 
 pytest.importorskip("pybullet")
 
-from structures import G, RHO, bar, bond_at, broken_bonds, hold, knife_edges, on_ground  # noqa: E402
+from structures import G, RHO, bar, bond_at, broken_bonds, hold  # noqa: E402
+
+from usdfracture.bullet.supports import knife_edges, on_ground  # noqa: E402
 
 MODELS = ["cluster", "joints"]
 

@@ -7,6 +7,8 @@ import os
 
 import numpy as np
 
+from ..bullet.supports import knife_edges, on_ground
+
 RHO = 2400.0
 G = 9.81
 
@@ -51,32 +53,6 @@ def hold(path: str, *shards: int) -> None:
     for i in shards:
         UsdPhysics.RigidBodyAPI(stage.GetPrimAtPath(f"/World/Cube_fractured/Shard_{i:04d}")).CreateKinematicEnabledAttr(True)
     stage.Save()
-
-
-def knife_edges(span: float, height: float, width: float = 0.02):
-    """setup(scene): two static supports whose tops meet a beam's underside (the beam ``height`` m
-    thick, centred at the origin) at x = +-span / 2."""
-
-    def setup(scene):
-        from ..bullet.quiet import pybullet
-
-        pb = pybullet()
-        for x in (-span / 2, span / 2):
-            shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[width / 2, 0.5, 0.25], physicsClientId=scene.client)
-            body = pb.createMultiBody(0, shape, basePosition=[x, 0, -height / 2 - 0.25], physicsClientId=scene.client)
-            pb.changeDynamics(body, -1, collisionMargin=0.0, physicsClientId=scene.client)
-            scene.static_ids.append(body)
-
-    return setup
-
-
-def on_ground(scene) -> None:
-    """setup(scene): a ground plane under the asset, every pair touching with friction 1."""
-    from ..bullet.materials import Material
-    from ..bullet.simulate import add_ground, set_friction
-
-    add_ground(scene, material=Material(1.0, 1.0, 0.0))
-    set_friction(scene, 1.0)
 
 
 def simulate(path: str, model: str, *, seconds: float = 0.5, setup=None, iterations: int = 50):

@@ -303,3 +303,24 @@ def test_a_boolean_that_loses_face_ids_is_an_error_not_an_asset_without_bonds():
     for lost in (np.zeros_like(ids), np.roll(ids, 2), ids + 100):
         with pytest.raises(FractureError, match="manifold3d .* did not keep the face ids.*3.1 or newer"):
             check_face_ids(points, triangles, lost, ids, normals)
+
+
+def test_a_sliver_whose_normal_is_rounding_does_not_fail_the_face_id_check():
+    """A boolean can leave a sliver on a large mesh (measured: twice its area 1.8e-11 of its longest
+    edge squared, normal reversed, on a torus of radius 50 m): its normal says nothing, so only its
+    id is checked; a wrong id on it, or any wrong id elsewhere, still stops the build."""
+    from usdfracture.errors import FractureError
+    from usdfracture.geometry.clip import check_face_ids, triangle_normals
+
+    box = trimesh.creation.box(extents=(100.0, 100.0, 100.0))
+    points, triangles = np.asarray(box.vertices), np.asarray(box.faces)
+    ids = np.arange(len(triangles))
+    normals = triangle_normals(points, triangles)
+    a, b = points[triangles[0, 0]], points[triangles[0, 1]]  # on face 0's plane, wound the other way
+    sliver_points = np.vstack([points, a + (b - a) * 0.5 + np.cross(normals[0], b - a) * 1e-12])
+    sliver = np.array([[triangles[0, 1], triangles[0, 0], len(points)]])
+    check_face_ids(sliver_points, np.vstack([triangles, sliver]), np.r_[ids, 0], ids, normals)
+    with pytest.raises(FractureError, match="did not keep the face ids"):
+        check_face_ids(sliver_points, np.vstack([triangles, sliver]), np.r_[ids, 99], ids, normals)
+    with pytest.raises(FractureError, match="did not keep the face ids"):
+        check_face_ids(points, triangles, np.roll(ids, 2), ids, normals)

@@ -160,6 +160,10 @@ def _cut_cells(solid: MeshSolid, cells: ConvexFracture) -> list:
     return pieces
 
 
+#: twice a triangle's area against its longest edge squared below which its normal is not compared
+SLIVER = 1e-9
+
+
 def triangle_normals(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     """(t, 3) unit normals of ``triangles`` (t, 3) into ``points`` (m, 3) (zero for a degenerate one)."""
     p = points[triangles]
@@ -177,7 +181,12 @@ def check_face_ids(points, triangles, face_id, known_ids, known_normals):
     import manifold3d
 
     normals = triangle_normals(points, triangles)
-    solid = np.linalg.norm(normals, axis=1) > 0
+    # a sliver's normal is rounding (a boolean can leave one: twice its area 1.8e-11 of its longest
+    # edge squared, its normal reversed, on a 50 m torus): only triangles with a normal are compared
+    p = points[triangles]
+    twice_area = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    longest = np.max(np.linalg.norm(p - np.roll(p, 1, axis=1), axis=2), axis=1)
+    solid = twice_area > SLIVER * longest**2
     order = np.argsort(known_ids, kind="stable")
     at = np.clip(np.searchsorted(known_ids[order], face_id), 0, len(order) - 1)
     known = known_ids[order][at] == face_id

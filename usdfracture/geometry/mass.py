@@ -58,3 +58,21 @@ def principal_axes(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     flip = np.linalg.det(axes) < 0
     axes[..., 2] *= np.where(flip, -1.0, 1.0)[..., None]
     return moments, axes
+
+
+def union_mass_properties(volume: np.ndarray, com: np.ndarray, inertia: np.ndarray,
+                          group: np.ndarray, groups: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The mass properties of unions of bodies that touch but do not overlap (chunks of shards):
+    volume (g,), centre of mass (g, 3) and inertia about it (g, 3, 3), at the bodies' density, from
+    each body's volume (k,), centre of mass (k, 3) and inertia about its own centre (k, 3, 3) by the
+    parallel-axis sum; group: (k,) which of the ``groups`` unions each body is in."""
+    volume = np.asarray(volume, np.float64)
+    total = np.bincount(group, volume, minlength=groups)
+    centre = np.stack([np.bincount(group, volume * com[:, k], minlength=groups) for k in range(3)], 1)
+    centre /= total[:, None]
+    r = com - centre[group]
+    shift = volume[:, None, None] * (np.einsum("ki,ki->k", r, r)[:, None, None] * np.eye(3)
+                                     - r[:, :, None] * r[:, None, :])
+    out = np.zeros((groups, 3, 3))
+    np.add.at(out, group, inertia + shift)
+    return total, centre, out

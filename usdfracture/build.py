@@ -10,6 +10,7 @@ from .geometry.detail import roughen
 from .errors import InputError
 from .fracture import fracture
 from .geometry.givensites import check_given_sites
+from .mechanics.levels import chunk_bonds, chunk_levels, default_chunks
 from .mechanics.merge import merge_small
 from .options import BuildOptions, build_options
 from .usd.source import load_source
@@ -65,10 +66,11 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
         if opts.glue:
             say(k, opts.variants, "finding bonds")
         bonds = find_bonds(fr) if opts.glue else None  # of the planar faces (the colliders)
+        levels = _levels(fr, bonds, opts, seed) if opts.levels > 1 else {}
         if opts.noise:
             fr = roughen(fr, opts.detail(), seed)
         name = variant_name(seed) if opts.variants > 1 else None
-        patterns.append(Pattern(fr, bonds, opts.strengths() if opts.glue else None, name))
+        patterns.append(Pattern(fr, bonds, opts.strengths() if opts.glue else None, name, **levels))
     used = _engine_used(patterns)
     record = {**inputs, "result": dict(shards=len(patterns[0].fracture), bonds=_bond_count(patterns[0]))}
     if used != inputs["delaunay"]:  # TetGen's tetrahedra failed, Qhull's were cut
@@ -89,6 +91,18 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     if len(patterns) > 1:
         summary["patterns"] = [dict(name=p.name, shards=len(p.fracture), bonds=_bond_count(p)) for p in patterns]
     return summary
+
+
+def _levels(fr, bonds, opts: BuildOptions, seed: int) -> dict:
+    """A levels pattern's ``Pattern`` fields: its chunk tree (``levels.chunk_levels``, clustering
+    the planar shards ``fr`` along their ``bonds``), the level-1 chunks' bonds and each level's
+    strength."""
+    chunks = opts.chunks or default_chunks(len(fr), opts.levels)
+    if chunks >= len(fr):
+        raise InputError(f"--levels {opts.levels}: {len(fr)} shards are too few for {chunks} chunks; "
+                         f"give more shards or fewer --chunks")
+    tree = chunk_levels(fr.centers_of_mass, bonds.pairs, opts.levels, chunks, seed)
+    return dict(levels=tree, chunk_bonds=chunk_bonds(fr, bonds, tree), level_strengths=opts.level_strengths())
 
 
 def _writing(progress: Callable[..., None]) -> Callable[..., None]:

@@ -12,6 +12,9 @@ import sys
 
 from .bullet.loader import GLUE_MODELS
 from .bullet.simulate import DEFAULT_FPS
+from .usd.levelstage import CHUNKS, SHARDS
+
+LEVELS = (CHUNKS, SHARDS)  #: the fractureLevel variants --level picks
 from . import __version__
 from .errors import InputError, UsdFractureError
 
@@ -94,6 +97,14 @@ def add_build_options(b) -> None:
     b.add_argument("--flatten", action="store_true", help="write one self-contained layer")
     b.add_argument("--glue", action=argparse.BooleanOptionalAction, default=d.glue,
                    help="bond shards that share a face with breakable PhysicsFixedJoints (default: on)")
+    b.add_argument("--levels", type=int, default=d.levels, metavar="L",
+                   help="fracture levels: chunks of shards glued more weakly, the fractureLevel variant set "
+                        "choosing chunk or shard bodies (default %(default)s: shards only)")
+    b.add_argument("--chunks", type=int, metavar="K",
+                   help="chunks at level 1 with --levels (default: the shard count to the power 1/L)")
+    b.add_argument("--level-strength", type=_pascals, metavar="S1,S2,...",
+                   help="tensile strength in pascals of each level's bonds, level 1 first (default: --strength "
+                        "for every level); compressive and shear strengths scale alike")
     b.add_argument("--strength", type=float, metavar="PA",
                    help=f"tensile strength of the glue in pascals (default {DEFAULT_TENSILE_PA:g}); see README: Glue")
     b.add_argument("--compressive-strength", type=float, metavar="PA",
@@ -149,6 +160,9 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--impact-radius", type=float, default=0.1, help="projectile radius in m")
     s.add_argument("--impulse", type=float, default=50.0, help="radial impulse at the centre, N s")
     s.add_argument("--glue-model", choices=GLUE_MODELS, default=None, help=GLUE_HELP)
+    s.add_argument("--level", choices=LEVELS, default=None,
+                   help="a stage with fracture levels: simulate its shards (default; chunks are one body each "
+                        "until their own bonds break) or its chunk bodies (what a plain engine sees)")
     s.add_argument("--engine", choices=ENGINES, default="bullet", help=ENGINE_HELP)
     s.add_argument("-q", "--quiet", action="store_true")
 
@@ -171,6 +185,8 @@ def parser() -> argparse.ArgumentParser:
     v.add_argument("--seconds", type=float, default=2.0)
     v.add_argument("--hz", type=float, default=240.0)
     v.add_argument("--glue-model", choices=GLUE_MODELS, default=None, help=GLUE_HELP)
+    v.add_argument("--level", choices=LEVELS, default=None,
+                   help="a stage with fracture levels: check only this fractureLevel variant (default: both)")
     v.add_argument("--engine", choices=ENGINES, default="bullet", help=ENGINE_HELP)
     v.add_argument("-q", "--quiet", action="store_true", help="no progress line (the report is still printed)")
 
@@ -259,7 +275,16 @@ def build_keywords(args) -> dict:
                 compressive_strength=args.compressive_strength, shear_strength=args.shear_strength,
                 min_volume=args.min_volume, time=args.time, variants=args.variants, noise=args.noise,
                 noise_frequency=args.noise_frequency, noise_octaves=args.noise_octaves,
-                noise_roughness=args.noise_roughness, noise_resolution=args.noise_resolution)
+                noise_roughness=args.noise_roughness, noise_resolution=args.noise_resolution,
+                levels=args.levels, chunks=args.chunks, level_strength=args.level_strength)
+
+
+def _pascals(text: str) -> tuple:
+    """``--level-strength 2e5,1e6`` as a tuple of floats."""
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers of pascals, got {text!r}") from None
 
 
 #: the environment variable that picks the Delaunay engine where ``--delaunay`` is not given
@@ -293,6 +318,8 @@ def _cmd_simulate(args) -> int:
         else:
             radial = dict(centre=point, impulse=args.impulse, radius=1.0)
     physx = args.engine == "physx"
+    if physx and args.level is not None:
+        raise InputError("--level is PyBullet's; PhysX simulates the stage's fractureLevel variant as selected")
     iterations = args.iterations if args.iterations is not None else 16 if physx else 100
     settings = Settings(hz=args.hz, substeps=args.substeps, iterations=iterations, ground=args.ground)
     if physx and args.glue_model is not None:
@@ -305,7 +332,8 @@ def _cmd_simulate(args) -> int:
                                  projectile=projectile, radial=radial, progress=bar)
         else:
             summary = bake(args.stage, args.out, seconds=args.seconds, fps=args.fps, settings=settings,
-                           projectile=projectile, radial=radial, progress=bar, glue_model=args.glue_model or "cluster")
+                           projectile=projectile, radial=radial, progress=bar, glue_model=args.glue_model or "cluster",
+                           level=args.level)
     if not args.quiet:
         broken = (f"; PhysX: {summary['bonds_broken']} bonds broken, {summary['pieces']} pieces"
                   if "bonds_broken" in summary else "")
@@ -319,6 +347,8 @@ def _cmd_verify(args) -> int:
 
     if args.engine == "physx" and args.glue_model is not None:
         raise InputError("--glue-model is PyBullet's; PhysX simulates the stage's own joints (drop --glue-model)")
+    if args.engine == "physx" and args.level is not None:
+        raise InputError("--level is PyBullet's; PhysX checks the stage's fractureLevel variant as selected")
     with _closing(_progress(not (args.quiet or args.json), "verify")) as bar:
         if args.engine == "physx":
             from .physx.verify import verify as verify_physx
@@ -326,7 +356,7 @@ def _cmd_verify(args) -> int:
             report = verify_physx(args.stage, seconds=args.seconds, hz=args.hz)
         else:
             report = verify(args.stage, seconds=args.seconds, hz=args.hz, glue_model=args.glue_model or "cluster",
-                            progress=bar)
+                            progress=bar, level=args.level)
     print(json.dumps(report, indent=1) if args.json else format_report(report))
     return 0 if report["ok"] else 1
 

@@ -70,6 +70,9 @@ class BuildOptions:
     noise_roughness: float = 0.5
     noise_resolution: float = 0.15
     engine: str = "auto"  # the Delaunay engine (``delaunay.ENGINES``); recorded as the one it resolves to
+    levels: int = 1  # fracture levels (1: shards only); level 1 has about ``chunks`` chunks
+    chunks: int | None = None  # level 1's chunk count (None: ``levels.default_chunks``)
+    level_strength: tuple | None = None  # tensile strength of each level's bonds (Pa), level 1 first
 
     def check(self) -> "BuildOptions":
         if self.sites is not None:
@@ -108,6 +111,7 @@ class BuildOptions:
             raise InputError(f"{names} only applies with glue; drop --no-glue or {names}")
         if self.glue:
             self.strengths()
+        self._check_levels()
         self.delaunay_engine()
         if self.noise != 0.0:
             self.detail()
@@ -118,6 +122,40 @@ class BuildOptions:
             if given:
                 raise InputError(f"{', '.join(given)} only appl{'ies' if len(given) == 1 else 'y'} with --noise AMPLITUDE")
         return self
+
+    def _check_levels(self) -> None:
+        from .mechanics.levels import MAX_LEVELS
+
+        _number("--levels", self.levels, 1, MAX_LEVELS, integer=True)
+        if self.levels == 1:
+            for name, value in (("--chunks", self.chunks), ("--level-strength", self.level_strength)):
+                if value is not None:
+                    raise InputError(f"{name} only applies with --levels 2 or more")
+            return
+        if not self.glue:
+            raise InputError("--levels needs glue: chunks are shards glued together; drop --no-glue")
+        if self.variants > 1:
+            raise InputError("--levels and --variants cannot be combined yet; build each pattern on its own")
+        n = len(self.sites) if self.sites is not None else self.n
+        if self.chunks is not None:
+            _number("--chunks", self.chunks, 2, max(2, n - 1), integer=True)
+        if self.level_strength is not None:
+            if len(self.level_strength) != self.levels:
+                raise InputError(f"--level-strength needs {self.levels} values (one per level, level 1 first), "
+                                 f"got {len(self.level_strength)}")
+            for v in self.level_strength:
+                _number("--level-strength", v, 0.0, 1e15, inclusive_low=False, inclusive_high=False)
+
+    def level_strengths(self) -> tuple:
+        """The ``bonds.Strength`` of each level's bonds, level 1 first: the glue's, its tensile
+        strength replaced by the level's and its compressive and shear strengths scaled alike
+        (every level the glue's own when ``level_strength`` is not given)."""
+        from .mechanics.bonds import Strength
+
+        base = self.strengths()
+        given = self.level_strength or (base.tensile,) * self.levels
+        return tuple(Strength(float(t), base.compressive * t / base.tensile, base.shear * t / base.tensile)
+                     for t in given)
 
     def detail(self):
         """The cut-face ``detail.Noise`` (checked), or None without ``noise``."""
@@ -158,7 +196,7 @@ class BuildOptions:
         return hashlib.sha256(json.dumps(self.record(), sort_keys=True).encode()).hexdigest()[:16]
 
 
-def build_options(n=50, *, sites=None, impact=None, **kwargs) -> BuildOptions:
+def build_options(n=50, *, sites=None, impact=None, level_strength=None, **kwargs) -> BuildOptions:
     """``BuildOptions`` from ``build``'s arguments (arrays turned into tuples; given sites replace
     n), checked."""
     names = {f.name for f in fields(BuildOptions)}
@@ -172,5 +210,7 @@ def build_options(n=50, *, sites=None, impact=None, **kwargs) -> BuildOptions:
         n = None
     if impact is not None:
         impact = tuple(np.asarray(impact, dtype=np.float64).reshape(-1).tolist())
-    return BuildOptions(n=n, sites=sites, impact=impact, **kwargs).check()
+    if level_strength is not None:
+        level_strength = tuple(np.asarray(level_strength, dtype=np.float64).reshape(-1).tolist())
+    return BuildOptions(n=n, sites=sites, impact=impact, level_strength=level_strength, **kwargs).check()
 

@@ -131,7 +131,9 @@ def _bond_tables(stage, scopes: set, mpu: float, kpu: float) -> dict:
         diagonal = get("diagonalModuli")  # absent from tables written before it: a rectangle's
         if diagonal is not None and len(diagonal) == len(area):
             capacity = np.c_[capacity, st * np.array(diagonal, float).reshape(-1, 2) * mpu**3]
-        capacity = with_diagonals(capacity)
+        capacity = with_diagonals(capacity) * _level_scale(get("level"), get("levelTensileStrength"), st,
+                                                           len(area))[:, None]
+        capacity[:, 6] = coulomb_friction(sc, ss)  # a ratio: the same at every level's strength
         g = SHEAR_STIFFNESS
         length = np.maximum(np.array(length, float) * mpu, 1e-12)
         stiffness = st * np.stack([area, g * area, g * area, g * moments[:, 2], moments[:, 0], moments[:, 1]],
@@ -143,3 +145,16 @@ def _bond_tables(stage, scopes: set, mpu: float, kpu: float) -> dict:
             out[(paths[a], paths[b])] = dict(capacity=capacity[k], stiffness=stiffness[k], normal=normal[k],
                                              axis=axis[k], break_force=force[k], break_torque=torque[k])
     return out
+
+
+def _level_scale(level, level_tensile, tensile: float, count: int) -> np.ndarray:
+    """(b,) each bond's strength over the table's: its level's tensile strength over the table's
+    tensile strength (a levels build, ``mechanics.levels``), else 1. level: the table's
+    ``usdfracture:bonds:level`` (b,) in 1 .. L, level_tensile its ``levelTensileStrength`` (L,) Pa."""
+    if level is None or level_tensile is None or len(level) != count:
+        return np.ones(count)
+    level = np.asarray(level, np.int64)
+    factor = np.asarray(level_tensile, np.float64) / tensile
+    if level.min(initial=1) < 1 or level.max(initial=1) > len(factor):
+        return np.ones(count)
+    return factor[level - 1]

@@ -518,7 +518,10 @@ def _glue(ctx: _Loading, parsed, bodies: dict, model: str):
         found = fixed_joints(parsed, bodies, ctx.warn)
         if not found:
             return None
-        shards = sorted({id(b): b for _, _, b0, b1 in found for b in (b0, b1)}.values(), key=lambda b: b.path)
+        # numbered by name, then path: the leaves of a levels asset (under their chunks' prims) come
+        # in the order of the flat asset's shards, so the same glue simulates the same
+        shards = sorted({id(b): b for _, _, b0, b1 in found for b in (b0, b1)}.values(),
+                        key=lambda b: (b.path.rsplit("/", 1)[-1], b.path))
         if all(b.hulls is not None for b in shards):
             return ClusterModel(ctx.client, shards, bonds_from_joints(ctx.stage, found, shards, ctx.mpu, ctx.kpu))
         ctx.warn("jointed bodies with round colliders: fixed joints simulated as PyBullet constraints")

@@ -180,7 +180,7 @@ def sample_rate(fps: float | None, hz: float) -> float:
 
 
 def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float | None = None, settings: Settings | None = None,
-         projectile=None, radial=None, progress=None, glue_model: str = "cluster") -> dict:
+         projectile=None, radial=None, progress=None, glue_model: str = "cluster", level: str | None = None) -> dict:
     """Simulate ``stage_path`` and write the motion to ``out``, a layer that sublayers it (a ``.usdz``
     holds the stage too, so it is self-contained).
 
@@ -191,9 +191,13 @@ def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float | None =
     glue_model: the loader's model of fixed joints (``loader.load``).
     fps: time samples per second (default ``DEFAULT_FPS``, or ``settings.hz`` when that is lower).
     progress(done, total, what): loading, simulating (steps done of total), saving.
+    level: for a stage with fracture levels, the ``fractureLevel`` variant simulated and selected in
+    ``out``: ``shards`` (default: the leaves glued at their levels' strengths, an intact chunk one
+    body in the cluster model until a bond of its own breaks) or ``chunks`` (the chunk bodies and
+    their joints, what a plain engine simulates).
     """
     from ..usd.author import check_output_path
-    from ..usd.save import save_layer
+    from ..usd.levelstage import SHARDS, checked_level, selected_level
 
     settings = (settings or Settings()).check(seconds)
     fps = sample_rate(fps, settings.hz)
@@ -201,6 +205,17 @@ def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float | None =
     say = progress or (lambda done, total, what=None: None)
     say(0, 0, "loading")
     stage = open_stage(stage_path)
+    level = (level or SHARDS) if checked_level(stage, level) else None
+    if level is not None:
+        with selected_level(stage, level):
+            return _bake(stage, stage_path, out, seconds, fps, settings, projectile, radial, say, glue_model, level)
+    return _bake(stage, stage_path, out, seconds, fps, settings, projectile, radial, say, glue_model, None)
+
+
+def _bake(stage, stage_path, out, seconds, fps, settings, projectile, radial, say, glue_model, level) -> dict:
+    """``bake`` of an opened ``stage`` as composed (``level``: the fractureLevel variant it shows)."""
+    from ..usd.save import save_layer
+
     with load(stage, glue_model=glue_model) as scene:
         if not scene.dynamic:
             raise InputError(f"{stage_path}: no dynamic rigid body to simulate (no UsdPhysics RigidBodyAPI "
@@ -233,8 +248,24 @@ def bake(stage_path: str, out: str, *, seconds: float = 3.0, fps: float | None =
     say(0, 0, "saving")
     layer = baked_layer(stage, stage_path, out, [b.path for b in bodies], frames, positions, quats,
                          np.array(shots) / mpu if shots else None, projectile, mpu, fps)
+    if level is not None:
+        _select_level_in(layer, stage, level)
     save_layer(layer, out, self_contained=out.lower().endswith(".usdz"))
     return dict(out=out, bodies=len(bodies), frames=len(frames), seconds=seconds)
+
+
+def _select_level_in(layer, stage, level: str) -> None:
+    """Author the ``fractureLevel`` selection ``level`` on every fracture root with levels into the
+    baked ``layer``: the bake animates that variant's bodies."""
+    from pxr import Sdf
+
+    from ..usd.info import fracture_roots
+    from ..usd.levelstage import LEVEL_SET
+
+    for root in fracture_roots(stage):
+        if root.GetVariantSets().HasVariantSet(LEVEL_SET):
+            spec = Sdf.CreatePrimInLayer(layer, root.GetPath())
+            spec.variantSelections[LEVEL_SET] = level
 
 
 def baked_layer(stage, stage_path, out, paths, frames, positions, quats, shots, projectile, mpu, fps):

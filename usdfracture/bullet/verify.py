@@ -420,17 +420,39 @@ def _drop(runs: _GluedScene, settings: Settings, seconds, size, height, glued: b
 
 
 def verify(stage_or_path, *, seconds: float = 2.0, hz: float = 240.0, margin: float = 0.001,
-           drop_height: float | None = None, glue_model: str = "cluster", progress=None) -> dict:
+           drop_height: float | None = None, glue_model: str = "cluster", progress=None,
+           level: str | None = None) -> dict:
     """Run the checks; ``report["ok"]`` is False when any failing check fails. glue_model: the
     loader's model of fixed joints (``load``); bodies, masses and initial overlaps are measured on
     the bodies as loaded, before the glue model joins them (one load serves both).
     progress(done, total, what): the step running (what) and how far it is (done of total
-    simulated steps; a run may stop before its total, when its verdict is known)."""
+    simulated steps; a run may stop before its total, when its verdict is known).
+    level: for a stage with fracture levels, the ``fractureLevel`` variant to check (``chunks`` or
+    ``shards``); None checks each in turn, every check's name prefixed by its variant."""
+    from ..usd.levelstage import checked_level, selected_level
+
     Settings(hz=hz).check(seconds)
     if drop_height is not None and not (math.isfinite(drop_height) and drop_height > 0):
         raise InputError(f"the drop height must be a positive number of metres, got {drop_height}")
     say = progress or (lambda done, total, what: None)
     stage = open_stage(stage_or_path)
+    variants = checked_level(stage, level)
+    if not variants:
+        return _verify(stage, seconds, hz, margin, drop_height, glue_model, say)
+    checks, notes, sizes = [], [], []
+    for name in [level] if level else variants:
+        with selected_level(stage, name):
+            report = _verify(stage, seconds, hz, margin, drop_height, glue_model,
+                             lambda done, total, what, name=name: say(done, total, f"{name}: {what}"))
+        checks += [{**c, "name": f"{name}: {c['name']}"} for c in report["checks"]]
+        notes += [f"{name}: {n}" for n in report["notes"]]
+        sizes.append(report.get("size_m"))
+    return dict(ok=all(c["ok"] for c in checks), size_m=sizes[0], checks=checks, notes=notes)
+
+
+def _verify(stage, seconds: float, hz: float, margin: float, drop_height: float | None, glue_model: str,
+            say) -> dict:
+    """``verify``'s checks of ``stage`` as it is composed."""
     say(0, 0, "loading, overlaps")
     loose = {}
 

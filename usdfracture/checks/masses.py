@@ -83,11 +83,10 @@ def _shard_checks(root, broken: set) -> list:
     shards = [(b, m) for b, m in shard_meshes(root) if b.GetPath() not in broken]
     if not shards or density is None:
         return []
-    geometry = _integrals(shards)
-    authored = _authored(shards)
+    volume, com, inertia, size = _bodies(shards, *_integrals(shards))
+    bodies = list(dict.fromkeys(b for b, _ in shards))  # one row per body: a chunk's shards are one
+    mass, a_com, a_inertia = _authored(bodies)
     path = root.GetPath()
-    volume, com, inertia, size = geometry
-    mass, a_com, a_inertia = authored
     expected = float(density) * volume
     mass_err = np.abs(mass - expected) / np.maximum(np.abs(expected), np.finfo(float).tiny)
     com_err = np.linalg.norm(a_com - com, axis=1) / (COM_TOLERANCE * size + 4 * _F32 * np.abs(com).max(axis=1)
@@ -95,7 +94,7 @@ def _shard_checks(root, broken: set) -> list:
     tensor = float(density) * inertia
     inertia_err = np.linalg.norm(a_inertia - tensor, axis=(1, 2)) / np.maximum(
         np.linalg.norm(tensor, axis=(1, 2)), np.finfo(float).tiny)
-    names = [b.GetName() for b, _ in shards]
+    names = [b.GetName() for b in bodies]
 
     def worst(name, err, limit, what):
         k = int(np.argmax(err))
@@ -108,6 +107,19 @@ def _shard_checks(root, broken: set) -> list:
                   f"against its mesh (limit {COM_TOLERANCE:g} of the shard's size)"),
             worst("shard inertia relative error", inertia_err, INERTIA_TOLERANCE,
                   "diagonalInertia and principalAxes against its mesh x the density")]
+
+
+def _bodies(shards, volume, com, inertia, size):
+    """The per-mesh integrals (``_integrals``) of ``shards`` [(body, mesh)] summed per body, in the
+    order bodies first appear: a chunk body's are the union of its shards' (parallel-axis sum)."""
+    from ..geometry.mass import union_mass_properties
+
+    order = {b: k for k, b in enumerate(dict.fromkeys(b for b, _ in shards))}
+    group = np.array([order[b] for b, _ in shards], np.int64)
+    total, centre, tensor = union_mass_properties(volume, com, inertia, group, len(order))
+    largest = np.zeros(len(order))
+    np.maximum.at(largest, group, size)  # a chunk's size: its largest shard's, the stricter bound
+    return total, centre, tensor, largest
 
 
 def _integrals(shards):
@@ -139,17 +151,17 @@ def _integrals(shards):
     return volume, com, inertia, np.array(size)
 
 
-def _authored(shards):
-    """(mass (n,), centre of mass (n, 3), inertia tensor (n, 3, 3)) as authored on each body
+def _authored(bodies):
+    """(mass (n,), centre of mass (n, 3), inertia tensor (n, 3, 3)) as authored on each of n bodies
     (missing values as NaN, which fail)."""
     from pxr import UsdPhysics
 
     from ..geometry.rotations import matrix
 
-    n = len(shards)
+    n = len(bodies)
     mass, com, diag, quat = np.full(n, np.nan), np.full((n, 3), np.nan), np.full((n, 3), np.nan), np.zeros((n, 4))
     quat[:, 0] = 1.0
-    for k, (body, _) in enumerate(shards):
+    for k, body in enumerate(bodies):
         api = UsdPhysics.MassAPI(body)
         for attr, out in ((api.GetMassAttr(), mass), (api.GetCenterOfMassAttr(), com),
                           (api.GetDiagonalInertiaAttr(), diag)):

@@ -33,7 +33,7 @@ float32 points actually stored.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -43,6 +43,7 @@ from ..geometry.mass import body_mass_properties
 from ..geometry.shards import Fracture
 from ..geometry.threads import cores
 from ..options import DEFAULT_DENSITY_SI
+from . import levelstage
 from .bondlayer import Joints, write_joints_layer
 from .facematerials import author_shard_materials, plan_shard_materials
 from .meshdata import mesh_data
@@ -54,6 +55,7 @@ from .source import Source
 
 if TYPE_CHECKING:
     from ..mechanics.bonds import Bonds, Strength
+    from ..mechanics.levels import Levels
 
 OUTPUT_EXTENSIONS = (".usdc", ".usda", ".usd", ".usdz")
 INTERIOR_COLOR = (0.55, 0.5, 0.45)
@@ -64,12 +66,17 @@ PATTERN_SET = "pattern"  #: the root's variant set when a build writes several p
 @dataclass(frozen=True)
 class Pattern:
     """One fracture pattern to write: the fracture, its bonds (None: loose shards) and the glue's
-    strengths; name: its variant's name when the stage holds several patterns."""
+    strengths; name: its variant's name when the stage holds several patterns; levels: its chunk tree
+    (``mechanics.levels.Levels``, None: one level), with the level-1 chunks' ``chunk_bonds`` and
+    level_strengths, the ``Strength`` of each level's bonds (level 1 first)."""
 
     fracture: Fracture
     bonds: Bonds | None = None
     strength: Strength | None = None
     name: str | None = None
+    levels: Levels | None = None
+    chunk_bonds: Bonds | None = None
+    level_strengths: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -165,7 +172,8 @@ def plan_stage(source: Source, patterns: list, out: str, *, density_si: float | 
     plans = []
     for p in patterns:
         holder = ShardParent(str(root), PATTERN_SET, p.name) if len(patterns) > 1 else ShardParent(str(root))
-        plans.append(PatternPlan(p, holder, shard_blocks(p.fracture, source, density, materials)))
+        chunks = None if p.levels is None else levelstage.leaf_chunk_names(p.levels)
+        plans.append(PatternPlan(p, holder, shard_blocks(p.fracture, source, density, materials, chunks)))
     count = sum(len(p.blocks) for p in plans)
     glued = any(p.bonds is not None and len(p.bonds) for p in patterns)
     return StagePlan(source, out, str(root), density, materials, (interior_material is not None,
@@ -187,11 +195,17 @@ def write_plan(plan: StagePlan, *, workers: int | None = None, progress=None) ->
     with staging(out) as tmp, _StagedLayers(tmp, workers if several else 0, progress) as staged:
         # the shards go to crate layers of their own (several written by the workers while the
         # next block is computed)
-        face_materials, volume = [], 0.0
+        face_materials, volume, leaves = [], 0.0, []
         names = iter(plan.shard_layers)
         meta = _unit_metadata(source)
         for k, pattern in enumerate(plan.patterns):
+            gathered = None
+            if pattern.pattern.levels is not None:
+                gathered = levelstage.LeafData.empty(planar=not pattern.pattern.fracture.detailed)
+            leaves.append(gathered)
             for block in pattern.blocks:
+                if gathered is not None:
+                    gathered.add(block)
                 if k == 0:
                     volume += float(block.data.volume.sum())
                 face_materials.append((pattern.holder, plan_shard_materials(block, source.surface_materials,
@@ -199,14 +213,14 @@ def write_plan(plan: StagePlan, *, workers: int | None = None, progress=None) ->
                 staged.submit(next(names), len(block.names), write_block_crate, block, pattern.holder, meta)
         layer = _asset_layer(source, out, plan.self_contained, [plan.bonds_layer] * bool(plan.bonds_layer)
                              + plan.shard_layers)
-        joints = _author_asset(layer, plan)
+        joints = _author_asset(layer, plan, leaves)
         with Sdf.ChangeBlock():
             for holder, shard_materials in face_materials:
                 if shard_materials:
                     author_shard_materials(parent_spec_in(layer, holder), shard_materials)
         if plan.bonds_layer:
             staged.submit(plan.bonds_layer, 0, _write_joints, {"defaultPrim": layer.defaultPrim, **meta},
-                          plan.root, joints, PATTERN_SET if len(plan.patterns) > 1 else None)
+                          plan.root, joints, _joints_variant_set(plan))
         save_layer(layer, out, plan.self_contained, tuple(staged.names), tmp, ready=staged.wait)
     beside = [] if plan.self_contained else staged.names
     remove_stale(out, beside)
@@ -237,9 +251,18 @@ def _asset_layer(source: Source, out: str, self_contained: bool, sidecars: list)
     return layer
 
 
-def _author_asset(layer, plan: StagePlan) -> list:
+def _joints_variant_set(plan: StagePlan) -> str | None:
+    """The variant set the joints go into: the patterns', or with levels the ``fractureLevel`` set
+    (levels and several patterns are not made together, ``options.BuildOptions.check``)."""
+    if len(plan.patterns) > 1:
+        return PATTERN_SET
+    return levelstage.LEVEL_SET if plan.patterns[0].pattern.levels is not None else None
+
+
+def _author_asset(layer, plan: StagePlan, leaves: list) -> list:
     """Author everything but the shard and joints layers into ``layer``: variants, kind, the root,
-    the materials the source does not give, each pattern's attributes and bond table. Returns the
+    the materials the source does not give, each pattern's attributes and bond table (and with
+    levels, ``leaves``' ``levelstage.LeafData``, the chunks and their variants). Returns the
     patterns' ``bondlayer.Joints``."""
     from pxr import Sdf
 
@@ -258,23 +281,56 @@ def _author_asset(layer, plan: StagePlan) -> list:
         if several:
             root_spec.variantSetNameList.prependedItems = [PATTERN_SET]
             root_spec.variantSelections[PATTERN_SET] = plan.patterns[0].pattern.name
-        for planned in plan.patterns:
+        for planned, gathered in zip(plan.patterns, leaves):
             pattern = planned.pattern
             holder = parent_spec_in(layer, planned.holder)
             _author_pattern_attrs(holder, pattern.fracture)
-            if pattern.bonds is not None and len(pattern.bonds):
-                joints.append(_author_bonds(holder, root, source, len(pattern.fracture), pattern.bonds,
-                                            pattern.strength, pattern.name if several else None))
+            n = len(pattern.fracture)
+            if pattern.levels is not None:
+                joints += _author_levels(holder, root, source, plan, pattern, gathered)
+            elif pattern.bonds is not None and len(pattern.bonds):
+                joints.append(_author_bonds(holder, root, source, [shard_name(i, n) for i in range(n)],
+                                            pattern.bonds, pattern.strength, pattern.name if several else None))
     return joints
 
 
-def shard_blocks(fr: Fracture, source: Source, density: float, materials: tuple) -> ShardBlocks:
+def _author_levels(holder, root, source: Source, plan: StagePlan, pattern: Pattern, leaves) -> list:
+    """A levels pattern: its chunks and their variants (``levelstage``), the leaf bond table with
+    each bond's level (its joints in the ``shards`` variant) and the chunks' own table (in the
+    ``chunks`` variant). Returns both ``bondlayer.Joints``."""
+    from pxr import Sdf, Vt
+
+    n = len(pattern.fracture)
+    leaf_names = [shard_name(i, n) for i in range(n)]
+    chunk_names = levelstage.author_levels(holder, pattern.levels, leaf_names, leaves, plan.density,
+                                           plan.source.physics_material, pattern.fracture.detailed)
+    chunk_of_leaf = pattern.levels.chunks
+    leaf_paths = [f"{chunk_names[c]}/{name}" for c, name in zip(chunk_of_leaf.tolist(), leaf_names)]
+    levels = pattern.levels.bond_level
+    scale = np.array([s.tensile / pattern.strength.tensile for s in pattern.level_strengths])[levels - 1]
+    leaf_joints = _author_bonds(holder, root, source, leaf_paths, pattern.bonds, pattern.strength,
+                                levelstage.SHARDS, scale=scale)
+    scope = holder.nameChildren["Bonds"]
+    T = Sdf.ValueTypeNames
+    _attr(scope, "usdfracture:bonds:level", T.IntArray, Vt.IntArray.FromNumpy(levels.astype(np.int32)))
+    _attr(scope, "usdfracture:bonds:levelTensileStrength", T.DoubleArray,
+          Vt.DoubleArray([float(s.tensile) for s in pattern.level_strengths]))
+    chunks_variant = holder.variantSets[levelstage.LEVEL_SET].variants[levelstage.CHUNKS].primSpec
+    chunk_joints = _author_bonds(chunks_variant, root, source, chunk_names, pattern.chunk_bonds,
+                                 pattern.level_strengths[0], levelstage.CHUNKS, scope_name="ChunkBonds")
+    return [leaf_joints, chunk_joints]
+
+
+def shard_blocks(fr: Fracture, source: Source, density: float, materials: tuple,
+                 chunks: list | None = None) -> ShardBlocks:
     """The fracture's shards as ``ShardBlock``s (``ShardBlocks``: one, or ``SHARDS_PER_LAYER`` at a
     time when there are more, the same count on every machine: the layers are part of the output).
-    density: stage units; materials: (interior, surface) Material paths."""
+    density: stage units; materials: (interior, surface) Material paths; chunks: (n,) the chunk
+    Xform each shard goes under (None: none)."""
     n = len(fr)
     count = -(-n // SHARDS_PER_LAYER) if n > SHARDS_PER_LAYER else 1
-    return ShardBlocks(fr, source, density, materials, tuple(k * n // count for k in range(count + 1)))
+    return ShardBlocks(fr, source, density, materials, tuple(k * n // count for k in range(count + 1)),
+                       None if chunks is None else tuple(chunks))
 
 
 @dataclass(frozen=True)
@@ -287,6 +343,7 @@ class ShardBlocks:
     density: float
     materials: tuple
     bounds: tuple
+    chunks: tuple | None = None
 
     def __len__(self) -> int:
         return len(self.bounds) - 1
@@ -296,7 +353,8 @@ class ShardBlocks:
         names = [shard_name(i, n) for i in range(n)]
         convex = np.asarray(self.fracture.collider.convex, bool)  # a detailed fracture collides as its planar cells
         for a, b in zip(self.bounds[:-1], self.bounds[1:]):
-            yield _shard_block(self.fracture, self.source, self.density, self.materials, names, convex, a, b)
+            block = _shard_block(self.fracture, self.source, self.density, self.materials, names, convex, a, b)
+            yield block if self.chunks is None else replace(block, chunks=self.chunks[a:b])
 
 
 def _shard_block(fr: Fracture, source: Source, density: float, materials, names, convex, a: int, b: int):
@@ -530,22 +588,26 @@ def shard_name(i: int, n: int) -> str:
     return f"Shard_{i:0{max(4, len(str(n - 1)))}d}"
 
 
-def _author_bonds(holder, root, source: Source, n_shards: int, bonds, strength, variant: str | None):
-    """A ``Bonds`` scope under ``holder``: the bond table (``UsdFractureBondsAPI``); returns its
+def _author_bonds(holder, root, source: Source, bodies: list, bonds, strength, variant: str | None, *,
+                  scale: np.ndarray | None = None, scope_name: str = "Bonds"):
+    """A ``scope_name`` scope under ``holder``: the bond table (``UsdFractureBondsAPI``) of bonds
+    between the ``bodies`` (paths relative to the fracture root ``root``); returns its
     ``bondlayer.Joints`` (written to the joints' layer), at the shared face's centroid in both bodies'
-    frames (the shards have no transform of their own, so both are the centroid). breakForce /
+    frames (the bodies have no transform of their own, so both are the centroid). breakForce /
     breakTorque are ``Bonds.break_limits`` in stage units (F_stage = F_N / (kilogramsPerUnit *
-    metersPerUnit))."""
+    metersPerUnit)), times ``scale`` (b,) (a levels build: each bond's level strength over the table's)."""
     from pxr import Sdf, Vt
 
     T = Sdf.ValueTypeNames
     force, torque = bonds.break_limits(strength.in_stage_units(source.meters_per_unit, source.kilograms_per_unit))
+    if scale is not None:
+        force, torque = force * scale, torque * scale
     check_float32("bond break forces", force, "--strength / --shear-strength")
     check_float32("bond break torques", torque, "--strength / --shear-strength")
-    scope = Sdf.PrimSpec(holder, "Bonds", Sdf.SpecifierDef, "Scope")
+    scope = Sdf.PrimSpec(holder, scope_name, Sdf.SpecifierDef, "Scope")
     _api_schemas(scope, ["UsdFractureBondsAPI"])
     f32 = lambda a: np.ascontiguousarray(a, dtype=np.float32)  # noqa: E731
-    shard_paths = [root.AppendChild(shard_name(i, n_shards)) for i in range(n_shards)]
+    shard_paths = [root.AppendPath(p) for p in bodies]
     _attr(scope, "usdfracture:bonds:shards", T.Int2Array, Vt.Vec2iArray.FromNumpy(bonds.pairs.astype(np.int32)))
     Sdf.RelationshipSpec(scope, "usdfracture:bonds:bodies", False).targetPathList.explicitItems = shard_paths
     _attr(scope, "usdfracture:bonds:area", T.FloatArray, Vt.FloatArray.FromNumpy(f32(bonds.area)))
@@ -559,4 +621,5 @@ def _author_bonds(holder, root, source: Source, n_shards: int, bonds, strength, 
     _attr(scope, "usdfracture:bonds:tensileStrength", T.Double, float(strength.tensile))
     _attr(scope, "usdfracture:bonds:compressiveStrength", T.Double, float(strength.compressive))
     _attr(scope, "usdfracture:bonds:shearStrength", T.Double, float(strength.shear))
-    return Joints([str(p) for p in shard_paths], bonds.pairs, bonds.centroid, force, torque, variant=variant)
+    return Joints([str(p) for p in shard_paths], bonds.pairs, bonds.centroid, force, torque, scope=(scope_name,),
+                  variant=variant)

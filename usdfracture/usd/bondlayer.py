@@ -81,12 +81,15 @@ def write_joints_layer(path: str, metadata: dict, root: str, blocks: list, varia
         scopes.append(str(where))
         names.append(bond_names(len(joints.pairs)))
     nodes = w.overs(dict(zip(scopes, names)), metadata)
-    # the bodies: shard prims of this layer's path tree only (their specs are in the shard layers)
+    # the bodies: prims of this layer's path tree only (their specs are in the shard layers)
     bodies = list(dict.fromkeys(p for joints in blocks for p in joints.shard_paths))
     root_node = w.path(root)
-    leaf = [Sdf.Path(p).name for p in bodies]
-    first = w.nodes(np.full(len(bodies), root_node), w.tokens(leaf), np.zeros(len(bodies), bool))
-    node_of = {p: first + k for k, p in enumerate(bodies)}
+    if all(str(Sdf.Path(p).GetParentPath()) == root for p in bodies):
+        first = w.nodes(np.full(len(bodies), root_node), w.tokens([Sdf.Path(p).name for p in bodies]),
+                        np.zeros(len(bodies), bool))
+        node_of = {p: first + k for k, p in enumerate(bodies)}
+    else:  # chunks and their leaves: a path tree, made prefix by prefix
+        node_of = {p: w.path(p) for p in bodies}
     for joints, scope, joint_names in zip(blocks, scopes, names):
         _write_joints(w, nodes[scope], joints, joint_names, np.array([node_of[p] for p in joints.shard_paths]))
     w.save(path)

@@ -29,22 +29,46 @@ def polyhedron_volume(points: np.ndarray, counts, indices) -> float:
     return float(volume[0])
 
 
+CHUNK_API = "UsdFractureChunkAPI"  #: on the Xform of a chunk of shards (fracture levels)
+
+
+def is_chunk(prim) -> bool:
+    """Whether a prim is a chunk of shards (``levelstage``), by its apiSchemas."""
+    schemas = prim.GetMetadata("apiSchemas")
+    return schemas is not None and CHUNK_API in schemas.GetAddedOrExplicitItems()
+
+
 def shard_meshes(root) -> list:
-    """The render Mesh of every shard (rigid body) under a fracture root: the body itself when it
-    is a Mesh, else its one Mesh child without a collider (a detailed shard)."""
-    from pxr import UsdGeom, UsdPhysics
+    """(body, render Mesh) of every shard under a fracture root: the shard itself when it is a Mesh
+    body, else its one Mesh child without a collider (a detailed shard); the shards of a chunk
+    (fracture levels) each with the rigid body they are in, the chunk or the shard itself, as the
+    root's ``fractureLevel`` variant says."""
+    from pxr import UsdPhysics
 
     out = []
-    for body in root.GetChildren():
-        if not body.HasAPI(UsdPhysics.RigidBodyAPI):
+    for child in root.GetChildren():
+        if is_chunk(child):
+            for leaf in child.GetChildren():
+                body = leaf if leaf.HasAPI(UsdPhysics.RigidBodyAPI) else child
+                mesh = _render_mesh(leaf)
+                if mesh is not None and body.HasAPI(UsdPhysics.RigidBodyAPI):
+                    out.append((body, mesh))
             continue
-        if body.IsA(UsdGeom.Mesh):
-            out.append((body, body))
-            continue
-        render = [c for c in body.GetChildren() if c.IsA(UsdGeom.Mesh) and not c.HasAPI(UsdPhysics.CollisionAPI)]
-        if len(render) == 1:
-            out.append((body, render[0]))
+        mesh = _render_mesh(child)
+        if mesh is not None and child.HasAPI(UsdPhysics.RigidBodyAPI):
+            out.append((child, mesh))
     return out
+
+
+def _render_mesh(prim):
+    """A shard's render Mesh: the prim itself when it is a Mesh, else its one Mesh child without a
+    collider (None: neither)."""
+    from pxr import UsdGeom, UsdPhysics
+
+    if prim.IsA(UsdGeom.Mesh):
+        return prim
+    render = [c for c in prim.GetChildren() if c.IsA(UsdGeom.Mesh) and not c.HasAPI(UsdPhysics.CollisionAPI)]
+    return render[0] if len(render) == 1 else None
 
 
 def _decomposed(body) -> bool:
@@ -64,11 +88,12 @@ def fracture_summary(stage, root) -> dict:
     cache = UsdGeom.XformCache(Usd.TimeCode.Default())
     shards = shard_meshes(root)
     volume, mass, lo, hi = 0.0, 0.0, np.full(3, np.inf), np.full(3, -np.inf)
-    for body, mesh in shards:
+    for body in dict.fromkeys(body for body, _ in shards):  # a chunk body once for all its shards
+        mass += float(UsdPhysics.MassAPI(body).GetMassAttr().Get() or 0.0)
+    for _, mesh in shards:
         m = UsdGeom.Mesh(mesh)
         pts = np.asarray(m.GetPointsAttr().Get(), dtype=np.float64)
         volume += polyhedron_volume(pts, m.GetFaceVertexCountsAttr().Get(), m.GetFaceVertexIndicesAttr().Get())
-        mass += float(UsdPhysics.MassAPI(body).GetMassAttr().Get() or 0.0)
         xf = np.array(cache.GetLocalToWorldTransform(mesh))
         world = pts @ xf[:3, :3] + xf[3, :3]
         lo, hi = np.minimum(lo, world.min(0)), np.maximum(hi, world.max(0))
@@ -80,7 +105,6 @@ def fracture_summary(stage, root) -> dict:
     src_vol = get("usdfracture:sourceVolume")
     source = root.GetRelationship("usdfracture:sourcePrim")
     targets = source.GetTargets() if source else []
-    bonds = root.GetChild("Bonds")
     return {
         "source": str(targets[0]) if targets else None,
         "method": get("usdfracture:method"),
@@ -94,9 +118,42 @@ def fracture_summary(stage, root) -> dict:
         "density": get("usdfracture:density"),
         "chord_error": get("usdfracture:chordError"),
         "bounds": [lo.tolist(), hi.tolist()] if shards else None,
-        "bonds": sum(1 for c in bonds.GetChildren() if c.IsA(UsdPhysics.FixedJoint)) if bonds else 0,
+        "bonds": _joints(root),
         "decomposed_shards": sum(1 for body, _ in shards if _decomposed(body)),
+        **({"levels": levels_summary(root)} if any(is_chunk(c) for c in root.GetChildren()) else {}),
     }
+
+
+def levels_summary(root) -> dict:
+    """The chunk tree of a levels fracture root: levels, level-1 chunks, leaves per chunk (min,
+    median, max), bonds per level (level 1 first), each level's tensile strength (Pa), the
+    ``fractureLevel`` variant selected and the rigid bodies and joints that selection simulates."""
+    from pxr import UsdPhysics
+
+    chunks = [c for c in root.GetChildren() if is_chunk(c)]
+    leaves = np.array([sum(1 for leaf in c.GetChildren() if _render_mesh(leaf) is not None) for c in chunks])
+    table = root.GetChild("Bonds")
+
+    def get(name):
+        a = table.GetAttribute(f"usdfracture:bonds:{name}") if table else None
+        return a.Get() if a and a.HasAuthoredValue() else None
+
+    level = np.asarray(get("level") or [], np.int64)
+    strengths = [float(v) for v in (get("levelTensileStrength") or [])]
+    selection = root.GetVariantSets().GetVariantSet("fractureLevel").GetVariantSelection()
+    bodies = sum(1 for c in chunks for p in [c, *c.GetChildren()] if p.HasAPI(UsdPhysics.RigidBodyAPI))
+    return {"levels": len(strengths), "chunks": len(chunks),
+            "leaves_per_chunk": [int(leaves.min()), float(np.median(leaves)), int(leaves.max())],
+            "bonds_per_level": np.bincount(level, minlength=len(strengths) + 1)[1:].tolist(),
+            "level_strength_pa": strengths, "fractureLevel": selection, "bodies": bodies, "joints": _joints(root)}
+
+
+def _joints(root) -> int:
+    """The fixed joints in a fracture root's bond scopes (``Bonds``, and ``ChunkBonds`` with levels)."""
+    from pxr import UsdPhysics
+
+    scopes = [root.GetChild(name) for name in ("Bonds", "ChunkBonds")]
+    return sum(1 for scope in scopes if scope for c in scope.GetChildren() if c.IsA(UsdPhysics.FixedJoint))
 
 
 def stage_info(path: str) -> dict:

@@ -31,13 +31,16 @@ def write_block_crate(block: ShardBlock, parent: ShardParent, metadata: dict, pa
     inner = Sdf.Path(parent.path)
     if parent.variant_set:
         inner = inner.AppendVariantSelection(parent.variant_set, parent.variant)
-    parent_node = w.overs({str(inner): block.names}, metadata)[str(inner)]
+    holders = _holders(block, str(inner))
+    nodes = w.overs({path: [block.names[i] for i in members] for path, members in holders.items()}, metadata)
     targets = {name: w.path(target) for name, target in (
         ("interior", block.interior), ("surface", block.surface), ("physics", block.physics)) if target}
     physics = block.physics is not None
     top = "m" if block.collider is None else "b"
-    render_kinds = shard_kinds(block.data, block.convex, physics)
-    collider_kinds = render_kinds if block.collider is None else shard_kinds(block.collider, block.convex, physics)
+    body = block.chunks is None
+    render_kinds = shard_kinds(block.data, block.convex, physics, body)
+    collider_kinds = render_kinds if block.collider is None else shard_kinds(block.collider, block.convex, physics,
+                                                                             body)
     groups = list(zip(render_kinds, collider_kinds))
     members_of = {key: np.flatnonzero([g == key for g in groups]) for key in sorted(set(groups))}
     readers = {}  # (owner, source) -> the shards carrying a property that reads it
@@ -49,9 +52,24 @@ def write_block_crate(block: ShardBlock, parent: ShardParent, metadata: dict, pa
                for owner, data in (("render", block.data), ("collider", block.collider)) if data is not None}
     names = w.tokens(block.names)
     for key, members in members_of.items():
-        _write_group(w, parent_node, names[members], _template(w, top, key, columns, targets), members)
+        template = _template(w, top, key, columns, targets)
+        for holder, shards in holders.items():
+            mine = np.intersect1d(members, shards)
+            if len(mine):
+                _write_group(w, nodes[holder], names[mine], template, mine)
     w.save(path)
     return path
+
+
+def _holders(block: ShardBlock, inner: str) -> dict:
+    """{prim or variant path: (m,) the block's shards under it}: all under ``inner``, or each under
+    its chunk's Xform there (chunks in the order first named)."""
+    if block.chunks is None:
+        return {inner: np.arange(len(block.names))}
+    out = {}
+    for i, chunk in enumerate(block.chunks):
+        out.setdefault(f"{inner}/{chunk}", []).append(i)
+    return {path: np.array(members, np.int64) for path, members in out.items()}
 
 
 def _walk(part: str, key: tuple, subset: str | None = None):

@@ -26,7 +26,10 @@ class ShardBlock:
     (w, x, y, z): mass properties in stage units; convex (k,) bool; hulls: {shard in block: (points
     (h, 3) float32, counts (c,) int32)} of the shards that are not convex; interior, surface,
     physics: material paths (physics None: no physics material); collider: the ``MeshData`` of
-    the planar cells of a detailed fracture (None: each shard's Mesh is its own collider)."""
+    the planar cells of a detailed fracture (None: each shard's Mesh is its own collider); chunks:
+    (k,) the name of the chunk ``Xform`` each shard goes under (None: straight under the holder),
+    whose rigid body it is a piece of unless a variant makes the shard its own (``ShardKind.body``
+    False: no body APIs or mass here)."""
 
     first: int
     names: list
@@ -41,6 +44,7 @@ class ShardBlock:
     surface: str
     physics: str | None
     collider: MeshData | None = None
+    chunks: tuple | None = None
 
 
 @dataclass(frozen=True)

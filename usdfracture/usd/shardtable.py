@@ -37,6 +37,7 @@ class ShardKind(NamedTuple):
     face_varying: bool  # smooth normals, one per face corner
     indexed: bool  # one normal per face, some faces sharing one: indexed
     physics: bool  # a physics material is bound
+    body: bool = True  # its own rigid body (False: a leaf of a chunk, whose body APIs a variant adds)
 
 
 @dataclass(frozen=True)
@@ -79,6 +80,10 @@ class Property:
     when: Callable[[ShardKind], bool] = _always
 
 
+def _is_body(kind: ShardKind) -> bool:
+    return kind.body
+
+
 def _normals_interpolation(kind: ShardKind) -> str:
     return "faceVarying" if kind.face_varying else "uniform"
 
@@ -104,10 +109,10 @@ SHARD_PROPERTIES = (
     Property("usdfracture:hulls:points", "point3f[]", "mc", "hull_points", when=lambda k: k.hulls),
     Property("usdfracture:hulls:counts", "int[]", "mc", "hull_counts", when=lambda k: k.hulls),
     Property("material:binding:physics", "rel", "mc", value="physics", when=lambda k: k.physics),
-    Property("physics:mass", "float", "mb", "mass"),
-    Property("physics:centerOfMass", "point3f", "mb", "com"),
-    Property("physics:diagonalInertia", "float3", "mb", "moments"),
-    Property("physics:principalAxes", "quatf", "mb", "quats"),
+    Property("physics:mass", "float", "mb", "mass", when=_is_body),
+    Property("physics:centerOfMass", "point3f", "mb", "com", when=_is_body),
+    Property("physics:diagonalInertia", "float3", "mb", "moments", when=_is_body),
+    Property("physics:principalAxes", "quatf", "mb", "quats", when=_is_body),
     Property("elementType", "token", "s", value="face", uniform=True),
     Property("familyName", "token", "s", value="materialBind", uniform=True),
     Property("indices", "int[]", "s", "{subset}_faces"),
@@ -128,9 +133,14 @@ def _subsets(kind: ShardKind) -> list:
     return [(name, "s") for name in SUBSETS] if kind.mixed else []
 
 
+def _mesh_apis(kind: ShardKind) -> list:
+    apis = [a for a in APIS if kind.body or a not in BODY_APIS]
+    return [*apis, HULLS_API] if kind.hulls else apis
+
+
 PARTS = {
-    "m": Part("Mesh", lambda k: [*APIS, HULLS_API] if k.hulls else list(APIS), _subsets),
-    "b": Part("Xform", lambda k: list(BODY_APIS), lambda k: [("render", "r"), ("collider", "c")]),
+    "m": Part("Mesh", _mesh_apis, _subsets),
+    "b": Part("Xform", lambda k: list(BODY_APIS) if k.body else [], lambda k: [("render", "r"), ("collider", "c")]),
     "r": Part("Mesh", lambda k: ["MaterialBindingAPI"], _subsets),
     "c": Part("Mesh", lambda k: [*COLLIDER_APIS, HULLS_API] if k.hulls else list(COLLIDER_APIS), lambda k: []),
     "s": Part("GeomSubset", lambda k: ["MaterialBindingAPI"], lambda k: []),
@@ -149,15 +159,16 @@ def properties_of(part: str, kind: ShardKind, subset: str | None = None) -> list
     return out
 
 
-def shard_kinds(data: MeshData, convex: np.ndarray, physics: bool) -> list:
-    """(k,) ``ShardKind`` of each shard of ``data`` (convex (k,) bool: collides as its hull)."""
+def shard_kinds(data: MeshData, convex: np.ndarray, physics: bool, body: bool = True) -> list:
+    """(k,) ``ShardKind`` of each shard of ``data`` (convex (k,) bool: collides as its hull; body:
+    each shard its own rigid body)."""
     face_start = data.face_start
     faces = np.diff(face_start)
     cut = _cut_counts(data)
     mixed = (cut > 0) & (cut < faces)
     indexed = data.uniform_normals & (np.diff(data.normals.value_start) < faces)
     hulls = ~np.asarray(convex, bool)
-    return [ShardKind(bool(h), bool(m), bool(v), bool(i), physics)
+    return [ShardKind(bool(h), bool(m), bool(v), bool(i), physics, body)
             for h, m, v, i in zip(hulls, mixed, ~data.uniform_normals, indexed)]
 
 

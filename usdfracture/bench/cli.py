@@ -13,7 +13,7 @@ def add_bench_command(sub) -> None:
 
 
 SECTIONS = ("fracture", "accuracy", "authoring", "loader", "stability", "meshes", "glue", "mechanics", "batch", "detail",
-            "engines", "scale")
+            "engines", "scale", "levels")
 
 
 def _run(args) -> int:
@@ -53,6 +53,8 @@ def _run(args) -> int:
             from .engines import run_engines_bench as run
         elif section == "scale":
             from .scale import run_scale_bench as run
+        elif section == "levels":
+            from .levels import run_levels_bench as run
         else:
             from .stability import run_stability_bench as run
         bar = line(not args.quiet and "progress" in inspect.signature(run).parameters, f"bench {section}")

@@ -207,6 +207,18 @@ def test_bad_level_options_are_refused_before_any_work(tmp_path, bad, message):
     assert not out.exists()
 
 
+def test_preview_colours_each_chunk_and_is_the_same_bytes_twice(wall, tmp_path):
+    pytest.importorskip("matplotlib")
+    from usdfracture.usd.preview import preview
+
+    first, second = str(tmp_path / "a.png"), str(tmp_path / "b.png")
+    preview([wall[0]], first, by="chunk")
+    preview([wall[0]], second, by="chunk")
+    assert open(first, "rb").read() == open(second, "rb").read()
+    with pytest.raises(InputError, match="--by"):
+        preview([wall[0]], first, by="level")
+
+
 pytest.importorskip("pybullet")
 
 
@@ -319,3 +331,4 @@ def test_a_two_chunk_cantilever_breaks_at_its_interface_at_the_closed_form_level
             UsdPhysics.RigidBodyAPI(held).CreateKinematicEnabledAttr(True)
         stage.Save()
         assert broken_bonds(path, model) == ([interface] if expect else []), (factor, lever)
+

@@ -195,6 +195,9 @@ def parser() -> argparse.ArgumentParser:
     w.add_argument("-o", "--out", required=True, help="the picture (.png)")
     w.add_argument("--explode", type=float, default=0.35,
                    help="how far shards move out, times their distance from the centre (default 0.35)")
+    w.add_argument("--by", choices=("material", "chunk"), default="material",
+                   help="colour by surface and cut faces (default), or by chunk (fracture levels: each chunk "
+                        "moved out as one)")
 
     i = sub.add_parser("info", help="summarise a fractured stage")
     i.add_argument("stage")
@@ -364,7 +367,7 @@ def _cmd_verify(args) -> int:
 def _cmd_preview(args) -> int:
     from .usd.preview import preview
 
-    print(f"wrote {preview(args.stages, args.out, explode=args.explode)}")
+    print(f"wrote {preview(args.stages, args.out, explode=args.explode, by=args.by)}")
     return 0
 
 

@@ -219,6 +219,19 @@ def test_preview_colours_each_chunk_and_is_the_same_bytes_twice(wall, tmp_path):
         preview([wall[0]], first, by="level")
 
 
+def test_a_manifest_sets_the_levels_of_each_asset(tmp_path):
+    from usdfracture.usd.info import stage_info
+
+    cube_stage(str(tmp_path / "a.usda"))
+    (tmp_path / "m.csv").write_text('source,n,levels,chunks,level_strength\na.usda,40,2,4,"1e5,1e6"\n')
+    uf.batch([str(tmp_path / "m.csv")], str(tmp_path / "out"), workers=0)
+    tree = stage_info(str(tmp_path / "out" / "a.fractured.usdc"))[ROOT]["levels"]
+    assert tree["chunks"] == 4 and tree["level_strength_pa"] == [1e5, 1e6]
+    (tmp_path / "bad.csv").write_text('source,n,levels,level_strength\na.usda,40,2,"1e5,x"\n')
+    with pytest.raises(InputError, match="level_strength must be numbers"):
+        uf.batch([str(tmp_path / "bad.csv")], str(tmp_path / "out2"), workers=0)
+
+
 pytest.importorskip("pybullet")
 
 

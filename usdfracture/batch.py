@@ -32,7 +32,8 @@ MANIFEST_OPTIONS = {"n": int, "seed": int, "prim": str, "method": str, "density"
                     "resolution": int, "interior_material": str, "repair": bool, "glue": bool, "strength": float,
                     "compressive_strength": float, "shear_strength": float, "min_volume": float, "time": float,
                     "variants": int, "noise": float, "noise_frequency": float, "noise_octaves": int,
-                    "noise_roughness": float, "noise_resolution": float, "engine": str}
+                    "noise_roughness": float, "noise_resolution": float, "engine": str, "levels": int, "chunks": int,
+                    "level_strength": list}
 
 
 @dataclass(frozen=True)
@@ -190,6 +191,12 @@ def _manifest_rows(path: str) -> list:
 def _typed(where: str, name: str, value):
     """A manifest cell as its option's type (CSV cells are text; JSON values are checked)."""
     kind = MANIFEST_OPTIONS[name]
+    if kind is list:  # numbers, one per level: "2e5,1e6" (or ";"-separated) in a CSV cell, a list in JSON
+        items = value.replace(";", ",").split(",") if isinstance(value, str) else value
+        try:
+            return [float(v) for v in items]
+        except (TypeError, ValueError):
+            raise InputError(f"{where}: {name} must be numbers separated by commas, got {value!r}") from None
     if isinstance(value, str) and kind is not str:
         text = value.strip().lower()
         try:

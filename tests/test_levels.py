@@ -235,7 +235,7 @@ def test_a_manifest_sets_the_levels_of_each_asset(tmp_path):
 pytest.importorskip("pybullet")
 
 
-def _hit(path: str, level: str | None, seconds: float = 0.4) -> list:
+def _hit(path: str, level: str | None, seconds: float = 0.2) -> list:
     """The bonds (table rows) broken, in order, when a 20 kg ball at 12 m/s hits the middle of the
     asset's -Y face in zero gravity (the cluster model)."""
     from pxr import Usd

@@ -146,7 +146,7 @@ def test_build_help_states_the_defaults_the_build_uses():
     assert float(help_defaults["--strength"]) == DEFAULT_TENSILE_PA == Strength.from_options().tensile
     assert help_defaults["--compressive-strength"] == f"{COMPRESSIVE_RATIO:g}x the tensile"
     assert help_defaults["--shear-strength"] == f"{SHEAR_RATIO:g}x the tensile"
-    assert help_defaults["--density"] == f"the source's, else {DEFAULT_DENSITY_SI:g}"
+    assert help_defaults["--density"] == f"the --material's, else the source's, else {DEFAULT_DENSITY_SI:g}"
     for option in ("-n", "--seed", "--noise-frequency", "--noise-octaves", "--noise-roughness",
                    "--noise-resolution", "--resolution", "--method", "--noise", "--min-volume"):
         value = getattr(args, {"-n": "n"}.get(option, option[2:].replace("-", "_")))

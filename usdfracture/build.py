@@ -24,7 +24,9 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     options (``options.BuildOptions``, all checked before any work starts):
     seed; prim: the solid prim (default: the only one); sites (k, 3) (replace n) / method / impact:
     in the frame of the source prim's parent (world units of the stage); density: kg/m^3 (default
-    the source's MassAPI or physics material density, else 1000); flatten; resolution (segments
+    the material's, else the source's MassAPI or physics material density, else 1000); material: a
+    preset (``mechanics.presets.MATERIALS``: concrete, glass, wood, stone, brick, ceramic, ice) whose
+    density and strengths stand where none are given; flatten; resolution (segments
     around curved primitives); interior_material: a Material prim for the cut faces; repair: try to
     close and re-orient a source Mesh that is not a closed solid; glue: bond every pair of shards
     that share a cut face (``PhysicsFixedJoint`` per bond) so the asset stands as one object until
@@ -75,7 +77,7 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     record = {**inputs, "result": dict(shards=len(patterns[0].fracture), bonds=_bond_count(patterns[0]))}
     if used != inputs["delaunay"]:  # TetGen's tetrahedra failed, Qhull's were cut
         record["result"]["delaunay"] = used
-    plan = plan_stage(source, patterns, out, density_si=opts.density, flatten=opts.flatten,
+    plan = plan_stage(source, patterns, out, density_si=opts.density_si(), flatten=opts.flatten,
                       interior_material=opts.interior_material, record=record)
     summary = write_plan(plan, progress=None if progress is None else _writing(progress))
     summary["source_volume"] = float(source.solid.volume)

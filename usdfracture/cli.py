@@ -12,9 +12,11 @@ import sys
 
 from .bullet.loader import GLUE_MODELS
 from .bullet.simulate import DEFAULT_FPS
+from .mechanics.presets import MATERIALS
 from .usd.levelstage import CHUNKS, SHARDS
 
 LEVELS = (CHUNKS, SHARDS)  #: the fractureLevel variants --level picks
+MATERIAL_NAMES = tuple(MATERIALS)
 from . import __version__
 from .errors import InputError, UsdFractureError
 
@@ -93,7 +95,10 @@ def add_build_options(b) -> None:
                    help="site distribution (default %(default)s)")
     b.add_argument("--impact", type=_triple, metavar="X,Y,Z", help="impact point for --method impact")
     b.add_argument("--density", type=float, metavar="KG_M3",
-                   help=f"density in kg/m^3 (default: the source's, else {DEFAULT_DENSITY_SI:g})")
+                   help=f"density in kg/m^3 (default: the --material's, else the source's, else {DEFAULT_DENSITY_SI:g})")
+    b.add_argument("--material", choices=MATERIAL_NAMES, metavar="NAME",
+                   help=f"a material preset ({', '.join(MATERIAL_NAMES)}): its density and strengths from published "
+                        "values (docs/design.md) where --density and the strengths are not given")
     b.add_argument("--flatten", action="store_true", help="write one self-contained layer")
     b.add_argument("--glue", action=argparse.BooleanOptionalAction, default=d.glue,
                    help="bond shards that share a face with breakable PhysicsFixedJoints (default: on)")
@@ -279,7 +284,7 @@ def build_keywords(args) -> dict:
                 min_volume=args.min_volume, time=args.time, variants=args.variants, noise=args.noise,
                 noise_frequency=args.noise_frequency, noise_octaves=args.noise_octaves,
                 noise_roughness=args.noise_roughness, noise_resolution=args.noise_resolution,
-                levels=args.levels, chunks=args.chunks, level_strength=args.level_strength)
+                levels=args.levels, chunks=args.chunks, level_strength=args.level_strength, material=args.material)
 
 
 def _pascals(text: str) -> tuple:

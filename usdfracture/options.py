@@ -73,6 +73,7 @@ class BuildOptions:
     levels: int = 1  # fracture levels (1: shards only); level 1 has about ``chunks`` chunks
     chunks: int | None = None  # level 1's chunk count (None: ``levels.default_chunks``)
     level_strength: tuple | None = None  # tensile strength of each level's bonds (Pa), level 1 first
+    material: str | None = None  # a preset (``mechanics.presets``): density and strengths unless given
 
     def check(self) -> "BuildOptions":
         if self.sites is not None:
@@ -100,6 +101,10 @@ class BuildOptions:
                 raise InputError(f"--impact must be three finite numbers X,Y,Z, got {self.impact!r}")
         if self.density is not None:
             _number("--density", self.density, *DENSITY_RANGE)
+        if self.material is not None:
+            from .mechanics.presets import preset
+
+            preset(self.material)
         _number("--resolution", self.resolution, 8, MAX_RESOLUTION, integer=True)
         _number("--min-volume", self.min_volume, 0.0, 1.0, inclusive_high=False)
         if self.time is not None:
@@ -173,10 +178,26 @@ class BuildOptions:
         return resolve_engine(self.engine)
 
     def strengths(self):
-        """The glue's ``bonds.Strength`` (Pa), defaults filled in."""
+        """The glue's ``bonds.Strength`` (Pa), defaults filled in: those given, else the
+        ``material``'s (every one of its three where only some are given), else the defaults."""
         from .mechanics.bonds import Strength
 
+        if self.material is not None:
+            from .mechanics.presets import preset
+
+            p = preset(self.material)
+            return Strength.from_options(p.tensile if self.strength is None else self.strength,
+                                         p.compressive if self.compressive_strength is None else self.compressive_strength,
+                                         p.shear if self.shear_strength is None else self.shear_strength)
         return Strength.from_options(self.strength, self.compressive_strength, self.shear_strength)
+
+    def density_si(self) -> float | None:
+        """kg/m^3: ``density``, else the ``material``'s, else None (the source's, or the default)."""
+        if self.density is not None or self.material is None:
+            return self.density
+        from .mechanics.presets import preset
+
+        return preset(self.material).density
 
     def record(self) -> dict:
         """The options as plain JSON values (given sites by their hash), for recording in an output;

@@ -31,10 +31,11 @@ def _sources(tmp_path):
         "sphere": (prim_stage(tmp_path / "sphere.usda", "Sphere"), {}),
         "torus_obj": (torus, {}),
         "box_stl_loose": (box, {"glue": False}),
+        "cube_levels": (cube_stage(tmp_path / "cube.usda"), {"levels": 2, "chunks": 3}),
     }
 
 
-@pytest.mark.parametrize("name", ["cube", "sphere", "torus_obj", "box_stl_loose"])
+@pytest.mark.parametrize("name", ["cube", "sphere", "torus_obj", "box_stl_loose", "cube_levels"])
 def test_default_outputs_have_no_validator_issues(tmp_path, name):
     src, options = _sources(tmp_path)[name]
     summary = uf.build(str(src), 12, seed=1, **options)

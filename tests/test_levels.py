@@ -184,8 +184,11 @@ def test_info_prints_the_tree(wall):
     from usdfracture.usd.info import stage_info
 
     tree = stage_info(wall[0])[ROOT]["levels"]
+    info = stage_info(wall[0])[ROOT]
     assert tree["levels"] == 2 and tree["chunks"] == 8 and tree["fractureLevel"] == "chunks"
-    assert sum(tree["bonds_per_level"]) == stage_info(_with_level(wall[0], "shards"))[ROOT]["bonds"]
+    assert sum(tree["bonds_per_level"]) == info["bonds"] == stage_info(_with_level(wall[0], "shards"))[ROOT]["bonds"]
+    per_chunk = tree["shards_per_chunk"]
+    assert 1 <= per_chunk["min"] <= per_chunk["median"] <= per_chunk["max"] < 120
     assert tree["level_strength_pa"] == [1e5, 1e6]
     assert tree["bodies"] == 8 and 7 <= tree["joints"] < 8 * 7 / 2 + 1
 
@@ -198,6 +201,7 @@ def test_info_prints_the_tree(wall):
     (dict(levels=2, chunks=40), "--chunks"),
     (dict(levels=2, variants=2), "cannot be combined"),
     (dict(levels=9), "--levels"),
+    (dict(levels=2, level_strength="1e5,1e6"), "takes a sequence"),
 ])
 def test_bad_level_options_are_refused_before_any_work(tmp_path, bad, message):
     src = cube_stage(str(tmp_path / "c.usda"))
@@ -266,14 +270,14 @@ def _levels_of(path: str) -> np.ndarray:
 
 @pytest.fixture(scope="module")
 def walls(tmp_path_factory):
-    """The same 80-shard wall flat and with two levels of 6 chunks at three pairs of strengths."""
+    """The same 50-shard wall flat and with two levels of 5 chunks at three pairs of strengths."""
     folder = tmp_path_factory.mktemp("walls")
     src = cube_stage(str(folder / "wall.usda"), scale=(2.0, 0.3, 1.0))
     out = {"flat": str(folder / "flat.usdc")}
-    uf.build(src, 80, out=out["flat"], seed=2, strength=3e5)
+    uf.build(src, 50, out=out["flat"], seed=2, strength=3e5)
     for name, strengths in (("equal", (3e5, 3e5)), ("mortar", (3e3, 3e8)), ("blocks", (3e8, 3e3))):
         out[name] = str(folder / f"{name}.usdc")
-        uf.build(src, 80, out=out[name], seed=2, strength=3e5, levels=2, chunks=6, level_strength=strengths)
+        uf.build(src, 50, out=out[name], seed=2, strength=3e5, levels=2, chunks=5, level_strength=strengths)
     return out
 
 
@@ -304,7 +308,7 @@ def test_the_chunks_variant_breaks_chunk_joints_and_keeps_momentum(walls):
     stage = Usd.Stage.Open(walls["mortar"])
     scene = load(stage)
     with scene:
-        assert len(scene.dynamic) == 6
+        assert len(scene.dynamic) == 5
         configure(scene, Settings(iterations=50))
         pybullet().setGravity(0, 0, 0, physicsClientId=scene.client)
         fire_projectile(scene, [0.2, -0.15, 0.55], [0.0, 12.0, 0.0], mass=20.0, radius=0.12)

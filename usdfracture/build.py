@@ -101,8 +101,9 @@ def _levels(fr, bonds, opts: BuildOptions, seed: int) -> dict:
     strength."""
     chunks = opts.chunks or default_chunks(len(fr), opts.levels)
     if chunks >= len(fr):
-        raise InputError(f"--levels {opts.levels}: {len(fr)} shards are too few for {chunks} chunks; "
-                         f"give more shards or fewer --chunks")
+        fewer = " or fewer --chunks" if opts.chunks is not None and opts.chunks > 2 else ""
+        raise InputError(f"--levels {opts.levels}: {len(fr)} shards are too few for {chunks} chunks "
+                         f"(each chunk needs at least two); give more shards{fewer}")
     tree = chunk_levels(fr.centers_of_mass, bonds.pairs, opts.levels, chunks, seed)
     return dict(levels=tree, chunk_bonds=chunk_bonds(fr, bonds, tree), level_strengths=opts.level_strengths())
 

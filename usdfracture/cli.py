@@ -167,7 +167,8 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--glue-model", choices=GLUE_MODELS, default=None, help=GLUE_HELP)
     s.add_argument("--level", choices=LEVELS, default=None,
                    help="a stage with fracture levels: simulate its shards (default; chunks are one body each "
-                        "until their own bonds break) or its chunk bodies (what a plain engine sees)")
+                        "until their own bonds break) or its chunk bodies (what a plain engine sees); PyBullet only: "
+                        "PhysX simulates the fractureLevel variant the stage selects")
     s.add_argument("--engine", choices=ENGINES, default="bullet", help=ENGINE_HELP)
     s.add_argument("-q", "--quiet", action="store_true")
 
@@ -191,7 +192,8 @@ def parser() -> argparse.ArgumentParser:
     v.add_argument("--hz", type=float, default=240.0)
     v.add_argument("--glue-model", choices=GLUE_MODELS, default=None, help=GLUE_HELP)
     v.add_argument("--level", choices=LEVELS, default=None,
-                   help="a stage with fracture levels: check only this fractureLevel variant (default: both)")
+                   help="a stage with fracture levels: check only this fractureLevel variant (default: both); "
+                        "PyBullet only: PhysX checks the variant the stage selects")
     v.add_argument("--engine", choices=ENGINES, default="bullet", help=ENGINE_HELP)
     v.add_argument("-q", "--quiet", action="store_true", help="no progress line (the report is still printed)")
 

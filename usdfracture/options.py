@@ -231,7 +231,12 @@ def build_options(n=50, *, sites=None, impact=None, level_strength=None, **kwarg
         n = None
     if impact is not None:
         impact = tuple(np.asarray(impact, dtype=np.float64).reshape(-1).tolist())
+    if isinstance(level_strength, str):  # the command line's comma list is the API's sequence
+        raise InputError(f"level_strength= takes a sequence of pascals, one per level, got the string {level_strength!r}")
     if level_strength is not None:
-        level_strength = tuple(np.asarray(level_strength, dtype=np.float64).reshape(-1).tolist())
+        try:
+            level_strength = tuple(np.asarray(level_strength, dtype=np.float64).reshape(-1).tolist())
+        except (TypeError, ValueError):
+            raise InputError(f"level_strength= takes numbers of pascals, one per level, got {level_strength!r}") from None
     return BuildOptions(n=n, sites=sites, impact=impact, level_strength=level_strength, **kwargs).check()
 

@@ -22,6 +22,7 @@ from ..bullet.verify import (CHECKS_PER_SECOND, ENERGY_GAIN, REST_SECONDS, STAND
                              authored_mass, geometry_checks, sliding_check)
 from ..checks.report import check
 from ..errors import InputError
+from ..usd.levelstage import level_variants, selected_variant
 from .joints import BREAK_ANGLE_DEG, BREAK_DISTANCE_PER_M
 from .scene import PhysxScene, open_stage, run_gravity
 from .setup import Setup
@@ -138,6 +139,11 @@ def verify(stage_path, *, seconds: float = 2.0, hz: float = 240.0, drop_height: 
     glued = bonds > 0
     notes = ["engine: NVIDIA PhysX (ovphysx, CPU); initial interpenetration not measured (no closest-point "
              "query; verify with the PyBullet engine measures it)"]
+    levels = level_variants(stage)
+    if levels:
+        notes.append(f"fracture levels: PhysX checks the fractureLevel variant the stage selects "
+                     f"({selected_variant(stage)}); "
+                     f"verify with the PyBullet engine checks each of {', '.join(levels)}")
     if glued:
         notes.append(f"PhysX reports no broken joints: a joint counts as broken once its two frames are more than "
                      f"{BREAK_DISTANCE_PER_M * size:.3g} m ({BREAK_DISTANCE_PER_M:.0%} of the asset's size) or "

@@ -118,16 +118,17 @@ def fracture_summary(stage, root) -> dict:
         "density": get("usdfracture:density"),
         "chord_error": get("usdfracture:chordError"),
         "bounds": [lo.tolist(), hi.tolist()] if shards else None,
-        "bonds": _joints(root),
+        "bonds": _bond_count(root),
         "decomposed_shards": sum(1 for body, _ in shards if _decomposed(body)),
         **({"levels": levels_summary(root)} if any(is_chunk(c) for c in root.GetChildren()) else {}),
     }
 
 
 def levels_summary(root) -> dict:
-    """The chunk tree of a levels fracture root: levels, level-1 chunks, leaves per chunk (min,
+    """The chunk tree of a levels fracture root: levels, level-1 chunks, shards per chunk (min,
     median, max), bonds per level (level 1 first), each level's tensile strength (Pa), the
-    ``fractureLevel`` variant selected and the rigid bodies and joints that selection simulates."""
+    ``fractureLevel`` variant selected and the rigid bodies and joints that selection simulates
+    (the levels between 1 and the shards are in the bond levels only)."""
     from pxr import UsdPhysics
 
     chunks = [c for c in root.GetChildren() if is_chunk(c)]
@@ -143,9 +144,19 @@ def levels_summary(root) -> dict:
     selection = root.GetVariantSets().GetVariantSet("fractureLevel").GetVariantSelection()
     bodies = sum(1 for c in chunks for p in [c, *c.GetChildren()] if p.HasAPI(UsdPhysics.RigidBodyAPI))
     return {"levels": len(strengths), "chunks": len(chunks),
-            "leaves_per_chunk": [int(leaves.min()), float(np.median(leaves)), int(leaves.max())],
+            "shards_per_chunk": {"min": int(leaves.min()), "median": float(np.median(leaves)), "max": int(leaves.max())},
             "bonds_per_level": np.bincount(level, minlength=len(strengths) + 1)[1:].tolist(),
             "level_strength_pa": strengths, "fractureLevel": selection, "bodies": bodies, "joints": _joints(root)}
+
+
+def _bond_count(root) -> int:
+    """The bonds of a fracture root: the rows of its bond table (a levels asset's shard bonds, whichever
+    variant is selected), else its fixed joints."""
+    table = root.GetChild("Bonds")
+    pairs = table.GetAttribute("usdfracture:bonds:shards") if table else None
+    if pairs and pairs.HasAuthoredValue():
+        return len(pairs.Get())
+    return _joints(root)
 
 
 def _joints(root) -> int:

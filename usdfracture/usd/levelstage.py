@@ -171,6 +171,10 @@ def _collider(scope, name: str, collider: tuple, physics: str | None) -> None:
     _attr(spec, "faceVertexCounts", T.IntArray, Vt.IntArray.FromNumpy(np.ascontiguousarray(counts, np.int32)))
     _attr(spec, "faceVertexIndices", T.IntArray, Vt.IntArray.FromNumpy(np.ascontiguousarray(indices, np.int32)))
     _attr(spec, "extent", T.Float3Array, Vt.Vec3fArray.FromNumpy(np.ascontiguousarray(extent, np.float32)))
+    _attr(spec, "subdivisionScheme", T.Token, "none", uniform=True)  # a polygonal mesh, as the shards say
+    normals = _attr(spec, "primvars:normals", T.Normal3fArray, Vt.Vec3fArray.FromNumpy(_face_normals(points, counts,
+                                                                                                    indices)))
+    normals.SetInfo("interpolation", "uniform")
     _attr(spec, "purpose", T.Token, "guide", uniform=True)
     _attr(spec, "physics:approximation", T.Token, "convexHull" if hulls is None else "convexDecomposition",
           uniform=True)
@@ -181,6 +185,15 @@ def _collider(scope, name: str, collider: tuple, physics: str | None) -> None:
         r = Sdf.RelationshipSpec(spec, "material:binding:physics", False)
         r.targetPathList.explicitItems = [Sdf.Path(physics)]
         spec.SetInfo("apiSchemas", Sdf.TokenListOp.Create(prependedItems=[*apis, "MaterialBindingAPI"]))
+
+
+def _face_normals(points: np.ndarray, counts: np.ndarray, indices: np.ndarray) -> np.ndarray:
+    """(f, 3) float32 unit normals of a collider's faces (Newell's method)."""
+    from ..geometry.polygons import unit_normals
+
+    offsets = np.r_[0, np.cumsum(counts)].astype(np.int64)
+    return np.ascontiguousarray(unit_normals(np.asarray(points, np.float64), offsets, np.asarray(indices, np.int64)),
+                                dtype=np.float32)
 
 
 def _attr(spec, name, type_name, value, *, uniform=False):
@@ -198,16 +211,28 @@ def leaf_chunk_names(levels) -> list:
     return [names[c] for c in levels.chunks.tolist()]
 
 
-def level_variants(stage) -> list:
-    """The ``fractureLevel`` variants of a stage's fracture roots (``[CHUNKS, SHARDS]``), or [] when
-    none has levels."""
+def _level_set(stage):
+    """The ``fractureLevel`` variant set of the stage's first fracture root with levels, or None."""
     from .info import fracture_roots
 
     for root in fracture_roots(stage):
         vset = root.GetVariantSets().GetVariantSet(LEVEL_SET)
         if vset and vset.GetVariantNames():
-            return [name for name in (CHUNKS, SHARDS) if name in vset.GetVariantNames()]
-    return []
+            return vset
+    return None
+
+
+def level_variants(stage) -> list:
+    """The ``fractureLevel`` variants of a stage's fracture roots (``[CHUNKS, SHARDS]``), or [] when
+    none has levels."""
+    vset = _level_set(stage)
+    return [] if vset is None else [name for name in (CHUNKS, SHARDS) if name in vset.GetVariantNames()]
+
+
+def selected_variant(stage) -> str | None:
+    """The ``fractureLevel`` variant the stage selects (None: no levels)."""
+    vset = _level_set(stage)
+    return None if vset is None else vset.GetVariantSelection()
 
 
 def checked_level(stage, level: str | None) -> list:

@@ -93,7 +93,9 @@ def add_build_options(b) -> None:
     b.add_argument("--prim", help="the solid prim to fracture (default: the only one under the default prim)")
     b.add_argument("--method", "--sites", dest="method", choices=SITE_METHODS, default=d.method,
                    help="site distribution (default %(default)s)")
-    b.add_argument("--impact", type=_triple, metavar="X,Y,Z", help="impact point for --method impact")
+    b.add_argument("--impact", type=_triple, metavar="X,Y,Z",
+                   help="impact point for --method impact or glass (glass: rings and rays round it in the "
+                        "solid's mid-plane; default its centre)")
     b.add_argument("--density", type=float, metavar="KG_M3",
                    help=f"density in kg/m^3 (default: the --material's, else the source's, else {DEFAULT_DENSITY_SI:g})")
     b.add_argument("--material", choices=MATERIAL_NAMES, metavar="NAME",

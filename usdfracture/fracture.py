@@ -33,7 +33,8 @@ def fracture(solid: Solid | trimesh.Trimesh, n: int | None = None, *, seed: int 
         a cell that cuts the mesh into separate pieces gives one shard per piece.
     n: number of shards (sites drawn by ``method`` with ``seed``); omit it when ``sites`` is given.
     sites: (n, 3) points inside or on the solid, one shard each, in the given order.
-    method: ``uniform``, ``clustered`` or ``impact`` (``impact`` is the point where it hits).
+    method: ``uniform``, ``clustered``, ``impact`` or ``glass`` (rings and rays round ``impact``,
+    ``sites.glass``; ``impact`` is the point where it hits).
     density: mass per unit volume for the shards' ``mass`` and ``inertia``.
     engine: the Delaunay engine, ``auto`` (TetGen when installed), ``qhull`` or ``tetgen``; the one the
     cells came from is the result's ``delaunay`` (``qhull`` where TetGen's tetrahedra failed).
@@ -54,9 +55,9 @@ def fracture(solid: Solid | trimesh.Trimesh, n: int | None = None, *, seed: int 
     else:
         if n is None:
             raise InputError("give the number of shards n, or the sites")
-        options = {"point": impact} if method == "impact" else {}
-        if impact is not None and method != "impact":
-            raise InputError("an impact point only applies to method='impact'")
+        options = {"point": impact} if method in ("impact", "glass") else {}
+        if impact is not None and method not in ("impact", "glass"):
+            raise InputError("an impact point only applies to method='impact' or 'glass'")
         pts = site_methods.generate(solid, n, method, seed, **options)
         method_name = method
     seed_used = seed if sites is None else None

@@ -16,7 +16,7 @@ MAX_RESOLUTION = 1024  #: most segments around a curved primitive (a sphere: hal
 MAX_SEED = 2**31 - 1  #: the seed is stored as a USD int
 DEFAULT_DENSITY_SI = 1000.0  #: kg/m^3 when neither --density nor the source gives one: UsdPhysics' own default
 DENSITY_RANGE = (1e-3, 1e6)  #: kg/m^3: from a light foam to far past osmium
-SITE_METHODS = ("uniform", "clustered", "impact")
+SITE_METHODS = ("uniform", "clustered", "impact", "glass")
 MAX_VARIANTS = 100  #: most fracture patterns (seeds) one stage holds
 
 
@@ -95,8 +95,8 @@ class BuildOptions:
         if self.method not in SITE_METHODS:
             raise InputError(f"--method must be one of {', '.join(SITE_METHODS)}, got {self.method!r}")
         if self.impact is not None:
-            if self.method != "impact":
-                raise InputError("--impact needs --method impact")
+            if self.method not in ("impact", "glass"):
+                raise InputError("--impact needs --method impact or glass")
             if len(self.impact) != 3 or not all(math.isfinite(float(v)) for v in self.impact):
                 raise InputError(f"--impact must be three finite numbers X,Y,Z, got {self.impact!r}")
         if self.density is not None:

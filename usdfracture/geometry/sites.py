@@ -10,7 +10,7 @@ import numpy as np
 from ..errors import InputError
 from .solids import ConvexSolid
 
-METHODS = ("uniform", "clustered", "impact")
+METHODS = ("uniform", "clustered", "impact", "glass")
 
 
 def _check_count(n) -> int:
@@ -92,8 +92,55 @@ def impact(solid: ConvexSolid, n: int, seed: int = 0, *, point=None, falloff: fl
     return np.concatenate([near, far])
 
 
+def glass(solid: ConvexSolid, n: int, seed: int = 0, *, point=None, rays: int | None = None, exponent: float = 1.5,
+          core: float = 0.03, noise: float = 0.2) -> np.ndarray:
+    """n points on rings and rays round an impact in the solid's mid-plane: a pane's radial and
+    concentric cracks, the pieces small at the impact and growing outward.
+
+    The plane is the solid's own: through its centroid, normal to its thinnest principal axis (from
+    points sampled inside it, so a pane at any angle, or any solid, works). ``point`` (default the
+    centroid) is moved onto it. ``rays`` sites to a ring (default sqrt(2 n)), alternate rings turned
+    half a step; ring k of K at radius R (core + (1 - core) ((k + 1/2) / K)^exponent), R the plane's
+    reach from the point, so ``exponent`` > 1 crowds the rings at the impact (Chaos' radial step
+    exponent) and ``core`` keeps the first ring from dust. ``noise`` moves each site by up to that
+    fraction of its ring's and ray's spacing, and off the plane by up to a fifth of the thickness (the
+    cracks then cross the pane slightly aslant, as glass cracks do, and the sites are not coplanar).
+    K grows until n sites lie inside; the n nearest the point are kept."""
+    n = _check_count(n)
+    rng = np.random.default_rng([seed, 0x61A55])
+    lo, hi = solid.bounds
+    samples = _rejection(solid, 4096, rng, lambda r, k: r.uniform(lo, hi, size=(k, 3)))
+    centre = samples.mean(axis=0)
+    spread, axes = np.linalg.eigh(np.cov((samples - centre).T))
+    normal, u, w = axes[:, 0], axes[:, 2], axes[:, 1]
+    thickness = float(np.sqrt(12.0 * max(spread[0], 0.0)))  # a slab's: its points' variance is t^2 / 12
+    p = centre if point is None else np.asarray(point, dtype=np.float64).reshape(3)
+    if not np.all(np.isfinite(p)):
+        raise InputError("the impact point must be three finite numbers")
+    p = p - float((p - centre) @ normal) * normal
+    rel = samples - p
+    reach = 1.05 * float(np.sqrt(((rel @ u) ** 2 + (rel @ w) ** 2).max()))
+    m = max(3, int(round(np.sqrt(2.0 * n)))) if rays is None else _check_count(rays)
+    for k in range(1, 4 * n + 2):
+        r = np.random.default_rng([seed, k])
+        ring = np.arange(k)
+        radius = reach * (core + (1.0 - core) * ((ring + 0.5) / k) ** exponent)
+        step = np.diff(np.r_[0.0, radius])
+        theta = 2.0 * np.pi * (np.arange(m)[None, :] + 0.5 * (ring[:, None] % 2)) / m
+        theta = theta + noise * (2.0 * np.pi / m) * r.uniform(-0.5, 0.5, size=theta.shape)
+        at = radius[:, None] + noise * step[:, None] * r.uniform(-0.5, 0.5, size=theta.shape)
+        off = 0.2 * thickness * r.uniform(-1.0, 1.0, size=theta.shape)
+        pts = (p + at[..., None] * (np.cos(theta)[..., None] * u + np.sin(theta)[..., None] * w)
+               + off[..., None] * normal).reshape(-1, 3)
+        inside = pts[solid.contains(pts)]
+        if len(inside) >= n:
+            return inside[np.argsort(np.linalg.norm(inside - p, axis=1), kind="stable")[:n]]
+    raise InputError("could not place the glass pattern's sites inside the solid (is it degenerate?)")
+
+
 def generate(solid: ConvexSolid, n: int, method: str = "uniform", seed: int = 0, **options) -> np.ndarray:
-    """Sites by method name: ``uniform``, ``clustered`` or ``impact`` (options go to the method)."""
+    """Sites by method name: ``uniform``, ``clustered``, ``impact`` or ``glass`` (options go to the method)."""
     if method not in METHODS:
         raise InputError(f"unknown site method {method!r}; choose one of {', '.join(METHODS)}")
-    return {"uniform": uniform, "clustered": clustered, "impact": impact}[method](solid, n, seed, **options)
+    return {"uniform": uniform, "clustered": clustered, "impact": impact, "glass": glass}[method](solid, n, seed,
+                                                                                                 **options)

@@ -33,7 +33,7 @@ MANIFEST_OPTIONS = {"n": int, "seed": int, "prim": str, "method": str, "density"
                     "compressive_strength": float, "shear_strength": float, "min_volume": float, "time": float,
                     "variants": int, "noise": float, "noise_frequency": float, "noise_octaves": int,
                     "noise_roughness": float, "noise_resolution": float, "engine": str, "levels": int, "chunks": int,
-                    "level_strength": list, "material": str}
+                    "level_strength": list, "material": str, "grain_ratio": float, "grain": list}
 
 
 @dataclass(frozen=True)

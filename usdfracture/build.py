@@ -26,7 +26,8 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     in the frame of the source prim's parent (world units of the stage); density: kg/m^3 (default
     the material's, else the source's MassAPI or physics material density, else 1000); material: a
     preset (``mechanics.presets.MATERIALS``: concrete, glass, wood, stone, brick, ceramic, ice) whose
-    density and strengths stand where none are given; flatten; resolution (segments
+    density and strengths stand where none are given; grain (3,), grain_ratio: cells that many times
+    longer along the grain (a direction in the parent's frame; default the solid's longest axis); flatten; resolution (segments
     around curved primitives); interior_material: a Material prim for the cut faces; repair: try to
     close and re-orient a source Mesh that is not a closed solid; glue: bond every pair of shards
     that share a cut face (``PhysicsFixedJoint`` per bond) so the asset stands as one object until
@@ -63,7 +64,7 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
     for k, seed in enumerate(range(opts.seed, opts.seed + opts.variants)):
         say(k, opts.variants, "cutting cells")
         fr = fracture(source.solid, opts.n, seed=seed, sites=sites, method=opts.method, impact=impact,
-                      engine=inputs["delaunay"])
+                      engine=inputs["delaunay"], grain=opts.grain, grain_ratio=opts.grain_ratio)
         fr = merge_small(fr, opts.min_volume)
         if opts.glue:
             say(k, opts.variants, "finding bonds")

@@ -98,6 +98,11 @@ def add_build_options(b) -> None:
                         "solid's mid-plane; default its centre)")
     b.add_argument("--density", type=float, metavar="KG_M3",
                    help=f"density in kg/m^3 (default: the --material's, else the source's, else {DEFAULT_DENSITY_SI:g})")
+    b.add_argument("--grain-ratio", type=float, default=d.grain_ratio, metavar="R",
+                   help="shards R times longer along the grain than across it, as wood splits (default %(default)g: "
+                        "no grain)")
+    b.add_argument("--grain", type=_triple, metavar="X,Y,Z",
+                   help="the grain's direction with --grain-ratio (default: the solid's longest axis)")
     b.add_argument("--material", choices=MATERIAL_NAMES, metavar="NAME",
                    help=f"a material preset ({', '.join(MATERIAL_NAMES)}): its density and strengths from published "
                         "values (docs/design.md) where --density and the strengths are not given")
@@ -288,7 +293,8 @@ def build_keywords(args) -> dict:
                 min_volume=args.min_volume, time=args.time, variants=args.variants, noise=args.noise,
                 noise_frequency=args.noise_frequency, noise_octaves=args.noise_octaves,
                 noise_roughness=args.noise_roughness, noise_resolution=args.noise_resolution,
-                levels=args.levels, chunks=args.chunks, level_strength=args.level_strength, material=args.material)
+                levels=args.levels, chunks=args.chunks, level_strength=args.level_strength, material=args.material,
+                grain=args.grain, grain_ratio=args.grain_ratio)
 
 
 def _pascals(text: str) -> tuple:

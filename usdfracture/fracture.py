@@ -23,7 +23,8 @@ if TYPE_CHECKING:
 
 def fracture(solid: Solid | trimesh.Trimesh, n: int | None = None, *, seed: int = 0, sites: ArrayLike | None = None,
              method: str = "uniform", impact: ArrayLike | None = None,
-             density: float = 1.0, engine: str = "auto") -> Fracture:
+             density: float = 1.0, engine: str = "auto", grain: ArrayLike | None = None,
+             grain_ratio: float = 1.0) -> Fracture:
     """Cut a solid into Voronoi shards.
 
     solid: ``usdfracture.Box(...)``, a closed ``trimesh.Trimesh`` (convex or not, any genus,
@@ -36,6 +37,9 @@ def fracture(solid: Solid | trimesh.Trimesh, n: int | None = None, *, seed: int 
     method: ``uniform``, ``clustered``, ``impact`` or ``glass`` (rings and rays round ``impact``,
     ``sites.glass``; ``impact`` is the point where it hits).
     density: mass per unit volume for the shards' ``mass`` and ``inertia``.
+    grain, grain_ratio: cells about ``grain_ratio`` times longer along the direction ``grain`` (3,)
+    (default the solid's longest axis) than across it, a Voronoi fracture in a scaled metric
+    (``geometry.grain``: still an exact planar tiling); 1: no grain.
     engine: the Delaunay engine, ``auto`` (TetGen when installed), ``qhull`` or ``tetgen``; the one the
     cells came from is the result's ``delaunay`` (``qhull`` where TetGen's tetrahedra failed).
     Sites a hair off co-spherical (a jittered lattice), whose cells cannot be cut as they are, or
@@ -47,6 +51,17 @@ def fracture(solid: Solid | trimesh.Trimesh, n: int | None = None, *, seed: int 
     engine = resolve_engine(engine)
     if not np.isfinite(density) or density <= 0:
         raise InputError(f"density must be a positive number, got {density!r}")
+    if isinstance(grain_ratio, bool) or not np.isfinite(grain_ratio) or not 0.01 <= grain_ratio <= 100:
+        raise InputError(f"--grain-ratio must be a number from 0.01 to 100, got {grain_ratio!r}")
+    if grain_ratio != 1.0:
+        from .geometry.grain import MappedFracture, grain_map, longest_axis, mapped_solid
+
+        squeeze = grain_map(longest_axis(solid) if grain is None else grain, grain_ratio)
+        squeezed = fracture(mapped_solid(solid, squeeze), n, seed=seed,
+                            sites=None if sites is None else np.asarray(sites, np.float64) @ squeeze.T,
+                            method=method, impact=None if impact is None else np.asarray(impact, np.float64) @ squeeze.T,
+                            density=density, engine=engine)
+        return MappedFracture(squeezed, np.linalg.inv(squeeze), solid)
     if sites is not None:
         pts = np.asarray(sites, dtype=np.float64)
         if n is not None and n != len(pts):

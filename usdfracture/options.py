@@ -74,6 +74,8 @@ class BuildOptions:
     chunks: int | None = None  # level 1's chunk count (None: ``levels.default_chunks``)
     level_strength: tuple | None = None  # tensile strength of each level's bonds (Pa), level 1 first
     material: str | None = None  # a preset (``mechanics.presets``): density and strengths unless given
+    grain: tuple | None = None  # the grain's direction (default the solid's longest axis), with grain_ratio
+    grain_ratio: float = 1.0  # cells this many times longer along the grain than across it (1: none)
 
     def check(self) -> "BuildOptions":
         if self.sites is not None:
@@ -105,6 +107,12 @@ class BuildOptions:
             from .mechanics.presets import preset
 
             preset(self.material)
+        _number("--grain-ratio", self.grain_ratio, 0.01, 100.0)
+        if self.grain is not None:
+            if self.grain_ratio == 1.0:
+                raise InputError("--grain only applies with --grain-ratio other than 1")
+            if len(self.grain) != 3 or not all(math.isfinite(float(v)) for v in self.grain) or not any(self.grain):
+                raise InputError(f"--grain must be three finite numbers X,Y,Z, not all 0, got {self.grain!r}")
         _number("--resolution", self.resolution, 8, MAX_RESOLUTION, integer=True)
         _number("--min-volume", self.min_volume, 0.0, 1.0, inclusive_high=False)
         if self.time is not None:
@@ -217,7 +225,7 @@ class BuildOptions:
         return hashlib.sha256(json.dumps(self.record(), sort_keys=True).encode()).hexdigest()[:16]
 
 
-def build_options(n=50, *, sites=None, impact=None, level_strength=None, **kwargs) -> BuildOptions:
+def build_options(n=50, *, sites=None, impact=None, level_strength=None, grain=None, **kwargs) -> BuildOptions:
     """``BuildOptions`` from ``build``'s arguments (arrays turned into tuples; given sites replace
     n), checked."""
     names = {f.name for f in fields(BuildOptions)}
@@ -231,6 +239,8 @@ def build_options(n=50, *, sites=None, impact=None, level_strength=None, **kwarg
         n = None
     if impact is not None:
         impact = tuple(np.asarray(impact, dtype=np.float64).reshape(-1).tolist())
+    if grain is not None:
+        grain = tuple(np.asarray(grain, dtype=np.float64).reshape(-1).tolist())
     if isinstance(level_strength, str):  # the command line's comma list is the API's sequence
         raise InputError(f"level_strength= takes a sequence of pascals, one per level, got the string {level_strength!r}")
     if level_strength is not None:
@@ -238,5 +248,5 @@ def build_options(n=50, *, sites=None, impact=None, level_strength=None, **kwarg
             level_strength = tuple(np.asarray(level_strength, dtype=np.float64).reshape(-1).tolist())
         except (TypeError, ValueError):
             raise InputError(f"level_strength= takes numbers of pascals, one per level, got {level_strength!r}") from None
-    return BuildOptions(n=n, sites=sites, impact=impact, level_strength=level_strength, **kwargs).check()
+    return BuildOptions(n=n, sites=sites, impact=impact, level_strength=level_strength, grain=grain, **kwargs).check()
 

@@ -408,8 +408,11 @@ def test_flattened_and_packaged_outputs_are_the_same_bytes_every_run(tmp_path):
 def _slow_save(tmp_path, n=6000):
     """A build long enough to be killed while saving; returns (process, output path)."""
     out = tmp_path / "big.usdc"
+    # SIGINT as a terminal gives it: a shell starts background jobs (a CI script run with &) with it
+    # ignored, and a Python started so keeps ignoring it
     proc = subprocess.Popen([sys.executable, "-m", "usdfracture", "build", EXAMPLE, "-n", str(n), "-o", str(out), "-q"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp_path)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=tmp_path,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.time() + 120
     while time.time() < deadline and not any(p.name.startswith(".usdfracture-") for p in tmp_path.iterdir()):
         time.sleep(0.01)

@@ -28,6 +28,7 @@ import numpy as np
 from ..geometry import rotations
 from ..geometry.polygons import connected_labels, cross
 from ..mechanics.stress import CAPACITY_COLUMNS, BondNetwork, StressSolver, progressive_failure, utilisation
+from .recall import RecallingSolver
 from .quiet import pybullet
 from .shapes import body_pose, carried_pose, hull_compound, offset_hull, set_ccd
 from .statics import at_rest, balance_to_rest, couple_forces, spread_forces
@@ -213,7 +214,7 @@ class ClusterModel:
         rot = np.array([s.offset[1] for s in shards])
         piece.shard_inertia = np.einsum("nij,nj,nkj->nik", rot, [s.principal_moments for s in shards], rot)
         piece.size = float(np.ptp(piece.shard_com, axis=0).max())
-        piece.solver = StressSolver(self._network(piece, members))
+        piece.solver = RecallingSolver(self._network(piece, members))
         piece.capacity = np.array([j.capacity for j in bonds]).reshape(-1, len(CAPACITY_COLUMNS))
         piece.isotropic = np.array([j.isotropic for j in bonds], bool)
         centres, owner, planes = [], [], []

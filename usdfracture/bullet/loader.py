@@ -176,6 +176,28 @@ class Scene:
             out_rot[carried] = rot[k[carried]] @ off_r
         return out_pos, out_rot
 
+    def base_velocities(self, bodies: list):
+        """(velocities of the centres of mass (n, 3) m/s, angular velocities (n, 3) rad/s), world
+        frame, also where an intact piece carries them: one PyBullet query per PyBullet body."""
+        pb = pybullet()
+        ids = sorted({b.body_id for b in bodies})
+        index = {i: k for k, i in enumerate(ids)}
+        raw = [pb.getBaseVelocity(i, physicsClientId=self.client) for i in ids]
+        v = np.array([a for a, _ in raw], dtype=np.float64).reshape(-1, 3)
+        w = np.array([a for _, a in raw], dtype=np.float64).reshape(-1, 3)
+        k = np.array([index[b.body_id] for b in bodies], dtype=np.int64)
+        out_v, out_w = v[k], w[k]
+        carried = [j for j, b in enumerate(bodies) if b.offset is not None]
+        if carried:  # the centre of a carried shard moves with its body's spin about the body's origin
+            held = sorted({bodies[j].body_id for j in carried})
+            orn = [pb.getBasePositionAndOrientation(i, physicsClientId=self.client)[1] for i in held]
+            rot = rotations.matrix(rotations.from_xyzw(np.array(orn, dtype=np.float64).reshape(-1, 4)))
+            which = {i: n for n, i in enumerate(held)}
+            r = rot[[which[bodies[j].body_id] for j in carried]]
+            arm = np.einsum("nij,nj->ni", r, np.array([bodies[j].offset[0] for j in carried]))
+            out_v[carried] = v[k[carried]] + np.cross(w[k[carried]], arm)
+        return out_v, out_w
+
     def base_velocity(self, b: Body):
         """(velocity of the centre of mass (3,) m/s, angular velocity (3,) rad/s), world frame."""
         pb = pybullet()

@@ -227,15 +227,16 @@ def _max_penetration(scene: Scene, size: float) -> float:
 
 def _energy(scene: Scene) -> float:
     """Kinetic plus potential energy (J) of the dynamic bodies, potential measured along -gravity."""
-    g = scene.gravity
-    pos, rot = scene.base_poses(scene.dynamic)
-    e = 0.0
-    for b, p, r in zip(scene.dynamic, pos, rot):
-        v, w = scene.base_velocity(b)
-        w_body = r.T @ np.asarray(w)
-        e += 0.5 * b.mass * float(np.dot(v, v)) + 0.5 * float(np.dot(b.principal_moments * w_body, w_body))
-        e -= b.mass * float(np.dot(g, p))
-    return e
+    bodies = scene.dynamic
+    if not bodies:
+        return 0.0
+    pos, rot = scene.base_poses(bodies)
+    v, w = scene.base_velocities(bodies)
+    mass = np.array([b.mass for b in bodies])
+    moments = np.array([b.principal_moments for b in bodies])
+    w_body = np.einsum("nji,nj->ni", rot, w)
+    return float(0.5 * (mass @ np.einsum("ni,ni->n", v, v)) + 0.5 * np.einsum("ni,ni->", moments * w_body, w_body)
+                 - mass @ (pos @ scene.gravity))
 
 
 def geometry_checks(stage) -> list:

@@ -78,6 +78,7 @@ class ClusterModel:
         self._index = {id(b): i for i, b in enumerate(self.shards)}
         self._ends = np.array([(j.a, j.b) for j in self.joints], int).reshape(-1, 2)
         self._broken = np.zeros(len(self.joints), bool)
+        self._hulls: dict = {}  # shard index -> its hulls' faces in its base frame (``_local_hulls``)
         for members in self._components(range(len(self.shards))):
             old = sorted({self.shards[i].body_id for i in members})
             self.intact.append(self._merge(members, inherit=True))
@@ -200,7 +201,7 @@ class ClusterModel:
 
     def _prepare(self, piece: Piece) -> None:
         """Stress solver, contact patch faces and hull lookup of a piece with breakable bonds."""
-        from scipy.spatial import ConvexHull, cKDTree
+        from scipy.spatial import cKDTree
 
         bonds = [self.joints[k] for k in piece.bonds]
         piece.loads = None
@@ -219,18 +220,18 @@ class ClusterModel:
         piece.isotropic = np.array([j.isotropic for j in bonds], bool)
         centres, owner, planes = [], [], []
         fc, fa, fn, fo = [], [], [], []
-        for k, s in enumerate(shards):
-            for h in s.hulls:
-                world = h @ s.offset[1].T + s.offset[0]
-                hull = ConvexHull(world)
+        for k, (i, s) in enumerate(zip(members, shards)):
+            r, t = s.offset[1], s.offset[0]
+            for h, (eq, simplices, area) in zip(s.hulls, self._local_hulls(int(i))):
+                world = h @ r.T + t
+                normal = eq[:, :3] @ r.T
                 centres.append(world.mean(0))
                 owner.append(k)
-                planes.append(hull.equations)
-                tri = world[hull.simplices]
-                fc.append(tri.mean(axis=1))
-                fa.append(0.5 * np.linalg.norm(cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1))
-                fn.append(hull.equations[:, :3])
-                fo.append(np.full(len(tri), k))
+                planes.append(np.c_[normal, eq[:, 3] - normal @ t])
+                fc.append(world[simplices].mean(axis=1))
+                fa.append(area)
+                fn.append(normal)
+                fo.append(np.full(len(simplices), k))
         width = max(len(p) for p in planes)
         padded = np.zeros((len(planes), width, 4))
         padded[:, :, 3] = -np.inf  # a padding plane never is the farthest
@@ -238,6 +239,21 @@ class ClusterModel:
             padded[k, :len(p)] = p
         piece.lookup = (cKDTree(np.array(centres)), np.array(owner), padded)
         piece.faces = (np.vstack(fc), np.concatenate(fa), np.vstack(fn), np.concatenate(fo))
+
+    def _local_hulls(self, i: int) -> list:
+        """[(face planes (f, 4), triangles (f, 3) vertex indices, areas (f,))] of shard i's hulls in
+        its own base frame: computed once per shard (a piece that splits prepares its parts again)."""
+        from scipy.spatial import ConvexHull
+
+        if i not in self._hulls:
+            out = []
+            for h in self.shards[i].hulls:
+                hull = ConvexHull(h)
+                tri = h[hull.simplices]
+                area = 0.5 * np.linalg.norm(cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+                out.append((hull.equations, hull.simplices, area))
+            self._hulls[i] = out
+        return self._hulls[i]
 
     def _network(self, piece: Piece, members: np.ndarray, bond_ids=None) -> BondNetwork:
         """The ``BondNetwork`` of ``members`` (global shard indices, in piece order) and their live

@@ -155,9 +155,12 @@ class ClusterModel:
         # one margin for the body: hulls eroded by a larger one grow back by the difference
         margin = min(s.margin for s in shards)
         hulls = []
-        for s, (p, r) in zip(shards, poses):
+        for i, s, (p, r) in zip(members, shards, poses):
             s.offset = (axes.T @ (p - centre), axes.T @ r)
-            hulls += [offset_hull(h, s.margin - margin) @ s.offset[1].T + s.offset[0] for h in s.hulls]
+            grown = s.hulls
+            if s.margin != margin:
+                grown = [offset_hull(h, s.margin - margin, eq) for h, (eq, _, _) in zip(s.hulls, self._local_hulls(int(i)))]
+            hulls += [h @ s.offset[1].T + s.offset[0] for h in grown]
         if len(hulls) == 1:
             shape = pb.createCollisionShape(pb.GEOM_MESH, vertices=hulls[0].tolist(), physicsClientId=self.client)
         else:

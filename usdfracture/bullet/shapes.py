@@ -66,35 +66,35 @@ def erode_hulls(hulls: list, margin: float):
     return out, m, np.array([-float(h.equations[:, 3].max()) - m for _, h, _ in prepared])
 
 
-def offset_hull(points: np.ndarray, distance: float) -> np.ndarray:
+def offset_hull(points: np.ndarray, distance: float, equations: np.ndarray | None = None) -> np.ndarray:
     """Vertices of the hull of points (k, 3) with every face moved outward by ``distance`` (m; negative
-    moves them in)."""
+    moves them in). equations: the hull's face planes (f, 4), scipy ``ConvexHull.equations``, when
+    known already."""
     from scipy.spatial import ConvexHull, HalfspaceIntersection
 
     if distance == 0:
         return points
-    hull = ConvexHull(points)
-    eq = hull.equations.copy()
+    if equations is None:
+        hull = ConvexHull(points)
+        equations, points = hull.equations, points[hull.vertices]
+    eq = equations.copy()
     eq[:, 3] -= distance
-    return HalfspaceIntersection(eq, points[hull.vertices].mean(axis=0)).intersections
+    return HalfspaceIntersection(eq, points.mean(axis=0)).intersections
 
 
 def hull_compound(pb, hulls, client):
     """One PyBullet collision shape of several convex hulls ((k, 3) each, metres): PyBullet reads
-    each object of an OBJ file as one hull of a compound."""
-    from scipy.spatial import ConvexHull
-
+    each object of an OBJ file as one hull of a compound. It takes the hull of the points each
+    object's faces use, so a fan over the points (every point in some face) is all it needs: no
+    hull is computed here."""
     lines, base = [], 1
     for k, h in enumerate(hulls):
-        hull = ConvexHull(h)
-        keep = hull.vertices
-        index = np.full(len(h), -1)
-        index[keep] = np.arange(len(keep)) + base
+        n = len(h)
         lines.append(f"o hull{k}")
         # plain Python numbers: formatting numpy scalars costs an order of magnitude more
-        lines += ["v %.17g %.17g %.17g" % tuple(v) for v in h[keep].tolist()]
-        lines += ["f %d %d %d" % tuple(f) for f in index[hull.simplices].tolist()]
-        base += len(keep)
+        lines += ["v %.17g %.17g %.17g" % tuple(v) for v in np.asarray(h, float).tolist()]
+        lines += ["f %d %d %d" % (base, base + j, base + j + 1) for j in range(1, n - 1)]
+        base += n
     with tempfile.TemporaryDirectory(prefix="usdfracture-") as folder:
         path = os.path.join(folder, "hulls.obj")
         with open(path, "w") as f:

@@ -54,9 +54,12 @@ def bonds_from_joints(stage, found: list, shards: list, mpu: float, kpu: float) 
     index = {id(b): i for i, b in enumerate(shards)}
     tables = _bond_tables(stage, {str(p).rsplit("/", 1)[0] for p, _, _, _ in found}, mpu, kpu)
     out = []
-    for path, desc, b0, b1 in found:
-        r0 = rotations.matrix(b0.principal)
-        point = r0.T @ (np.array(desc.localPose0Position, float) * mpu - b0.com_local)
+    # body0's principal frames and the joints' anchors in them, all joints at once
+    r0s = rotations.matrix(np.array([b0.principal for _, _, b0, _ in found], float).reshape(-1, 4))
+    anchors = (np.array([desc.localPose0Position for _, desc, _, _ in found], float).reshape(-1, 3) * mpu
+               - np.array([b0.com_local for _, _, b0, _ in found], float).reshape(-1, 3))
+    points = np.einsum("nji,nj->ni", r0s, anchors)
+    for (path, desc, b0, b1), r0, point in zip(found, r0s, points):
         force, torque = break_limits(desc, mpu, kpu)
         row = tables.get((b0.path, b1.path))
         sign = 1.0

@@ -67,7 +67,7 @@ def bonds_from_joints(stage, found: list, shards: list, mpu: float, kpu: float) 
             row, sign = tables[(b1.path, b0.path)], -1.0
         if row is not None and _limits_match(row, force, torque):
             n, e1 = sign * row["normal"], row["axis"]
-            frame = r0.T @ np.stack([n, e1, np.cross(n, e1)], axis=1)  # body0 prim frame = the root's
+            frame = r0.T @ np.stack([n, e1, sign * row["binormal"]], axis=1)  # body0 prim frame = the root's
             out.append(Bond(path, index[id(b0)], index[id(b1)], point, frame, row["capacity"], row["stiffness"],
                             False))
             continue
@@ -142,7 +142,9 @@ def _bond_tables(stage, scopes: set, mpu: float, kpu: float) -> dict:
         # what the joints say in stage units, computed as the builder did (float32 areas and moduli)
         force = np.minimum(capacity[:, 0], capacity[:, 2])
         torque = capacity[:, 3:6].min(axis=1)
+        binormal = np.cross(normal, axis)  # the face's third axis, every row at once
         for k, (a, b) in enumerate(pairs.tolist()):
             out[(paths[a], paths[b])] = dict(capacity=capacity[k], stiffness=stiffness[k], normal=normal[k],
-                                             axis=axis[k], break_force=force[k], break_torque=torque[k])
+                                             axis=axis[k], binormal=binormal[k], break_force=force[k],
+                                             break_torque=torque[k])
     return out

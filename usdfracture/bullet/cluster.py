@@ -28,6 +28,7 @@ import numpy as np
 from ..geometry import rotations
 from ..geometry.polygons import connected_labels, cross
 from ..mechanics.stress import CAPACITY_COLUMNS, BondNetwork, StressSolver, progressive_failure, utilisation
+from .recall import RecallingSolver
 from .quiet import pybullet
 from .shapes import body_pose, carried_pose, hull_compound, offset_hull, set_ccd
 from .statics import at_rest, balance_to_rest, couple_forces, spread_forces
@@ -77,6 +78,7 @@ class ClusterModel:
         self._index = {id(b): i for i, b in enumerate(self.shards)}
         self._ends = np.array([(j.a, j.b) for j in self.joints], int).reshape(-1, 2)
         self._broken = np.zeros(len(self.joints), bool)
+        self._hulls: dict = {}  # shard index -> its hulls' faces in its base frame (``_local_hulls``)
         for members in self._components(range(len(self.shards))):
             old = sorted({self.shards[i].body_id for i in members})
             self.intact.append(self._merge(members, inherit=True))
@@ -153,9 +155,12 @@ class ClusterModel:
         # one margin for the body: hulls eroded by a larger one grow back by the difference
         margin = min(s.margin for s in shards)
         hulls = []
-        for s, (p, r) in zip(shards, poses):
+        for i, s, (p, r) in zip(members, shards, poses):
             s.offset = (axes.T @ (p - centre), axes.T @ r)
-            hulls += [offset_hull(h, s.margin - margin) @ s.offset[1].T + s.offset[0] for h in s.hulls]
+            grown = s.hulls
+            if s.margin != margin:
+                grown = [offset_hull(h, s.margin - margin, eq) for h, (eq, _, _) in zip(s.hulls, self._local_hulls(int(i)))]
+            hulls += [h @ s.offset[1].T + s.offset[0] for h in grown]
         if len(hulls) == 1:
             shape = pb.createCollisionShape(pb.GEOM_MESH, vertices=hulls[0].tolist(), physicsClientId=self.client)
         else:
@@ -199,7 +204,7 @@ class ClusterModel:
 
     def _prepare(self, piece: Piece) -> None:
         """Stress solver, contact patch faces and hull lookup of a piece with breakable bonds."""
-        from scipy.spatial import ConvexHull, cKDTree
+        from scipy.spatial import cKDTree
 
         bonds = [self.joints[k] for k in piece.bonds]
         piece.loads = None
@@ -213,23 +218,23 @@ class ClusterModel:
         rot = np.array([s.offset[1] for s in shards])
         piece.shard_inertia = np.einsum("nij,nj,nkj->nik", rot, [s.principal_moments for s in shards], rot)
         piece.size = float(np.ptp(piece.shard_com, axis=0).max())
-        piece.solver = StressSolver(self._network(piece, members))
+        piece.solver = RecallingSolver(self._network(piece, members))
         piece.capacity = np.array([j.capacity for j in bonds]).reshape(-1, len(CAPACITY_COLUMNS))
         piece.isotropic = np.array([j.isotropic for j in bonds], bool)
         centres, owner, planes = [], [], []
         fc, fa, fn, fo = [], [], [], []
-        for k, s in enumerate(shards):
-            for h in s.hulls:
-                world = h @ s.offset[1].T + s.offset[0]
-                hull = ConvexHull(world)
+        for k, (i, s) in enumerate(zip(members, shards)):
+            r, t = s.offset[1], s.offset[0]
+            for h, (eq, simplices, area) in zip(s.hulls, self._local_hulls(int(i))):
+                world = h @ r.T + t
+                normal = eq[:, :3] @ r.T
                 centres.append(world.mean(0))
                 owner.append(k)
-                planes.append(hull.equations)
-                tri = world[hull.simplices]
-                fc.append(tri.mean(axis=1))
-                fa.append(0.5 * np.linalg.norm(cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1))
-                fn.append(hull.equations[:, :3])
-                fo.append(np.full(len(tri), k))
+                planes.append(np.c_[normal, eq[:, 3] - normal @ t])
+                fc.append(world[simplices].mean(axis=1))
+                fa.append(area)
+                fn.append(normal)
+                fo.append(np.full(len(simplices), k))
         width = max(len(p) for p in planes)
         padded = np.zeros((len(planes), width, 4))
         padded[:, :, 3] = -np.inf  # a padding plane never is the farthest
@@ -237,6 +242,21 @@ class ClusterModel:
             padded[k, :len(p)] = p
         piece.lookup = (cKDTree(np.array(centres)), np.array(owner), padded)
         piece.faces = (np.vstack(fc), np.concatenate(fa), np.vstack(fn), np.concatenate(fo))
+
+    def _local_hulls(self, i: int) -> list:
+        """[(face planes (f, 4), triangles (f, 3) vertex indices, areas (f,))] of shard i's hulls in
+        its own base frame: computed once per shard (a piece that splits prepares its parts again)."""
+        from scipy.spatial import ConvexHull
+
+        if i not in self._hulls:
+            out = []
+            for h in self.shards[i].hulls:
+                hull = ConvexHull(h)
+                tri = h[hull.simplices]
+                area = 0.5 * np.linalg.norm(cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+                out.append((hull.equations, hull.simplices, area))
+            self._hulls[i] = out
+        return self._hulls[i]
 
     def _network(self, piece: Piece, members: np.ndarray, bond_ids=None) -> BondNetwork:
         """The ``BondNetwork`` of ``members`` (global shard indices, in piece order) and their live

@@ -54,9 +54,12 @@ def bonds_from_joints(stage, found: list, shards: list, mpu: float, kpu: float) 
     index = {id(b): i for i, b in enumerate(shards)}
     tables = _bond_tables(stage, {str(p).rsplit("/", 1)[0] for p, _, _, _ in found}, mpu, kpu)
     out = []
-    for path, desc, b0, b1 in found:
-        r0 = rotations.matrix(b0.principal)
-        point = r0.T @ (np.array(desc.localPose0Position, float) * mpu - b0.com_local)
+    # body0's principal frames and the joints' anchors in them, all joints at once
+    r0s = rotations.matrix(np.array([b0.principal for _, _, b0, _ in found], float).reshape(-1, 4))
+    anchors = (np.array([desc.localPose0Position for _, desc, _, _ in found], float).reshape(-1, 3) * mpu
+               - np.array([b0.com_local for _, _, b0, _ in found], float).reshape(-1, 3))
+    points = np.einsum("nji,nj->ni", r0s, anchors)
+    for (path, desc, b0, b1), r0, point in zip(found, r0s, points):
         force, torque = break_limits(desc, mpu, kpu)
         row = tables.get((b0.path, b1.path))
         sign = 1.0
@@ -64,7 +67,7 @@ def bonds_from_joints(stage, found: list, shards: list, mpu: float, kpu: float) 
             row, sign = tables[(b1.path, b0.path)], -1.0
         if row is not None and _limits_match(row, force, torque):
             n, e1 = sign * row["normal"], row["axis"]
-            frame = r0.T @ np.stack([n, e1, np.cross(n, e1)], axis=1)  # body0 prim frame = the root's
+            frame = r0.T @ np.stack([n, e1, sign * row["binormal"]], axis=1)  # body0 prim frame = the root's
             out.append(Bond(path, index[id(b0)], index[id(b1)], point, frame, row["capacity"], row["stiffness"],
                             False))
             continue
@@ -141,9 +144,11 @@ def _bond_tables(stage, scopes: set, mpu: float, kpu: float) -> dict:
         # what the joints say in stage units, computed as the builder did (float32 areas and moduli)
         force = np.minimum(capacity[:, 0], capacity[:, 2])
         torque = capacity[:, 3:6].min(axis=1)
+        binormal = np.cross(normal, axis)  # the face's third axis, every row at once
         for k, (a, b) in enumerate(pairs.tolist()):
             out[(paths[a], paths[b])] = dict(capacity=capacity[k], stiffness=stiffness[k], normal=normal[k],
-                                             axis=axis[k], break_force=force[k], break_torque=torque[k])
+                                             axis=axis[k], binormal=binormal[k], break_force=force[k],
+                                             break_torque=torque[k])
     return out
 
 

@@ -60,3 +60,14 @@ def test_a_glass_build_is_a_valid_asset_and_impact_needs_a_method_that_uses_it(t
     assert_stage_ok(out, 80)
     with pytest.raises(InputError, match="--impact needs --method impact or glass"):
         uf.build(src, 80, out=str(tmp_path / "x.usdc"), impact=(0.1, 0.0, 0.0))
+
+
+@pytest.mark.parametrize("size, n", [((1.2, 0.8, 0.01), 1000), ((0.05, 1.0, 1.5), 200), ((1.0, 1.0, 0.2), 200)])
+def test_pieces_span_the_thickness_where_the_rings_are_closer_than_the_pane_is_thick(size, n):
+    """Near the impact the rings come closer than the pane is thick; the sites' offsets across it
+    shrink with the square of their spacing there, so no two cells stack through the pane."""
+    box = Box(size)
+    axis = int(np.argmin(size))
+    fr = uf.fracture(box, n, seed=0, method="glass")
+    extent = np.array([np.ptp(s.points[:, axis]) for s in fr.shards])
+    assert extent.min() > 0.999 * size[axis]

@@ -53,3 +53,25 @@ def test_a_grained_build_is_a_valid_asset_and_bad_grain_options_are_refused(tmp_
     ell = mesh_stage(str(tmp_path / "ell.usda"), l_mesh, name="Ell")
     summary = uf.build(ell, 40, out=str(tmp_path / "ell.fractured.usdc"), grain_ratio=3.0)
     assert_stage_ok(summary["out"], summary["shards"], convex=False)
+
+
+def test_the_default_grain_is_the_solids_own_longest_axis_at_any_angle_and_is_recorded(tmp_path):
+    """A 3 x 0.2 x 0.1 m plank turned 30 degrees about z: the grain is along (cos 30, sin 30, 0),
+    not along the world axis nearest it, and the output records the direction used."""
+    import json
+
+    from pxr import Usd
+    from scipy.spatial.transform import Rotation
+
+    r = Rotation.from_euler("z", 30, degrees=True).as_matrix()
+    plank = Box([3.0, 0.2, 0.1], rotation=r)
+    along = r[:, 0]
+    fr = uf.fracture(plank, 100, seed=0, grain_ratio=10.0)
+    np.testing.assert_allclose(np.abs(fr.grain), np.abs(along), atol=1e-9)
+    assert _elongation(fr, along) > 3.0 * _elongation(uf.fracture(plank, 100, seed=0), along)
+    src = cube_stage(str(tmp_path / "plank.usda"), scale=(3.0, 0.2, 0.1), rotate_xyz=(0, 0, 30))
+    out = str(tmp_path / "plank.fractured.usdc")
+    uf.build(src, 40, out=out, grain_ratio=4.0)
+    stage = Usd.Stage.Open(out)
+    record = json.loads(stage.GetPrimAtPath("/World/Cube_fractured").GetAttribute("usdfracture:options").Get())
+    np.testing.assert_allclose(np.abs(record["result"]["grain"]), np.abs(along), atol=1e-9)

@@ -44,7 +44,10 @@ def test_given_numbers_win_over_the_material(tmp_path):
     density, strengths, _ = _read(out)
     wood = MATERIALS["wood"]
     assert density == pytest.approx(500.0)
-    assert strengths == pytest.approx((2e6, wood.compressive, wood.shear))
+    scale = 2e6 / wood.tensile  # the preset's ratios kept
+    assert strengths == pytest.approx((2e6, wood.compressive * scale, wood.shear * scale))
+    uf.build(src, 12, out=out, material="wood", strength=2e6, shear_strength=1e6)
+    assert _read(out)[1] == pytest.approx((2e6, wood.compressive * scale, 1e6))
 
 
 def test_levels_scale_the_material_strengths(tmp_path):

@@ -76,6 +76,9 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
         patterns.append(Pattern(fr, bonds, opts.strengths() if opts.glue else None, name, **levels))
     used = _engine_used(patterns)
     record = {**inputs, "result": dict(shards=len(patterns[0].fracture), bonds=_bond_count(patterns[0]))}
+    grain = patterns[0].fracture.grain
+    if grain is not None:  # the direction cut along (the solid's longest axis when none was given)
+        record["result"]["grain"] = [round(float(v), 12) for v in grain]
     if used != inputs["delaunay"]:  # TetGen's tetrahedra failed, Qhull's were cut
         record["result"]["delaunay"] = used
     plan = plan_stage(source, patterns, out, density_si=opts.density_si(), flatten=opts.flatten,

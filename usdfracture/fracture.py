@@ -38,7 +38,7 @@ def fracture(solid: Solid | trimesh.Trimesh, n: int | None = None, *, seed: int 
     ``sites.glass``; ``impact`` is the point where it hits).
     density: mass per unit volume for the shards' ``mass`` and ``inertia``.
     grain, grain_ratio: cells about ``grain_ratio`` times longer along the direction ``grain`` (3,)
-    (default the solid's longest axis) than across it, a Voronoi fracture in a scaled metric
+    (default the solid's own longest principal axis; the result's ``grain``) than across it, a Voronoi fracture in a scaled metric
     (``geometry.grain``: still an exact planar tiling); 1: no grain.
     engine: the Delaunay engine, ``auto`` (TetGen when installed), ``qhull`` or ``tetgen``; the one the
     cells came from is the result's ``delaunay`` (``qhull`` where TetGen's tetrahedra failed).
@@ -56,12 +56,13 @@ def fracture(solid: Solid | trimesh.Trimesh, n: int | None = None, *, seed: int 
     if grain_ratio != 1.0:
         from .geometry.grain import MappedFracture, grain_map, longest_axis, mapped_solid
 
-        squeeze = grain_map(longest_axis(solid) if grain is None else grain, grain_ratio)
+        direction = longest_axis(solid) if grain is None else np.asarray(grain, np.float64).reshape(3)
+        squeeze = grain_map(direction, grain_ratio)
         squeezed = fracture(mapped_solid(solid, squeeze), n, seed=seed,
                             sites=None if sites is None else np.asarray(sites, np.float64) @ squeeze.T,
                             method=method, impact=None if impact is None else np.asarray(impact, np.float64) @ squeeze.T,
                             density=density, engine=engine)
-        return MappedFracture(squeezed, np.linalg.inv(squeeze), solid)
+        return MappedFracture(squeezed, np.linalg.inv(squeeze), solid, direction / np.linalg.norm(direction))
     if sites is not None:
         pts = np.asarray(sites, dtype=np.float64)
         if n is not None and n != len(pts):

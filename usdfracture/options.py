@@ -187,16 +187,22 @@ class BuildOptions:
 
     def strengths(self):
         """The glue's ``bonds.Strength`` (Pa), defaults filled in: those given, else the
-        ``material``'s (every one of its three where only some are given), else the defaults."""
+        ``material``'s (its compressive and shear strengths scaled by a given tensile strength over
+        its own, as the defaults keep their ratios to it), else the defaults."""
         from .mechanics.bonds import Strength
 
         if self.material is not None:
             from .mechanics.presets import preset
 
             p = preset(self.material)
-            return Strength.from_options(p.tensile if self.strength is None else self.strength,
-                                         p.compressive if self.compressive_strength is None else self.compressive_strength,
-                                         p.shear if self.shear_strength is None else self.shear_strength)
+            tensile = p.tensile if self.strength is None else self.strength
+            if isinstance(tensile, bool) or not np.isfinite(tensile) or tensile <= 0:
+                return Strength.from_options(tensile)  # refused there, with the option's name
+            scale = tensile / p.tensile  # a given tensile strength scales the preset's others alike
+            return Strength.from_options(tensile,
+                                         p.compressive * scale if self.compressive_strength is None
+                                         else self.compressive_strength,
+                                         p.shear * scale if self.shear_strength is None else self.shear_strength)
         return Strength.from_options(self.strength, self.compressive_strength, self.shear_strength)
 
     def density_si(self) -> float | None:

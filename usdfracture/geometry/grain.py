@@ -30,9 +30,32 @@ def grain_map(direction: np.ndarray, ratio: float) -> np.ndarray:
 
 
 def longest_axis(solid) -> np.ndarray:
-    """(3,) the coordinate axis along which the solid's bounding box is longest (a plank's grain)."""
-    lo, hi = solid.bounds
-    return np.eye(3)[int(np.argmax(hi - lo))]
+    """(3,) unit: the solid's own longest axis (a plank's grain at any angle), the principal axis of
+    its least moment of inertia (exact integrals over its surface), snapped to a coordinate axis
+    within 1e-9 (so an axis-aligned box keeps its exact faces)."""
+    from .mass import polyhedra_mass_properties, principal_axes
+
+    points, triangles = _surface(solid)
+    _, _, inertia = polyhedra_mass_properties(points, triangles, np.zeros(len(triangles), np.int64), 1,
+                                              points.mean(axis=0)[None])
+    _, axes = principal_axes(inertia[0])
+    axis = axes[:, 0]
+    k = int(np.argmax(np.abs(axis)))
+    return np.eye(3)[k] if abs(axis[k]) > 1.0 - 1e-9 else axis / np.linalg.norm(axis)
+
+
+def _surface(solid) -> tuple:
+    """(points (p, 3), triangles (t, 3) wound outward) of a ``MeshSolid`` or ``ConvexSolid``."""
+    if isinstance(solid, MeshSolid):
+        return solid.vertices, solid.triangles
+    from scipy.spatial import ConvexHull
+
+    points = np.asarray(solid.vertices, np.float64)
+    tris = ConvexHull(points).simplices.copy()
+    a, b, c = points[tris[:, 0]], points[tris[:, 1]], points[tris[:, 2]]
+    inward = np.einsum("ij,ij->i", np.cross(b - a, c - a), a - points.mean(axis=0)) < 0
+    tris[inward] = tris[inward][:, ::-1]
+    return points, tris
 
 
 def mapped_solid(solid, matrix: np.ndarray):
@@ -55,11 +78,12 @@ def mapped_solid(solid, matrix: np.ndarray):
 class MappedFracture(Fracture):
     """A fracture of a mapped solid (``mapped_solid``) carried back by ``matrix`` (3, 3): the same
     faces and numbering, every vertex and site mapped, the mass properties those of the mapped
-    vertices; ``solid`` the original one."""
+    vertices; ``solid`` the original one; grain: the direction the map squeezed, if any."""
 
-    def __init__(self, base: Fracture, matrix: np.ndarray, solid):
+    def __init__(self, base: Fracture, matrix: np.ndarray, solid, grain: np.ndarray | None = None):
         self.base = base
         self._sites_of(base)
+        self.grain = grain
         self.solid = solid
         self.matrix = np.asarray(matrix, np.float64)
         self.sites = base.sites @ self.matrix.T

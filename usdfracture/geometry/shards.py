@@ -153,7 +153,8 @@ class Fracture:
     sites: (s, 3) float64 Voronoi sites; density: mass per unit volume for ``mass`` and ``inertia``;
     seed, method: how the sites were drawn (seed None for given sites); sites_moved: how far (solid
     units) ``fracture`` snapped the farthest site to cut a jittered lattice (0: not at all);
-    delaunay: the Delaunay engine the cells came from (``qhull`` or ``tetgen``).
+    delaunay: the Delaunay engine the cells came from (``qhull`` or ``tetgen``); grain: the unit
+    direction the cells were stretched along (``geometry.grain``), or None.
     """
 
     solid: object
@@ -163,6 +164,7 @@ class Fracture:
     method: str
     sites_moved: float = 0.0
     delaunay: str = ""
+    grain: np.ndarray | None = None  # (3,) unit: the direction a grain stretched the cells along, if any
     vertices: np.ndarray
     site_of_shard: np.ndarray
     faces: ShardFaces
@@ -175,7 +177,7 @@ class Fracture:
         made from another one: merged, detailed)."""
         self.solid, self.sites, self.density = base.solid, base.sites, base.density
         self.seed, self.method, self.sites_moved = base.seed, base.method, base.sites_moved
-        self.delaunay = base.delaunay
+        self.delaunay, self.grain = base.delaunay, base.grain
 
     @property
     def collider(self) -> "Fracture":

@@ -103,8 +103,9 @@ def glass(solid: ConvexSolid, n: int, seed: int = 0, *, point=None, rays: int | 
     half a step; ring k of K at radius R (core + (1 - core) ((k + 1/2) / K)^exponent), R the plane's
     reach from the point, so ``exponent`` > 1 crowds the rings at the impact (Chaos' radial step
     exponent) and ``core`` keeps the first ring from dust. ``noise`` moves each site by up to that
-    fraction of its ring's and ray's spacing, and off the plane by up to a fifth of the thickness (the
-    cracks then cross the pane slightly aslant, as glass cracks do, and the sites are not coplanar).
+    fraction of its ring's and ray's spacing, and off the plane by up to a fifth of the thickness, or
+    of s^2 / thickness where the site spacing s is below it (the cracks cross the pane slightly
+    aslant, as glass cracks do, and the sites are not coplanar; every cell still spans the pane).
     K grows until n sites lie inside; the n nearest the point are kept."""
     n = _check_count(n)
     rng = np.random.default_rng([seed, 0x61A55])
@@ -129,7 +130,12 @@ def glass(solid: ConvexSolid, n: int, seed: int = 0, *, point=None, rays: int | 
         theta = 2.0 * np.pi * (np.arange(m)[None, :] + 0.5 * (ring[:, None] % 2)) / m
         theta = theta + noise * (2.0 * np.pi / m) * r.uniform(-0.5, 0.5, size=theta.shape)
         at = radius[:, None] + noise * step[:, None] * r.uniform(-0.5, 0.5, size=theta.shape)
-        off = 0.2 * thickness * r.uniform(-1.0, 1.0, size=theta.shape)
+        # off the plane by up to a fifth of the thickness, less where the sites are closer than the
+        # pane is thick (by the square of their spacing over it): two sites a ring apart but far apart
+        # across the pane would stack their cells through it
+        spacing = np.minimum(step, 2.0 * np.pi * radius / m)
+        amplitude = 0.2 * thickness * np.minimum(1.0, (spacing / max(thickness, 1e-300)) ** 2)
+        off = amplitude[:, None] * r.uniform(-1.0, 1.0, size=theta.shape)
         pts = (p + at[..., None] * (np.cos(theta)[..., None] * u + np.sin(theta)[..., None] * w)
                + off[..., None] * normal).reshape(-1, 3)
         inside = pts[solid.contains(pts)]

@@ -75,12 +75,7 @@ def build(src: str, n: int | None = 50, *, out: str | None = None,
         name = variant_name(seed) if opts.variants > 1 else None
         patterns.append(Pattern(fr, bonds, opts.strengths() if opts.glue else None, name, **levels))
     used = _engine_used(patterns)
-    record = {**inputs, "result": dict(shards=len(patterns[0].fracture), bonds=_bond_count(patterns[0]))}
-    grain = patterns[0].fracture.grain
-    if grain is not None:  # the direction cut along (the solid's longest axis when none was given)
-        record["result"]["grain"] = [round(float(v), 12) for v in grain]
-    if used != inputs["delaunay"]:  # TetGen's tetrahedra failed, Qhull's were cut
-        record["result"]["delaunay"] = used
+    record = _record(inputs, patterns[0], used)
     plan = plan_stage(source, patterns, out, density_si=opts.density_si(), flatten=opts.flatten,
                       interior_material=opts.interior_material, record=record)
     summary = write_plan(plan, progress=None if progress is None else _writing(progress))
@@ -110,6 +105,18 @@ def _levels(fr, bonds, opts: BuildOptions, seed: int) -> dict:
                          f"(each chunk needs at least two); give more shards{fewer}")
     tree = chunk_levels(fr.centers_of_mass, bonds.pairs, opts.levels, chunks, seed)
     return dict(levels=tree, chunk_bonds=chunk_bonds(fr, bonds, tree), level_strengths=opts.level_strengths())
+
+
+def _record(inputs: dict, first: Pattern, used: str) -> dict:
+    """What the output records (``recorded_inputs``) and what came of it: shards and bonds of the
+    first pattern, the grain cut along (the solid's longest axis when none was given) and the
+    Delaunay engine where TetGen's tetrahedra failed and Qhull's were cut."""
+    result = dict(shards=len(first.fracture), bonds=_bond_count(first))
+    if first.fracture.grain is not None:
+        result["grain"] = [round(float(v), 12) for v in first.fracture.grain]
+    if used != inputs["delaunay"]:
+        result["delaunay"] = used
+    return {**inputs, "result": result}
 
 
 def _writing(progress: Callable[..., None]) -> Callable[..., None]:

@@ -109,14 +109,7 @@ def add_build_options(b) -> None:
     b.add_argument("--flatten", action="store_true", help="write one self-contained layer")
     b.add_argument("--glue", action=argparse.BooleanOptionalAction, default=d.glue,
                    help="bond shards that share a face with breakable PhysicsFixedJoints (default: on)")
-    b.add_argument("--levels", type=int, default=d.levels, metavar="L",
-                   help="fracture levels: chunks of shards glued more weakly, the fractureLevel variant set "
-                        "choosing chunk or shard bodies (default %(default)s: shards only)")
-    b.add_argument("--chunks", type=int, metavar="K",
-                   help="chunks at level 1 with --levels (default: the shard count to the power 1/L)")
-    b.add_argument("--level-strength", type=_pascals, metavar="S1,S2,...",
-                   help="tensile strength in pascals of each level's bonds, level 1 first (default: --strength "
-                        "for every level); compressive and shear strengths scale alike")
+    _add_level_options(b, d)
     b.add_argument("--strength", type=float, metavar="PA",
                    help=f"tensile strength of the glue in pascals (default {DEFAULT_TENSILE_PA:g}); see README: Glue")
     b.add_argument("--compressive-strength", type=float, metavar="PA",
@@ -137,6 +130,26 @@ def add_build_options(b) -> None:
     b.add_argument("--time", type=float, metavar="TIMECODE",
                    help="read an animated source at this time code (default: its default values, or the stage's "
                         "start time code when the source or its transforms are animated)")
+
+
+def _add_level_options(b, d) -> None:
+    """``build``'s fracture-level options (``--levels``, ``--chunks``, ``--level-strength``); d: the
+    ``BuildOptions`` defaults."""
+    b.add_argument("--levels", type=int, default=d.levels, metavar="L",
+                   help="fracture levels: chunks of shards glued more weakly, the fractureLevel variant set "
+                        "choosing chunk or shard bodies (default %(default)s: shards only)")
+    b.add_argument("--chunks", type=int, metavar="K",
+                   help="chunks at level 1 with --levels (default: the shard count to the power 1/L)")
+    b.add_argument("--level-strength", type=_pascals, metavar="S1,S2,...",
+                   help="tensile strength in pascals of each level's bonds, level 1 first (default: --strength "
+                        "for every level); compressive and shear strengths scale alike")
+
+
+def _add_level_choice(p, what: str) -> None:
+    """``--level chunks|shards`` on ``p`` (``simulate``, ``verify``): ``what`` it does."""
+    p.add_argument("--level", choices=LEVELS, default=None,
+                   help=f"a stage with fracture levels: {what}; PyBullet only: PhysX runs the fractureLevel variant "
+                        "the stage selects")
 
 
 def parser() -> argparse.ArgumentParser:
@@ -172,10 +185,8 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--impact-radius", type=float, default=0.1, help="projectile radius in m")
     s.add_argument("--impulse", type=float, default=50.0, help="radial impulse at the centre, N s")
     s.add_argument("--glue-model", choices=GLUE_MODELS, default=None, help=GLUE_HELP)
-    s.add_argument("--level", choices=LEVELS, default=None,
-                   help="a stage with fracture levels: simulate its shards (default; chunks are one body each "
-                        "until their own bonds break) or its chunk bodies (what a plain engine sees); PyBullet only: "
-                        "PhysX simulates the fractureLevel variant the stage selects")
+    _add_level_choice(s, "simulate its shards (default; chunks are one body each until their own bonds break) "
+                         "or its chunk bodies (what a plain engine sees)")
     s.add_argument("--engine", choices=ENGINES, default="bullet", help=ENGINE_HELP)
     s.add_argument("-q", "--quiet", action="store_true")
 
@@ -198,9 +209,7 @@ def parser() -> argparse.ArgumentParser:
     v.add_argument("--seconds", type=float, default=2.0)
     v.add_argument("--hz", type=float, default=240.0)
     v.add_argument("--glue-model", choices=GLUE_MODELS, default=None, help=GLUE_HELP)
-    v.add_argument("--level", choices=LEVELS, default=None,
-                   help="a stage with fracture levels: check only this fractureLevel variant (default: both); "
-                        "PyBullet only: PhysX checks the variant the stage selects")
+    _add_level_choice(v, "check only this fractureLevel variant (default: both)")
     v.add_argument("--engine", choices=ENGINES, default="bullet", help=ENGINE_HELP)
     v.add_argument("-q", "--quiet", action="store_true", help="no progress line (the report is still printed)")
 

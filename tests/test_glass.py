@@ -71,3 +71,17 @@ def test_pieces_span_the_thickness_where_the_rings_are_closer_than_the_pane_is_t
     fr = uf.fracture(box, n, seed=0, method="glass")
     extent = np.array([np.ptp(s.points[:, axis]) for s in fr.shards])
     assert extent.min() > 0.999 * size[axis]
+
+
+def test_a_manifest_row_breaks_its_pane_where_it_says(tmp_path):
+    """``impact`` as a manifest column (three numbers), as ``--impact`` on the command line."""
+    import json
+
+    from pxr import Usd
+
+    cube_stage(str(tmp_path / "pane.usda"), scale=(1.0, 0.6, 0.01))
+    (tmp_path / "m.csv").write_text('source,n,method,impact\npane.usda,40,glass,"0.3,0.1,0"\n')
+    uf.batch([str(tmp_path / "m.csv")], str(tmp_path / "out"), workers=0)
+    stage = Usd.Stage.Open(str(tmp_path / "out" / "pane.fractured.usdc"))
+    record = json.loads(stage.GetPrimAtPath("/World/Cube_fractured").GetAttribute("usdfracture:options").Get())
+    assert record["impact"] == [0.3, 0.1, 0.0] and record["method"] == "glass"

@@ -33,7 +33,7 @@ MANIFEST_OPTIONS = {"n": int, "seed": int, "prim": str, "method": str, "density"
                     "compressive_strength": float, "shear_strength": float, "min_volume": float, "time": float,
                     "variants": int, "noise": float, "noise_frequency": float, "noise_octaves": int,
                     "noise_roughness": float, "noise_resolution": float, "engine": str, "levels": int, "chunks": int,
-                    "level_strength": list, "material": str, "grain_ratio": float, "grain": list}
+                    "level_strength": list, "material": str, "grain_ratio": float, "grain": list, "impact": list}
 
 
 @dataclass(frozen=True)
@@ -191,7 +191,7 @@ def _manifest_rows(path: str) -> list:
 def _typed(where: str, name: str, value):
     """A manifest cell as its option's type (CSV cells are text; JSON values are checked)."""
     kind = MANIFEST_OPTIONS[name]
-    if kind is list:  # numbers, one per level: "2e5,1e6" (or ";"-separated) in a CSV cell, a list in JSON
+    if kind is list:  # numbers: "2e5,1e6" (or ";"-separated) in a CSV cell, a list in JSON
         items = value.replace(";", ",").split(",") if isinstance(value, str) else value
         try:
             return [float(v) for v in items]

@@ -117,6 +117,8 @@ def _split_chunks(centroids: np.ndarray, graph, parent: np.ndarray, count: int, 
     """(n,) new chunk labels: each chunk of ``parent`` (n,) split into pieces of it, ``count`` in all
     (shared out by leaf count, at least one each), every piece connected within its parent chunk,
     numbered by their first leaf."""
+    from scipy.sparse.csgraph import dijkstra
+
     groups = _connected_groups(graph, parent)
     sizes = np.bincount(groups)
     share = _apportion(sizes, count)
@@ -126,8 +128,6 @@ def _split_chunks(centroids: np.ndarray, graph, parent: np.ndarray, count: int, 
         members = np.flatnonzero(groups == g)
         sub = graph[members][:, members]
         seeds = _farthest_seeds(centroids[members], sub, share[g], rng)
-        from scipy.sparse.csgraph import dijkstra
-
         _, _, source = dijkstra(sub, directed=False, indices=seeds, min_only=True, return_predecessors=True)
         rank = {int(s): k for k, s in enumerate(seeds)}
         label[members] = next_label + np.array([rank[int(s)] for s in source], np.int64)
@@ -140,12 +140,11 @@ def _split_chunks(centroids: np.ndarray, graph, parent: np.ndarray, count: int, 
 def _connected_groups(graph, parent: np.ndarray) -> np.ndarray:
     """(n,) the connected components of the bond graph within each chunk of ``parent``: a chunk
     whose leaves touch through no bond (two bodies of one source) is split where it falls apart."""
+    from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
     rows, cols = graph.nonzero()
     same = parent[rows] == parent[cols]
-    from scipy.sparse import coo_matrix
-
     inside = coo_matrix((np.ones(int(same.sum())), (rows[same], cols[same])), shape=graph.shape)
     _, groups = connected_components(inside, directed=False)
     return groups

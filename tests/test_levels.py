@@ -299,7 +299,7 @@ def test_the_chunks_variant_breaks_chunk_joints_and_keeps_momentum(walls):
     """In the chunks variant the bodies are the chunks and the joints the chunk interfaces; the
     hit splits them, the world's linear momentum staying the ball's to 1e-9."""
     from pxr import Usd
-    from test_momentum import world_momentum
+    from test_momentum import kinetic_energy, world_momentum
 
     from usdfracture.bullet import load
     from usdfracture.bullet.quiet import pybullet
@@ -313,33 +313,13 @@ def test_the_chunks_variant_breaks_chunk_joints_and_keeps_momentum(walls):
         pybullet().setGravity(0, 0, 0, physicsClientId=scene.client)
         fire_projectile(scene, [0.2, -0.15, 0.55], [0.0, 12.0, 0.0], mass=20.0, radius=0.12)
         p0, _ = world_momentum(scene.client)
-        e0 = _kinetic_energy(scene.client)
+        e0 = kinetic_energy(scene.client)
         for _ in range(60):
             scene.step()
             p, _ = world_momentum(scene.client)
             np.testing.assert_allclose(p, p0, rtol=0, atol=1e-9 * np.linalg.norm(p0))
-            assert _kinetic_energy(scene.client) <= e0 * (1 + 1e-9)  # splits make no energy
+            assert kinetic_energy(scene.client) <= e0 * (1 + 1e-9)  # splits make no energy
         assert scene.glue.broken_log
-
-
-def _kinetic_energy(client) -> float:
-    """Kinetic energy (J) of every dynamic PyBullet body, from its own mass and inertia."""
-    from usdfracture.bullet.quiet import pybullet
-
-    pb = pybullet()
-    total = 0.0
-    for k in range(pb.getNumBodies(physicsClientId=client)):
-        body = pb.getBodyUniqueId(k, physicsClientId=client)
-        mass, _, inertia, _, inertial_orn = pb.getDynamicsInfo(body, -1, physicsClientId=client)[:5]
-        if mass == 0:
-            continue
-        _, orn = pb.getBasePositionAndOrientation(body, physicsClientId=client)
-        v, w = (np.asarray(x) for x in pb.getBaseVelocity(body, physicsClientId=client))
-        axes = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3) @ np.array(
-            pb.getMatrixFromQuaternion(inertial_orn)).reshape(3, 3)
-        local = axes.T @ w
-        total += 0.5 * mass * v @ v + 0.5 * float(np.asarray(inertia) @ (local * local))
-    return total
 
 
 def test_impulses_that_release_chunks_change_the_momentum_by_exactly_the_impulses(walls):

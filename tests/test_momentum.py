@@ -13,9 +13,9 @@ from usdfracture.bullet.quiet import pybullet
 pb = pybullet()
 
 
-def world_momentum(client) -> tuple[np.ndarray, np.ndarray]:
-    """(linear (3,) kg m/s, angular about the origin (3,) kg m^2/s) of every dynamic PyBullet body."""
-    linear, angular = np.zeros(3), np.zeros(3)
+def body_motions(client):
+    """(mass kg, principal moments (3,), inertial axes (3, 3) world, centre of mass (3,), v (3,), w (3,))
+    of every dynamic PyBullet body, from PyBullet's own ``getDynamicsInfo``."""
     for k in range(pb.getNumBodies(physicsClientId=client)):
         body = pb.getBodyUniqueId(k, physicsClientId=client)
         mass, _, inertia, inertial_pos, inertial_orn = pb.getDynamicsInfo(body, -1, physicsClientId=client)[:5]
@@ -25,10 +25,25 @@ def world_momentum(client) -> tuple[np.ndarray, np.ndarray]:
         v, w = (np.asarray(x) for x in pb.getBaseVelocity(body, physicsClientId=client))
         base = np.array(pb.getMatrixFromQuaternion(orn)).reshape(3, 3)
         axes = base @ np.array(pb.getMatrixFromQuaternion(inertial_orn)).reshape(3, 3)
-        com = np.asarray(pos) + base @ np.asarray(inertial_pos)
+        yield mass, np.asarray(inertia), axes, np.asarray(pos) + base @ np.asarray(inertial_pos), v, w
+
+
+def world_momentum(client) -> tuple[np.ndarray, np.ndarray]:
+    """(linear (3,) kg m/s, angular about the origin (3,) kg m^2/s) of every dynamic PyBullet body."""
+    linear, angular = np.zeros(3), np.zeros(3)
+    for mass, inertia, axes, com, v, w in body_motions(client):
         linear += mass * v
-        angular += axes @ (np.asarray(inertia) * (axes.T @ w)) + mass * np.cross(com, v)
+        angular += axes @ (inertia * (axes.T @ w)) + mass * np.cross(com, v)
     return linear, angular
+
+
+def kinetic_energy(client) -> float:
+    """Kinetic energy (J) of every dynamic PyBullet body."""
+    total = 0.0
+    for mass, inertia, axes, _, v, w in body_motions(client):
+        local = axes.T @ w
+        total += 0.5 * mass * float(v @ v) + 0.5 * float(inertia @ (local * local))
+    return total
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import InputError
 from .shards import Fracture, ShardFaces
-from .solids import ConvexSolid, MeshSolid
+from .solids import ConvexSolid, MeshSolid, shape_moments
 
 
 def grain_map(direction: np.ndarray, ratio: float) -> np.ndarray:
@@ -31,31 +31,12 @@ def grain_map(direction: np.ndarray, ratio: float) -> np.ndarray:
 
 def longest_axis(solid) -> np.ndarray:
     """(3,) unit: the solid's own longest axis (a plank's grain at any angle), the principal axis of
-    its least moment of inertia (exact integrals over its surface), snapped to a coordinate axis
-    within 1e-9 (so an axis-aligned box keeps its exact faces)."""
-    from .mass import polyhedra_mass_properties, principal_axes
-
-    points, triangles = _surface(solid)
-    _, _, inertia = polyhedra_mass_properties(points, triangles, np.zeros(len(triangles), np.int64), 1,
-                                              points.mean(axis=0)[None])
-    _, axes = principal_axes(inertia[0])
-    axis = axes[:, 0]
+    its volume's widest spread (``solids.shape_moments``), snapped to a coordinate axis within 1e-9
+    (so an axis-aligned box keeps its exact faces)."""
+    _, _, axes = shape_moments(solid)
+    axis = axes[:, 2]
     k = int(np.argmax(np.abs(axis)))
     return np.eye(3)[k] if abs(axis[k]) > 1.0 - 1e-9 else axis / np.linalg.norm(axis)
-
-
-def _surface(solid) -> tuple:
-    """(points (p, 3), triangles (t, 3) wound outward) of a ``MeshSolid`` or ``ConvexSolid``."""
-    if isinstance(solid, MeshSolid):
-        return solid.vertices, solid.triangles
-    from scipy.spatial import ConvexHull
-
-    points = np.asarray(solid.vertices, np.float64)
-    tris = ConvexHull(points).simplices.copy()
-    a, b, c = points[tris[:, 0]], points[tris[:, 1]], points[tris[:, 2]]
-    inward = np.einsum("ij,ij->i", np.cross(b - a, c - a), a - points.mean(axis=0)) < 0
-    tris[inward] = tris[inward][:, ::-1]
-    return points, tris
 
 
 def mapped_solid(solid, matrix: np.ndarray):

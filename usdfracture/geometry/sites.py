@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
-from .solids import ConvexSolid
+from .solids import ConvexSolid, shape_moments, surface_triangles
 
 METHODS = ("uniform", "clustered", "impact", "glass")
 
@@ -97,8 +97,8 @@ def glass(solid: ConvexSolid, n: int, seed: int = 0, *, point=None, rays: int | 
     """n points on rings and rays round an impact in the solid's mid-plane: a pane's radial and
     concentric cracks, the pieces small at the impact and growing outward.
 
-    The plane is the solid's own: through its centroid, normal to its thinnest principal axis (from
-    points sampled inside it, so a pane at any angle, or any solid, works). ``point`` (default the
+    The plane is the solid's own: through its centroid, normal to its thinnest principal axis
+    (``solids.shape_moments``, so a pane at any angle, or any solid, works). ``point`` (default the
     centroid) is moved onto it. ``rays`` sites to a ring (default sqrt(2 n)), alternate rings turned
     half a step; ring k of K at radius R (core + (1 - core) ((k + 1/2) / K)^exponent), R the plane's
     reach from the point, so ``exponent`` > 1 crowds the rings at the impact (Chaos' radial step
@@ -108,18 +108,14 @@ def glass(solid: ConvexSolid, n: int, seed: int = 0, *, point=None, rays: int | 
     aslant, as glass cracks do, and the sites are not coplanar; every cell still spans the pane).
     K grows until n sites lie inside; the n nearest the point are kept."""
     n = _check_count(n)
-    rng = np.random.default_rng([seed, 0x61A55])
-    lo, hi = solid.bounds
-    samples = _rejection(solid, 4096, rng, lambda r, k: r.uniform(lo, hi, size=(k, 3)))
-    centre = samples.mean(axis=0)
-    spread, axes = np.linalg.eigh(np.cov((samples - centre).T))
+    centre, spread, axes = shape_moments(solid)
     normal, u, w = axes[:, 0], axes[:, 2], axes[:, 1]
-    thickness = float(np.sqrt(12.0 * max(spread[0], 0.0)))  # a slab's: its points' variance is t^2 / 12
+    thickness = float(np.sqrt(12.0 * max(spread[0], 0.0)))  # a slab's: its volume spreads t^2 / 12 across it
     p = centre if point is None else np.asarray(point, dtype=np.float64).reshape(3)
     if not np.all(np.isfinite(p)):
         raise InputError("the impact point must be three finite numbers")
     p = p - float((p - centre) @ normal) * normal
-    rel = samples - p
+    rel = surface_triangles(solid)[0] - p  # the farthest point of a solid is a corner of its surface
     reach = 1.05 * float(np.sqrt(((rel @ u) ** 2 + (rel @ w) ** 2).max()))
     m = max(3, int(round(np.sqrt(2.0 * n)))) if rays is None else _check_count(rays)
     for k in range(1, 4 * n + 2):

@@ -487,3 +487,31 @@ def as_solid(solid):
         f"cannot fracture a {type(solid).__name__}: pass usdfracture.Box(...), a trimesh.Trimesh, "
         "or a (normals, offsets) pair of half-spaces"
     )
+
+
+def surface_triangles(solid) -> tuple[np.ndarray, np.ndarray]:
+    """(points (p, 3), triangles (t, 3) wound outward) of a ``MeshSolid`` or ``ConvexSolid``."""
+    if isinstance(solid, MeshSolid):
+        return solid.vertices, solid.triangles
+    from scipy.spatial import ConvexHull
+
+    points = np.asarray(solid.vertices, np.float64)
+    tris = ConvexHull(points).simplices.copy()
+    a, b, c = points[tris[:, 0]], points[tris[:, 1]], points[tris[:, 2]]
+    inward = np.einsum("ij,ij->i", np.cross(b - a, c - a), a - points.mean(axis=0)) < 0
+    tris[inward] = tris[inward][:, ::-1]
+    return points, tris
+
+
+def shape_moments(solid) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(centroid (3,), spread (3,) ascending, axes (3, 3), columns) of a solid's volume: the
+    eigen-decomposition of its covariance, the integral of (x - c)(x - c)^T over it over its volume,
+    from exact integrals over its surface (a slab of thickness t spreads t^2 / 12 across itself)."""
+    from .mass import polyhedra_mass_properties
+
+    points, tris = surface_triangles(solid)
+    volume, centroid, inertia = polyhedra_mass_properties(points, tris, np.zeros(len(tris), np.int64), 1,
+                                                          points.mean(axis=0)[None])
+    covariance = (0.5 * np.trace(inertia[0]) * np.eye(3) - inertia[0]) / volume[0]
+    spread, axes = np.linalg.eigh(covariance)
+    return centroid[0], spread, axes

@@ -29,10 +29,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .info import CHUNK_API
+from .shardtable import BODY_APIS
 
 LEVEL_SET = "fractureLevel"  #: the variant set choosing what a plain engine simulates
 CHUNKS, SHARDS = "chunks", "shards"  #: its variants: level-1 chunk bodies, or the leaves
-BODY_APIS = ("PhysicsRigidBodyAPI", "PhysicsMassAPI")
 
 
 def chunk_name(i: int, count: int) -> str:
